@@ -1,0 +1,36 @@
+# Everything runs inside a local virtual environment created on first use.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-stamp
+# numba's on-disk cache lives in an ignored folder of the work tree.
+export NUMBA_CACHE_DIR := $(CURDIR)/.cache/numba
+export MPLBACKEND := Agg
+
+.PHONY: venv test test-all reproduce bench clean
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "heli2dof needs Python >= 3.11"'
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+# The representative subset: everything except the full-length end-to-end runs.
+test: $(STAMP)
+	$(PY) -m pytest -m "not slow" -q
+
+# The whole suite, including the full-length runs.
+test-all: $(STAMP)
+	$(PY) -m pytest -q
+
+reproduce: $(STAMP)
+	$(VENV)/bin/heli2dof reproduce --out results
+
+bench: $(STAMP)
+	$(PY) benchmarks/closed_loop.py
+
+clean:
+	rm -rf results .cache .pytest_cache .hypothesis build src/*.egg-info

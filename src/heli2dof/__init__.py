@@ -1,0 +1,20 @@
+"""heli2dof: DO-based RBF-network control of a 2-DOF helicopter (Zhao et al., IEEE TSMC 2025).
+
+The closed loop of the paper (Sections II-III) with the readings documented in the
+README, compiled with numba. Start with :func:`simulate` on a :class:`Scenario`.
+"""
+
+from .config import (
+    ConfigError, Constraint, Controller, Disturbance, Initial, Network, Observer, Plant,
+    PlantUncertainty, Reference, Scenario,
+)
+from .plant import DEFAULT_UNCERTAINTY, PAPER, PlantParameters
+from .simulate import InfeasibleInitialCondition, SimulationResult, simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Scenario", "Initial", "Plant", "PlantParameters", "PlantUncertainty", "Disturbance", "Reference",
+    "Constraint", "Controller", "Observer", "Network", "ConfigError", "simulate", "SimulationResult",
+    "InfeasibleInitialCondition", "PAPER", "DEFAULT_UNCERTAINTY",
+]

@@ -1,0 +1,77 @@
+"""Function approximators: the RBF network of Lemma 1, (11)-(14), and its adaptive law (46).
+
+The network approximates ``M_D P(x, u) = W*^T H(X) + eta(X)`` (19) with input
+``X = [x1, x2, x_d, x_d']`` (8 inputs, NOTES 1.8) and weight matrix ``W`` of shape
+``(nodes, 2)``. Basis (12)::
+
+    h_q(X) = exp(-||X - c_q||^2 / iota^2)
+
+Reading adopted (NOTES 1.7): "variance 16" is ``iota^2 = 16``; "2^5 nodes with centres
+from [-1, 1]^8" is 32 centres ``c_q = v_q (1, ..., 1)`` with ``v_q = linspace(-1, 1, 32)``.
+Both are configurable (``nodes``, ``variance``, ``centre_min``, ``centre_max``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: Dimension of the network input X = [x1, x2, x_d, x_d'].
+INPUT_DIM = 8
+
+
+def diagonal_centres(nodes: int, low: float = -1.0, high: float = 1.0, dim: int = INPUT_DIM) -> np.ndarray:
+    """Centres ``c_q = v_q (1, ..., 1)``, ``v_q = linspace(low, high, nodes)``; shape ``(nodes, dim)``."""
+    if nodes < 2:
+        raise ValueError(f"network.nodes must be >= 2 (j > 1 in Lemma 1), got {nodes}")
+    if not high > low:
+        raise ValueError(f"network.centre_max ({high}) must exceed network.centre_min ({low})")
+    v = np.linspace(low, high, nodes)
+    return np.ascontiguousarray(np.repeat(v[:, None], dim, axis=1))
+
+
+@njit(cache=True)
+def rbf_basis(x, centres, variance, h):
+    """Gaussian basis vector H(X) of (12), written into ``h`` (length ``nodes``)."""
+    nodes, dim = centres.shape
+    for q in range(nodes):
+        acc = 0.0
+        for i in range(dim):
+            d = x[i] - centres[q, i]
+            acc += d * d
+        h[q] = math.exp(-acc / variance)
+
+
+@njit(cache=True)
+def network_output(w, h):
+    """``W^T H`` for a weight matrix stored row-major as ``w[2 q + l]``; returns two values."""
+    o1 = 0.0
+    o2 = 0.0
+    for q in range(h.shape[0]):
+        o1 += w[2 * q] * h[q]
+        o2 += w[2 * q + 1] * h[q]
+    return o1, o2
+
+
+@njit(cache=True)
+def weight_update(h, w, e2_1, e2_2, md_1, md_2, gain, sigma, dw):
+    """Adaptive law (46), ``W' = Lambda_W (H e2^T M_D^-1 - sigma_W W)``, into ``dw``.
+
+    ``Lambda_W = gain * I`` and ``M_D = diag(md_1, md_2)`` as in Section IV.
+    """
+    g1 = e2_1 / md_1
+    g2 = e2_2 / md_2
+    for q in range(h.shape[0]):
+        dw[2 * q] = gain * (h[q] * g1 - sigma * w[2 * q])
+        dw[2 * q + 1] = gain * (h[q] * g2 - sigma * w[2 * q + 1])
+
+
+@njit(cache=True)
+def weight_norm(w):
+    """Frobenius norm ||W|| of the flattened weight matrix."""
+    acc = 0.0
+    for i in range(w.shape[0]):
+        acc += w[i] * w[i]
+    return math.sqrt(acc)

@@ -1,0 +1,269 @@
+"""Immutable, validated configuration of one closed-loop run.
+
+A :class:`Scenario` holds everything a run depends on; its sections mirror the
+scenario TOML files (``heli2dof.scenario``) key for key. Every object validates
+itself on construction and raises :class:`ConfigError` naming the offending key, so
+bad input is refused the same way from Python and from a file.
+
+Per-axis quantities are pairs ``(pitch, yaw)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, make_dataclass
+
+import numpy as np
+
+from .approximators import diagonal_centres
+from .closed_loop import N_ENV_PARAMS
+from .controller import N_CTL_PARAMS
+from .observer import DO_INPUT_CODES
+from .plant import DEFAULT_UNCERTAINTY, PAPER, PlantParameters, perturbed
+from .reference import N_REF_PARAMS
+from .time_shift import N_CON_PARAMS
+
+Pair = tuple[float, float]
+
+
+class ConfigError(ValueError):
+    """An invalid configuration value; ``key`` is its dotted path."""
+
+    def __init__(self, key: str, message: str):
+        self.key = key
+        self.message = message
+        super().__init__(f"{key}: {message}")
+
+    def under(self, prefix: str) -> "ConfigError":
+        """The same error with ``prefix.`` in front of its key."""
+        return ConfigError(f"{prefix}.{self.key}" if prefix else self.key, self.message)
+
+
+def _check(ok: bool, key: str, message: str) -> None:
+    if not ok:
+        raise ConfigError(key, message)
+
+
+def _positive(obj, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        values = value if isinstance(value, tuple) else (value,)
+        _check(all(math.isfinite(v) and v > 0 for v in values), name, f"must be finite and > 0, got {value!r}")
+
+
+def _finite(obj, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        values = value if isinstance(value, tuple) else (value,)
+        _check(all(math.isfinite(v) for v in values), name, f"must be finite, got {value!r}")
+
+
+def _check_uncertainty(u) -> None:
+    for f in fields(u):
+        v = getattr(u, f.name)
+        _check(math.isfinite(v) and v > -1.0, f.name, f"must be finite and > -1 (a relative deviation), got {v!r}")
+
+
+#: Relative deviations ``true = nominal * (1 + delta)`` of every plant parameter.
+PlantUncertainty = make_dataclass(
+    "PlantUncertainty",
+    [(f.name, float, field(default=0.0)) for f in fields(PlantParameters)],
+    frozen=True,
+    namespace={"__doc__": "Relative deviation of each true plant parameter from the nominal one.",
+               "__post_init__": _check_uncertainty},
+)
+PlantUncertainty.__module__ = __name__
+
+
+@dataclass(frozen=True)
+class Plant:
+    """Nominal model, true-plant uncertainty and input saturation (8)."""
+
+    nominal: PlantParameters = PAPER
+    uncertainty: PlantUncertainty = PlantUncertainty(**DEFAULT_UNCERTAINTY)
+    u_min: Pair = (-24.0, -24.0)
+    u_max: Pair = (24.0, 24.0)
+
+    def __post_init__(self) -> None:
+        for lo, hi in zip(self.u_min, self.u_max):
+            _check(lo < 0.0 and not math.isnan(lo), "u_min", f"must be < 0 (-inf allowed), got {self.u_min!r}")
+            _check(hi > 0.0 and not math.isnan(hi), "u_max", f"must be > 0 (inf allowed), got {self.u_max!r}")
+
+    @property
+    def true(self) -> PlantParameters:
+        """The simulated plant: nominal parameters perturbed by ``uncertainty``."""
+        return perturbed(self.nominal, {f.name: getattr(self.uncertainty, f.name) for f in fields(self.uncertainty)})
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """External disturbance d(t) of Section IV, scaled by ``scale`` (0 turns it off)."""
+
+    scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        _finite(self, "scale")
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Desired trajectory of Section IV (see :mod:`heli2dof.reference`)."""
+
+    T_x: float = 10.0
+    T_y: float = 30.0
+    steepness: float = 5.0
+    amplitude: float = 0.5
+    offset: float = 0.3
+
+    def __post_init__(self) -> None:
+        _finite(self, "T_x", "T_y", "amplitude", "offset")
+        _positive(self, "steepness")
+        _check(self.T_y >= self.T_x, "T_y", f"must be >= T_x ({self.T_x}), got {self.T_y}")
+
+    def vector(self) -> np.ndarray:
+        v = np.array([self.T_x, self.T_y, self.steepness, self.amplitude, self.offset], dtype=np.float64)
+        assert v.size == N_REF_PARAMS
+        return v
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """Prescribed-time output constraint: time shift (16) and bounds Q_f, Q_g (18).
+
+    ``Q_f(t) = Qf_a + Qf_b sin(frequency t)`` (likewise ``Q_g``) bound the tracking
+    error ``-Q_g < z1 < Q_f`` while omega = 1. ``state_margin`` only places the state
+    bounds drawn in the figures, ``E_F = Q_f + margin``, ``E_G = -Q_g - margin``
+    (NOTES 1.10: 0.32 reproduces the paper's E_F, E_G).
+    """
+
+    T_x: float = 10.0
+    T_y: float = 30.0
+    mu_1: float = 0.7
+    mu_2: float = 0.7
+    order: float = 2.0
+    Qf_a: Pair = (0.08, 0.08)
+    Qf_b: Pair = (0.02, 0.02)
+    Qg_a: Pair = (0.09, 0.09)
+    Qg_b: Pair = (0.025, 0.025)
+    frequency: float = 1.0
+    state_margin: float = 0.32
+
+    def __post_init__(self) -> None:
+        _finite(self, "T_x", "T_y", "Qf_b", "Qg_b", "frequency", "state_margin")
+        _positive(self, "mu_1", "mu_2", "order", "Qf_a", "Qg_a")
+        _check(self.T_x >= 0.0, "T_x", f"must be >= 0, got {self.T_x}")
+        _check(self.T_y >= self.T_x, "T_y", f"must be >= T_x ({self.T_x}), got {self.T_y}")
+        for a, b, name in ((self.Qf_a, self.Qf_b, "Qf_b"), (self.Qg_a, self.Qg_b, "Qg_b")):
+            _check(all(abs(bi) < ai for ai, bi in zip(a, b)), name,
+                   f"|{name}| must be < {name[:2]}_a so the bound stays > 0, got {b!r} with {a!r}")
+
+    def vector(self) -> np.ndarray:
+        v = np.array([self.T_x, self.T_y, self.mu_1, self.mu_2, self.order,
+                      *self.Qf_a, *self.Qf_b, *self.Qg_a, *self.Qg_b, self.frequency], dtype=np.float64)
+        assert v.size == N_CON_PARAMS
+        return v
+
+
+@dataclass(frozen=True)
+class Controller:
+    """Gains of the virtual control (38), control law (45) and DSC filter (40)."""
+
+    k1: Pair = (15.0, 15.0)
+    k2: Pair = (15.0, 15.0)
+    tau: float = 0.01
+    do_input: str = "commanded"
+
+    def __post_init__(self) -> None:
+        _positive(self, "k1", "k2", "tau")
+        _check(self.do_input in DO_INPUT_CODES, "do_input",
+               f"must be one of {sorted(DO_INPUT_CODES)}, got {self.do_input!r}")
+
+
+@dataclass(frozen=True)
+class Observer:
+    """Disturbance observer (25)-(26): ``M_D = diag(M_D)`` and the initial estimate."""
+
+    M_D: Pair = (10.0, 8.0)
+    D_hat0: Pair = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        _positive(self, "M_D")
+        _finite(self, "D_hat0")
+
+
+@dataclass(frozen=True)
+class Network:
+    """RBF network (12) and adaptive law (46): ``Lambda_W = gain I``, ``sigma_W = sigma``."""
+
+    nodes: int = 32
+    variance: float = 16.0
+    centre_min: float = -1.0
+    centre_max: float = 1.0
+    gain: float = 15.0
+    sigma: float = 2.0
+    W0: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check(isinstance(self.nodes, int) and self.nodes >= 2, "nodes", f"must be an integer >= 2, got {self.nodes!r}")
+        _positive(self, "variance", "gain")
+        _finite(self, "centre_min", "centre_max", "W0", "sigma")
+        _check(self.sigma >= 0.0, "sigma", f"must be >= 0, got {self.sigma}")
+        _check(self.centre_max > self.centre_min, "centre_max",
+               f"must exceed centre_min ({self.centre_min}), got {self.centre_max}")
+
+    def centres(self) -> np.ndarray:
+        return diagonal_centres(self.nodes, self.centre_min, self.centre_max)
+
+
+@dataclass(frozen=True)
+class Initial:
+    """Initial plant state ``x1(0) = [Theta, Psi]``, ``x2(0)``, rad and rad/s."""
+
+    x1: Pair = (0.3, -0.8)
+    x2: Pair = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        _finite(self, "x1", "x2")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Complete configuration of one run; defaults are case 1 of Section IV.
+
+    ``dt`` is the fixed RK4 step; every ``record_every``-th step is recorded.
+    """
+
+    name: str = "custom"
+    description: str = ""
+    duration: float = 50.0
+    dt: float = 1e-3
+    record_every: int = 10
+    initial: Initial = Initial()
+    plant: Plant = Plant()
+    disturbance: Disturbance = Disturbance()
+    reference: Reference = Reference()
+    constraint: Constraint = Constraint()
+    controller: Controller = Controller()
+    observer: Observer = Observer()
+    network: Network = Network()
+
+    def __post_init__(self) -> None:
+        _positive(self, "duration", "dt")
+        _check(self.dt <= self.duration, "dt", f"must be <= duration ({self.duration}), got {self.dt}")
+        _check(isinstance(self.record_every, int) and self.record_every >= 1, "record_every",
+               f"must be an integer >= 1, got {self.record_every!r}")
+
+    @property
+    def n_steps(self) -> int:
+        """Number of RK4 steps: ``round(duration / dt)``."""
+        return int(round(self.duration / self.dt))
+
+    def kernel_arguments(self) -> tuple:
+        """``(plant_true, plant_nom, env, ref, con, ctl, centres)`` for the compiled kernels."""
+        p, c, o, n = self.plant, self.controller, self.observer, self.network
+        env = np.array([*p.u_min, *p.u_max, self.disturbance.scale], dtype=np.float64)
+        ctl = np.array([*c.k1, *c.k2, c.tau, *o.M_D, n.gain, n.sigma, n.variance,
+                        float(DO_INPUT_CODES[c.do_input])], dtype=np.float64)
+        assert env.size == N_ENV_PARAMS and ctl.size == N_CTL_PARAMS
+        return (p.true.vector(), p.nominal.vector(), env, self.reference.vector(),
+                self.constraint.vector(), ctl, n.centres())

@@ -1,0 +1,51 @@
+"""The proposed controller: virtual control (38), DSC filter (40), control law (45).
+
+Readings adopted:
+
+* NOTES 1.5: the term printed ``rho^T beta`` in (45) is ``beta e1``; it cancels the
+  cross term ``e1^T beta e2`` of (39) in V2' (44). Writing V2' out: with (45),
+  ``e2' = -k2 e2 - beta e1 + ...`` so ``e1^T beta e2 - e2^T beta e1 = 0`` (beta is diagonal).
+* NOTES 1.6: ``e2 = x2 - alpha`` (23); ``rho = alpha_M - alpha``; ``alpha_M(0) = alpha(0)``;
+  and the ``alpha_M'`` in (45) is the filter output rate ``-rho / tau``, so alpha is
+  never differentiated.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from .plant import solve2
+
+# Layout of the controller parameter vector.
+(CTL_K1_1, CTL_K1_2, CTL_K2_1, CTL_K2_2, CTL_TAU, CTL_MD1, CTL_MD2,
+ CTL_GAIN_W, CTL_SIGMA_W, CTL_VARIANCE, CTL_DO_INPUT) = range(11)
+N_CTL_PARAMS = 11
+
+
+@njit(cache=True)
+def virtual_control(k1, e1, beta, epsilon, psi, gamma, omega_dot, qf_dot, qg_dot, xd_dot):
+    """Virtual control alpha of (38) for one axis (beta, ... are diagonal)::
+
+        alpha = -beta^-1 (k1 e1 + epsilon omega' - psi Q_f' + gamma Q_g') + x_d'
+    """
+    return -(k1 * e1 + epsilon * omega_dot - psi * qf_dot + gamma * qg_dot) / beta + xd_dot
+
+
+@njit(cache=True)
+def dsc_filter_rate(alpha, alpha_m, tau):
+    """First-order filter (40): ``alpha_M' = (alpha - alpha_M) / tau = -rho / tau``."""
+    return (alpha - alpha_m) / tau
+
+
+@njit(cache=True)
+def control_law(b1, b2, n11, n12, n21, n22, nn1, nn2, beta1, beta2, e1_1, e1_2,
+                dh1, dh2, dam1, dam2, k2_1, k2_2, e2_1, e2_2):
+    """Adaptive NN control law (45) with the reading ``beta e1`` (NOTES 1.5)::
+
+        u = N^-1 [ -B - M_D^-1 W^T H - beta e1 - D_hat + alpha_M' - k2 e2 ]
+
+    ``nn1, nn2`` are the already-scaled network terms ``M_D^-1 W^T H``.
+    """
+    r1 = -b1 - nn1 - beta1 * e1_1 - dh1 + dam1 - k2_1 * e2_1
+    r2 = -b2 - nn2 - beta2 * e1_2 - dh2 + dam2 - k2_2 * e2_2
+    return solve2(n11, n12, n21, n22, r1, r2)

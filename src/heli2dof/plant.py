@@ -1,0 +1,155 @@
+"""The 2-DOF helicopter: dynamics (1)-(7), input saturation (8), disturbance of Section IV.
+
+State ``x = [x1, x2]`` with ``x1 = [Theta, Psi]`` (pitch, yaw) and ``x2 = dx1/dt``.
+The acceleration is (4)::
+
+    x2' = B(x1, x2) + Delta_B + (N(x1, x2) + Delta_N) S(u) + d(t)
+
+The controller knows only the *nominal* ``B`` and ``N``; the simulated *true* plant
+evaluates the same formulas (6)-(7) with perturbed physical parameters
+(:func:`perturbed`), which is how ``Delta_B`` and ``Delta_N`` arise. The paper never
+states its uncertainty; :data:`DEFAULT_UNCERTAINTY` is this project's choice.
+
+Numba-compiled kernels take a parameter vector laid out by the index constants below
+(``TPP`` ... ``LDD``); :meth:`PlantParameters.vector` builds it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+from numba import njit
+
+# Layout of the parameter vector used by the compiled kernels.
+TPP, TYY, LA, MV, GV, DPP, DYY, LFF, LFD, LDF, LDD = range(11)
+N_PLANT_PARAMS = 11
+
+
+@dataclass(frozen=True)
+class PlantParameters:
+    """Physical parameters of (1)-(2); defaults are the values of Section IV.
+
+    Parameters
+    ----------
+    T_pp, T_yy : float
+        Moments of inertia about the pitch and yaw axes, kg m^2.
+    l_a : float
+        Distance from the body-frame origin to the centre of mass, m.
+    m_v : float
+        Mass of the helicopter body, kg.
+    g_v : float
+        Gravitational acceleration, m/s^2.
+    D_pp, D_yy : float
+        Viscous damping of pitch and yaw (units as printed in the paper).
+    L_ff, L_fd, L_df, L_dd : float
+        Thrust torque constants, N m / V: pitch from pitch voltage, pitch from yaw
+        voltage, yaw from pitch voltage, yaw from yaw voltage.
+    """
+
+    T_pp: float = 0.0215
+    T_yy: float = 0.0237
+    l_a: float = 0.0025
+    m_v: float = 1.0750
+    g_v: float = 9.81
+    D_pp: float = 0.0071
+    D_yy: float = 0.0220
+    L_ff: float = 0.0011
+    L_fd: float = 0.0021
+    L_df: float = -0.0027
+    L_dd: float = 0.0022
+
+    def __post_init__(self) -> None:
+        for name in ("T_pp", "T_yy", "m_v"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"plant parameter {name} must be > 0, got {getattr(self, name)!r}")
+        for f in fields(self):
+            if not math.isfinite(getattr(self, f.name)):
+                raise ValueError(f"plant parameter {f.name} must be finite, got {getattr(self, f.name)!r}")
+
+    def vector(self) -> np.ndarray:
+        """Parameters as the float64 vector the compiled kernels read (order TPP..LDD)."""
+        return np.array([getattr(self, f.name) for f in fields(self)], dtype=np.float64)
+
+
+#: The parameter set of Section IV (it matches the public Quanser AERO model).
+PAPER = PlantParameters()
+
+#: Named presets usable from scenario files.
+PRESETS = {"paper": PAPER}
+
+#: Default relative deviation of the true plant from the nominal model,
+#: ``true = nominal * (1 + delta)``. The paper leaves Delta B and Delta N unspecified;
+#: this choice (inertias +10 %, damping +20 %, thrust constants -10 %, centre-of-mass
+#: offset +20 %) gives an 18 % input-gain error and a 20 % gravity-torque error.
+DEFAULT_UNCERTAINTY = {
+    "T_pp": 0.10,
+    "T_yy": 0.10,
+    "l_a": 0.20,
+    "D_pp": 0.20,
+    "D_yy": 0.20,
+    "L_ff": -0.10,
+    "L_fd": -0.10,
+    "L_df": -0.10,
+    "L_dd": -0.10,
+}
+
+
+def perturbed(nominal: PlantParameters, uncertainty: dict[str, float]) -> PlantParameters:
+    """The true plant: each named parameter scaled by ``1 + uncertainty[name]``.
+
+    Parameters
+    ----------
+    nominal : PlantParameters
+        The controller's model.
+    uncertainty : dict
+        Relative deviations by parameter name; names not given are unchanged.
+    """
+    known = {f.name for f in fields(nominal)}
+    unknown = set(uncertainty) - known
+    if unknown:
+        raise ValueError(f"unknown plant parameter(s) in uncertainty: {sorted(unknown)}")
+    return replace(nominal, **{k: getattr(nominal, k) * (1.0 + v) for k, v in uncertainty.items()})
+
+
+@njit(cache=True)
+def plant_terms(p, theta, psi, theta_dot, psi_dot):
+    """Drift ``B`` (6) and input matrix ``N`` (7) of the helicopter.
+
+    Returns ``(B1, B2, N11, N12, N21, N22)``. Signs follow (1)-(2) as printed.
+    ``psi`` does not enter: the dynamics are invariant to the yaw angle.
+    """
+    s = math.sin(theta)
+    c = math.cos(theta)
+    ml2 = p[MV] * p[LA] * p[LA]
+    jp = p[TPP] + ml2
+    jy = p[TYY] + ml2 * c * c
+    b1 = (-p[MV] * p[GV] * p[LA] * c - p[DPP] * theta_dot - ml2 * psi_dot * psi_dot * s * c) / jp
+    b2 = (-p[DYY] * psi_dot + 2.0 * ml2 * theta_dot * psi_dot * s * c) / jy
+    return b1, b2, p[LFF] / jp, p[LFD] / jp, p[LDF] / jy, p[LDD] / jy
+
+
+@njit(cache=True)
+def saturation(u, u_min, u_max):
+    """Input saturation S(u) of (8) for one channel; infinite bounds mean no saturation."""
+    if u > u_max:
+        return u_max
+    if u < u_min:
+        return u_min
+    return u
+
+
+@njit(cache=True)
+def disturbance(t, scale):
+    """External disturbance d(t) of Section IV, times ``scale``; returns ``(d1, d2)``."""
+    d1 = -0.2 * math.sin(0.6 * t + 0.4)
+    d2 = -0.2 * math.sin(0.6 * t + 0.2) + 0.1 * math.cos(0.4 * t)
+    return scale * d1, scale * d2
+
+
+@njit(cache=True)
+def solve2(a11, a12, a21, a22, r1, r2):
+    """Solve the 2x2 system ``A v = r`` (Cramer's rule; used for ``N^-1``)."""
+    det = a11 * a22 - a12 * a21
+    return (a22 * r1 - a12 * r2) / det, (a11 * r2 - a21 * r1) / det

@@ -1,0 +1,73 @@
+"""Time-shift function omega (16) and the time-varying error bounds Q_f, Q_g.
+
+Reading adopted (NOTES 1.1) of the garbled first branch of (16)::
+
+    omega(t) = exp(-tan(pi (T_x - t) / (2 T_x))^(2m) / (2 mu_1^(2m)))   0 <= t < T_x
+    omega(t) = 1                                                        T_x <= t < T_y
+    omega(t) = exp(-(t - T_y)^(2m) / (2 mu_2^(2m)))                     t >= T_y
+
+with ``m = 2`` (the order of the system). It gives omega(0) = 0, omega(T_x^-) = 1,
+monotone growth on the first branch and decay on the last, and a continuous first
+derivative (zero at both ``T_x`` and ``T_y``). With ``T_x = T_y = 0`` only the last
+branch applies: omega(0) = 1, decaying within about ``2 mu_2``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+# Layout of the constraint parameter vector (time shift and bounds).
+CON_TX, CON_TY, CON_MU1, CON_MU2, CON_ORDER = range(5)
+CON_QF_A1, CON_QF_A2, CON_QF_B1, CON_QF_B2 = range(5, 9)
+CON_QG_A1, CON_QG_A2, CON_QG_B1, CON_QG_B2 = range(9, 13)
+CON_FREQ = 13
+N_CON_PARAMS = 14
+
+
+@njit(cache=True)
+def time_shift(t, t_x, t_y, mu_1, mu_2, m):
+    """Time-shift function omega(t) of (16) and its time derivative.
+
+    Parameters
+    ----------
+    t : float
+        Time, s (``t >= 0``).
+    t_x, t_y : float
+        Start and end of the constrained period, ``0 <= t_x <= t_y``.
+    mu_1, mu_2 : float
+        Rise (before ``t_x``) and decay (after ``t_y``) time scales, ``> 0``.
+    m : float
+        Order of the system (2 for the helicopter); the exponent is ``2 m``.
+
+    Returns
+    -------
+    (omega, omega_dot) : tuple of float
+    """
+    n = 2.0 * m
+    if t < t_x:
+        a = math.pi * (t_x - t) / (2.0 * t_x)
+        tn = math.tan(a)
+        if tn > 1e15:  # at t = 0 tan(pi/2) is finite in floating point; omega is 0 there
+            return 0.0, 0.0
+        r = tn / mu_1
+        w = math.exp(-0.5 * r ** n)
+        if w == 0.0:
+            return 0.0, 0.0
+        # d/dt tan(a) = -sec^2(a) pi / (2 t_x); d omega/dt = -omega * (n/2) r^(n-1) / mu_1 * dtan/dt
+        dtan = -(1.0 + tn * tn) * math.pi / (2.0 * t_x)
+        return w, -w * 0.5 * n * r ** (n - 1.0) / mu_1 * dtan
+    if t < t_y:
+        return 1.0, 0.0
+    r = (t - t_y) / mu_2
+    w = math.exp(-0.5 * r ** n)
+    if w == 0.0:
+        return 0.0, 0.0
+    return w, -w * 0.5 * n * r ** (n - 1.0) / mu_2
+
+
+@njit(cache=True)
+def sinusoidal_bound(t, a, b, freq):
+    """A bound ``Q(t) = a + b sin(freq t)`` of Section IV and its derivative."""
+    return a + b * math.sin(freq * t), b * freq * math.cos(freq * t)

@@ -1,0 +1,108 @@
+"""Time-shift function (16) and bounds: values, properties and derivatives."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
+
+from heli2dof.time_shift import sinusoidal_bound, time_shift
+
+M = 2.0
+times = st.floats(0.0, 60.0, allow_nan=False)
+mus = st.floats(0.05, 3.0)
+windows = st.tuples(st.floats(0.5, 20.0), st.floats(0.0, 20.0)).map(lambda p: (p[0], p[0] + p[1]))
+
+
+def omega(t, tx, ty, mu1, mu2):
+    return time_shift(t, tx, ty, mu1, mu2, M)[0]
+
+
+def test_reading_of_first_branch_closed_form():
+    # NOTES 1.1: exp(-tan(pi (Tx - t) / (2 Tx))^(2m) / (2 mu^(2m)))
+    tx, ty, mu = 10.0, 30.0, 0.7
+    for t in (0.5, 3.0, 7.0, 9.9):
+        expected = math.exp(-math.tan(math.pi * (tx - t) / (2 * tx)) ** 4 / (2 * mu ** 4))
+        assert omega(t, tx, ty, mu, mu) == pytest.approx(expected, rel=1e-14)
+    t = 33.0
+    assert omega(t, tx, ty, mu, mu) == pytest.approx(math.exp(-(t - ty) ** 4 / (2 * mu ** 4)), rel=1e-14)
+
+
+def test_endpoints():
+    assert time_shift(0.0, 10.0, 30.0, 0.7, 0.7, M) == (0.0, 0.0)
+    assert omega(10.0 - 1e-9, 10.0, 30.0, 0.7, 0.7) == pytest.approx(1.0, abs=1e-12)
+    assert time_shift(10.0, 10.0, 30.0, 0.7, 0.7, M) == (1.0, 0.0)
+    assert time_shift(30.0, 10.0, 30.0, 0.7, 0.7, M) == (1.0, 0.0)
+    # T_x = T_y = 0: only the third branch; omega(0) = 1 and gone within about 2 mu.
+    assert time_shift(0.0, 0.0, 0.0, 0.03, 0.03, M) == (1.0, 0.0)
+    assert omega(0.06, 0.0, 0.0, 0.03, 0.03) < 1e-3
+    # T_x = 0 < T_y: constrained from the start.
+    assert time_shift(0.0, 0.0, 30.0, 0.7, 0.7, M) == (1.0, 0.0)
+
+
+@given(windows, mus, mus, times, times)
+def test_monotone_on_each_branch(win, mu1, mu2, a, b):
+    tx, ty = win
+    t1, t2 = sorted((a, b))
+    w1, w2 = omega(t1, tx, ty, mu1, mu2), omega(t2, tx, ty, mu1, mu2)
+    if t2 < tx:
+        assert w1 <= w2
+    elif t1 >= ty:
+        assert w1 >= w2
+    assert 0.0 <= w1 <= 1.0 and 0.0 <= w2 <= 1.0
+
+
+@given(windows, mus, mus, st.floats(0.0, 1.0, exclude_max=True))
+def test_one_on_the_constrained_window(win, mu1, mu2, frac):
+    tx, ty = win
+    t = tx + frac * (ty - tx)
+    assume(t < ty)
+    assert time_shift(t, tx, ty, mu1, mu2, M) == (1.0, 0.0)
+
+
+@given(windows, mus, mus, times)
+def test_derivative_matches_finite_difference(win, mu1, mu2, t):
+    tx, ty = win
+    h = 1e-6
+    assume(t > 2 * h and abs(t - tx) > 2 * h and abs(t - ty) > 2 * h)
+    fd = (omega(t + h, tx, ty, mu1, mu2) - omega(t - h, tx, ty, mu1, mu2)) / (2 * h)
+    d = time_shift(t, tx, ty, mu1, mu2, M)[1]
+    assert d == pytest.approx(fd, rel=1e-4, abs=1e-6 * max(1.0, 1.0 / mu1, 1.0 / mu2) ** 4)
+
+
+@given(windows, mus, mus)
+def test_derivative_continuous_at_switching_times(win, mu1, mu2):
+    tx, ty = win
+    for ts in (tx, ty):
+        left = time_shift(ts - 1e-7, tx, ty, mu1, mu2, M)[1]
+        right = time_shift(ts + 1e-7, tx, ty, mu1, mu2, M)[1]
+        assert abs(left) < 1e-6 and abs(right) < 1e-6  # both sides tend to 0
+
+
+def _transition_width(mu, branch):
+    t = np.linspace(0, 10, 200001) if branch == 1 else np.linspace(30, 40, 200001)
+    w = np.array([omega(float(ti), 10.0, 30.0, mu, mu) for ti in t])
+    mid = (w > 0.01) & (w < 0.99)
+    return t[mid].max() - t[mid].min()
+
+
+def test_smaller_mu_gives_swifter_transition():
+    # Remark 1: smaller mu_1, mu_2 make omega switch between ~0 and 1 in less time.
+    for branch in (1, 2):
+        assert _transition_width(0.3, branch) < _transition_width(0.7, branch) < _transition_width(1.5, branch)
+
+
+def test_no_nan_near_start():
+    for t in np.linspace(0, 1e-3, 50):
+        w, d = time_shift(float(t), 10.0, 30.0, 0.05, 0.05, M)
+        assert math.isfinite(w) and math.isfinite(d)
+
+
+@given(st.floats(0, 100), st.floats(0.01, 1), st.floats(-0.009, 0.009), st.floats(0.1, 3))
+def test_sinusoidal_bound_derivative(t, a, b, f):
+    h = 1e-6
+    q, dq = sinusoidal_bound(t, a, b, f)
+    fd = (sinusoidal_bound(t + h, a, b, f)[0] - sinusoidal_bound(t - h, a, b, f)[0]) / (2 * h)
+    assert q == pytest.approx(a + b * math.sin(f * t))
+    assert dq == pytest.approx(fd, abs=1e-7)

@@ -16,7 +16,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ._jit import kernel
 
 #: Dimension of the network input X = [x1, x2, x_d, x_d'].
 INPUT_DIM = 8
@@ -32,7 +33,7 @@ def diagonal_centres(nodes: int, low: float = -1.0, high: float = 1.0, dim: int 
     return np.ascontiguousarray(np.repeat(v[:, None], dim, axis=1))
 
 
-@njit(cache=True)
+@kernel
 def rbf_basis(x, centres, variance, h):
     """Gaussian basis vector H(X) of (12), written into ``h`` (length ``nodes``)."""
     nodes, dim = centres.shape
@@ -44,7 +45,7 @@ def rbf_basis(x, centres, variance, h):
         h[q] = math.exp(-acc / variance)
 
 
-@njit(cache=True)
+@kernel
 def network_output(w, h):
     """``W^T H`` for a weight matrix stored row-major as ``w[2 q + l]``; returns two values."""
     o1 = 0.0
@@ -55,7 +56,7 @@ def network_output(w, h):
     return o1, o2
 
 
-@njit(cache=True)
+@kernel
 def weight_update(h, w, e2_1, e2_2, md_1, md_2, gain, sigma, dw):
     """Adaptive law (46), ``W' = Lambda_W (H e2^T M_D^-1 - sigma_W W)``, into ``dw``.
 
@@ -68,7 +69,7 @@ def weight_update(h, w, e2_1, e2_2, md_1, md_2, gain, sigma, dw):
         dw[2 * q + 1] = gain * (h[q] * g2 - sigma * w[2 * q + 1])
 
 
-@njit(cache=True)
+@kernel
 def weight_norm(w):
     """Frobenius norm ||W|| of the flattened weight matrix."""
     acc = 0.0

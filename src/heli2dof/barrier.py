@@ -22,10 +22,10 @@ They are tested against finite differences in ``tests/test_barrier.py``.
 
 from __future__ import annotations
 
-from numba import njit
+from ._jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def barrier_margin(z, omega, q_f, q_g):
     """Signed distance of ``theta = omega z`` to the nearer end of ``(-Q_g, Q_f)``.
 
@@ -35,14 +35,14 @@ def barrier_margin(z, omega, q_f, q_g):
     return min(q_f - theta, theta + q_g)
 
 
-@njit(cache=True)
+@kernel
 def barrier(z, omega, q_f, q_g):
     """Barrier function xi of (18) for one axis (finite only where the margin is > 0)."""
     theta = omega * z
     return q_f * q_g * z / ((q_g + theta) * (q_f - theta))
 
 
-@njit(cache=True)
+@kernel
 def barrier_partials(z, omega, q_f, q_g):
     """Partial derivatives ``(beta, epsilon, psi, gamma)`` of (18), as in (33)."""
     theta = omega * z

@@ -10,7 +10,8 @@ State vector ``y`` (all of it integrated together, NOTES 2)::
 
 :func:`closed_loop` evaluates the derivative *and* every signal the paper plots into
 ``out`` (indices ``O_*``, names :data:`OUTPUT_NAMES`). The RK4 integrator reuses the
-first-stage evaluation as the recorded sample, so recording costs nothing extra. The
+first-stage evaluation as the recorded sample, so recording costs almost nothing
+(``||W_hat||`` is computed only for recorded samples). The
 same function is the right-hand side given to ``scipy.integrate.solve_ivp`` in the
 tests: the dynamics exist once. ``NUMBA_DISABLE_JIT=1`` runs all of it as plain
 Python for debugging.
@@ -21,9 +22,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from .approximators import network_output, rbf_basis, weight_norm, weight_update
+from ._jit import kernel
+
+from .approximators import INPUT_DIM, network_output, rbf_basis, weight_norm, weight_update
 from .barrier import barrier, barrier_margin, barrier_partials
 from .controller import (
     CTL_DO_INPUT, CTL_GAIN_W, CTL_K1_1, CTL_K1_2, CTL_K2_1, CTL_K2_2, CTL_MD1, CTL_MD2,
@@ -65,13 +67,18 @@ N_OUT = len(OUTPUT_NAMES)
 EV_OK, EV_VIOLATED_PITCH, EV_VIOLATED_YAW, EV_DIVERGED = 0, 1, 2, 3
 
 
-@njit(cache=True)
-def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, h, dy, out):
+@kernel
+def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, work, dy, out):
     """Closed-loop derivative ``dy = f(t, y)`` and the recorded signals ``out``.
 
-    Returns an event code: ``EV_OK``, or ``EV_VIOLATED_PITCH`` / ``EV_VIOLATED_YAW``
-    when ``theta = omega z`` is outside the barrier's domain (then ``dy`` is not
-    written; ``out`` holds the time-domain signals and margins computed so far).
+    ``work`` is scratch of length ``INPUT_DIM + nodes`` (network input X, then H(X));
+    a buffer rather than a tuple because indexing a tuple by a loop variable is slow
+    in numba.
+
+    Returns an event code: ``EV_OK``; ``EV_VIOLATED_PITCH`` / ``EV_VIOLATED_YAW``
+    when ``theta = omega z`` is outside the barrier's domain; ``EV_DIVERGED`` for a
+    non-finite state. On an event ``dy`` is not written and ``out`` holds the
+    time-domain signals and margins computed so far.
     """
     th, ps, thd, psd = y[0], y[1], y[2], y[3]
 
@@ -108,6 +115,8 @@ def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, h, dy,
     out[O_QG2] = qg2
     out[O_MARGIN1] = m1
     out[O_MARGIN2] = m2
+    if not (math.isfinite(m1) and math.isfinite(m2)):
+        return EV_DIVERGED  # a non-finite state is a blow-up, not a constraint violation
     if not m1 > 0.0:
         return EV_VIOLATED_PITCH
     if not m2 > 0.0:
@@ -130,7 +139,16 @@ def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, h, dy,
 
     # RBF network (12) on X = [x1, x2, x_d, x_d'] and its output W^T H.
     nodes = centres.shape[0]
-    x_in = (th, ps, thd, psd, xd1, xd2, xdd1, xdd2)
+    x_in = work[:INPUT_DIM]
+    h = work[INPUT_DIM:]
+    x_in[0] = th
+    x_in[1] = ps
+    x_in[2] = thd
+    x_in[3] = psd
+    x_in[4] = xd1
+    x_in[5] = xd2
+    x_in[6] = xdd1
+    x_in[7] = xdd2
     rbf_basis(x_in, centres, ctl[CTL_VARIANCE], h)
     w = y[Y_W:Y_W + 2 * nodes]
     wh1, wh2 = network_output(w, h)
@@ -177,7 +195,6 @@ def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, h, dy,
     out[O_SU2] = su2
     out[O_DHAT1] = dh1
     out[O_DHAT2] = dh2
-    out[O_WNORM] = weight_norm(w)
     out[O_ALPHA1] = al1
     out[O_ALPHA2] = al2
     out[O_E21] = e2_1
@@ -187,7 +204,7 @@ def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, h, dy,
     return EV_OK
 
 
-@njit(cache=True)
+@kernel
 def _all_finite(v):
     for i in range(v.shape[0]):
         if not math.isfinite(v[i]):
@@ -195,7 +212,7 @@ def _all_finite(v):
     return True
 
 
-@njit(cache=True)
+@kernel
 def integrate(y, i_start, i_stop, n_total, dt, record_every, rec,
               plant_true, plant_nom, env, ref, con, ctl, centres):
     """Advance ``y`` in place by RK4 from step ``i_start`` to ``i_stop`` (``t_i = i dt``).
@@ -213,7 +230,7 @@ def integrate(y, i_start, i_stop, n_total, dt, record_every, rec,
     """
     n = y.shape[0]
     nodes = centres.shape[0]
-    h = np.empty(nodes)
+    h = np.empty(INPUT_DIM + nodes)
     out = np.empty(N_OUT)
     scratch = np.empty(N_OUT)
     k1 = np.empty(n)
@@ -225,12 +242,15 @@ def integrate(y, i_start, i_stop, n_total, dt, record_every, rec,
     for i in range(i_start, last):
         t = i * dt
         ev = closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, h, k1, out)
+        if ev == EV_DIVERGED:
+            return ev, i, 0.0
         if ev != EV_OK:
             m = out[O_MARGIN1] if ev == EV_VIOLATED_PITCH else out[O_MARGIN2]
             return ev, i, -m
         if not _all_finite(out):
             return EV_DIVERGED, i, 0.0
         if i % record_every == 0:
+            out[O_WNORM] = weight_norm(y[Y_W:])  # only needed on recorded samples
             rec[i // record_every, :] = out
         if i == n_total:
             break
@@ -245,6 +265,8 @@ def integrate(y, i_start, i_stop, n_total, dt, record_every, rec,
             for j in range(n):
                 yt[j] = y[j] + dt * k3[j]
             ev = closed_loop(t + dt, yt, plant_true, plant_nom, env, ref, con, ctl, centres, h, k4, scratch)
+        if ev == EV_DIVERGED:
+            return ev, i + 1, 0.0
         if ev != EV_OK:
             # An intermediate stage left the domain: the step crosses the barrier.
             m = scratch[O_MARGIN1] if ev == EV_VIOLATED_PITCH else scratch[O_MARGIN2]
@@ -257,11 +279,12 @@ def integrate(y, i_start, i_stop, n_total, dt, record_every, rec,
     return EV_OK, i_stop, 0.0
 
 
-@njit(cache=True)
+@kernel
 def evaluate(t, y, plant_true, plant_nom, env, ref, con, ctl, centres):
     """``(event, dy, out)`` at one point; the allocating form used outside the hot loop."""
     dy = np.zeros(y.shape[0])
     out = np.zeros(N_OUT)
-    h = np.empty(centres.shape[0])
+    h = np.empty(INPUT_DIM + centres.shape[0])
     ev = closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, h, dy, out)
+    out[O_WNORM] = weight_norm(y[Y_W:])
     return ev, dy, out

@@ -18,25 +18,13 @@ import numpy as np
 from .approximators import diagonal_centres
 from .closed_loop import N_ENV_PARAMS
 from .controller import N_CTL_PARAMS
+from .errors import ConfigError
 from .observer import DO_INPUT_CODES
 from .plant import DEFAULT_UNCERTAINTY, PAPER, PlantParameters, perturbed
 from .reference import N_REF_PARAMS
 from .time_shift import N_CON_PARAMS
 
 Pair = tuple[float, float]
-
-
-class ConfigError(ValueError):
-    """An invalid configuration value; ``key`` is its dotted path."""
-
-    def __init__(self, key: str, message: str):
-        self.key = key
-        self.message = message
-        super().__init__(f"{key}: {message}")
-
-    def under(self, prefix: str) -> "ConfigError":
-        """The same error with ``prefix.`` in front of its key."""
-        return ConfigError(f"{prefix}.{self.key}" if prefix else self.key, self.message)
 
 
 def _check(ok: bool, key: str, message: str) -> None:

@@ -12,7 +12,7 @@ Readings adopted:
 
 from __future__ import annotations
 
-from numba import njit
+from ._jit import kernel
 
 from .plant import solve2
 
@@ -22,7 +22,7 @@ from .plant import solve2
 N_CTL_PARAMS = 11
 
 
-@njit(cache=True)
+@kernel
 def virtual_control(k1, e1, beta, epsilon, psi, gamma, omega_dot, qf_dot, qg_dot, xd_dot):
     """Virtual control alpha of (38) for one axis (beta, ... are diagonal)::
 
@@ -31,13 +31,13 @@ def virtual_control(k1, e1, beta, epsilon, psi, gamma, omega_dot, qf_dot, qg_dot
     return -(k1 * e1 + epsilon * omega_dot - psi * qf_dot + gamma * qg_dot) / beta + xd_dot
 
 
-@njit(cache=True)
+@kernel
 def dsc_filter_rate(alpha, alpha_m, tau):
     """First-order filter (40): ``alpha_M' = (alpha - alpha_M) / tau = -rho / tau``."""
     return (alpha - alpha_m) / tau
 
 
-@njit(cache=True)
+@kernel
 def control_law(b1, b2, n11, n12, n21, n22, nn1, nn2, beta1, beta2, e1_1, e1_2,
                 dh1, dh2, dam1, dam2, k2_1, k2_2, e2_1, e2_2):
     """Adaptive NN control law (45) with the reading ``beta e1`` (NOTES 1.5)::

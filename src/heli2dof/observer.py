@@ -18,19 +18,19 @@ so (26) is the only ODE and (27) follows. ``varrho(0)`` is chosen so that
 
 from __future__ import annotations
 
-from numba import njit
+from ._jit import kernel
 
 #: Codes of the ``do_input`` option in the compiled kernels.
 DO_INPUT_CODES = {"commanded": 0, "applied": 1}
 
 
-@njit(cache=True)
+@kernel
 def observer_estimate(varrho, md, x2):
     """D_hat = varrho + M_D x2 (25) for one axis."""
     return varrho + md * x2
 
 
-@njit(cache=True)
+@kernel
 def observer_rate(md, b, nu_obs, d_hat, wh, e2):
     """varrho' of (26) for one axis: ``-M_D (B + N u_obs + D_hat) - (W^T H) + e2``."""
     return -md * (b + nu_obs + d_hat) - wh + e2

@@ -20,7 +20,10 @@ import math
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
-from numba import njit
+
+from ._jit import kernel
+
+from .errors import ConfigError
 
 # Layout of the parameter vector used by the compiled kernels.
 TPP, TYY, LA, MV, GV, DPP, DYY, LFF, LFD, LDF, LDD = range(11)
@@ -61,12 +64,12 @@ class PlantParameters:
     L_dd: float = 0.0022
 
     def __post_init__(self) -> None:
-        for name in ("T_pp", "T_yy", "m_v"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"plant parameter {name} must be > 0, got {getattr(self, name)!r}")
         for f in fields(self):
             if not math.isfinite(getattr(self, f.name)):
-                raise ValueError(f"plant parameter {f.name} must be finite, got {getattr(self, f.name)!r}")
+                raise ConfigError(f.name, f"must be finite, got {getattr(self, f.name)!r}")
+        for name in ("T_pp", "T_yy", "m_v"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(name, f"must be > 0, got {getattr(self, name)!r}")
 
     def vector(self) -> np.ndarray:
         """Parameters as the float64 vector the compiled kernels read (order TPP..LDD)."""
@@ -113,7 +116,7 @@ def perturbed(nominal: PlantParameters, uncertainty: dict[str, float]) -> PlantP
     return replace(nominal, **{k: getattr(nominal, k) * (1.0 + v) for k, v in uncertainty.items()})
 
 
-@njit(cache=True)
+@kernel
 def plant_terms(p, theta, psi, theta_dot, psi_dot):
     """Drift ``B`` (6) and input matrix ``N`` (7) of the helicopter.
 
@@ -130,7 +133,7 @@ def plant_terms(p, theta, psi, theta_dot, psi_dot):
     return b1, b2, p[LFF] / jp, p[LFD] / jp, p[LDF] / jy, p[LDD] / jy
 
 
-@njit(cache=True)
+@kernel
 def saturation(u, u_min, u_max):
     """Input saturation S(u) of (8) for one channel; infinite bounds mean no saturation."""
     if u > u_max:
@@ -140,7 +143,7 @@ def saturation(u, u_min, u_max):
     return u
 
 
-@njit(cache=True)
+@kernel
 def disturbance(t, scale):
     """External disturbance d(t) of Section IV, times ``scale``; returns ``(d1, d2)``."""
     d1 = -0.2 * math.sin(0.6 * t + 0.4)
@@ -148,7 +151,7 @@ def disturbance(t, scale):
     return scale * d1, scale * d2
 
 
-@njit(cache=True)
+@kernel
 def solve2(a11, a12, a21, a22, r1, r2):
     """Solve the 2x2 system ``A v = r`` (Cramer's rule; used for ``N^-1``)."""
     det = a11 * a22 - a12 * a21

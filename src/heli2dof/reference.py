@@ -16,14 +16,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ._jit import kernel
 
 # Layout of the reference parameter vector.
 REF_TX, REF_TY, REF_STEEPNESS, REF_AMPLITUDE, REF_OFFSET = range(5)
 N_REF_PARAMS = 5
 
 
-@njit(cache=True)
+@kernel
 def _switch(t, t_x, t_y, k, a):
     """``s = a (tanh(k(t-T_x)) + tanh(k(t-T_y)))`` and its first two derivatives."""
     t1 = math.tanh(k * (t - t_x))
@@ -36,7 +37,7 @@ def _switch(t, t_x, t_y, k, a):
     return s, ds, dds
 
 
-@njit(cache=True)
+@kernel
 def reference(t, p):
     """x_d, its derivative and second derivative at time ``t``.
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from ._jit import kernel
 
 # Layout of the constraint parameter vector (time shift and bounds).
 CON_TX, CON_TY, CON_MU1, CON_MU2, CON_ORDER = range(5)
@@ -26,7 +26,7 @@ CON_FREQ = 13
 N_CON_PARAMS = 14
 
 
-@njit(cache=True)
+@kernel
 def time_shift(t, t_x, t_y, mu_1, mu_2, m):
     """Time-shift function omega(t) of (16) and its time derivative.
 
@@ -67,7 +67,7 @@ def time_shift(t, t_x, t_y, mu_1, mu_2, m):
     return w, -w * 0.5 * n * r ** (n - 1.0) / mu_2
 
 
-@njit(cache=True)
+@kernel
 def sinusoidal_bound(t, a, b, freq):
     """A bound ``Q(t) = a + b sin(freq t)`` of Section IV and its derivative."""
     return a + b * math.sin(freq * t), b * freq * math.cos(freq * t)

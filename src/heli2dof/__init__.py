@@ -9,6 +9,10 @@ from .config import (
     PlantUncertainty, Reference, Scenario,
 )
 from .plant import DEFAULT_UNCERTAINTY, PAPER, PlantParameters
+from .errors import ScenarioError
+from .results import write_run
+from .scenario import load as load_scenario
+from .scenario import override, save as save_scenario
 from .simulate import InfeasibleInitialCondition, SimulationResult, simulate
 
 __version__ = "0.1.0"
@@ -16,5 +20,6 @@ __version__ = "0.1.0"
 __all__ = [
     "Scenario", "Initial", "Plant", "PlantParameters", "PlantUncertainty", "Disturbance", "Reference",
     "Constraint", "Controller", "Observer", "Network", "ConfigError", "simulate", "SimulationResult",
-    "InfeasibleInitialCondition", "PAPER", "DEFAULT_UNCERTAINTY",
+    "InfeasibleInitialCondition", "PAPER", "DEFAULT_UNCERTAINTY", "ScenarioError", "load_scenario",
+    "override", "save_scenario", "write_run",
 ]

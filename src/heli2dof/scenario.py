@@ -62,6 +62,26 @@ def load(name_or_path: str | Path, overrides: Iterable[str] = ()) -> Scenario:
     return from_dict(data, source)
 
 
+def override(scenario: Scenario, overrides: Iterable[str] | dict) -> Scenario:
+    """A copy of ``scenario`` with ``KEY=VALUE`` strings (or a ``{key: value}`` dict) applied.
+
+    >>> override(load("case1"), {"plant.u_max": float("inf"), "duration": 5.0}).duration
+    5.0
+    """
+    if isinstance(overrides, dict):
+        data = to_dict(scenario)
+        for key, value in overrides.items():
+            _check_known_path(key)
+            node = data
+            *parents, last = key.split(".")
+            for part in parents:
+                node = node[part]
+            node[last] = list(value) if isinstance(value, tuple) else value
+    else:
+        data = apply_overrides(to_dict(scenario), overrides)
+    return from_dict(data, f"override of {scenario.name}")
+
+
 def parse_override(text: str) -> tuple[str, Any]:
     """``"plant.u_max=inf"`` -> ``("plant.u_max", inf)``; the value is parsed as TOML."""
     key, sep, raw = text.partition("=")

@@ -1,0 +1,99 @@
+"""Command line: ``heli2dof list | run | reproduce`` (also ``python -m heli2dof``).
+
+Exit status: 0 for every completed simulation whatever its status (the status is the
+result, in metrics.json); 2 for bad input, with the message on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import ScenarioError
+from .simulate import InfeasibleInitialCondition
+
+
+def _print(msg: str = "") -> None:
+    print(msg, flush=True)
+
+
+def cmd_list(args) -> int:
+    from .scenario import shipped
+
+    items = shipped()
+    width = max(len(n) for n in items)
+    for name, desc in items.items():
+        _print(f"{name:<{width}}  {desc}")
+    return 0
+
+
+def run_scenario(sc, out: Path, quiet: bool = False) -> dict:
+    """Simulate one scenario with a progress bar and write its result files; returns its metrics."""
+    from . import results, simulate
+    from .progress import ProgressBar
+
+    bar = ProgressBar(f"{sc.name}")
+    try:
+        res = simulate(sc, progress=bar)
+    finally:
+        bar.close()
+    m = results.write_run(res, out)
+    if not quiet:
+        ev = "" if res.event_time is None else f" at t = {res.event_time:.3f} s"
+        ax = f" ({res.violation_axis}, by {res.violation_amount:.3g} rad)" if res.violation_axis else ""
+        _print(f"{sc.name}: {res.status}{ev}{ax}; max |e| = {m['max_abs_error'][0]:.4g} / "
+               f"{m['max_abs_error'][1]:.4g} rad; wrote {out}")
+    return m
+
+
+def cmd_run(args) -> int:
+    from . import scenario
+
+    sc = scenario.load(args.scenario, args.set or [])
+    run_scenario(sc, Path(args.out) if args.out else Path("results") / sc.name)
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from .reproduce import reproduce
+
+    reproduce(Path(args.out), overrides=args.set or [], log=_print)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="heli2dof",
+        description="DO-based RBF-network control of a 2-DOF helicopter with input saturation and "
+                    "output constraints over a prescribed time period (Zhao et al., IEEE TSMC 2025).")
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("list", help="list the shipped scenarios")
+    s.set_defaults(func=cmd_list)
+    setter = dict(action="append", metavar="KEY=VALUE",
+                  help="override a key by its dotted path, value parsed as TOML (repeatable), "
+                       "e.g. --set plant.u_max=inf --set controller.do_input=applied")
+    s = sub.add_parser("run", help="simulate one scenario and write its result files")
+    s.add_argument("scenario", help="a shipped scenario name (see 'heli2dof list') or a path to a TOML file")
+    s.add_argument("--out", help="output folder (default results/<scenario>/)")
+    s.add_argument("--set", **setter)
+    s.set_defaults(func=cmd_run)
+    s = sub.add_parser("reproduce", help="run the paper's experiments: Fig. 2, cases 1-3, summary.md")
+    s.add_argument("--out", default="results", help="output folder (default results/)")
+    s.add_argument("--set", **{**setter, "help": "override applied to every case (e.g. duration=10)"})
+    s.set_defaults(func=cmd_reproduce)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (ScenarioError, InfeasibleInitialCondition) as exc:
+        print(f"heli2dof: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

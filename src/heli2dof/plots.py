@@ -1,0 +1,179 @@
+"""Figures laid out like the paper's: Fig. 2 (time-shift function), Fig. 3-5 (one run).
+
+Matplotlib is imported lazily so that simulation never pays for it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .simulate import SimulationResult
+
+#: Colours: measured signal, reference, bounds, event marker.
+C_SIG, C_REF, C_BOUND, C_EVENT = "tab:blue", "k", "tab:red", "tab:purple"
+
+
+def _plt():
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg") and not _has_display():
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _has_display() -> bool:
+    import os
+
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def save(fig, stem: str | Path, formats=("png", "pdf")) -> list[Path]:
+    """Save ``fig`` as ``stem.png`` and ``stem.pdf``; returns the paths written."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for fmt in formats:
+        p = stem.with_suffix(f".{fmt}")
+        fig.savefig(p, dpi=150, bbox_inches="tight")
+        paths.append(p)
+    return paths
+
+
+def _constrained(result: SimulationResult) -> np.ndarray:
+    c = result.scenario.constraint
+    return (result.t >= c.T_x) & (result.t < c.T_y)
+
+
+def _mark_event(ax, result: SimulationResult) -> None:
+    if result.event_time is not None:
+        what = (f"{result.violation_axis} violation" if result.status == "constraint_violated" else "diverged")
+        ax.axvline(result.event_time, color=C_EVENT, ls=":", lw=1.2)
+        ax.annotate(f"{what}\nt = {result.event_time:.3f} s", (result.event_time, 1.0),
+                    xycoords=("data", "axes fraction"), xytext=(3, -3), textcoords="offset points",
+                    va="top", fontsize=7, color=C_EVENT)
+
+
+def _input_scale(ax, u: np.ndarray, bound: float) -> None:
+    """Symmetric-log axis when the commanded input exceeds its bound tenfold (windup)."""
+    if np.isfinite(bound) and u.size and np.abs(u).max() > 10 * bound:
+        ax.set_yscale("symlog", linthresh=bound)
+
+
+def _effective_limits(ax, result: SimulationResult, axis: int, e: np.ndarray) -> None:
+    """Where 0 < omega < 1 the barrier still bounds z1 by Q_f / omega and -Q_g / omega (17)-(18).
+
+    Drawn thin and dotted, only where they fall within a few times the plotted range,
+    so that a violation outside [T_x, T_y) is visible against the limit it crossed.
+    """
+    om = result["omega"]
+    part = (om > 0) & (om < 1)
+    if not part.any():
+        return
+    cap = 3.0 * max(float(np.abs(e).max()) if e.size else 0.0, float(result[f"Qf{axis}"].max()))
+    with np.errstate(divide="ignore", over="ignore"):
+        upper = np.where(part, result[f"Qf{axis}"] / np.where(part, om, 1.0), np.nan)
+        lower = np.where(part, -result[f"Qg{axis}"] / np.where(part, om, 1.0), np.nan)
+    upper[np.abs(upper) > cap] = np.nan
+    lower[np.abs(lower) > cap] = np.nan
+    if np.isfinite(upper).any() or np.isfinite(lower).any():
+        ax.plot(result.t, upper, color=C_BOUND, ls=":", lw=0.8, label="Q_f/omega, -Q_g/omega")
+        ax.plot(result.t, lower, color=C_BOUND, ls=":", lw=0.8)
+
+
+def plot_run(result: SimulationResult, path: str | Path | None = None, title: str | None = None):
+    """Six panels as in Fig. 3-5: (a) Theta, (b) Psi with x_d and E_F/E_G over the
+    constrained period; (c) e11, (d) e12 with Q_f and -Q_g; (e) u1, u2; (f) S(u1), S(u2).
+
+    Parameters
+    ----------
+    result : SimulationResult
+    path : str or Path, optional
+        If given, the figure is saved as ``path`` with suffix ``.png`` and ``.pdf``.
+    title : str, optional
+        Defaults to the scenario name and the run's status.
+    """
+    plt = _plt()
+    sc = result.scenario
+    t = result.t
+    win = _constrained(result)
+    fig, axes = plt.subplots(3, 2, figsize=(11, 9.5), sharex=True)
+    axis_names = (("Theta", "theta", "theta_d", "EF1", "EG1"), ("Psi", "psi", "psi_d", "EF2", "EG2"))
+    for col, (label, x, xd, ef, eg) in enumerate(axis_names):
+        ax = axes[0, col]
+        ax.plot(t, result[xd], color=C_REF, ls="--", lw=1.0, label=f"{label}_d")
+        ax.plot(t, result[x], color=C_SIG, lw=1.2, label=label)
+        if win.any():
+            ax.plot(t[win], result[ef][win], color=C_BOUND, lw=1.0, label="E_F")
+            ax.plot(t[win], result[eg][win], color=C_BOUND, ls="-.", lw=1.0, label="E_G")
+        ax.set_ylabel(f"{label} (rad)")
+        ax.set_title(f"({'ab'[col]}) tracking response of {label}", fontsize=9)
+        ax.legend(fontsize=7, loc="best", ncol=2)
+
+        ax = axes[1, col]
+        e = result[f"e1{col + 1}"]
+        ax.plot(t, e, color=C_SIG, lw=1.2, label=f"e1{col + 1}")
+        ax.axhline(0.0, color="0.7", lw=0.6)
+        if win.any():
+            ax.plot(t[win], result[f"Qf{col + 1}"][win], color=C_BOUND, lw=1.0, label="Q_f")
+            ax.plot(t[win], -result[f"Qg{col + 1}"][win], color=C_BOUND, ls="-.", lw=1.0, label="-Q_g")
+        _effective_limits(ax, result, col + 1, e)
+        ax.set_ylabel(f"e1{col + 1} = {label} - {label}_d (rad)")
+        ax.set_title(f"({'cd'[col]}) trajectory of e1{col + 1}", fontsize=9)
+        ax.legend(fontsize=7, loc="upper right")
+
+    ax = axes[2, 0]
+    for i, ls in ((1, "-"), (2, "--")):
+        ax.plot(t, result[f"u{i}"], ls=ls, lw=1.0, label=f"u{i}")
+    bound = max(abs(sc.plant.u_min[0]), abs(sc.plant.u_max[0]), abs(sc.plant.u_min[1]), abs(sc.plant.u_max[1]))
+    _input_scale(ax, np.concatenate([result["u1"], result["u2"]]), bound)
+    ax.set_ylabel("commanded u (V)")
+    ax.set_title("(e) input voltages u1, u2" + (" (symlog scale)" if ax.get_yscale() == "symlog" else ""), fontsize=9)
+    ax.legend(fontsize=7)
+    ax = axes[2, 1]
+    for i, ls in ((1, "-"), (2, "--")):
+        ax.plot(t, result[f"su{i}"], ls=ls, lw=1.0, label=f"S(u{i})")
+    ax.set_ylabel("applied S(u) (V)")
+    ax.set_title("(f) input saturation voltages S(u1), S(u2)", fontsize=9)
+    ax.legend(fontsize=7)
+    for ax in axes.flat:
+        _mark_event(ax, result)
+        ax.grid(alpha=0.3)
+        ax.set_xlim(0, sc.duration)
+    for ax in axes[2]:
+        ax.set_xlabel("t (s)")
+    status = result.status + (f" at t = {result.event_time:.3f} s ({result.violation_axis})"
+                              if result.status == "constraint_violated" else
+                              f" at t = {result.event_time:.3f} s" if result.event_time is not None else "")
+    fig.suptitle(title or f"{sc.name}: {status}", fontsize=11)
+    fig.tight_layout()
+    if path is not None:
+        save(fig, path)
+    return fig
+
+
+def plot_time_shift(path: str | Path | None = None, t_x: float = 10.0, t_y: float = 30.0,
+                    mus=(0.3, 0.5, 0.7, 1.0, 1.5), duration: float = 40.0, order: float = 2.0):
+    """Fig. 2: omega(t) of (16) for ``T_x = 10``, ``T_y = 30`` and several ``mu_1 = mu_2``."""
+    from .time_shift import time_shift
+
+    plt = _plt()
+    t = np.linspace(0.0, duration, 8001)
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    for mu in mus:
+        w = np.array([time_shift(float(ti), t_x, t_y, mu, mu, order)[0] for ti in t])
+        ax.plot(t, w, lw=1.2, label=f"mu_1 = mu_2 = {mu:g}")
+    ax.axvline(t_x, color="0.6", ls=":", lw=0.8)
+    ax.axvline(t_y, color="0.6", ls=":", lw=0.8)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("omega(t)")
+    ax.set_title(f"Time-shift function (16), T_x = {t_x:g} s, T_y = {t_y:g} s, m = {order:g}", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    if path is not None:
+        save(fig, path)
+    return fig

@@ -122,9 +122,13 @@ def plant_terms(p, theta, psi, theta_dot, psi_dot):
 
     Returns ``(B1, B2, N11, N12, N21, N22)``. Signs follow (1)-(2) as printed.
     ``psi`` does not enter: the dynamics are invariant to the yaw angle.
+
+    Written with ``np.sin``/``np.cos`` so that its plain-Python form
+    (``plant_terms.py_func``) also evaluates CasADi symbols: the optimal-control
+    problem of :mod:`heli2dof.feasibility` uses these same dynamics.
     """
-    s = math.sin(theta)
-    c = math.cos(theta)
+    s = np.sin(theta)
+    c = np.cos(theta)
     ml2 = p[MV] * p[LA] * p[LA]
     jp = p[TPP] + ml2
     jy = p[TYY] + ml2 * c * c

@@ -62,6 +62,36 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def cmd_feasibility(args) -> int:
+    import matplotlib.pyplot as plt
+
+    from . import plots, scenario
+    from .feasibility import check
+    from .results import write_json
+
+    sc = scenario.load(args.scenario, args.set or [])
+    out = Path(args.out) if args.out else Path("results") / sc.name / "feasibility"
+    out.mkdir(parents=True, exist_ok=True)
+    rep = check(sc, skip_optimal=args.skip_optimal, ocp_step=args.ocp_step)
+    j = rep.to_json()
+    write_json(j, out / "feasibility.json")
+    plt.close(plots.plot_feasibility(rep, out / "feasibility"))
+    cert = j["certificate"]
+    _print(f"{sc.name}: feasible = {j['feasible']} ({j['basis']})")
+    _print(f"  feed-forward input leaves the saturation box on {len(j['feedforward_exceeds'])} interval(s)"
+           + (": " + ", ".join(f"[{a:.3f}, {b:.3f}]" for a, b in j["feedforward_exceeds"]) if j["feedforward_exceeds"] else ""))
+    _print("  certificate: " + ("none found" if cert is None else
+                                f"every admissible input violates the {cert['axis']} constraint by t = "
+                                f"{cert['earliest_violation_time']:.4f} s"))
+    if j["best_achievable_margin"] is not None:
+        oc = j["optimal_control"]
+        _print(f"  best achievable worst violation: {j['best_achievable_violation']:.4g} rad (margin "
+               f"{j['best_achievable_margin']:+.4g}; fine grid {j['best_achievable_violation_fine_grid']:+.4g}; "
+               f"worst at t = {oc['worst_time']:.2f} s, {oc['worst_axis']}; IPOPT {oc['solver_status']})")
+    _print(f"  wrote {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="heli2dof",
@@ -78,6 +108,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="output folder (default results/<scenario>/)")
     s.add_argument("--set", **setter)
     s.set_defaults(func=cmd_run)
+    s = sub.add_parser("feasibility", help="can any admissible input meet the constraint? (controller-free)")
+    s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
+    s.add_argument("--out", help="output folder (default results/<scenario>/feasibility/)")
+    s.add_argument("--set", **setter)
+    s.add_argument("--skip-optimal", action="store_true", help="leave out the optimal-control bound (quick check)")
+    s.add_argument("--ocp-step", type=float, default=0.02, help="grid step of the optimal-control problem, s")
+    s.set_defaults(func=cmd_feasibility)
     s = sub.add_parser("reproduce", help="run the paper's experiments: Fig. 2, cases 1-3, summary.md")
     s.add_argument("--out", default="results", help="output folder (default results/)")
     s.add_argument("--set", **{**setter, "help": "override applied to every case (e.g. duration=10)"})

@@ -1,0 +1,88 @@
+"""Fair variants of the paper's cases: achievable settings chosen by stated rules.
+
+Every rule is decided by a controller-free check (:mod:`heli2dof.feasibility`), never by
+running the controller. The rules, applied in this order to a case as printed:
+
+1. **Observer input** (variant ``<case>_applied``, and part of ``<case>_fair``): the
+   observer (26) sees the applied input ``S(u)`` instead of the commanded ``u``. With the
+   commanded input, D_hat integrates ``N (S(u) - u)`` for as long as an input stays
+   saturated, and the control law (45) subtracts it, so the command winds up without
+   bound (see docs/REPRODUCTION.md).
+2. **Reference steepness**: the largest value in :data:`STEEPNESS_LADDER` for which the
+   feed-forward input that tracks x_d exactly stays inside the saturation box wherever
+   ``omega(t) >= 0.01`` (where the barrier bounds the error by at most ``100 Q``).
+3. **Initial state**: if the certificate proves that *no* admissible input can meet the
+   constraint from the printed initial state, the plant starts on the reference:
+   ``x1(0) = x_d(0)``, ``x2(0) = x_d'(0)``.
+
+The result is then checked with the optimal-control bound; docs/REPRODUCTION.md reports
+that check next to the controller's result.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from .config import Scenario
+
+#: Candidate reference steepnesses, from the paper's 5 downwards.
+STEEPNESS_LADDER = (5.0, 4.0, 3.0, 2.0, 1.5, 1.0, 0.75, 0.5, 0.25)
+#: The time-shift level above which the feed-forward input must fit the saturation box.
+ACTIVE_OMEGA = 0.01
+
+
+def feedforward_fits(sc: Scenario, dt: float = 2e-3) -> bool:
+    """Does the exact-tracking input stay inside the box wherever omega >= ACTIVE_OMEGA?"""
+    from .feasibility import _constraint_arrays, feedforward
+
+    ff = feedforward(sc, dt=dt)
+    om, _, _ = _constraint_arrays(sc, ff["t"])
+    u = ff["u"][om >= ACTIVE_OMEGA]
+    lo, hi = np.array(sc.plant.u_min), np.array(sc.plant.u_max)
+    return bool(np.all((u >= lo) & (u <= hi)))
+
+
+def fair_steepness(sc: Scenario) -> float | None:
+    """Rule 2: the largest steepness of the ladder whose feed-forward input fits (None if none)."""
+    for k in STEEPNESS_LADDER:
+        if feedforward_fits(replace(sc, reference=replace(sc.reference, steepness=k))):
+            return k
+    return None
+
+
+def start_on_reference(sc: Scenario) -> Scenario:
+    """The same scenario with ``x1(0) = x_d(0)`` and ``x2(0) = x_d'(0)``."""
+    from .reference import reference
+
+    th, ps, thd, psd, _, _ = reference(0.0, sc.reference.vector())
+    return replace(sc, initial=replace(sc.initial, x1=(float(th), float(ps)), x2=(float(thd), float(psd))))
+
+
+def applied_variant(sc: Scenario) -> Scenario:
+    """Rule 1 alone: the observer sees S(u)."""
+    return replace(sc, name=f"{sc.name}_applied",
+                   description=f"{sc.name} as printed except that the observer (26) sees the applied input S(u)",
+                   controller=replace(sc.controller, do_input="applied"))
+
+
+def fair_variant(sc: Scenario) -> tuple[Scenario, list[str]]:
+    """Rules 1-3 applied to a case as printed; returns the variant and what was changed, in words."""
+    from .feasibility import certificate
+
+    changes = ["observer input: applied S(u) instead of commanded u (rule 1)"]
+    out = replace(sc, controller=replace(sc.controller, do_input="applied"))
+    k = fair_steepness(out)
+    if k is None:
+        raise ValueError(f"{sc.name}: no steepness in {STEEPNESS_LADDER} gives a feed-forward input inside the box")
+    if k != sc.reference.steepness:
+        changes.append(f"reference steepness {sc.reference.steepness:g} -> {k:g} (rule 2)")
+        out = replace(out, reference=replace(out.reference, steepness=k))
+    cert, _ = certificate(out)
+    if cert is not None:
+        changes.append(f"initial state on the reference: the printed one is infeasible (every input violates "
+                       f"the {cert['axis']} constraint by t = {cert['earliest_violation_time']:.4f} s) (rule 3)")
+        out = start_on_reference(out)
+    desc = f"fair variant of {sc.name}: " + "; ".join(c.split(" (rule")[0] for c in changes)
+    return replace(out, name=f"{sc.name}_fair", description=desc), changes

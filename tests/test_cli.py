@@ -3,6 +3,7 @@
 import csv
 import json
 import math
+import re
 import subprocess
 import sys
 
@@ -19,7 +20,9 @@ REQUIRED_METRICS = ["status", "end_time", "first_violation_time", "violation_axi
 def test_list(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
-    assert [line.split()[0] for line in out.splitlines()] == ["case1", "case2", "case3"]
+    names = [line.split()[0] for line in out.splitlines()]
+    assert names == ["case1", "case1_applied", "case1_fair", "case2", "case2_applied", "case2_fair",
+                     "case3", "case3_applied", "case3_fair"]
 
 
 def _check_run_dir(d):
@@ -85,13 +88,41 @@ def test_module_entry_point(tmp_path):
 
 
 def test_reproduce_short(tmp_path):
-    out = tmp_path / "rep"
-    assert main(["reproduce", "--out", str(out), "--set", "duration=0.5"]) == 0
+    out, docs = tmp_path / "rep", tmp_path / "docs"
+    assert main(["reproduce", "--out", str(out), "--docs", str(docs), "--set", "duration=0.5"]) == 0
     assert (out / "fig2_time_shift.png").stat().st_size > 0
     for case in ("case1", "case2", "case3"):
-        _check_run_dir(out / case)
+        for run in (case, f"{case}_applied", f"{case}_fair"):
+            _check_run_dir(out / run)
+        assert json.loads((out / case / "feasibility" / "feasibility.json").read_text())["scenario"] == case
     summary = (out / "summary.md").read_text()
-    assert summary.count("| case") == 3
+    assert summary.count("| case") == 9
+    doc = (docs / "REPRODUCTION.md").read_text()
+    for case in ("case1", "case2", "case3"):
+        assert f"## {case}" in doc and f"heli2dof feasibility {case}" in doc
+    for ref in re.findall(r"\]\((figures/[^)]+)\)", doc):
+        assert (docs / ref).is_file(), ref
+
+
+@pytest.mark.parametrize("args", [["case2", "--skip-optimal"], ["case3"]])
+def test_feasibility_command(tmp_path, capsys, args):
+    out = tmp_path / "f"
+    assert main(["feasibility", *args, "--out", str(out)]) == 0
+    j = json.loads((out / "feasibility.json").read_text())
+    for k in ("feasible", "certificate", "feedforward_exceeds", "best_achievable_violation"):
+        assert k in j
+    assert (out / "feasibility.png").stat().st_size > 0
+    if args[0] == "case2":
+        assert j["feasible"] is False and j["certificate"]["axis"] == "yaw"
+        assert j["best_achievable_violation"] is None
+    else:
+        assert j["feasible"] is True and j["best_achievable_violation"] == 0.0
+    assert "feasible =" in capsys.readouterr().out
+
+
+def test_feasibility_bad_input(capsys):
+    assert main(["feasibility", "case1", "--set", "network.nodes=0"]) == 2
+    assert "network.nodes" in capsys.readouterr().err
 
 
 def test_progress_bar_on_a_terminal():
@@ -116,4 +147,4 @@ def test_progress_bar_on_a_terminal():
 
 @pytest.mark.slow
 def test_reproduce_full(tmp_path):
-    assert main(["reproduce", "--out", str(tmp_path / "full")]) == 0
+    assert main(["reproduce", "--out", str(tmp_path / "full"), "--docs", str(tmp_path / "docs")]) == 0

@@ -58,7 +58,8 @@ def cmd_run(args) -> int:
 def cmd_reproduce(args) -> int:
     from .reproduce import reproduce
 
-    reproduce(Path(args.out), overrides=args.set or [], log=_print)
+    reproduce(Path(args.out), overrides=args.set or [], log=_print,
+              docs=None if args.no_docs else Path(args.docs))
     return 0
 
 
@@ -115,9 +116,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--skip-optimal", action="store_true", help="leave out the optimal-control bound (quick check)")
     s.add_argument("--ocp-step", type=float, default=0.02, help="grid step of the optimal-control problem, s")
     s.set_defaults(func=cmd_feasibility)
-    s = sub.add_parser("reproduce", help="run the paper's experiments: Fig. 2, cases 1-3, summary.md")
+    s = sub.add_parser("reproduce", help="run the paper's experiments and the reproduction study: results/, docs/REPRODUCTION.md")
     s.add_argument("--out", default="results", help="output folder (default results/)")
     s.add_argument("--set", **{**setter, "help": "override applied to every case (e.g. duration=10)"})
+    s.add_argument("--docs", default="docs", help="where REPRODUCTION.md and its figures go (default docs/)")
+    s.add_argument("--no-docs", action="store_true", help="write the results only, not the documents")
     s.set_defaults(func=cmd_reproduce)
     return p
 

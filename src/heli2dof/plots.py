@@ -32,14 +32,14 @@ def _has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def save(fig, stem: str | Path, formats=("png", "pdf")) -> list[Path]:
+def save(fig, stem: str | Path, formats=("png", "pdf"), dpi: int = 150) -> list[Path]:
     """Save ``fig`` as ``stem.png`` and ``stem.pdf``; returns the paths written."""
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths = []
     for fmt in formats:
         p = stem.with_suffix(f".{fmt}")
-        fig.savefig(p, dpi=150, bbox_inches="tight")
+        fig.savefig(p, dpi=dpi, bbox_inches="tight")
         paths.append(p)
     return paths
 
@@ -201,7 +201,7 @@ def plot_feasibility(report, path: str | Path | None = None):
             ax.fill_between(t, r["z_lo"][:, col], r["z_hi"][:, col], color="tab:blue", alpha=0.2,
                             label="reachable z1 (every admissible input)")
             om = r["omega"]
-            with np.errstate(divide="ignore", invalid="ignore"):
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 up = np.where(om > 1e-3, r["Qf"][:, col] / om, np.nan)
                 lo = np.where(om > 1e-3, -r["Qg"][:, col] / om, np.nan)
             ax.plot(t, up, color=C_BOUND, lw=1.0, label="Q_f/omega, -Q_g/omega")

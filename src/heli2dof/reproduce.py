@@ -1,8 +1,11 @@
-"""``heli2dof reproduce``: the paper's experiments, written to one folder.
+"""``heli2dof reproduce``: the paper's experiments and the reproduction study, in one run.
 
-Writes ``fig2_time_shift.png/.pdf`` (Fig. 2), one folder per case of Section IV as
-printed (``case1/``, ``case2/``, ``case3/``: the files of ``heli2dof run``) and
-``summary.md`` with one metrics row per case.
+Writes into ``out`` (default ``results/``): ``fig2_time_shift.png/.pdf`` (Fig. 2); one
+folder per case as printed (``case1/`` ... with the files of ``heli2dof run`` and a
+``feasibility/`` folder with the files of ``heli2dof feasibility``); the variants
+``case1_applied/``, ``case1_fair/`` ...; and ``summary.md`` with one metrics row per run.
+Into ``docs`` (default ``docs/``): ``REPRODUCTION.md`` and the figures it shows
+(``docs/figures/``), regenerated from these runs.
 """
 
 from __future__ import annotations
@@ -11,34 +14,150 @@ from pathlib import Path
 from typing import Callable
 
 CASES = ("case1", "case2", "case3")
+DOC_DPI = 70
 
 
-def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print) -> dict[str, dict]:
-    """Run Fig. 2 and cases 1-3; returns the metrics by case."""
+def _save_doc_figure(fig, path: Path) -> Path:
+    from .plots import save
+
+    save(fig, path, formats=("png",), dpi=DOC_DPI)
+    return path.with_suffix(".png")
+
+
+def _run(sc, out: Path, log) -> tuple:
+    """Simulate, write the run's files, return (result, metrics)."""
+    from .progress import ProgressBar
+    from .results import write_run
+    from .simulate import simulate
+
+    bar = ProgressBar(sc.name)
+    try:
+        r = simulate(sc, progress=bar)
+    finally:
+        bar.close()
+    m = write_run(r, out)
+    ev = "" if r.event_time is None else f" at t = {r.event_time:.4g} s"
+    log(f"{sc.name}: {r.status}{ev}; wrote {out}")
+    return r, m
+
+
+def _feasibility(sc, out: Path, log):
     import matplotlib.pyplot as plt
 
-    from . import plots, scenario
-    from .cli import run_scenario
+    from .feasibility import check
+    from .plots import plot_feasibility
+    from .results import write_json
+
+    rep = check(sc)
+    j = rep.to_json()
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(j, out / "feasibility.json")
+    fig = plot_feasibility(rep, out / "feasibility")
+    log(f"{sc.name}: feasible = {j['feasible']} ({j['basis']}); wrote {out}")
+    return rep, j, fig, plt
+
+
+def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs: Path | None = Path("docs")) -> dict:
+    """Run Fig. 2, cases 1-3 as printed, their causes, feasibility and variants; write the docs.
+
+    Returns the per-case study results. With ``docs=None`` no document is written.
+    """
+    import matplotlib.pyplot as plt
+
+    from . import plots, scenario, study, variants
+    from .report import short_verdict, write_reproduction
     from .results import summary_table
 
     out.mkdir(parents=True, exist_ok=True)
-    plt.close(plots.plot_time_shift(out / "fig2_time_shift"))
+    fig_dir = docs / "figures" if docs is not None else None
+    if fig_dir is not None:
+        fig_dir.mkdir(parents=True, exist_ok=True)
+    fig = plots.plot_time_shift(out / "fig2_time_shift")
+    fig2 = _save_doc_figure(fig, fig_dir / "fig2_time_shift") if fig_dir else None
+    plt.close(fig)
     log(f"fig2: wrote {out}/fig2_time_shift.png")
-    rows = {}
-    for case in CASES:
-        sc = scenario.load(case, overrides)
-        rows[case] = run_scenario(sc, out / case)
-    lines = [
-        "# heli2dof reproduce: cases 1-3 of Section IV as printed",
-        "",
-        "Each row comes from `heli2dof run <case>` on the shipped scenario"
-        + (f" with `--set {' --set '.join(overrides)}`" if overrides else "") + ".",
-        "Errors are the tracking errors z1 = x1 - x_d (rad); 'saturated share' is the fraction of",
-        "samples with the commanded input beyond a bound. A run that leaves the barrier's domain",
-        "stops there: its metrics cover the simulated part only.",
-        "",
-        summary_table(list(rows.values())),
-    ]
+
+    cases, rows = [], []
+    for name in CASES:
+        sc = scenario.load(name, overrides)
+        r, m = _run(sc, out / name, log)
+        rows.append(m)
+        c = {"name": name, "literal_claims": study.claims(r)}
+        if fig_dir:
+            f = plots.plot_run(r)
+            c["fig_literal"] = _save_doc_figure(f, fig_dir / f"{name}_literal")
+            plt.close(f)
+        log(f"{name}: numerics (smaller steps, adaptive solver) ...")
+        c["numerics"] = study.numerics(sc)
+        c["controller"] = study.controller_table(sc)
+        rep, j, f, _ = _feasibility(sc, out / name / "feasibility", log)
+        c["feasibility"] = j
+        if fig_dir:
+            c["fig_feasibility"] = _save_doc_figure(f, fig_dir / f"{name}_feasibility")
+        plt.close(f)
+
+        fair_rule, changes = variants.fair_variant(sc)
+        applied = scenario.load(f"{name}_applied", overrides)
+        fair = scenario.load(f"{name}_fair", overrides)
+        if not overrides and fair != fair_rule:
+            raise RuntimeError(f"the shipped {name}_fair.toml differs from what the rules in variants.py give; "
+                               "regenerate it")
+        c["fair_changes"] = changes
+        ra, ma = _run(applied, out / applied.name, log)
+        rf, mf = _run(fair, out / fair.name, log)
+        rows += [ma, mf]
+        c["applied_claims"], c["fair_claims"] = study.claims(ra), study.claims(rf)
+        _, jf, f, _ = _feasibility(fair, out / fair.name / "feasibility", log)
+        plt.close(f)
+        c["fair_feasibility"] = jf
+        if fig_dir:
+            f = plots.plot_run(rf)
+            c["fig_fair"] = _save_doc_figure(f, fig_dir / f"{name}_fair")
+            plt.close(f)
+        c.update(_conclusions(c))
+        c["short"] = short_verdict(c)
+        cases.append(c)
+
+    lines = ["# heli2dof reproduce: summary", "",
+             "Each row comes from `heli2dof run <scenario>` on the shipped scenario"
+             + (f" with `--set {' --set '.join(overrides)}`" if overrides else "") + ".",
+             "Errors are the tracking errors z1 = x1 - x_d (rad); 'saturated share' is the fraction of",
+             "samples with the commanded input beyond a bound. A run that leaves the barrier's domain",
+             "stops there: its metrics cover the simulated part only. See docs/REPRODUCTION.md for the study.",
+             "", summary_table(rows)]
     (out / "summary.md").write_text("\n".join(lines))
     log(f"summary: wrote {out}/summary.md")
-    return rows
+    if docs is not None:
+        write_reproduction(docs / "REPRODUCTION.md", fig_dir, cases, fig2)
+        log(f"study: wrote {docs}/REPRODUCTION.md")
+    return {c["name"]: c for c in cases}
+
+
+def _conclusions(c: dict) -> dict:
+    """Which causes the numbers point to, and the sentence that says so."""
+    from .report import _numerics_text
+
+    _, numerics_ok = _numerics_text(c["name"], c["numerics"])
+    tab = {(r["do_input"], r["saturation"]): r for r in c["controller"]}
+    cs, aps = tab[("commanded", True)], tab[("applied", True)]
+    cu, au = tab[("commanded", False)], tab[("applied", False)]
+    score = lambda r: sum(r["claims"][k]["verdict"] == "holds" for k in ("C1", "C2", "C3"))  # noqa: E731
+    observer_cause = score(aps) > score(cs)
+    windup = max(cs["max_abs_u"]) > 10 * max(aps["max_abs_u"])
+    text = (f"With the commanded input under saturation, max |D_hat| = {max(cs['max_abs_Dhat']):.3g} and max |u| = "
+            f"{max(cs['max_abs_u']):.3g} V; with the applied input, {max(aps['max_abs_Dhat']):.3g} and "
+            f"{max(aps['max_abs_u']):.3g} V. Without saturation the two inputs give the same run (S(u) = u): "
+            f"{cu['status']}, max |e| = {max(cu['max_abs_error']):.3g} rad, last 5 s {max(cu['final_max_abs_error']):.3g} "
+            f"rad, with commands up to {max(cu['max_abs_u']):.3g} V. ")
+    if observer_cause:
+        text += ("**The observer as printed is a cause**: feeding it S(u) makes "
+                 f"{score(aps) - score(cs)} more of C1-C3 hold under the same saturation.")
+    elif windup:
+        text += ("The observer as printed winds up (the command grows far past the bound), but feeding it S(u) "
+                 "does not make more of C1-C3 hold here: another cause remains.")
+    else:
+        text += "The observer input is not what decides this case."
+    if au["status"] == "ok" and aps["status"] != "ok":
+        text += " Without saturation the method meets the constraint; with +-24 V it does not: see Physics."
+    return {"numerics_excluded": numerics_ok, "observer_is_cause": observer_cause, "controller_conclusion": text,
+            "windup": windup, "windup_event": (cs["event_time"], aps["event_time"])}

@@ -1,0 +1,224 @@
+"""The reproduction study: which of the paper's claims hold, under which conditions, and why.
+
+Section IV claims, for each case: (C1) the outputs respect the constraints during the
+prescribed period; (C2) the errors stay bounded; (C3) they converge near zero; (C4) the
+transitions between unconstrained and constrained phases are smooth; (C5) all of this
+"even when subjected to saturation". :func:`claims` turns a run into a verdict per claim
+by the rules in :data:`RULES`, stated once here and printed in docs/REPRODUCTION.md.
+
+Causes of a failure are separated by runs anyone can repeat (:func:`numerics`,
+:func:`controller_table`) and by the controller-free checks of
+:mod:`heli2dof.feasibility`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from .config import Scenario
+from .simulate import SimulationResult, simulate
+
+#: Practical bound for "bounded" (C2): larger than any excursion of x_d from its mean.
+BOUNDED_RAD = 1.0
+#: "Near zero" (C3): the largest error over the last 5 s simulated.
+CONVERGED_RAD = 0.01
+#: Half-width of the window around T_x and T_y examined for C4, s.
+TRANSITION_WINDOW = 2.0
+
+RULES = {
+    "C1": "no sample leaves the barrier's domain (status is not constraint_violated) and every sample in "
+          "[T_x, T_y) satisfies -Q_g < e1 < Q_f; for T_x = T_y = 0 the claim is that the run is free of "
+          "constraints, which holds when no violation occurs (the barrier acts only while omega(t) > 0)",
+    "C2": f"the run completes and max |e1| <= {BOUNDED_RAD:g} rad on both axes (leaving the barrier's domain "
+          "means xi, the paper's e1, is unbounded)",
+    "C3": f"max |e1| over the last 5 s of a completed run <= {CONVERGED_RAD:g} rad on both axes",
+    "C4": f"for each transition time T in {{T_x, T_y}} inside (0, duration): the run passes T + "
+          f"{TRANSITION_WINDOW:g} s without violation and max |e1| within {TRANSITION_WINDOW:g} s of T stays "
+          "below the tightest bound min(Q_f, Q_g)",
+    "C5": "C1-C3 hold in a run in which the commanded input exceeds a saturation bound at some time",
+}
+
+
+def _verdict(state: str, evidence: str) -> dict:
+    return {"verdict": state, "evidence": evidence}
+
+
+def claims(r: SimulationResult) -> dict[str, dict]:
+    """Verdicts ``holds`` / ``fails`` / ``undecided`` / ``n/a`` with their evidence, per claim."""
+    from .metrics import compute
+
+    sc = r.scenario
+    m = compute(r)
+    c = sc.constraint
+    t = r.t
+    e = np.column_stack([r["e11"], r["e12"]])
+    stopped = r.status != "ok"
+    stop = (f"{r.status} at t = {r.event_time:.4g} s" + (f" ({r.violation_axis})" if r.violation_axis else "")
+            if stopped else "completed")
+    out = {}
+    # C1
+    if r.status == "constraint_violated":
+        out["C1"] = _verdict("fails", f"leaves the barrier's domain at t = {r.event_time:.4g} s "
+                                      f"({r.violation_axis}, by {r.violation_amount:.3g} rad)")
+    elif r.status == "diverged":
+        out["C1"] = _verdict("undecided", f"the run diverged at t = {r.event_time:.4g} s")
+    else:
+        win = (t >= c.T_x) & (t < c.T_y)
+        inside = bool(np.all((e[win] < np.column_stack([r["Qf1"], r["Qf2"]])[win])
+                             & (e[win] > -np.column_stack([r["Qg1"], r["Qg2"]])[win])))
+        if c.T_y <= c.T_x:
+            out["C1"] = _verdict("holds", "no violation over the whole run (no constrained period)")
+        elif not win.any():
+            out["C1"] = _verdict("undecided", f"the run ends at {r.end_time:.4g} s, before the constrained "
+                                              f"period [{c.T_x:g}, {c.T_y:g}) s")
+        else:
+            ce = m["max_abs_error_constrained"]
+            out["C1"] = _verdict("holds" if inside else "fails",
+                                 f"max |e1| in [T_x, T_y) = {ce[0]:.3g} / {ce[1]:.3g} rad against bounds >= "
+                                 f"{min(min(c.Qf_a), min(c.Qg_a)) - max(max(c.Qf_b), max(c.Qg_b)):.3g} rad")
+    # C2
+    mx = m["max_abs_error"]
+    if stopped:
+        out["C2"] = _verdict("fails", f"{stop}; max |e1| = {mx[0]:.3g} / {mx[1]:.3g} rad before it")
+    else:
+        ok = max(mx) <= BOUNDED_RAD
+        out["C2"] = _verdict("holds" if ok else "fails", f"max |e1| = {mx[0]:.3g} / {mx[1]:.3g} rad")
+    # C3
+    fe = m["final_max_abs_error"]
+    if stopped:
+        out["C3"] = _verdict("undecided", f"{stop}, before convergence could be judged")
+    else:
+        ok = max(fe) <= CONVERGED_RAD
+        out["C3"] = _verdict("holds" if ok else "fails", f"max |e1| over the last 5 s = {fe[0]:.3g} / {fe[1]:.3g} rad")
+    # C4
+    times = [T for T in (c.T_x, c.T_y) if 0 < T < sc.duration]
+    if not times:
+        out["C4"] = _verdict("n/a", "no transition inside the run (T_x, T_y not in (0, duration))")
+    else:
+        parts, states = [], []
+        qmin = min(min(a - abs(b) for a, b in zip(c.Qf_a, c.Qf_b)), min(a - abs(b) for a, b in zip(c.Qg_a, c.Qg_b)))
+        for T in times:
+            if r.end_time < T + TRANSITION_WINDOW:
+                states.append("fails" if r.status == "constraint_violated" and r.event_time >= T - TRANSITION_WINDOW
+                              else "undecided")
+                parts.append(f"T = {T:g} s: {stop}")
+                continue
+            w = np.abs(t - T) <= TRANSITION_WINDOW
+            peak = float(np.abs(e[w]).max())
+            states.append("holds" if peak < qmin else "fails")
+            parts.append(f"T = {T:g} s: max |e1| = {peak:.3g} rad against {qmin:.3g}")
+        state = "fails" if "fails" in states else ("undecided" if "undecided" in states else "holds")
+        out["C4"] = _verdict(state, "; ".join(parts))
+    # C5
+    sat = max(m["saturation_fraction"])
+    base = [out[k]["verdict"] for k in ("C1", "C2", "C3")]
+    if sat == 0:
+        out["C5"] = _verdict("undecided", "the input never saturates in this run")
+    elif all(v == "holds" for v in base):
+        out["C5"] = _verdict("holds", f"C1-C3 hold with the command saturated {100 * sat:.1f} % of the time")
+    elif "fails" in base:
+        out["C5"] = _verdict("fails", f"saturated {100 * sat:.1f} % of the time, and C1-C3 do not all hold")
+    else:
+        out["C5"] = _verdict("undecided", "C1-C3 undecided")
+    return out
+
+
+# ------------------------------------------------------------------------ causes
+def adaptive_check(sc: Scenario, t_end: float, max_nfev: int = 300_000, rtol: float = 1e-8) -> dict:
+    """Integrate the same closed loop with scipy's LSODA and a terminal event on the barrier.
+
+    Returns how far it got: ``{"t_reached", "event_time", "axis", "status", "nfev", "min_margin"}``.
+    Close to the barrier's singularity the closed loop becomes very stiff; the evaluation
+    budget ``max_nfev`` bounds the work, and the result then says how close it got.
+    """
+    from scipy.integrate import solve_ivp
+
+    from .closed_loop import EV_OK, OUTPUT_NAMES, evaluate
+    from .simulate import initial_state
+
+    args = sc.kernel_arguments()
+    i1, i2 = OUTPUT_NAMES.index("margin1"), OUTPUT_NAMES.index("margin2")
+    state = {"nfev": 0, "t": 0.0, "margin": math.inf, "outside": None}
+
+    class Budget(Exception):
+        pass
+
+    def f(t, y):
+        state["nfev"] += 1
+        if state["nfev"] > max_nfev:
+            raise Budget
+        ev, dy, out = evaluate(float(t), np.ascontiguousarray(y), *args)
+        if ev != EV_OK:
+            state["outside"] = (float(t), "pitch" if out[i1] <= 0 else "yaw")
+            raise FloatingPointError
+        state["t"] = max(state["t"], float(t))
+        state["margin"] = min(state["margin"], out[i1], out[i2])
+        return dy
+
+    def margin(ax):
+        def g(t, y):
+            _, _, out = evaluate(float(t), np.ascontiguousarray(y), *args)
+            return out[i1 if ax == 0 else i2]
+        g.terminal, g.direction = True, -1
+        return g
+
+    res = {"method": f"LSODA rtol={rtol:g} atol={rtol * 1e-2:g}", "t_end": t_end}
+    try:
+        sol = solve_ivp(f, (0.0, t_end), initial_state(sc), method="LSODA", rtol=rtol, atol=rtol * 1e-2,
+                        events=[margin(0), margin(1)])
+        hit = [(float(te[0]), ax) for ax, te in zip(("pitch", "yaw"), sol.t_events) if te.size]
+        if hit:
+            res.update(status="constraint_violated", event_time=min(hit)[0], axis=min(hit)[1])
+        else:
+            res.update(status="ok" if sol.success else "failed", event_time=None, axis=None)
+        res["t_reached"] = float(sol.t[-1])
+        res["final_state"] = sol.y[:4, -1].tolist()
+    except FloatingPointError:
+        t_out, ax = state["outside"]
+        res.update(status="constraint_violated", event_time=t_out, axis=ax, t_reached=t_out)
+    except Budget:
+        res.update(status="budget_exhausted", event_time=None, axis=None, t_reached=state["t"])
+    res["nfev"] = state["nfev"]
+    res["min_margin"] = float(state["margin"])
+    return res
+
+
+def numerics(sc: Scenario, dts=(1e-3, 2.5e-4, 1e-4), adaptive_until: float | None = None) -> dict:
+    """The same scenario at smaller RK4 steps and with an adaptive solver."""
+    rows = []
+    for dt in dts:
+        k = max(1, int(round(0.01 / dt)))
+        r = simulate(replace(sc, dt=dt, record_every=k))
+        fin = r.t >= r.t[-1] - 5
+        rows.append({"dt": dt, "status": r.status, "event_time": r.event_time, "axis": r.violation_axis,
+                     "max_abs_error": [float(np.abs(r["e11"]).max()), float(np.abs(r["e12"]).max())],
+                     "final_max_abs_error": [float(np.abs(r["e11"][fin]).max()), float(np.abs(r["e12"][fin]).max())],
+                     "state_at_5s": [float(r[n][min(int(round(5.0 / (k * dt))), r.t.size - 1)])
+                                     for n in ("theta", "psi")]})
+    base = rows[0]
+    t_end = adaptive_until if adaptive_until is not None else (
+        min(sc.duration, base["event_time"] + 0.5) if base["event_time"] is not None else min(sc.duration, 5.0))
+    return {"rk4": rows, "adaptive": adaptive_check(sc, t_end)}
+
+
+def controller_table(sc: Scenario) -> list[dict]:
+    """The case with each observer input, with and without saturation."""
+    from .metrics import compute
+
+    rows = []
+    for mode in ("commanded", "applied"):
+        for sat in (True, False):
+            v = replace(sc, controller=replace(sc.controller, do_input=mode))
+            if not sat:
+                v = replace(v, plant=replace(v.plant, u_min=(-math.inf, -math.inf), u_max=(math.inf, math.inf)))
+            r = simulate(v)
+            m = compute(r)
+            rows.append({"do_input": mode, "saturation": sat, "status": r.status, "event_time": r.event_time,
+                         "axis": r.violation_axis, "max_abs_error": m["max_abs_error"],
+                         "final_max_abs_error": m["final_max_abs_error"], "max_abs_u": m["max_abs_u"],
+                         "max_abs_Dhat": [float(np.abs(r["Dhat1"]).max()), float(np.abs(r["Dhat2"]).max())],
+                         "claims": claims(r)})
+    return rows

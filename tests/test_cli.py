@@ -22,7 +22,7 @@ def test_list(capsys):
     out = capsys.readouterr().out
     names = [line.split()[0] for line in out.splitlines()]
     assert names == ["case1", "case1_applied", "case1_fair", "case2", "case2_applied", "case2_fair",
-                     "case3", "case3_applied", "case3_fair"]
+                     "case3", "case3_applied", "case3_fair", "train"]
 
 
 def _check_run_dir(d):

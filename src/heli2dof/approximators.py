@@ -9,6 +9,8 @@ The network approximates ``M_D P(x, u) = W*^T H(X) + eta(X)`` (19) with input
 Reading adopted (NOTES 1.7): "variance 16" is ``iota^2 = 16``; "2^5 nodes with centres
 from [-1, 1]^8" is 32 centres ``c_q = v_q (1, ..., 1)`` with ``v_q = linspace(-1, 1, 32)``.
 Both are configurable (``nodes``, ``variance``, ``centre_min``, ``centre_max``).
+:func:`fuzzy_basis` is the FLS of the comparison (Section IV-B): the same rules and
+centres, normalised.
 """
 
 from __future__ import annotations
@@ -43,6 +45,23 @@ def rbf_basis(x, centres, variance, h):
             d = x[i] - centres[q, i]
             acc += d * d
         h[q] = math.exp(-acc / variance)
+
+
+@kernel
+def fuzzy_basis(x, centres, variance, h):
+    """Normalised fuzzy basis functions (Wang), written into ``h``: the FLS comparison.
+
+    Rule q has Gaussian memberships ``exp(-(x_i - c_qi)^2 / iota^2)`` on every input; their
+    product is the Gaussian (12), and the basis is that product divided by its sum over
+    the rules, so the same centres and width give ``h_q / sum_r h_r``.
+    """
+    rbf_basis(x, centres, variance, h)
+    s = 0.0
+    for q in range(h.shape[0]):
+        s += h[q]
+    if s > 0.0:
+        for q in range(h.shape[0]):
+            h[q] /= s
 
 
 @kernel

@@ -93,6 +93,36 @@ def cmd_feasibility(args) -> int:
     return 0
 
 
+def cmd_compare(args) -> int:
+    from . import scenario
+    from .compare import compare, parse_names
+
+    names = parse_names(args.controllers)
+    sc = scenario.load(args.scenario, args.set or [])
+    compare(sc, names, Path(args.out) if args.out else Path("results") / sc.name / "compare", log=_print)
+    return 0
+
+
+def cmd_tune(args) -> int:
+    from .results import write_json
+    from .tuning import tune
+
+    r = tune(log=_print)
+    out = {"pid": {"kp": list(r["pid"].kp), "ki": list(r["pid"].ki), "kd": list(r["pid"].kd),
+                   "poles": r["pid_poles"], "cost": r["pid_cost"], "evaluations": r["pid_evaluations"],
+                   "start_cost": r["start_pid_cost"]},
+           "lqr": {"q_angle": r["lqr"].q_angle, "q_rate": r["lqr"].q_rate, "q_integral": r["lqr"].q_integral,
+                   "r": r["lqr"].r, "bandwidth": r["lqr_bandwidth"], "cost": r["lqr_cost"],
+                   "evaluations": r["lqr_evaluations"], "start_cost": r["start_lqr_cost"]}}
+    path = Path(args.out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_json(out, path)
+    _print(f"PID: kp = {out['pid']['kp']}, ki = {out['pid']['ki']}, kd = {out['pid']['kd']} (poles {r['pid_poles']})")
+    _print(f"LQR: q = ({r['lqr'].q_angle}, {r['lqr'].q_rate}, {r['lqr'].q_integral}), r = {r['lqr'].r}")
+    _print(f"wrote {path}; the shipped scenarios' [pid] and [lqr] hold these values")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="heli2dof",
@@ -116,6 +146,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--skip-optimal", action="store_true", help="leave out the optimal-control bound (quick check)")
     s.add_argument("--ocp-step", type=float, default=0.02, help="grid step of the optimal-control problem, s")
     s.set_defaults(func=cmd_feasibility)
+    from .controllers import CONTROLLERS
+
+    s = sub.add_parser("compare", help="several controllers on one scenario: table and overlay figures")
+    s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
+    s.add_argument("--controllers", required=True,
+                   help="comma-separated, from: " + ", ".join(CONTROLLERS))
+    s.add_argument("--out", help="output folder (default results/<scenario>/compare/)")
+    s.add_argument("--set", **setter)
+    s.set_defaults(func=cmd_compare)
+    s = sub.add_parser("tune", help="rerun the PID/LQR tuning procedure on the training scenario")
+    s.add_argument("--out", default="results/tuning.json", help="where to write the tuned gains")
+    s.set_defaults(func=cmd_tune)
     s = sub.add_parser("reproduce", help="run the paper's experiments and the reproduction study: results/, docs/REPRODUCTION.md")
     s.add_argument("--out", default="results", help="output folder (default results/)")
     s.add_argument("--set", **{**setter, "help": "override applied to every case (e.g. duration=10)"})

@@ -25,12 +25,15 @@ import numpy as np
 
 from ._jit import kernel
 
-from .approximators import INPUT_DIM, network_output, rbf_basis, weight_norm, weight_update
+from .approximators import INPUT_DIM, fuzzy_basis, network_output, rbf_basis, weight_norm, weight_update
+from .atvblf import atvblf_cross, atvblf_virtual_control
 from .barrier import barrier, barrier_margin, barrier_partials
 from .controller import (
-    CTL_DO_INPUT, CTL_GAIN_W, CTL_K1_1, CTL_K1_2, CTL_K2_1, CTL_K2_2, CTL_MD1, CTL_MD2,
-    CTL_SIGMA_W, CTL_TAU, CTL_VARIANCE, control_law, dsc_filter_rate, virtual_control,
+    CTL_ATV_BETA, CTL_ATV_P, CTL_BARRIER, CTL_BASIS, CTL_DO_INPUT, CTL_GAIN_W, CTL_K1_1, CTL_K1_2, CTL_K2_1,
+    CTL_K2_2, CTL_LAW, CTL_LIN, CTL_MD1, CTL_MD2, CTL_SIGMA_W, CTL_TAU, CTL_USE_NETWORK, CTL_USE_OBSERVER,
+    CTL_VARIANCE, control_law, dsc_filter_rate, virtual_control,
 )
+from .linear import lqr_control, pid_control
 from .observer import observer_estimate, observer_rate
 from .plant import disturbance, plant_terms, saturation
 from .reference import reference
@@ -93,8 +96,16 @@ def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, work, 
 
     z1 = th - xd1
     z2 = ps - xd2
-    m1 = barrier_margin(z1, om, qf1, qg1)
-    m2 = barrier_margin(z2, om, qf2, qg2)
+    law = ctl[CTL_LAW]
+    bar = ctl[CTL_BARRIER]
+    if law == 0.0 and bar == 1.0:
+        # ATVBLF: its bounds -Q_g < z < Q_f are active for all t (omega plays no part)
+        m1 = barrier_margin(z1, 1.0, qf1, qg1)
+        m2 = barrier_margin(z2, 1.0, qf2, qg2)
+    else:
+        # the scenario's prescribed constraint -Q_g < omega z < Q_f
+        m1 = barrier_margin(z1, om, qf1, qg1)
+        m2 = barrier_margin(z2, om, qf2, qg2)
     out[O_THETA] = th
     out[O_PSI] = ps
     out[O_THETA_DOT] = thd
@@ -117,19 +128,98 @@ def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, work, 
     out[O_MARGIN2] = m2
     if not (math.isfinite(m1) and math.isfinite(m2)):
         return EV_DIVERGED  # a non-finite state is a blow-up, not a constraint violation
-    if not m1 > 0.0:
-        return EV_VIOLATED_PITCH
-    if not m2 > 0.0:
-        return EV_VIOLATED_YAW
+    # Only a barrier stops the run when its domain is left: without one (no barrier, PID,
+    # LQR) the run goes on and the margins record the violation.
+    if law == 0.0 and bar != 2.0:
+        if not m1 > 0.0:
+            return EV_VIOLATED_PITCH
+        if not m2 > 0.0:
+            return EV_VIOLATED_YAW
+    b1, b2, n11, n12, n21, n22 = plant_terms(plant_nom, th, ps, thd, psd)
+    if law == 0.0:
+        su1, su2 = _backstepping(t, y, z1, z2, om, om_dot, qf1, qf1_dot, qf2, qf2_dot, qg1, qg1_dot, qg2,
+                                 qg2_dot, xd1, xd2, xdd1, xdd2, b1, b2, n11, n12, n21, n22,
+                                 env, ctl, centres, work, dy, out)
+    else:
+        i1 = y[Y_VARRHO]
+        i2 = y[Y_VARRHO + 1]
+        dz1 = thd - xdd1
+        dz2 = psd - xdd2
+        g = ctl[CTL_LIN:CTL_LIN + 12]
+        if law == 1.0:
+            u1, u2 = pid_control(plant_nom, th, ps, thd, psd, z1, z2, dz1, dz2, i1, i2, xddd1, xddd2, g)
+        else:
+            u1, u2 = lqr_control(plant_nom, xd1, xd2, xdd1, xdd2, xddd1, xddd2, z1, z2, dz1, dz2, i1, i2, g)
+        su1 = saturation(u1, env[ENV_UMIN1], env[ENV_UMAX1])
+        su2 = saturation(u2, env[ENV_UMIN2], env[ENV_UMAX2])
+        hold = su1 != u1 or su2 != u2  # conditional integration (anti-windup)
+        dy[Y_VARRHO] = 0.0 if hold else z1
+        dy[Y_VARRHO + 1] = 0.0 if hold else z2
+        for j in range(Y_ALPHA_M, y.shape[0]):
+            dy[j] = 0.0
+        out[O_XI1] = z1
+        out[O_XI2] = z2
+        out[O_U1] = u1
+        out[O_U2] = u2
+        out[O_SU1] = su1
+        out[O_SU2] = su2
+        out[O_DHAT1] = 0.0
+        out[O_DHAT2] = 0.0
+        out[O_ALPHA1] = xdd1
+        out[O_ALPHA2] = xdd2
+        out[O_E21] = dz1
+        out[O_E22] = dz2
 
-    # Barrier (18), partials (33), virtual control (38), e2 (23).
-    e1_1 = barrier(z1, om, qf1, qg1)
-    e1_2 = barrier(z2, om, qf2, qg2)
-    be1, ep1, ps1, ga1 = barrier_partials(z1, om, qf1, qg1)
-    be2, ep2, ps2, ga2 = barrier_partials(z2, om, qf2, qg2)
-    al1 = virtual_control(ctl[CTL_K1_1], e1_1, be1, ep1, ps1, ga1, om_dot, qf1_dot, qg1_dot, xdd1)
-    al2 = virtual_control(ctl[CTL_K1_2], e1_2, be2, ep2, ps2, ga2, om_dot, qf2_dot, qg2_dot, xdd2)
-    e2_1 = thd - al1
+    # True plant (3)-(4): perturbed parameters, saturated input, disturbance.
+    tb1, tb2, tn11, tn12, tn21, tn22 = plant_terms(plant_true, th, ps, thd, psd)
+    d1, d2 = disturbance(t, env[ENV_DIST_SCALE])
+    dy[Y_X1] = thd
+    dy[Y_X1 + 1] = psd
+    dy[Y_X2] = tb1 + tn11 * su1 + tn12 * su2 + d1
+    dy[Y_X2 + 1] = tb2 + tn21 * su1 + tn22 * su2 + d2
+    out[O_D1] = d1
+    out[O_D2] = d2
+    return EV_OK
+
+
+@kernel
+def _backstepping(t, y, z1, z2, om, om_dot, qf1, qf1_dot, qf2, qf2_dot, qg1, qg1_dot, qg2, qg2_dot,
+                  xd1, xd2, xdd1, xdd2, b1, b2, n11, n12, n21, n22, env, ctl, centres, work, dy, out):
+    """The paper's design and its variants: writes the controller's state derivatives and
+    outputs; returns the applied input ``(S(u1), S(u2))``."""
+    th, ps, thd, psd = y[0], y[1], y[2], y[3]
+    bar = ctl[CTL_BARRIER]
+    k1_1 = ctl[CTL_K1_1]
+    k1_2 = ctl[CTL_K1_2]
+    if bar == 0.0:
+        # Barrier (18), partials (33), virtual control (38); the law cancels beta e1 (45).
+        e1_1 = barrier(z1, om, qf1, qg1)
+        e1_2 = barrier(z2, om, qf2, qg2)
+        be1, ep1, ps1, ga1 = barrier_partials(z1, om, qf1, qg1)
+        be2, ep2, ps2, ga2 = barrier_partials(z2, om, qf2, qg2)
+        al1 = virtual_control(k1_1, e1_1, be1, ep1, ps1, ga1, om_dot, qf1_dot, qg1_dot, xdd1)
+        al2 = virtual_control(k1_2, e1_2, be2, ep2, ps2, ga2, om_dot, qf2_dot, qg2_dot, xdd2)
+        c1 = be1 * e1_1
+        c2 = be2 * e1_2
+    elif bar == 1.0:
+        # ATVBLF (Tee, Ren, Ge 2011) with k_b = Q_f, k_a = Q_g.
+        p = ctl[CTL_ATV_P]
+        beta = ctl[CTL_ATV_BETA]
+        e1_1 = atvblf_cross(z1, qg1, qf1, p)
+        e1_2 = atvblf_cross(z2, qg2, qf2, p)
+        al1 = atvblf_virtual_control(z1, qg1, qf1, qg1_dot, qf1_dot, k1_1, beta, xdd1)
+        al2 = atvblf_virtual_control(z2, qg2, qf2, qg2_dot, qf2_dot, k1_2, beta, xdd2)
+        c1 = e1_1
+        c2 = e1_2
+    else:
+        # No barrier: plain backstepping on z1, V1 = z1^2 / 2.
+        e1_1 = z1
+        e1_2 = z2
+        al1 = xdd1 - k1_1 * z1
+        al2 = xdd2 - k1_2 * z2
+        c1 = z1
+        c2 = z2
+    e2_1 = thd - al1  # (23)
     e2_2 = psd - al2
 
     # DSC filter (40).
@@ -137,33 +227,44 @@ def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, work, 
     dam1 = dsc_filter_rate(al1, y[Y_ALPHA_M], tau)
     dam2 = dsc_filter_rate(al2, y[Y_ALPHA_M + 1], tau)
 
-    # RBF network (12) on X = [x1, x2, x_d, x_d'] and its output W^T H.
+    # Network (12) or fuzzy basis on X = [x1, x2, x_d, x_d'], and its output W^T H.
     nodes = centres.shape[0]
-    x_in = work[:INPUT_DIM]
-    h = work[INPUT_DIM:]
-    x_in[0] = th
-    x_in[1] = ps
-    x_in[2] = thd
-    x_in[3] = psd
-    x_in[4] = xd1
-    x_in[5] = xd2
-    x_in[6] = xdd1
-    x_in[7] = xdd2
-    rbf_basis(x_in, centres, ctl[CTL_VARIANCE], h)
     w = y[Y_W:Y_W + 2 * nodes]
-    wh1, wh2 = network_output(w, h)
+    dw = dy[Y_W:Y_W + 2 * nodes]
     md1 = ctl[CTL_MD1]
     md2 = ctl[CTL_MD2]
+    use_net = ctl[CTL_USE_NETWORK] != 0.0
+    if use_net:
+        x_in = work[:INPUT_DIM]
+        h = work[INPUT_DIM:]
+        x_in[0] = th
+        x_in[1] = ps
+        x_in[2] = thd
+        x_in[3] = psd
+        x_in[4] = xd1
+        x_in[5] = xd2
+        x_in[6] = xdd1
+        x_in[7] = xdd2
+        if ctl[CTL_BASIS] == 0.0:
+            rbf_basis(x_in, centres, ctl[CTL_VARIANCE], h)
+        else:
+            fuzzy_basis(x_in, centres, ctl[CTL_VARIANCE], h)
+        wh1, wh2 = network_output(w, h)
+        weight_update(h, w, e2_1, e2_2, md1, md2, ctl[CTL_GAIN_W], ctl[CTL_SIGMA_W], dw)  # (46)
+    else:
+        wh1 = 0.0
+        wh2 = 0.0
+        for j in range(dw.shape[0]):
+            dw[j] = 0.0
 
-    # Observer estimate (25) and nominal model (6)-(7).
+    # Observer estimate (25); without the observer the law does not use it.
     dh1 = observer_estimate(y[Y_VARRHO], md1, thd)
     dh2 = observer_estimate(y[Y_VARRHO + 1], md2, psd)
-    b1, b2, n11, n12, n21, n22 = plant_terms(plant_nom, th, ps, thd, psd)
-
-    # Control law (45) and saturation (8).
-    u1, u2 = control_law(b1, b2, n11, n12, n21, n22, wh1 / md1, wh2 / md2, be1, be2, e1_1, e1_2,
-                         dh1, dh2, dam1, dam2, ctl[CTL_K2_1], ctl[CTL_K2_2], e2_1, e2_2)
-    su1 = saturation(u1, env[ENV_UMIN1], env[ENV_UMAX1])
+    obs = ctl[CTL_USE_OBSERVER] != 0.0
+    u1, u2 = control_law(b1, b2, n11, n12, n21, n22, wh1 / md1, wh2 / md2, c1, c2,
+                         dh1 if obs else 0.0, dh2 if obs else 0.0, dam1, dam2,
+                         ctl[CTL_K2_1], ctl[CTL_K2_2], e2_1, e2_2)  # (45)
+    su1 = saturation(u1, env[ENV_UMIN1], env[ENV_UMAX1])  # (8)
     su2 = saturation(u2, env[ENV_UMIN2], env[ENV_UMAX2])
 
     # Observer ODE (26) with the input it is configured to see.
@@ -175,17 +276,6 @@ def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, work, 
     dy[Y_VARRHO + 1] = observer_rate(md2, b2, n21 * uo1 + n22 * uo2, dh2, wh2, e2_2)
     dy[Y_ALPHA_M] = dam1
     dy[Y_ALPHA_M + 1] = dam2
-
-    # Adaptive law (46).
-    weight_update(h, w, e2_1, e2_2, md1, md2, ctl[CTL_GAIN_W], ctl[CTL_SIGMA_W], dy[Y_W:Y_W + 2 * nodes])
-
-    # True plant (3)-(4): perturbed parameters, saturated input, disturbance.
-    tb1, tb2, tn11, tn12, tn21, tn22 = plant_terms(plant_true, th, ps, thd, psd)
-    d1, d2 = disturbance(t, env[ENV_DIST_SCALE])
-    dy[Y_X1] = thd
-    dy[Y_X1 + 1] = psd
-    dy[Y_X2] = tb1 + tn11 * su1 + tn12 * su2 + d1
-    dy[Y_X2 + 1] = tb2 + tn21 * su1 + tn22 * su2 + d2
 
     out[O_XI1] = e1_1
     out[O_XI2] = e1_2
@@ -199,9 +289,7 @@ def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, work, 
     out[O_ALPHA2] = al2
     out[O_E21] = e2_1
     out[O_E22] = e2_2
-    out[O_D1] = d1
-    out[O_D2] = d2
-    return EV_OK
+    return su1, su2
 
 
 @kernel

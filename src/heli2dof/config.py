@@ -17,7 +17,7 @@ import numpy as np
 
 from .approximators import diagonal_centres
 from .closed_loop import N_ENV_PARAMS
-from .controller import N_CTL_PARAMS
+from .controller import BARRIER_CODES, BASIS_CODES, CTL_LIN, LAW_CODES, N_CTL_PARAMS
 from .errors import ConfigError
 from .observer import DO_INPUT_CODES
 from .plant import DEFAULT_UNCERTAINTY, PAPER, PlantParameters, perturbed
@@ -154,17 +154,74 @@ class Constraint:
 
 @dataclass(frozen=True)
 class Controller:
-    """Gains of the virtual control (38), control law (45) and DSC filter (40)."""
+    """Gains of the virtual control (38), control law (45) and DSC filter (40), and the
+    structure of the controller.
+
+    ``law = "backstepping"`` is the paper's design; with ``basis = "rbf"``,
+    ``barrier = "time_shift"`` and both ``observer`` and ``network`` on it is the proposed
+    controller. ``basis = "fuzzy"`` gives the FLS comparison, ``barrier = "atvblf"`` the
+    ATVBLF comparison (``atvblf_beta``, ``atvblf_p``: its constants), ``barrier = "none"``
+    plain backstepping on z1; ``observer = false`` / ``network = false`` drop D_hat /
+    W^T H from the law. ``law = "pid"`` / ``"lqr"`` use the sections ``[pid]`` / ``[lqr]``.
+    """
 
     k1: Pair = (15.0, 15.0)
     k2: Pair = (15.0, 15.0)
     tau: float = 0.01
     do_input: str = "commanded"
+    law: str = "backstepping"
+    basis: str = "rbf"
+    barrier: str = "time_shift"
+    observer: bool = True
+    network: bool = True
+    atvblf_beta: float = 0.01
+    atvblf_p: float = 1.0
 
     def __post_init__(self) -> None:
-        _positive(self, "k1", "k2", "tau")
+        _positive(self, "k1", "k2", "tau", "atvblf_beta")
         _check(self.do_input in DO_INPUT_CODES, "do_input",
                f"must be one of {sorted(DO_INPUT_CODES)}, got {self.do_input!r}")
+        for name, codes in (("law", LAW_CODES), ("basis", BASIS_CODES), ("barrier", BARRIER_CODES)):
+            _check(getattr(self, name) in codes, name, f"must be one of {sorted(codes)}, got {getattr(self, name)!r}")
+        for name in ("observer", "network"):
+            _check(isinstance(getattr(self, name), bool), name, f"must be true or false, got {getattr(self, name)!r}")
+        _check(self.atvblf_p >= 1.0, "atvblf_p", f"must be >= 1, got {self.atvblf_p}")
+
+
+@dataclass(frozen=True)
+class PID:
+    """Per-axis PID of :mod:`heli2dof.linear` (acceleration units: 1/s^2, 1/s^3, 1/s).
+
+    Defaults: the result of the tuning procedure of :mod:`heli2dof.tuning` (triple
+    poles at 8.2346 and 11.0532 rad/s).
+    """
+
+    kp: Pair = (203.42591148000002, 366.51969072)
+    ki: Pair = (558.3770035577361, 1350.4051484887682)
+    kd: Pair = (24.7038, 33.1596)
+
+    def __post_init__(self) -> None:
+        _positive(self, "kp", "kd")
+        _finite(self, "ki")
+        _check(all(v >= 0 for v in self.ki), "ki", f"must be >= 0, got {self.ki!r}")
+
+
+@dataclass(frozen=True)
+class LQR:
+    """LQR with integral action of :mod:`heli2dof.linear`: weights and operating point.
+
+    Defaults: the result of the tuning procedure of :mod:`heli2dof.tuning`.
+    """
+
+    q_angle: float = 578.4201
+    q_rate: float = 0.9897
+    q_integral: float = 47993609.9646
+    r: float = 1.0
+    theta0: float = 0.0
+
+    def __post_init__(self) -> None:
+        _positive(self, "q_angle", "q_rate", "q_integral", "r")
+        _finite(self, "theta0")
 
 
 @dataclass(frozen=True)
@@ -234,6 +291,8 @@ class Scenario:
     controller: Controller = Controller()
     observer: Observer = Observer()
     network: Network = Network()
+    pid: PID = PID()
+    lqr: LQR = LQR()
 
     def __post_init__(self) -> None:
         _positive(self, "duration", "dt")
@@ -250,8 +309,18 @@ class Scenario:
         """``(plant_true, plant_nom, env, ref, con, ctl, centres)`` for the compiled kernels."""
         p, c, o, n = self.plant, self.controller, self.observer, self.network
         env = np.array([*p.u_min, *p.u_max, self.disturbance.scale], dtype=np.float64)
-        ctl = np.array([*c.k1, *c.k2, c.tau, *o.M_D, n.gain, n.sigma, n.variance,
-                        float(DO_INPUT_CODES[c.do_input])], dtype=np.float64)
-        assert env.size == N_ENV_PARAMS and ctl.size == N_CTL_PARAMS
+        ctl = np.zeros(N_CTL_PARAMS)
+        ctl[:CTL_LIN] = [*c.k1, *c.k2, c.tau, *o.M_D, n.gain, n.sigma, n.variance,
+                         DO_INPUT_CODES[c.do_input], LAW_CODES[c.law], BASIS_CODES[c.basis],
+                         BARRIER_CODES[c.barrier], float(c.observer), float(c.network), c.atvblf_beta, c.atvblf_p]
+        if c.law == "pid":
+            ctl[CTL_LIN:CTL_LIN + 6] = [*self.pid.kp, *self.pid.ki, *self.pid.kd]
+        elif c.law == "lqr":
+            from .linear import lqr_gain
+
+            q = self.lqr
+            ctl[CTL_LIN:CTL_LIN + 12] = lqr_gain(p.nominal.vector(), q.q_angle, q.q_rate, q.q_integral, q.r,
+                                                 q.theta0).ravel()
+        assert env.size == N_ENV_PARAMS
         return (p.true.vector(), p.nominal.vector(), env, self.reference.vector(),
                 self.constraint.vector(), ctl, n.centres())

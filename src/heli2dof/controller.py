@@ -18,8 +18,15 @@ from .plant import solve2
 
 # Layout of the controller parameter vector.
 (CTL_K1_1, CTL_K1_2, CTL_K2_1, CTL_K2_2, CTL_TAU, CTL_MD1, CTL_MD2,
- CTL_GAIN_W, CTL_SIGMA_W, CTL_VARIANCE, CTL_DO_INPUT) = range(11)
-N_CTL_PARAMS = 11
+ CTL_GAIN_W, CTL_SIGMA_W, CTL_VARIANCE, CTL_DO_INPUT,
+ CTL_LAW, CTL_BASIS, CTL_BARRIER, CTL_USE_OBSERVER, CTL_USE_NETWORK, CTL_ATV_BETA, CTL_ATV_P) = range(18)
+CTL_LIN = 18  # 12 gains of the PID or LQR law (heli2dof.linear)
+N_CTL_PARAMS = CTL_LIN + 12
+
+#: Codes of the structural options in the compiled kernels.
+LAW_CODES = {"backstepping": 0, "pid": 1, "lqr": 2}
+BASIS_CODES = {"rbf": 0, "fuzzy": 1}
+BARRIER_CODES = {"time_shift": 0, "atvblf": 1, "none": 2}
 
 
 @kernel
@@ -38,14 +45,16 @@ def dsc_filter_rate(alpha, alpha_m, tau):
 
 
 @kernel
-def control_law(b1, b2, n11, n12, n21, n22, nn1, nn2, beta1, beta2, e1_1, e1_2,
+def control_law(b1, b2, n11, n12, n21, n22, nn1, nn2, cross1, cross2,
                 dh1, dh2, dam1, dam2, k2_1, k2_2, e2_1, e2_2):
     """Adaptive NN control law (45) with the reading ``beta e1`` (NOTES 1.5)::
 
         u = N^-1 [ -B - M_D^-1 W^T H - beta e1 - D_hat + alpha_M' - k2 e2 ]
 
-    ``nn1, nn2`` are the already-scaled network terms ``M_D^-1 W^T H``.
+    ``nn1, nn2`` are the already-scaled network terms ``M_D^-1 W^T H``; ``cross`` is the
+    coefficient of e2 in V1' that the law cancels: ``beta e1`` for the barrier (18),
+    ``dV1/dz`` for the ATVBLF comparison, ``z`` without a barrier.
     """
-    r1 = -b1 - nn1 - beta1 * e1_1 - dh1 + dam1 - k2_1 * e2_1
-    r2 = -b2 - nn2 - beta2 * e1_2 - dh2 + dam2 - k2_2 * e2_2
+    r1 = -b1 - nn1 - cross1 - dh1 + dam1 - k2_1 * e2_1
+    r2 = -b2 - nn2 - cross2 - dh2 + dam2 - k2_2 * e2_2
     return solve2(n11, n12, n21, n22, r1, r2)

@@ -18,6 +18,8 @@ from .simulate import SimulationResult
 
 #: Window length of ``final_max_abs_error``, s.
 FINAL_WINDOW = 5.0
+#: Band of the error settling time: |e1| stays below it from the settling time on, rad.
+SETTLING_BAND = 0.01
 
 
 def _pair(a, b) -> list[float]:
@@ -37,7 +39,12 @@ def compute(result: SimulationResult) -> dict:
     empty or not reached), ``rmse``, ``final_max_abs_error`` (last 5 s simulated),
     ``saturation_fraction`` (share of samples with the commanded input beyond a bound),
     ``max_abs_u`` (commanded), ``control_energy`` (integral of ``S(u)^2``, V^2 s),
-    ``wall_time``.
+    ``iae``, ``ise``, ``itae`` (integrals of ``|e|``, ``e^2``, ``t |e|``), ``settling_time``
+    (from when on ``|e1| < 0.01`` rad; ``None`` if never, or the run stopped),
+    ``violation_steps`` (steps outside the scenario's constraint, estimated from the
+    recorded samples, plus the one that ends a run), ``total_variation_u`` (sum of
+    ``|S(u)|`` changes between samples, V: chattering), ``error_total_variation`` (rad:
+    oscillation of e1), ``wall_time``.
     """
     sc = result.scenario
     t = result.t
@@ -47,6 +54,8 @@ def compute(result: SimulationResult) -> dict:
     tx, ty = sc.constraint.T_x, sc.constraint.T_y
     window = (t >= tx) & (t < ty)
     final = t >= t[-1] - FINAL_WINDOW if t.size else t.astype(bool)
+
+    outside = (result["margin1"] <= 0) | (result["margin2"] <= 0)
 
     def maxabs(v, mask=None):
         v = v if mask is None else v[mask]
@@ -68,10 +77,33 @@ def compute(result: SimulationResult) -> dict:
         "saturation_fraction": _pair(np.mean((u1 > hi[0]) | (u1 < lo[0])), np.mean((u2 > hi[1]) | (u2 < lo[1]))),
         "max_abs_u": _pair(maxabs(u1), maxabs(u2)),
         "control_energy": _pair(_integral(result["su1"] ** 2, t), _integral(result["su2"] ** 2, t)),
+        "iae": _pair(_integral(np.abs(e1), t), _integral(np.abs(e2), t)),
+        "ise": _pair(_integral(e1 ** 2, t), _integral(e2 ** 2, t)),
+        "itae": _pair(_integral(t * np.abs(e1), t), _integral(t * np.abs(e2), t)),
+        "settling_time": [_settling(e, t, result.status) for e in (e1, e2)],
+        "violation_steps": int(outside.sum()) * sc.record_every + (1 if result.status == "constraint_violated" else 0),
+        "total_variation_u": _pair(np.abs(np.diff(result["su1"])).sum(), np.abs(np.diff(result["su2"])).sum()),
+        "error_total_variation": _pair(np.abs(np.diff(e1)).sum(), np.abs(np.diff(e2)).sum()),
         "wall_time": result.wall_time,
     }
+    if out["first_violation_time"] is None and outside.any():  # controllers without a barrier keep running
+        k = int(np.argmax(outside))
+        out["first_violation_time"] = float(t[k])
+        out["violation_axis"] = "pitch" if result["margin1"][k] <= 0 else "yaw"
     _assert_no_nan(out)
     return out
+
+
+def _settling(e: np.ndarray, t: np.ndarray, status: str) -> float | None:
+    """Time from which |e| stays below SETTLING_BAND to the end of a completed run."""
+    if status != "ok" or not t.size:
+        return None
+    above = np.flatnonzero(np.abs(e) >= SETTLING_BAND)
+    if above.size == 0:
+        return 0.0
+    if above[-1] == t.size - 1:
+        return None
+    return float(t[above[-1] + 1])
 
 
 def _assert_no_nan(obj, key="metrics") -> None:

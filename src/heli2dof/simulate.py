@@ -113,7 +113,8 @@ def initial_state(scenario: Scenario) -> np.ndarray:
     """The full closed-loop state at t = 0 (plant, varrho, alpha_M, W_hat).
 
     ``varrho(0) = D_hat0 - M_D x2(0)`` so that ``D_hat(0) = D_hat0`` (NOTES 1.4), and
-    ``alpha_M(0) = alpha(0)`` (40). Raises :class:`InfeasibleInitialCondition` when the
+    ``alpha_M(0) = alpha(0)`` (40); for PID and LQR these slots hold the error integrators,
+    which start at 0. Raises :class:`InfeasibleInitialCondition` when the
     initial error is outside the barrier's domain.
     """
     args = scenario.kernel_arguments()
@@ -130,12 +131,18 @@ def initial_state(scenario: Scenario) -> np.ndarray:
         z = out[OUTPUT_NAMES.index("e11") + axis]
         qf, qg = out[(O_QF1, O_QF2)[axis]], out[(O_QG1, O_QG2)[axis]]
         om = out[O_OMEGA]
+        if scenario.controller.barrier == "atvblf":
+            where = f"the ATVBLF bounds are active from t = 0: z1 must lie in (-Q_g(0), Q_f(0)) = ({-qg:.6g}, {qf:.6g})"
+        else:
+            where = (f"omega(0) z1 = {om * z:.6g} must lie in (-Q_g(0), Q_f(0)) = ({-qg:.6g}, {qf:.6g}); "
+                     "change initial.x1, constraint.T_x or the bounds")
         raise InfeasibleInitialCondition(
-            f"initial {AXES[axis]} error z1 = {z:.6g} rad (x1 = {y[axis]:.6g}) is outside the barrier's domain: "
-            f"omega(0) z1 = {om * z:.6g} must lie in (-Q_g(0), Q_f(0)) = ({-qg:.6g}, {qf:.6g}); "
-            f"change initial.x1, constraint.T_x or the bounds")
-    y[Y_ALPHA_M] = out[O_ALPHA1]
-    y[Y_ALPHA_M + 1] = out[O_ALPHA2]
+            f"initial {AXES[axis]} error z1 = {z:.6g} rad (x1 = {y[axis]:.6g}) is outside the barrier's domain: {where}")
+    if scenario.controller.law == "backstepping":
+        y[Y_ALPHA_M] = out[O_ALPHA1]
+        y[Y_ALPHA_M + 1] = out[O_ALPHA2]
+    else:  # PID / LQR: y[4:6] are the error integrators, starting at 0
+        y[Y_VARRHO:Y_W] = 0.0
     return y
 
 

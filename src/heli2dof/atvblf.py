@@ -1,0 +1,50 @@
+"""ATVBLF comparison controller: the asymmetric time-varying log-barrier of Tee, Ren and Ge.
+
+K. P. Tee, B. Ren, S. S. Ge, "Control of nonlinear systems with time-varying output
+constraints", Automatica 47(11):2511-2516, 2011. On the tracking error ``z`` with bounds
+``-k_a(t) < z < k_b(t)`` active for all t >= 0 (here ``k_b = Q_f``, ``k_a = Q_g``)::
+
+    V1 = q/(2p) log(k_b^2p / (k_b^2p - z^2p)) + (1-q)/(2p) log(k_a^2p / (k_a^2p - z^2p)),
+    q = 1 for z > 0, else 0
+
+    alpha = x_d' - (k1 + kbar1(t)) z,   kbar1 = sqrt((k_a'/k_a)^2 + (k_b'/k_b)^2 + beta)
+
+Derived here (and tested in tests/test_atvblf.py): with ``c = dV1/dz = z^(2p-1) / (k^2p - z^2p)``
+(``k = k_b`` or ``k_a`` by the sign of z),::
+
+    V1' = c (z' - z k'/k)  and  V1' <= -k1 z c + c e2   when  x2 = alpha + e2,
+
+because ``kbar1 >= |k'/k|``. The second step is the proposed one's (same network, observer
+and DSC filter), with the cross term ``beta e1`` of (45) replaced by ``c``, which cancels
+``c e2``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ._jit import kernel
+
+
+@kernel
+def atvblf_value(z, k_a, k_b, p):
+    """V1 of the asymmetric log barrier (finite only for -k_a < z < k_b)."""
+    n = 2.0 * p
+    if z > 0.0:
+        return math.log(k_b ** n / (k_b ** n - z ** n)) / n
+    return math.log(k_a ** n / (k_a ** n - z ** n)) / n
+
+
+@kernel
+def atvblf_cross(z, k_a, k_b, p):
+    """``c = dV1/dz``: the coefficient of e2 in V1', cancelled by the control law."""
+    n = 2.0 * p
+    k = k_b if z > 0.0 else k_a
+    return z ** (n - 1.0) / (k ** n - z ** n)
+
+
+@kernel
+def atvblf_virtual_control(z, k_a, k_b, ka_dot, kb_dot, k1, beta, xd_dot):
+    """alpha = x_d' - (k1 + kbar1) z with kbar1 = sqrt((k_a'/k_a)^2 + (k_b'/k_b)^2 + beta)."""
+    kbar = math.sqrt((ka_dot / k_a) ** 2 + (kb_dot / k_b) ** 2 + beta)
+    return xd_dot - (k1 + kbar) * z

@@ -1,0 +1,166 @@
+"""``heli2dof compare``: several controllers on one scenario, one table, overlay figures.
+
+Each controller of :mod:`heli2dof.controllers` is a configuration of the same closed
+loop, run on the same scenario. A controller that cannot start (ATVBLF with an initial
+error outside its bounds) is a row with status ``infeasible_initial_condition``, not an
+error. Writes ``comparison.csv``, ``comparison.md``, and ``tracking.png/.pdf`` laid out
+like Fig. 6 and 7 ((a) Theta, (b) Psi with x_d, (c) e11, (d) e12).
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+from .config import Scenario
+from .controllers import CONTROLLERS, configure
+
+#: Per-axis metrics written as <name>_pitch, <name>_yaw; then scalars.
+PAIR_METRICS = ("iae", "ise", "itae", "rmse", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
+                "settling_time", "saturation_fraction", "control_energy", "total_variation_u", "error_total_variation",
+                "max_abs_u")
+SCALAR_METRICS = ("violation_steps",)
+
+
+def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
+    """Simulate each controller; returns rows ``{controller, status, ..., result, metrics}``."""
+    from .metrics import compute
+    from .simulate import InfeasibleInitialCondition, simulate
+
+    rows = []
+    for name in names:
+        v = configure(sc, name)
+        try:
+            r = simulate(v)
+        except InfeasibleInitialCondition as exc:
+            rows.append({"controller": name, "status": "infeasible_initial_condition", "message": str(exc),
+                         "result": None, "metrics": None})
+            log(f"{sc.name} / {name}: cannot start: {exc}")
+            continue
+        m = compute(r)
+        rows.append({"controller": name, "status": r.status, "result": r, "metrics": m})
+        log(f"{sc.name} / {name}: {r.status}" + (f" at t = {r.event_time:.4g} s" if r.event_time is not None else ""))
+    return rows
+
+
+def _flat(row: dict) -> dict:
+    m = row["metrics"]
+    out = {"controller": row["controller"], "status": row["status"],
+           "first_violation_time": None if m is None else m["first_violation_time"],
+           "violation_axis": None if m is None else m["violation_axis"]}
+    for k in SCALAR_METRICS:
+        out[k] = None if m is None else m[k]
+    for k in PAIR_METRICS:
+        v = None if m is None else m[k]
+        out[f"{k}_pitch"] = None if v is None else v[0]
+        out[f"{k}_yaw"] = None if v is None else v[1]
+    return out
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    flat = [_flat(r) for r in rows]
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(flat[0]))
+        w.writeheader()
+        for r in flat:
+            w.writerow({k: "" if v is None else (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    tmp.replace(path)
+
+
+def markdown_table(rows: list[dict], keys=("iae", "max_abs_error_constrained", "settling_time", "error_total_variation",
+                                           "total_variation_u", "saturation_fraction")) -> str:
+    def f(v):
+        if v is None:
+            return "-"
+        if isinstance(v, list):
+            return " / ".join(f(x) for x in v)
+        return f"{v:.3g}" if isinstance(v, float) else str(v)
+
+    head = ["controller", "status", "first violation (s)", "violation steps", *[f"{k} (pitch / yaw)" for k in keys]]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        m = r["metrics"]
+        cells = [r["controller"], r["status"], f(None if m is None else m["first_violation_time"]),
+                 f(None if m is None else m["violation_steps"]), *[f(None if m is None else m[k]) for k in keys]]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_overlay(rows: list[dict], path: Path | None = None, title: str = ""):
+    """Fig. 6/7 layout: (a) Theta, (b) Psi with x_d; (c) e11, (d) e12; one line per controller."""
+    from .plots import _plt, save
+
+    plt = _plt()
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
+    styles = ["-", "--", "-.", ":"]
+    ran = [r for r in rows if r["result"] is not None]
+    if ran:
+        ref = ran[0]["result"]
+        for col, (x, xd) in enumerate((("theta", "theta_d"), ("psi", "psi_d"))):
+            axes[0, col].plot(ref.t, ref[xd], color="k", lw=0.9, ls="--", label="x_d")
+    for i, r in enumerate(ran):
+        res = r["result"]
+        ls = styles[i % len(styles)]
+        for col, (x, e) in enumerate((("theta", "e11"), ("psi", "e12"))):
+            axes[0, col].plot(res.t, res[x], ls=ls, lw=1.1, label=r["controller"])
+            axes[1, col].plot(res.t, res[e], ls=ls, lw=1.1, label=r["controller"])
+    if ran:
+        sc = ran[0]["result"].scenario
+        c = sc.constraint
+        t = ran[0]["result"].t
+        win = (t >= c.T_x) & (t < c.T_y)
+        for col in (0, 1):
+            if win.any():
+                axes[1, col].plot(t[win], ran[0]["result"][f"Qf{col + 1}"][win], color="tab:red", lw=0.8, label="Q_f, -Q_g")
+                axes[1, col].plot(t[win], -ran[0]["result"][f"Qg{col + 1}"][win], color="tab:red", lw=0.8)
+    for r in rows:
+        if r["result"] is None:
+            axes[0, 0].plot([], [], " ", label=f"{r['controller']}: cannot start")
+    names = ("(a) tracking response of Theta", "(b) tracking response of Psi", "(c) trajectory of e11",
+             "(d) trajectory of e12")
+    for ax, n in zip(axes.flat, names):
+        ax.set_title(n, fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0, 0].set_ylabel("Theta (rad)")
+    axes[0, 1].set_ylabel("Psi (rad)")
+    axes[1, 0].set_ylabel("e11 (rad)")
+    axes[1, 1].set_ylabel("e12 (rad)")
+    for ax in axes[1]:
+        ax.set_xlabel("t (s)")
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    if path is not None:
+        save(fig, path)
+    return fig
+
+
+def compare(sc: Scenario, names: list[str], out: Path, log=print) -> list[dict]:
+    """Run, tabulate and plot; returns the rows."""
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    rows = run_all(sc, names, log)
+    write_csv(rows, out / "comparison.csv")
+    md = [f"# Comparison on {sc.name}", "", f"Command: `heli2dof compare {sc.name} --controllers {','.join(names)}`", "",
+          markdown_table(rows), ""]
+    for r in rows:
+        if r["result"] is None:
+            md.append(f"- {r['controller']}: {r['message']}")
+    (out / "comparison.md").write_text("\n".join(md) + "\n")
+    plt.close(plot_overlay(rows, out / "tracking", title=f"{sc.name}: {', '.join(names)}"))
+    log(f"wrote {out}")
+    return rows
+
+
+def parse_names(text: str) -> list[str]:
+    from .errors import ScenarioError
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise ScenarioError("--controllers: give at least one name")
+    bad = [n for n in names if n not in CONTROLLERS]
+    if bad:
+        raise ScenarioError(f"--controllers: unknown controller(s) {', '.join(bad)}; expected {', '.join(CONTROLLERS)}")
+    return names

@@ -1,0 +1,82 @@
+"""The controllers rig owners already use: per-axis PID and LQR with integral action.
+
+Both act on the same measured state and saturated actuators as the proposed controller,
+and share one integrator state per axis (``y[4:6]``, the integral of the tracking error
+``z1 = x1 - x_d``) with conditional-integration anti-windup: the integrators hold while
+any input is saturated.
+
+* **PID** (:func:`pid_control`): per axis, a desired acceleration
+  ``v = x_d'' - Kp z1 - Ki int(z1) - Kd (x2 - x_d')``, mapped to voltages through the
+  nominal input matrix with gravity feed-forward: ``u = N(x)^-1 (v - G(x))``,
+  ``G = [-m g l cos(Theta) / J_p, 0]``. The per-axis loops are decoupled by ``N^-1``.
+* **LQR** (:func:`lqr_control`): ``u = u_ff - K [z1, x2 - x_d', int(z1)]`` with
+  ``u_ff = N(x_d)^-1 (x_d'' - B(x_d, x_d'))`` (the nominal model's exact-tracking input)
+  and ``K`` from ``control.lqr`` on the nominal model linearised about
+  ``Theta = theta0`` at rest (:func:`lqr_gain`).
+
+The gains are tuned by :mod:`heli2dof.tuning`, not by hand.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._jit import kernel
+from .plant import GV, LA, MV, TPP, plant_terms, solve2
+
+
+@kernel
+def pid_control(p_nom, th, ps, thd, psd, z1, z2, dz1, dz2, i1, i2, xdd1, xdd2, gains):
+    """PID voltages; ``gains = [kp1, kp2, ki1, ki2, kd1, kd2, ...]``."""
+    v1 = xdd1 - gains[0] * z1 - gains[2] * i1 - gains[4] * dz1
+    v2 = xdd2 - gains[1] * z2 - gains[3] * i2 - gains[5] * dz2
+    _, _, n11, n12, n21, n22 = plant_terms(p_nom, th, ps, thd, psd)
+    ml2 = p_nom[MV] * p_nom[LA] * p_nom[LA]
+    g1 = -p_nom[MV] * p_nom[GV] * p_nom[LA] * np.cos(th) / (p_nom[TPP] + ml2)
+    return solve2(n11, n12, n21, n22, v1 - g1, v2)
+
+
+@kernel
+def lqr_control(p_nom, xd1, xd2, xdd1, xdd2, xddd1, xddd2, z1, z2, dz1, dz2, i1, i2, gains):
+    """LQR voltages; ``gains`` holds K (2 x 6, row-major) in its first 12 entries."""
+    b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, xd1, xd2, xdd1, xdd2)
+    uf1, uf2 = solve2(n11, n12, n21, n22, xddd1 - b1, xddd2 - b2)
+    e = (z1, z2, dz1, dz2, i1, i2)
+    u1 = uf1
+    u2 = uf2
+    for j in range(6):
+        u1 -= gains[j] * e[j]
+        u2 -= gains[6 + j] * e[j]
+    return u1, u2
+
+
+def linearise(p_nom: np.ndarray, theta0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of x' = f(x, u) = [x2, B(x) + N(x) u] about ``Theta = theta0`` at rest, with
+    the input ``u0`` that holds it there; derivatives by central differences of (6)-(7)."""
+    x0 = np.array([theta0, 0.0, 0.0, 0.0])
+    b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, *x0)
+    u0 = np.array(solve2(n11, n12, n21, n22, -b1, -b2))
+
+    def f(x, u):
+        b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, *x)
+        return np.array([x[2], x[3], b1 + n11 * u[0] + n12 * u[1], b2 + n21 * u[0] + n22 * u[1]])
+
+    h = 1e-6
+    A = np.column_stack([(f(x0 + h * e, u0) - f(x0 - h * e, u0)) / (2 * h) for e in np.eye(4)])
+    B = np.column_stack([(f(x0, u0 + h * e) - f(x0, u0 - h * e)) / (2 * h) for e in np.eye(2)])
+    return A, B
+
+
+def lqr_gain(p_nom: np.ndarray, q_angle: float, q_rate: float, q_integral: float, r: float,
+             theta0: float = 0.0) -> np.ndarray:
+    """K (2 x 6) of LQR with integral action: states ``[z1, x2 - x_d', int z1]``, ``control.lqr``."""
+    import control
+
+    A, B = linearise(p_nom, theta0)
+    Aa = np.zeros((6, 6))
+    Aa[:4, :4] = A
+    Aa[4:, :2] = np.eye(2)  # d/dt int z1 = z1
+    Ba = np.vstack([B, np.zeros((2, 2))])
+    Q = np.diag([q_angle, q_angle, q_rate, q_rate, q_integral, q_integral])
+    K, _, _ = control.lqr(Aa, Ba, Q, r * np.eye(2))
+    return np.asarray(K)

@@ -1,0 +1,152 @@
+"""The stated, reproducible tuning procedure of the PID and LQR baselines.
+
+Procedure (``heli2dof tune``):
+
+* **Training scenario** ``train`` (shipped): not one of the compared cases. Reference
+  amplitude 0.4, offset 0.2, steepness 1, transitions at 5 s and 15 s, 20 s long,
+  starting 0.05 rad off the reference; the same plant, uncertainty, disturbance and
+  +-24 V saturation as every case.
+* **Cost**: the integral of squared tracking error of both axes (ISE) over the run, plus
+  ``1e-6`` times the integral of ``S(u)^2`` (a tie-breaker against needless effort); a
+  run that diverges costs ``1e6``.
+* **Bandwidth bound**: closed-loop poles no faster than :data:`MAX_BANDWIDTH` = 60 rad/s,
+  the largest gain the paper uses (k = 60, case 2). Without it the search drives the
+  gains to a bang-bang controller (kp ~ 1e4), which no encoder-based rig would run.
+* **PID** is parametrised by one triple closed-loop pole per axis (on the decoupled
+  acceleration-level loop): ``kp = 3 w^2``, ``ki = w^3``, ``kd = 3 w``, ``w <= 60``.
+* **LQR**: ``r = 1`` fixed, ``q_angle``, ``q_rate``, ``q_integral`` searched; a gain whose
+  linearised closed loop has a pole faster than 60 rad/s is penalised.
+* **Search**: Nelder-Mead (scipy) on the logarithms, from ``w = (6, 6)`` and
+  ``q = (100, 1, 100)``, ``xatol = 1e-3``, ``fatol = 1e-7``, at most 400 evaluations.
+  Deterministic: the same inputs give the same gains.
+
+The result is what the shipped scenarios hold in ``[pid]`` and ``[lqr]``; a test checks
+that the shipped gains are a local minimum of the same cost.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from .config import LQR, PID, Scenario
+
+MAX_BANDWIDTH = 60.0
+#: Convergence tolerance of the search on the cost (Nelder-Mead ``fatol``).
+FATOL = 1e-7
+PID_START = (6.0, 6.0)
+LQR_START = (100.0, 1.0, 100.0)
+
+
+def pid_gains(w) -> PID:
+    """Triple pole at -w per axis: kp = 3 w^2, ki = w^3, kd = 3 w."""
+    w1, w2 = float(w[0]), float(w[1])
+    return PID(kp=(3 * w1 ** 2, 3 * w2 ** 2), ki=(w1 ** 3, w2 ** 3), kd=(3 * w1, 3 * w2))
+
+
+def lqr_bandwidth(sc: Scenario) -> float:
+    """Largest |pole| of the linearised closed loop with the scenario's LQR gain."""
+    from .linear import linearise, lqr_gain
+
+    q = sc.lqr
+    p = sc.plant.nominal.vector()
+    A, B = linearise(p, q.theta0)
+    Aa = np.zeros((6, 6))
+    Aa[:4, :4] = A
+    Aa[4:, :2] = np.eye(2)
+    Ba = np.vstack([B, np.zeros((2, 2))])
+    K = lqr_gain(p, q.q_angle, q.q_rate, q.q_integral, q.r, q.theta0)
+    return float(np.abs(np.linalg.eigvals(Aa - Ba @ K)).max())
+
+
+def cost(sc: Scenario) -> float:
+    """ISE of both axes + 1e-6 * integral of S(u)^2; 1e6 for a run that does not complete."""
+    from .simulate import simulate
+
+    r = simulate(sc)
+    if r.status != "ok":
+        return 1e6
+    t = r.t
+    ise = float(np.trapezoid(r["e11"] ** 2 + r["e12"] ** 2, t))
+    effort = float(np.trapezoid(r["su1"] ** 2 + r["su2"] ** 2, t))
+    return ise + 1e-6 * effort
+
+
+def with_pid(sc: Scenario, w) -> Scenario:
+    return replace(sc, controller=replace(sc.controller, law="pid"), pid=pid_gains(w))
+
+
+def with_lqr(sc: Scenario, q) -> Scenario:
+    return replace(sc, controller=replace(sc.controller, law="lqr"),
+                   lqr=replace(sc.lqr, q_angle=float(q[0]), q_rate=float(q[1]), q_integral=float(q[2])))
+
+
+def _search(make, start, max_evals: int, log=None):
+    from scipy.optimize import minimize
+
+    seen = {"n": 0}
+
+    def f(logg):
+        seen["n"] += 1
+        try:
+            sc = make(np.exp(logg))
+            bw = max(np.exp(logg)) if sc.controller.law == "pid" else lqr_bandwidth(sc)
+            c = cost(sc) + (1e3 * (bw / MAX_BANDWIDTH - 1.0) ** 2 + 1.0 if bw > MAX_BANDWIDTH else 0.0)
+        except (ValueError, FloatingPointError):
+            c = 1e6
+        if log and seen["n"] % 50 == 0:
+            log(f"  {seen['n']} evaluations, cost {c:.6g}")
+        return c
+
+    res = minimize(f, np.log(np.asarray(start, float)), method="Nelder-Mead",
+                   options={"xatol": 1e-3, "fatol": FATOL, "maxfev": max_evals})
+    return np.exp(res.x), float(res.fun), seen["n"]
+
+
+def tune(train: Scenario | None = None, max_evals: int = 400, log=print) -> dict:
+    """Run the procedure; returns the tuned ``PID`` and ``LQR`` and the costs."""
+    from . import scenario
+
+    train = train if train is not None else scenario.load("train")
+    log("tuning PID on the training scenario ...")
+    w, c_pid, n_pid = _search(lambda g: with_pid(train, g), PID_START, max_evals, log)
+    log("tuning LQR on the training scenario ...")
+    q, c_lqr, n_lqr = _search(lambda q: with_lqr(train, q), LQR_START, max_evals, log)
+    w = np.minimum(np.round(w, 4), MAX_BANDWIDTH)
+    pid = pid_gains(w)
+    lqr = replace(train.lqr, q_angle=round(float(q[0]), 4), q_rate=round(float(q[1]), 4),
+                  q_integral=round(float(q[2]), 4))
+    return {"pid": pid, "pid_poles": [float(w[0]), float(w[1])], "lqr": lqr,
+            "lqr_bandwidth": lqr_bandwidth(with_lqr(train, [lqr.q_angle, lqr.q_rate, lqr.q_integral])),
+            "pid_cost": c_pid, "lqr_cost": c_lqr,
+            "pid_evaluations": n_pid, "lqr_evaluations": n_lqr,
+            "start_pid_cost": cost(with_pid(train, PID_START)), "start_lqr_cost": cost(with_lqr(train, LQR_START))}
+
+
+def is_local_minimum(sc_with_gains: Scenario, which: str, rel: float = 0.1) -> tuple[bool, float, list]:
+    """Does scaling any one tuned parameter by ``1 +- rel`` (within the bandwidth bound) not lower the
+    cost by more than the search's own convergence tolerance :data:`FATOL`?"""
+    base = cost(sc_with_gains)
+    worse = []
+    if which == "pid":
+        g = [math.sqrt(v / 3.0) for v in sc_with_gains.pid.kp]  # the poles w
+        make = lambda v: with_pid(sc_with_gains, v)  # noqa: E731
+    else:
+        q = sc_with_gains.lqr
+        g = [q.q_angle, q.q_rate, q.q_integral]
+        make = lambda v: with_lqr(sc_with_gains, v)  # noqa: E731
+    for i in range(len(g)):
+        for s in (1 - rel, 1 + rel):
+            v = list(g)
+            v[i] *= s
+            cand = make(v)
+            bw = max(v) if which == "pid" else lqr_bandwidth(cand)
+            if bw <= MAX_BANDWIDTH * (1 + 1e-9):  # only admissible neighbours count
+                worse.append(cost(cand))
+    return all(w >= base - FATOL for w in worse), base, worse
+
+
+__all__ = ["tune", "cost", "with_pid", "with_lqr", "is_local_minimum", "pid_gains", "lqr_bandwidth",
+           "MAX_BANDWIDTH", "PID_START", "LQR_START"]

@@ -1,0 +1,230 @@
+"""Comparison controllers: ATVBLF derivatives and Lyapunov inequality, FLS basis, PID and
+LQR laws, anti-windup, and every controller on every shipped scenario."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
+
+from heli2dof import load_scenario, override, scenario as scenario_mod
+from heli2dof.atvblf import atvblf_cross, atvblf_value, atvblf_virtual_control
+from heli2dof.closed_loop import Y_X2, Y_VARRHO, Y_W, evaluate
+from heli2dof.compare import run_all
+from heli2dof.controllers import CONTROLLERS, configure
+from heli2dof.linear import linearise, lqr_gain
+from heli2dof.plant import PAPER, plant_terms
+from heli2dof.simulate import initial_state, output_at
+
+bounds = st.floats(0.02, 1.0)
+
+
+@given(bounds, bounds, st.floats(-0.97, 0.97), st.sampled_from([1.0, 2.0]))
+def test_atvblf_cross_is_dV1_dz(ka, kb, frac, p):
+    z = frac * (kb if frac > 0 else ka)
+    assume(abs(z) > 1e-3)
+    margin = min(kb - z, z + ka)
+    h = 1e-4 * margin
+    fd = (atvblf_value(z + h, ka, kb, p) - atvblf_value(z - h, ka, kb, p)) / (2 * h)
+    c = atvblf_cross(z, ka, kb, p)
+    assert c == pytest.approx(fd, rel=1e-5, abs=1e-9)
+    assert c * z >= 0
+
+
+@given(st.floats(0, 30), st.floats(-0.95, 0.95), st.floats(-2, 2), st.floats(1, 40), st.sampled_from([1.0, 2.0]))
+def test_atvblf_lyapunov_inequality(t, frac, e2, k1, p):
+    """Along x2 = alpha + e2 with time-varying k_a, k_b: V1' <= -k1 z c + c e2 (the step the design rests on)."""
+    ka = lambda s: 0.09 + 0.025 * math.sin(s)  # noqa: E731
+    kb = lambda s: 0.08 + 0.02 * math.sin(s)  # noqa: E731
+    dka, dkb = 0.025 * math.cos(t), 0.02 * math.cos(t)
+    z = frac * (kb(t) if frac > 0 else ka(t))
+    xd_dot = 0.7
+    alpha = atvblf_virtual_control(z, ka(t), kb(t), dka, dkb, k1, 0.01, xd_dot)
+    z_dot = alpha + e2 - xd_dot
+    h = 1e-7
+    v = lambda s: atvblf_value(z + z_dot * (s - t), ka(s), kb(s), p)  # noqa: E731
+    # at z = 0 the central difference straddles the switch between k_b and k_a; V1' = 0 there
+    assume(abs(z) > 1e-3)
+    dv = (v(t + h) - v(t - h)) / (2 * h)
+    c = atvblf_cross(z, ka(t), kb(t), p)
+    assert dv <= -k1 * z * c + c * e2 + 1e-6 * (1 + abs(c))
+
+
+IDEAL = ["plant.uncertainty.T_pp=0", "plant.uncertainty.T_yy=0", "plant.uncertainty.l_a=0",
+         "plant.uncertainty.D_pp=0", "plant.uncertainty.D_yy=0", "plant.uncertainty.L_ff=0",
+         "plant.uncertainty.L_fd=0", "plant.uncertainty.L_df=0", "plant.uncertainty.L_dd=0",
+         "disturbance.scale=0", "plant.u_max=inf", "plant.u_min=-inf"]
+
+
+def _state_near_reference(sc, t, seed):
+    rng = np.random.default_rng(seed)
+    y = initial_state(replace(sc, initial=replace(sc.initial, x1=(0.3, -0.5)))) if sc.controller.barrier == "atvblf" \
+        else initial_state(sc)
+    o = output_at(sc, t, y)
+    y[:4] = [o["theta_d"] + 0.01, o["psi_d"] - 0.015, o["theta_d_dot"] + 0.1, o["psi_d_dot"] - 0.05]
+    if sc.controller.law == "backstepping":
+        y[Y_W:] = rng.normal(0, 0.3, y.size - Y_W)
+        y[Y_VARRHO:Y_VARRHO + 2] += rng.normal(0, 0.3, 2)
+    else:
+        y[Y_VARRHO:Y_VARRHO + 2] = rng.normal(0, 0.01, 2)
+    return y
+
+
+def test_atvblf_control_law_cancels_its_cross_term():
+    """Ideal plant: x2' = -dV1/dz - D_hat + alpha_M' - k2 e2 - M^-1 W^T H (the (45) analogue)."""
+    sc = load_scenario("case2", IDEAL + ["controller.barrier=atvblf", "initial.x1=[0.3, -0.5]"])
+    t = 12.0
+    y = _state_near_reference(sc, t, 0)
+    ev, dy, out = evaluate(t, y, *sc.kernel_arguments())
+    assert ev == 0
+    o = output_at(sc, t, y)
+    from heli2dof.approximators import rbf_basis
+
+    x_in = np.array([o[k] for k in ("theta", "psi", "theta_dot", "psi_dot", "theta_d", "psi_d",
+                                      "theta_d_dot", "psi_d_dot")])
+    hv = np.empty(32)
+    rbf_basis(x_in, sc.network.centres(), 16.0, hv)
+    wh = y[Y_W:].reshape(-1, 2).T @ hv
+    md = np.array(sc.observer.M_D)
+    for i, ax in enumerate((1, 2)):
+        c = atvblf_cross(o[f"e1{ax}"], o[f"Qg{ax}"], o[f"Qf{ax}"], 1.0)
+        assert o[f"xi{ax}"] == pytest.approx(c)
+        expect = -c - o[f"Dhat{ax}"] + dy[6 + i] - sc.controller.k2[i] * o[f"e2{ax}"] - wh[i] / md[i]
+        assert dy[Y_X2 + i] == pytest.approx(expect, rel=1e-9, abs=1e-9)
+
+
+def test_fuzzy_basis_is_normalised_rbf():
+    from heli2dof.approximators import fuzzy_basis, rbf_basis
+
+    rng = np.random.default_rng(3)
+    c = load_scenario("case1").network.centres()
+    for _ in range(50):
+        x = rng.normal(0, 1, 8)
+        h, f = np.empty(32), np.empty(32)
+        rbf_basis(x, c, 16.0, h)
+        fuzzy_basis(x, c, 16.0, f)
+        assert f.sum() == pytest.approx(1.0)
+        np.testing.assert_allclose(f, h / h.sum(), rtol=1e-12)
+        # product of per-input Gaussian memberships = the 8-D Gaussian
+        np.testing.assert_allclose(np.prod(np.exp(-(x - c) ** 2 / 16.0), axis=1), h, rtol=1e-12)
+
+
+def test_pid_gives_the_designed_error_dynamics_on_the_ideal_plant():
+    sc = load_scenario("case1_fair", IDEAL + ["controller.law=pid"])
+    t = 20.0
+    y = _state_near_reference(sc, t, 1)
+    ev, dy, _ = evaluate(t, y, *sc.kernel_arguments())
+    o = output_at(sc, t, y)
+    # gravity is fed forward; the rest of the drift B (damping, Coriolis) stays in the loop
+    p = sc.plant.nominal
+    b = plant_terms(p.vector(), *y[:4])[:2]
+    ml2 = p.m_v * p.l_a ** 2
+    drift = (b[0] + p.m_v * p.g_v * p.l_a * math.cos(y[0]) / (p.T_pp + ml2), b[1])
+    for i, ax in enumerate((1, 2)):
+        z = o[f"e1{ax}"]
+        dz = (o["theta_dot"] - o["theta_d_dot"]) if i == 0 else (o["psi_dot"] - o["psi_d_dot"])
+        xdd = o["theta_d_ddot"] if i == 0 else o["psi_d_ddot"]
+        want = -sc.pid.kp[i] * z - sc.pid.ki[i] * y[Y_VARRHO + i] - sc.pid.kd[i] * dz + drift[i]
+        assert dy[Y_X2 + i] - xdd == pytest.approx(want, rel=1e-9, abs=1e-9)
+        assert dy[Y_VARRHO + i] == pytest.approx(z)  # unsaturated: integrating
+
+
+def test_integrators_hold_while_saturated():
+    sc = load_scenario("case1_fair", ["controller.law=pid", "plant.u_max=1", "plant.u_min=-1"])
+    t = 10.0
+    y = _state_near_reference(sc, t, 2)
+    y[2] += 3.0
+    ev, dy, out = evaluate(t, y, *sc.kernel_arguments())
+    o = output_at(sc, t, y)
+    assert abs(o["u1"]) > 1 or abs(o["u2"]) > 1
+    assert dy[Y_VARRHO] == 0.0 and dy[Y_VARRHO + 1] == 0.0
+
+
+@pytest.mark.parametrize("theta0", [0.0, 0.3, -0.5])
+def test_linearisation_matches_analytic_jacobian(theta0):
+    p = PAPER
+    A, B = linearise(p.vector(), theta0)
+    ml2 = p.m_v * p.l_a ** 2
+    jp, jy = p.T_pp + ml2, p.T_yy + ml2 * math.cos(theta0) ** 2
+    want = np.zeros((4, 4))
+    want[0, 2] = want[1, 3] = 1.0
+    want[2, 0] = p.m_v * p.g_v * p.l_a * math.sin(theta0) / jp
+    want[2, 2] = -p.D_pp / jp
+    want[3, 3] = -p.D_yy / jy
+    np.testing.assert_allclose(A, want, atol=1e-7)
+    _, _, n11, n12, n21, n22 = plant_terms(p.vector(), theta0, 0, 0, 0)
+    np.testing.assert_allclose(B[2:], [[n11, n12], [n21, n22]], rtol=1e-8)
+    np.testing.assert_allclose(B[:2], 0, atol=1e-12)
+
+
+def test_lqr_gain_stabilises_the_linearised_model():
+    sc = load_scenario("case1")
+    q = sc.lqr
+    K = lqr_gain(sc.plant.nominal.vector(), q.q_angle, q.q_rate, q.q_integral, q.r)
+    A, B = linearise(sc.plant.nominal.vector())
+    Aa = np.zeros((6, 6))
+    Aa[:4, :4], Aa[4:, :2] = A, np.eye(2)
+    Ba = np.vstack([B, np.zeros((2, 2))])
+    assert K.shape == (2, 6)
+    assert np.linalg.eigvals(Aa - Ba @ K).real.max() < 0
+
+
+def test_registry_covers_the_issue():
+    assert set(CONTROLLERS) == {"proposed", "fls", "atvblf", "no_observer", "no_network", "no_barrier",
+                                "commanded", "applied", "pid", "lqr"}
+    sc = load_scenario("case1")
+    assert configure(sc, "proposed") == sc
+    assert configure(sc, "no_observer").controller.observer is False
+    with pytest.raises(Exception, match="unknown controller"):
+        configure(sc, "mpc")
+
+
+@pytest.mark.parametrize("name", sorted(scenario_mod.shipped()))
+def test_every_controller_on_every_shipped_scenario(name):
+    sc = load_scenario(name, ["duration=0.3"])
+    rows = run_all(sc, list(CONTROLLERS), log=lambda s: None)
+    assert [r["controller"] for r in rows] == list(CONTROLLERS)
+    for r in rows:
+        assert r["status"] in ("ok", "constraint_violated", "diverged", "infeasible_initial_condition")
+        if r["result"] is not None:
+            assert np.all(np.isfinite(r["result"].signals))
+        else:
+            assert r["controller"] == "atvblf" and "ATVBLF" in r["message"]
+
+
+def test_barrier_free_controllers_keep_running_and_count_violations():
+    sc = load_scenario("case2", ["duration=2"])
+    rows = {r["controller"]: r for r in run_all(sc, ["proposed", "pid", "no_barrier"], log=lambda s: None)}
+    assert rows["proposed"]["status"] == "constraint_violated"
+    for name in ("pid", "no_barrier"):
+        m = rows[name]["metrics"]
+        assert rows[name]["status"] == "ok" and m["violation_steps"] > 0
+        assert m["first_violation_time"] is not None and m["first_violation_time"] < 0.1
+
+
+def test_shipped_tuned_gains_are_a_local_minimum():
+    from heli2dof.tuning import MAX_BANDWIDTH, is_local_minimum, lqr_bandwidth, pid_gains, with_lqr, with_pid
+
+    train = load_scenario("train")
+    w = [math.sqrt(k / 3.0) for k in train.pid.kp]
+    assert train.pid == pid_gains(w) and max(w) <= MAX_BANDWIDTH
+    ok, base, worse = is_local_minimum(with_pid(train, w), "pid")
+    assert ok, (base, worse)
+    q = train.lqr
+    ok, base, worse = is_local_minimum(with_lqr(train, [q.q_angle, q.q_rate, q.q_integral]), "lqr")
+    assert ok, (base, worse)
+    assert lqr_bandwidth(with_lqr(train, [q.q_angle, q.q_rate, q.q_integral])) <= MAX_BANDWIDTH
+
+
+@pytest.mark.slow
+def test_tuning_procedure_reproduces_the_shipped_gains():
+    from heli2dof.tuning import tune
+
+    r = tune(log=lambda s: None)
+    sc = load_scenario("case1")
+    np.testing.assert_allclose([*r["pid"].kp, *r["pid"].ki, *r["pid"].kd], [*sc.pid.kp, *sc.pid.ki, *sc.pid.kd],
+                               rtol=1e-3)
+    np.testing.assert_allclose([r["lqr"].q_angle, r["lqr"].q_rate, r["lqr"].q_integral],
+                               [sc.lqr.q_angle, sc.lqr.q_rate, sc.lqr.q_integral], rtol=1e-3)

@@ -106,3 +106,28 @@ def test_sinusoidal_bound_derivative(t, a, b, f):
     fd = (sinusoidal_bound(t + h, a, b, f)[0] - sinusoidal_bound(t - h, a, b, f)[0]) / (2 * h)
     assert q == pytest.approx(a + b * math.sin(f * t))
     assert dq == pytest.approx(fd, abs=1e-7)
+
+
+@given(st.floats(0, 100), st.floats(-0.009, 0.009), st.floats(-0.009, 0.009), st.floats(0.1, 3))
+def test_constraint_bounds_equal_single_bounds(t, b1, b2, f):
+    from heli2dof.config import Constraint
+    from heli2dof.time_shift import constraint_bounds
+
+    c = Constraint(Qf_a=(0.08, 0.07), Qf_b=(b1, b2), Qg_a=(0.09, 0.1), Qg_b=(b2, b1), frequency=f)
+    got = constraint_bounds(t, c.vector())
+    want = (*sinusoidal_bound(t, 0.08, b1, f), *sinusoidal_bound(t, 0.07, b2, f),
+            *sinusoidal_bound(t, 0.09, b2, f), *sinusoidal_bound(t, 0.1, b1, f))
+    np.testing.assert_allclose(got, want, rtol=1e-14, atol=1e-17)
+
+
+@given(st.floats(0.0, 40.0), st.sampled_from([1.0, 1.5, 2.0, 3.0]))
+def test_general_order_matches_formula(t, m):
+    tx, ty, mu = 10.0, 30.0, 0.7
+    w = time_shift(t, tx, ty, mu, mu, m)[0]
+    if t < tx:
+        expected = math.exp(-math.tan(math.pi * (tx - t) / (2 * tx)) ** (2 * m) / (2 * mu ** (2 * m))) if t > 0 else 0.0
+    elif t < ty:
+        expected = 1.0
+    else:
+        expected = math.exp(-(t - ty) ** (2 * m) / (2 * mu ** (2 * m)))
+    assert w == pytest.approx(expected, rel=1e-12, abs=1e-300)

@@ -9,3 +9,8 @@ spared a branch per division. ``NUMBA_DISABLE_JIT=1`` runs every kernel as Pytho
 from numba import njit
 
 kernel = njit(cache=True, error_model="numpy")
+
+#: The same, inlined into its callers at numba's level: for the closed-loop right-hand side
+#: and the controller it calls, which take a dozen array arguments each; measured
+#: ~10 % faster (benchmarks/closed_loop.py).
+inlined_kernel = njit(cache=True, error_model="numpy", inline="always")

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from ._jit import kernel
+from ._jit import inlined_kernel, kernel
 
 from .approximators import INPUT_DIM, fuzzy_basis, network_output, rbf_basis, weight_norm, weight_update
 from .atvblf import atvblf_cross, atvblf_virtual_control
@@ -37,10 +37,7 @@ from .linear import lqr_control, pid_control
 from .observer import observer_estimate, observer_rate
 from .plant import disturbance, plant_terms, saturation
 from .reference import reference
-from .time_shift import (
-    CON_FREQ, CON_MU1, CON_MU2, CON_ORDER, CON_QF_A1, CON_QF_A2, CON_QF_B1, CON_QF_B2,
-    CON_QG_A1, CON_QG_A2, CON_QG_B1, CON_QG_B2, CON_TX, CON_TY, sinusoidal_bound, time_shift,
-)
+from .time_shift import CON_MU1, CON_MU2, CON_ORDER, CON_TX, CON_TY, constraint_bounds, time_shift
 
 # Environment vector: actuator limits and disturbance scale.
 ENV_UMIN1, ENV_UMIN2, ENV_UMAX1, ENV_UMAX2, ENV_DIST_SCALE = range(5)
@@ -70,7 +67,7 @@ N_OUT = len(OUTPUT_NAMES)
 EV_OK, EV_VIOLATED_PITCH, EV_VIOLATED_YAW, EV_DIVERGED = 0, 1, 2, 3
 
 
-@kernel
+@inlined_kernel
 def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, work, dy, out):
     """Closed-loop derivative ``dy = f(t, y)`` and the recorded signals ``out``.
 
@@ -88,11 +85,7 @@ def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, work, 
     # Reference and constraint (Section IV, (16), bounds).
     xd1, xd2, xdd1, xdd2, xddd1, xddd2 = reference(t, ref)
     om, om_dot = time_shift(t, con[CON_TX], con[CON_TY], con[CON_MU1], con[CON_MU2], con[CON_ORDER])
-    f = con[CON_FREQ]
-    qf1, qf1_dot = sinusoidal_bound(t, con[CON_QF_A1], con[CON_QF_B1], f)
-    qf2, qf2_dot = sinusoidal_bound(t, con[CON_QF_A2], con[CON_QF_B2], f)
-    qg1, qg1_dot = sinusoidal_bound(t, con[CON_QG_A1], con[CON_QG_B1], f)
-    qg2, qg2_dot = sinusoidal_bound(t, con[CON_QG_A2], con[CON_QG_B2], f)
+    qf1, qf1_dot, qf2, qf2_dot, qg1, qg1_dot, qg2, qg2_dot = constraint_bounds(t, con)
 
     z1 = th - xd1
     z2 = ps - xd2
@@ -182,7 +175,7 @@ def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, work, 
     return EV_OK
 
 
-@kernel
+@inlined_kernel
 def _backstepping(t, y, z1, z2, om, om_dot, qf1, qf1_dot, qf2, qf2_dot, qg1, qg1_dot, qg2, qg2_dot,
                   xd1, xd2, xdd1, xdd2, b1, b2, n11, n12, n21, n22, env, ctl, centres, work, dy, out):
     """The paper's design and its variants: writes the controller's state derivatives and

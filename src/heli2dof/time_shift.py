@@ -27,6 +27,15 @@ N_CON_PARAMS = 14
 
 
 @kernel
+def _powers(r, n):
+    """``(r^n, r^(n-1))``, by multiplication for the usual ``n = 4`` (m = 2): pow is slow."""
+    if n == 4.0:
+        r3 = r * r * r
+        return r3 * r, r3
+    return r ** n, r ** (n - 1.0)
+
+
+@kernel
 def time_shift(t, t_x, t_y, mu_1, mu_2, m):
     """Time-shift function omega(t) of (16) and its time derivative.
 
@@ -52,22 +61,38 @@ def time_shift(t, t_x, t_y, mu_1, mu_2, m):
         if tn > 1e15:  # at t = 0 tan(pi/2) is finite in floating point; omega is 0 there
             return 0.0, 0.0
         r = tn / mu_1
-        w = math.exp(-0.5 * r ** n)
+        rn, rn1 = _powers(r, n)
+        w = math.exp(-0.5 * rn)
         if w == 0.0:
             return 0.0, 0.0
         # d/dt tan(a) = -sec^2(a) pi / (2 t_x); d omega/dt = -omega * (n/2) r^(n-1) / mu_1 * dtan/dt
         dtan = -(1.0 + tn * tn) * math.pi / (2.0 * t_x)
-        return w, -w * 0.5 * n * r ** (n - 1.0) / mu_1 * dtan
+        return w, -w * 0.5 * n * rn1 / mu_1 * dtan
     if t < t_y:
         return 1.0, 0.0
     r = (t - t_y) / mu_2
-    w = math.exp(-0.5 * r ** n)
+    rn, rn1 = _powers(r, n)
+    w = math.exp(-0.5 * rn)
     if w == 0.0:
         return 0.0, 0.0
-    return w, -w * 0.5 * n * r ** (n - 1.0) / mu_2
+    return w, -w * 0.5 * n * rn1 / mu_2
 
 
 @kernel
 def sinusoidal_bound(t, a, b, freq):
     """A bound ``Q(t) = a + b sin(freq t)`` of Section IV and its derivative."""
     return a + b * math.sin(freq * t), b * freq * math.cos(freq * t)
+
+
+@kernel
+def constraint_bounds(t, con):
+    """All four bounds of a constraint vector at ``t``, sharing one sin and one cos:
+    ``(Qf1, Qf1', Qf2, Qf2', Qg1, Qg1', Qg2, Qg2')``; the same values as
+    :func:`sinusoidal_bound` for each."""
+    f = con[CON_FREQ]
+    sn = math.sin(f * t)
+    cs = math.cos(f * t) * f
+    return (con[CON_QF_A1] + con[CON_QF_B1] * sn, con[CON_QF_B1] * cs,
+            con[CON_QF_A2] + con[CON_QF_B2] * sn, con[CON_QF_B2] * cs,
+            con[CON_QG_A1] + con[CON_QG_B1] * sn, con[CON_QG_B1] * cs,
+            con[CON_QG_A2] + con[CON_QG_B2] * sn, con[CON_QG_B2] * cs)

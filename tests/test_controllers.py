@@ -228,3 +228,44 @@ def test_tuning_procedure_reproduces_the_shipped_gains():
                                rtol=1e-3)
     np.testing.assert_allclose([r["lqr"].q_angle, r["lqr"].q_rate, r["lqr"].q_integral],
                                [sc.lqr.q_angle, sc.lqr.q_rate, sc.lqr.q_integral], rtol=1e-3)
+
+
+def test_better_rule():
+    from heli2dof.comparison_report import better
+
+    assert better([1.0, 1.0], [2.0, 2.0]) == "both"
+    assert better([1.0, 1.0], [1.02, 1.02]) == "neither"  # within 5 %
+    assert better([1.0, 3.0], [2.0, 2.0]) == "mixed"
+    assert better(None, [1.0, 1.0]) == "n/a"
+
+
+def test_compare_command_writes_table_and_figure(tmp_path, capsys):
+    import csv
+
+    from heli2dof.cli import main
+
+    out = tmp_path / "c"
+    assert main(["compare", "case1", "--controllers", "proposed,atvblf,pid", "--set", "duration=1",
+                 "--out", str(out)]) == 0
+    rows = list(csv.DictReader(open(out / "comparison.csv")))
+    assert [r["controller"] for r in rows] == ["proposed", "atvblf", "pid"]
+    assert rows[1]["status"] == "infeasible_initial_condition"
+    for col in ("iae_pitch", "ise_yaw", "itae_pitch", "rmse_yaw", "max_abs_error_constrained_pitch", "violation_steps",
+                "settling_time_yaw", "saturation_fraction_pitch", "control_energy_yaw", "total_variation_u_pitch"):
+        assert col in rows[0]
+    assert (out / "tracking.png").stat().st_size > 0 and "| pid |" in (out / "comparison.md").read_text()
+    assert main(["compare", "case1", "--controllers", "proposed,mpc"]) == 2
+    assert "unknown controller" in capsys.readouterr().err
+
+
+def test_comparison_document_short(tmp_path):
+    from heli2dof.comparison_report import write_comparison
+
+    res = write_comparison(tmp_path / "docs", tmp_path / "out", log=lambda s: None, overrides=["duration=1"])
+    doc = (tmp_path / "docs" / "COMPARISON.md").read_text()
+    assert "## Verdicts on the paper's claims" in doc and doc.count("| Fig. 6") == 2 and doc.count("| Fig. 7") == 3
+    assert all(v in ("confirmed", "refuted", "undecided") for _, v, _ in res["fig6"] + res["fig7"])
+    import re
+
+    for ref in re.findall(r"\]\((figures/[^)]+)\)", doc):
+        assert (tmp_path / "docs" / ref).is_file(), ref

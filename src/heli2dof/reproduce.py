@@ -4,7 +4,8 @@ Writes into ``out`` (default ``results/``): ``fig2_time_shift.png/.pdf`` (Fig. 2
 folder per case as printed (``case1/`` ... with the files of ``heli2dof run`` and a
 ``feasibility/`` folder with the files of ``heli2dof feasibility``); the variants
 ``case1_applied/``, ``case1_fair/`` ...; and ``summary.md`` with one metrics row per run.
-Into ``docs`` (default ``docs/``): ``REPRODUCTION.md`` and the figures it shows
+Into ``docs`` (default ``docs/``): ``REPRODUCTION.md`` and ``COMPARISON.md`` (Fig. 6 and
+7, ablations, PID and LQR; its runs go to ``out/compare_*``) and the figures they show
 (``docs/figures/``), regenerated from these runs.
 """
 
@@ -130,6 +131,9 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
     if docs is not None:
         write_reproduction(docs / "REPRODUCTION.md", fig_dir, cases, fig2)
         log(f"study: wrote {docs}/REPRODUCTION.md")
+        from .comparison_report import write_comparison
+
+        write_comparison(docs, out, log=log, overrides=overrides)
     return {c["name"]: c for c in cases}
 
 

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from heli2dof import load_scenario, override, scenario as scenario_mod
+from heli2dof import load_scenario, scenario as scenario_mod
 from heli2dof.atvblf import atvblf_cross, atvblf_value, atvblf_virtual_control
 from heli2dof.closed_loop import Y_X2, Y_VARRHO, Y_W, evaluate
 from heli2dof.compare import run_all
@@ -26,7 +26,7 @@ def test_atvblf_cross_is_dV1_dz(ka, kb, frac, p):
     z = frac * (kb if frac > 0 else ka)
     assume(abs(z) > 1e-3)
     margin = min(kb - z, z + ka)
-    h = 1e-4 * margin
+    h = 1e-4 * min(margin, abs(z))  # V1 ~ z^2p near 0: the step must be small against |z| too
     fd = (atvblf_value(z + h, ka, kb, p) - atvblf_value(z - h, ka, kb, p)) / (2 * h)
     c = atvblf_cross(z, ka, kb, p)
     assert c == pytest.approx(fd, rel=1e-5, abs=1e-9)

@@ -1,12 +1,11 @@
 """Feasibility checks: feed-forward exactness, certificate soundness and a closed-form case,
 and the optimal-control bound on a case whose optimum is known."""
 
-import math
 
 import numpy as np
 import pytest
 
-from heli2dof import load_scenario, override
+from heli2dof import load_scenario
 from heli2dof.feasibility import (
     _cos_range, acceleration_bounds, best_achievable, certificate, check, feedforward, reachable, true_intervals,
 )

@@ -28,11 +28,14 @@ from ._jit import kernel
 
 @kernel
 def atvblf_value(z, k_a, k_b, p):
-    """V1 of the asymmetric log barrier (finite only for -k_a < z < k_b)."""
+    """V1 of the asymmetric log barrier (finite only for -k_a < z < k_b).
+
+    Computed as ``-log1p(-(z/k)^2p) / 2p``, equal to ``log(k^2p / (k^2p - z^2p)) / 2p`` but
+    without the cancellation that loses most digits for small ``z / k``.
+    """
     n = 2.0 * p
-    if z > 0.0:
-        return math.log(k_b ** n / (k_b ** n - z ** n)) / n
-    return math.log(k_a ** n / (k_a ** n - z ** n)) / n
+    k = k_b if z > 0.0 else k_a
+    return -math.log1p(-((z / k) ** n)) / n
 
 
 @kernel

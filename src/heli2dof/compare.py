@@ -70,12 +70,10 @@ def write_csv(rows: list[dict], path: Path) -> None:
 
 def markdown_table(rows: list[dict], keys=("iae", "max_abs_error_constrained", "settling_time", "error_total_variation",
                                            "total_variation_u", "saturation_fraction")) -> str:
+    from .results import fmt
+
     def f(v):
-        if v is None:
-            return "-"
-        if isinstance(v, list):
-            return " / ".join(f(x) for x in v)
-        return f"{v:.3g}" if isinstance(v, float) else str(v)
+        return fmt(v, 3)
 
     head = ["controller", "status", "first violation (s)", "violation steps", *[f"{k} (pitch / yaw)" for k in keys]]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]

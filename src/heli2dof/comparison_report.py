@@ -6,10 +6,12 @@ Written by ``heli2dof reproduce`` from its own runs. The verdict rules are state
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
+from functools import partial
+
 from .compare import markdown_table, plot_overlay, run_all, write_csv
+from .results import fmt
 
 #: A difference counts when the proposed method's metric is at least 5 % lower.
 MATERIAL = 0.05
@@ -41,12 +43,7 @@ def _pct(a, b) -> str:
                       for x, y in zip(a, b))
 
 
-def _f(v):
-    if v is None:
-        return "-"
-    if isinstance(v, list):
-        return " / ".join(_f(x) for x in v)
-    return f"{v:.3g}" if isinstance(v, float) else str(v)
+_f = partial(fmt, digits=3)
 
 
 def _runs_completed(*rows) -> bool:
@@ -214,9 +211,9 @@ def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
     for s_, v, e in v7:
         L.append(f"| Fig. 7: proposed converges faster, with smaller oscillations, than ATVBLF | {s_} | **{v}** | {e} |")
     L += ["", "## Fig. 6: proposed vs FLS", "", "Case 1 as printed (`heli2dof compare case1 --controllers proposed,fls`):",
-          "", markdown_table(res["fig6_case1"]), f"![fig6 case1](figures/compare_fig6_case1.png)", "",
+          "", markdown_table(res["fig6_case1"]), "![fig6 case1](figures/compare_fig6_case1.png)", "",
           "Fair variant (`heli2dof compare case1_fair --controllers proposed,fls`):", "",
-          markdown_table(res["fig6_fair"]), f"![fig6 fair](figures/compare_fig6_case1_fair.png)", "",
+          markdown_table(res["fig6_fair"]), "![fig6 fair](figures/compare_fig6_case1_fair.png)", "",
           "## Fig. 7: proposed vs ATVBLF", "",
           "ATVBLF keeps its bounds active from t = 0, so an initial error outside (-Q_g(0), Q_f(0)) prevents it from "
           "starting. Case 1's initial yaw error is 0.2 rad against Q_f(0) = 0.08:", "",
@@ -253,4 +250,4 @@ def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
     return {"fig6": v6, "fig7": v7, **res}
 
 
-__all__ = ["write_comparison", "better", "MATERIAL", "math"]
+__all__ = ["write_comparison", "better", "MATERIAL"]

@@ -42,7 +42,7 @@ import numpy as np
 from .config import Scenario
 from .plant import disturbance, plant_terms, solve2
 from .reference import reference
-from .time_shift import sinusoidal_bound, time_shift
+from .time_shift import time_shift
 
 AXES = ("pitch", "yaw")
 

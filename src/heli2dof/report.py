@@ -6,13 +6,12 @@ command that shows it.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
 from . import study
-from .config import Scenario
+from .results import fmt
 
 PAPER_CLAIMS = {
     "case1": "Fig. 3: \"the system satisfies constraints within the prescribed period of 10-30 s ... the errors "
@@ -29,16 +28,7 @@ CLAIM_NAMES = {"C1": "constraints respected in the prescribed period", "C2": "er
                "C3": "errors converge near zero", "C4": "smooth transitions", "C5": "... even under saturation"}
 
 
-def _f(v, d=4):
-    if v is None:
-        return "-"
-    if isinstance(v, (list, tuple)):
-        return " / ".join(_f(x, d) for x in v)
-    if isinstance(v, float):
-        if math.isinf(v):
-            return "inf"
-        return f"{v:.{d}g}"
-    return str(v)
+_f = fmt
 
 
 def _claims_table(rows: list[tuple[str, dict]]) -> list[str]:

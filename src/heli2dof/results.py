@@ -8,6 +8,7 @@ diverged) is written the same way, with the samples before the event; no NaN app
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -64,12 +65,15 @@ def write_run(result: SimulationResult, out_dir: str | Path, figure: bool = True
     return m
 
 
-def _fmt(v, digits=4) -> str:
+def fmt(v, digits: int = 4) -> str:
+    """A value for a Markdown table: ``-`` for None, ``a / b`` for per-axis pairs."""
     if v is None:
         return "-"
-    if isinstance(v, list):
-        return " / ".join(_fmt(x, digits) for x in v)
+    if isinstance(v, (list, tuple)):
+        return " / ".join(fmt(x, digits) for x in v)
     if isinstance(v, float):
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
         return f"{v:.{digits}g}"
     return str(v)
 
@@ -87,5 +91,5 @@ def summary_table(rows: list[dict]) -> str:
     """A Markdown table with one metrics row per run."""
     head = "| " + " | ".join(h for _, h in SUMMARY_COLUMNS) + " |"
     sep = "|" + "|".join("---" for _ in SUMMARY_COLUMNS) + "|"
-    body = ["| " + " | ".join(_fmt(r.get(k)) for k, _ in SUMMARY_COLUMNS) + " |" for r in rows]
+    body = ["| " + " | ".join(fmt(r.get(k)) for k, _ in SUMMARY_COLUMNS) + " |" for r in rows]
     return "\n".join([head, sep, *body]) + "\n"

@@ -31,7 +31,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .config import LQR, PID, Scenario
+from .config import PID, Scenario
 
 MAX_BANDWIDTH = 60.0
 #: Convergence tolerance of the search on the cost (Nelder-Mead ``fatol``).

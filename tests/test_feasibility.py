@@ -163,3 +163,21 @@ def test_optimal_bound_consistent_with_certificate():
     assert rep.optimal["violation"] > 0 and rep.feasible is False
     # physics cannot beat the certificate: the optimal trajectory violates no later than it says
     assert rep.to_json()["best_achievable_violation"] > 0
+
+
+@pytest.mark.parametrize("name", ["case1", "case1_applied", "case1_fair", "case2", "case2_applied", "case2_fair",
+                                  "case3", "case3_applied", "case3_fair", "train"])
+def test_feasibility_runs_on_every_shipped_scenario(name, tmp_path):
+    from heli2dof import scenario as scenario_mod
+    from heli2dof.cli import main
+
+    assert name in scenario_mod.shipped()
+    out = tmp_path / name
+    assert main(["feasibility", name, "--set", "duration=2", "--ocp-step", "0.05", "--out", str(out)]) == 0
+    import json
+
+    j = json.loads((out / "feasibility.json").read_text())
+    assert j["feasible"] in (True, False, None)
+    assert j["basis"] is None or isinstance(j["basis"], str)
+    text = (out / "feasibility.json").read_text()
+    assert "NaN" not in text and "Infinity" not in text

@@ -28,8 +28,8 @@ def cmd_list(args) -> int:
     return 0
 
 
-def run_scenario(sc, out: Path, quiet: bool = False) -> dict:
-    """Simulate one scenario with a progress bar and write its result files; returns its metrics."""
+def run_scenario(sc, out: Path, quiet: bool = False) -> tuple:
+    """Simulate one scenario with a progress bar and write its result files; returns (result, metrics)."""
     from . import results, simulate
     from .progress import ProgressBar
 
@@ -44,7 +44,7 @@ def run_scenario(sc, out: Path, quiet: bool = False) -> dict:
         ax = f" ({res.violation_axis}, by {res.violation_amount:.3g} rad)" if res.violation_axis else ""
         _print(f"{sc.name}: {res.status}{ev}{ax}; max |e| = {m['max_abs_error'][0]:.4g} / "
                f"{m['max_abs_error'][1]:.4g} rad; wrote {out}")
-    return m
+    return res, m
 
 
 def cmd_run(args) -> int:

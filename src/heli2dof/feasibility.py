@@ -42,7 +42,7 @@ import numpy as np
 from .config import Scenario
 from .plant import disturbance, plant_terms, solve2
 from .reference import reference
-from .time_shift import time_shift
+from .time_shift import constraint_bounds, time_shift
 
 AXES = ("pitch", "yaw")
 
@@ -56,10 +56,10 @@ def _reference_arrays(sc: Scenario, t: np.ndarray) -> np.ndarray:
 def _constraint_arrays(sc: Scenario, t: np.ndarray):
     """omega(t), Q_f(t) (n,2), Q_g(t) (n,2) on the grid."""
     c = sc.constraint
+    con = c.vector()
     om = np.array([time_shift(float(ti), c.T_x, c.T_y, c.mu_1, c.mu_2, c.order)[0] for ti in t])
-    qf = np.column_stack([c.Qf_a[i] + c.Qf_b[i] * np.sin(c.frequency * t) for i in (0, 1)])
-    qg = np.column_stack([c.Qg_a[i] + c.Qg_b[i] * np.sin(c.frequency * t) for i in (0, 1)])
-    return om, qf, qg
+    q = np.array([constraint_bounds(float(ti), con) for ti in t]).reshape(-1, 8)
+    return om, q[:, [0, 2]], q[:, [4, 6]]
 
 
 def true_intervals(mask: np.ndarray, t: np.ndarray) -> list[list[float]]:

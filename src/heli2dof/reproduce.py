@@ -25,23 +25,6 @@ def _save_doc_figure(fig, path: Path) -> Path:
     return path.with_suffix(".png")
 
 
-def _run(sc, out: Path, log) -> tuple:
-    """Simulate, write the run's files, return (result, metrics)."""
-    from .progress import ProgressBar
-    from .results import write_run
-    from .simulate import simulate
-
-    bar = ProgressBar(sc.name)
-    try:
-        r = simulate(sc, progress=bar)
-    finally:
-        bar.close()
-    m = write_run(r, out)
-    ev = "" if r.event_time is None else f" at t = {r.event_time:.4g} s"
-    log(f"{sc.name}: {r.status}{ev}; wrote {out}")
-    return r, m
-
-
 def _feasibility(sc, out: Path, log):
     import matplotlib.pyplot as plt
 
@@ -66,6 +49,7 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
     import matplotlib.pyplot as plt
 
     from . import plots, scenario, study, variants
+    from .cli import run_scenario
     from .report import short_verdict, write_reproduction
     from .results import summary_table
 
@@ -81,7 +65,7 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
     cases, rows = [], []
     for name in CASES:
         sc = scenario.load(name, overrides)
-        r, m = _run(sc, out / name, log)
+        r, m = run_scenario(sc, out / name)
         rows.append(m)
         c = {"name": name, "literal_claims": study.claims(r)}
         if fig_dir:
@@ -104,8 +88,8 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
             raise RuntimeError(f"the shipped {name}_fair.toml differs from what the rules in variants.py give; "
                                "regenerate it")
         c["fair_changes"] = changes
-        ra, ma = _run(applied, out / applied.name, log)
-        rf, mf = _run(fair, out / fair.name, log)
+        ra, ma = run_scenario(applied, out / applied.name)
+        rf, mf = run_scenario(fair, out / fair.name)
         rows += [ma, mf]
         c["applied_claims"], c["fair_claims"] = study.claims(ra), study.claims(rf)
         _, jf, f, _ = _feasibility(fair, out / fair.name / "feasibility", log)
@@ -139,9 +123,9 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
 
 def _conclusions(c: dict) -> dict:
     """Which causes the numbers point to, and the sentence that says so."""
-    from .report import _numerics_text
+    from . import study
 
-    _, numerics_ok = _numerics_text(c["name"], c["numerics"])
+    numerics_ok, _ = study.numerics_verdict(c["numerics"])
     tab = {(r["do_input"], r["saturation"]): r for r in c["controller"]}
     cs, aps = tab[("commanded", True)], tab[("applied", True)]
     cu, au = tab[("commanded", False)], tab[("applied", False)]

@@ -109,15 +109,16 @@ class SimulationResult:
         return plot_run(self, path=path, **kwargs)
 
 
-def initial_state(scenario: Scenario) -> np.ndarray:
+def initial_state(scenario: Scenario, args: tuple | None = None) -> np.ndarray:
     """The full closed-loop state at t = 0 (plant, varrho, alpha_M, W_hat).
 
     ``varrho(0) = D_hat0 - M_D x2(0)`` so that ``D_hat(0) = D_hat0`` (NOTES 1.4), and
     ``alpha_M(0) = alpha(0)`` (40); for PID and LQR these slots hold the error integrators,
     which start at 0. Raises :class:`InfeasibleInitialCondition` when the
-    initial error is outside the barrier's domain.
+    initial error is outside the barrier's domain. ``args`` are the scenario's
+    :meth:`~heli2dof.config.Scenario.kernel_arguments`, if already computed.
     """
-    args = scenario.kernel_arguments()
+    args = scenario.kernel_arguments() if args is None else args
     nodes = scenario.network.nodes
     y = np.zeros(Y_W + 2 * nodes)
     y[0:2] = scenario.initial.x1
@@ -163,8 +164,8 @@ def simulate(scenario: Scenario, *, progress: Callable[[float, float], None] | N
     -------
     SimulationResult
     """
-    y = initial_state(scenario)
     args = scenario.kernel_arguments()
+    y = initial_state(scenario, args)
     n_total = scenario.n_steps
     k = scenario.record_every
     dt = scenario.dt

@@ -222,3 +222,31 @@ def controller_table(sc: Scenario) -> list[dict]:
                          "max_abs_Dhat": [float(np.abs(r["Dhat1"]).max()), float(np.abs(r["Dhat2"]).max())],
                          "claims": claims(r)})
     return rows
+
+
+def numerics_verdict(n: dict) -> tuple[bool, list[str]]:
+    """Are the numerics excluded as a cause? Same status at every step, event times within
+    2 ms, maximum errors within 1 %, and the adaptive solver agreeing; with the facts."""
+    rows, a = n["rk4"], n["adaptive"]
+    ev = [r["event_time"] for r in rows]
+    same_status = len({r["status"] for r in rows}) == 1
+    emax = np.array([r["max_abs_error"] for r in rows])
+    rel_err = float(np.max(np.abs(emax - emax[-1]) / np.maximum(np.abs(emax[-1]), 1e-12)))
+    s5 = np.array([r["state_at_5s"] for r in rows])
+    d5 = float(np.abs(s5 - s5[-1]).max())
+    facts = [f"the status is {rows[0]['status']} at every step" if same_status else "the status changes with dt",
+             f"the maximum errors agree within {100 * rel_err:.2g} %"]
+    agree = same_status and rel_err <= 0.01
+    if rows[0]["event_time"] is not None:
+        t_ad = a["event_time"] if a["event_time"] is not None else a["t_reached"]
+        facts.append(f"the event times agree within {max(ev) - min(ev):.2g} s, and the adaptive solver's "
+                     f"{'event' if a['event_time'] is not None else 'last time reached'} is within "
+                     f"{abs(t_ad - rows[-1]['event_time']):.2g} s of the finest step's")
+        agree = agree and max(ev) - min(ev) <= 2e-3 and abs(t_ad - rows[-1]["event_time"]) <= 2e-3
+    else:
+        facts.append(f"Theta, Psi at 5 s differ by at most {d5:.2g} rad across the steps")
+        if a.get("final_state") is not None and a["t_reached"] >= 5.0 - 1e-9:
+            d_ad = float(np.abs(np.array(a["final_state"][:2]) - s5[-1]).max())
+            facts.append(f"and by {d_ad:.2g} rad from the adaptive solver")
+            agree = agree and a["status"] == rows[-1]["status"] and d_ad <= 0.01 * max(1.0, float(emax[-1].max()))
+    return agree, facts

@@ -140,3 +140,20 @@ def test_pure_python_mode_matches_compiled():
     pure = np.array(json.loads(out.stdout))
     jit = simulate(replace(SMOOTH, duration=0.02)).signals[-1]
     np.testing.assert_allclose(pure, jit, rtol=1e-12, atol=1e-12)
+
+
+def test_to_dict_and_to_frame():
+    r = simulate(replace(SMOOTH, duration=0.1))
+    d = r.to_dict()
+    assert list(d) == list(r.columns) and all(v.shape == r.t.shape for v in d.values())
+    np.testing.assert_array_equal(d["EF1"], r["Qf1"] + r.scenario.constraint.state_margin)
+    try:
+        import pandas  # noqa: F401
+    except ImportError:
+        with pytest.raises(ImportError, match="to_frame\\(\\) needs pandas; use to_dict\\(\\)"):
+            r.to_frame()
+    else:
+        f = r.to_frame()
+        assert list(f.columns) == list(r.columns) and len(f) == r.t.size
+    with pytest.raises(KeyError, match="no signal 'nope'"):
+        r["nope"]

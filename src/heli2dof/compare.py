@@ -16,10 +16,12 @@ from .config import Scenario
 from .controllers import CONTROLLERS, configure
 
 #: Per-axis metrics written as <name>_pitch, <name>_yaw; then scalars.
-PAIR_METRICS = ("iae", "ise", "itae", "rmse", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
+PAIR_METRICS = ("iae", "iae_steady", "ise", "itae", "rmse", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
                 "settling_time", "saturation_fraction", "control_energy", "total_variation_u", "error_total_variation",
                 "max_abs_u")
 SCALAR_METRICS = ("violation_steps",)
+#: Start of the zoomed error panels of the overlay figure, s.
+ZOOM_FROM = 5.0
 
 
 def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
@@ -86,11 +88,16 @@ def markdown_table(rows: list[dict], keys=("iae", "max_abs_error_constrained", "
 
 
 def plot_overlay(rows: list[dict], path: Path | None = None, title: str = ""):
-    """Fig. 6/7 layout: (a) Theta, (b) Psi with x_d; (c) e11, (d) e12; one line per controller."""
+    """Fig. 6/7 layout: (a) Theta, (b) Psi with x_d; (c) e11, (d) e12; one line per controller.
+
+    A third row, (e) and (f), shows the errors after :data:`ZOOM_FROM` s on their own scale,
+    where the start-up transient no longer hides the differences between controllers.
+    """
     from .plots import _plt, save
 
     plt = _plt()
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
+    fig, axes3 = plt.subplots(3, 2, figsize=(11, 10))
+    axes = axes3[:2]
     styles = ["-", "--", "-.", ":"]
     ran = [r for r in rows if r["result"] is not None]
     if ran:
@@ -112,6 +119,17 @@ def plot_overlay(rows: list[dict], path: Path | None = None, title: str = ""):
             if win.any():
                 axes[1, col].plot(t[win], ran[0]["result"][f"Qf{col + 1}"][win], color="tab:red", lw=0.8, label="Q_f, -Q_g")
                 axes[1, col].plot(t[win], -ran[0]["result"][f"Qg{col + 1}"][win], color="tab:red", lw=0.8)
+    for i, r in enumerate(ran):
+        res = r["result"]
+        late = res.t >= ZOOM_FROM
+        for col, e in enumerate(("e11", "e12")):
+            axes3[2, col].plot(res.t[late], res[e][late], ls=styles[i % len(styles)], lw=1.0, label=r["controller"])
+    for col in (0, 1):
+        axes3[2, col].set_title(f"({'ef'[col]}) e1{col + 1} after t = {ZOOM_FROM:g} s", fontsize=9)
+        axes3[2, col].grid(alpha=0.3)
+        axes3[2, col].legend(fontsize=7)
+        axes3[2, col].set_xlabel("t (s)")
+        axes3[2, col].set_ylabel(f"e1{col + 1} (rad)")
     for r in rows:
         if r["result"] is None:
             axes[0, 0].plot([], [], " ", label=f"{r['controller']}: cannot start")
@@ -125,8 +143,6 @@ def plot_overlay(rows: list[dict], path: Path | None = None, title: str = ""):
     axes[0, 1].set_ylabel("Psi (rad)")
     axes[1, 0].set_ylabel("e11 (rad)")
     axes[1, 1].set_ylabel("e12 (rad)")
-    for ax in axes[1]:
-        ax.set_xlabel("t (s)")
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     if path is not None:

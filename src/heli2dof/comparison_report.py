@@ -138,7 +138,9 @@ def _baseline_lines(rows) -> list[str]:
             v = "**comparable**"
         out.append(f"- `{name}`: {v}: IAE {_f(rm['iae'])} vs proposed {_f(pm['iae'])} ({_pct(rm['iae'], pm['iae'])}); "
                    f"violation steps {rm['violation_steps']} vs {pm['violation_steps']}; total variation of S(u) "
-                   f"{_f(rm['total_variation_u'])} vs {_f(pm['total_variation_u'])} V.")
+                   f"{_f(rm['total_variation_u'])} vs {_f(pm['total_variation_u'])} V. After the start-up transient "
+                   f"(t >= 5 s, not part of the verdict): IAE {_f(rm['iae_steady'])} vs proposed "
+                   f"{_f(pm['iae_steady'])} ({_pct(rm['iae_steady'], pm['iae_steady'])}).")
     return out
 
 
@@ -234,7 +236,10 @@ def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
     L += ["## PID and LQR: the controllers rig owners already use", "",
           "Tuned once by the procedure of `heli2dof/tuning.py` (`heli2dof tune`): Nelder-Mead on the ISE of the "
           "shipped `train` scenario, a different reference from every compared case, under the same saturation, "
-          "with closed-loop poles bounded by 60 rad/s, the paper's largest gain. They are not retuned per case.", ""]
+          "with closed-loop poles bounded by 60 rad/s, the paper's largest gain. They are not retuned per case. "
+          "The verdict uses the IAE of the whole run, which the start-up transient dominates when a case starts "
+          "off the reference; the IAE after 5 s is given beside it, and the bottom row of each figure shows the "
+          "errors after 5 s on their own scale.", ""]
     for c in ("case1", "case2", "case3"):
         L += [f"### {c}_fair (`heli2dof compare {c}_fair --controllers {','.join(BASELINES)}`)", "",
               markdown_table(res[f"baseline_{c}"])]

@@ -20,6 +20,8 @@ from .simulate import SimulationResult
 FINAL_WINDOW = 5.0
 #: Band of the error settling time: |e1| stays below it from the settling time on, rad.
 SETTLING_BAND = 0.01
+#: Start of the "steady" window of ``iae_steady``, after the start-up transient, s.
+STEADY_FROM = 5.0
 
 
 def _pair(a, b) -> list[float]:
@@ -39,7 +41,8 @@ def compute(result: SimulationResult) -> dict:
     empty or not reached), ``rmse``, ``final_max_abs_error`` (last 5 s simulated),
     ``saturation_fraction`` (share of samples with the commanded input beyond a bound),
     ``max_abs_u`` (commanded), ``control_energy`` (integral of ``S(u)^2``, V^2 s),
-    ``iae``, ``ise``, ``itae`` (integrals of ``|e|``, ``e^2``, ``t |e|``), ``settling_time``
+    ``iae``, ``ise``, ``itae`` (integrals of ``|e|``, ``e^2``, ``t |e|``), ``iae_steady`` (IAE
+    from 5 s on, after the start-up transient; ``None`` if the run ends before), ``settling_time``
     (from when on ``|e1| < 0.01`` rad; ``None`` if never, or the run stopped),
     ``violation_steps`` (steps outside the scenario's constraint, estimated from the
     recorded samples, plus the one that ends a run), ``total_variation_u`` (sum of
@@ -56,6 +59,7 @@ def compute(result: SimulationResult) -> dict:
     final = t >= t[-1] - FINAL_WINDOW if t.size else t.astype(bool)
 
     outside = (result["margin1"] <= 0) | (result["margin2"] <= 0)
+    steady = t >= STEADY_FROM
 
     def maxabs(v, mask=None):
         v = v if mask is None else v[mask]
@@ -80,6 +84,8 @@ def compute(result: SimulationResult) -> dict:
         "iae": _pair(_integral(np.abs(e1), t), _integral(np.abs(e2), t)),
         "ise": _pair(_integral(e1 ** 2, t), _integral(e2 ** 2, t)),
         "itae": _pair(_integral(t * np.abs(e1), t), _integral(t * np.abs(e2), t)),
+        "iae_steady": (_pair(_integral(np.abs(e1[steady]), t[steady]), _integral(np.abs(e2[steady]), t[steady]))
+                       if steady.sum() > 1 else None),
         "settling_time": [_settling(e, t, result.status) for e in (e1, e2)],
         "violation_steps": int(outside.sum()) * sc.record_every + (1 if result.status == "constraint_violated" else 0),
         "total_variation_u": _pair(np.abs(np.diff(result["su1"])).sum(), np.abs(np.diff(result["su2"])).sum()),

@@ -102,6 +102,11 @@ def _feasibility_text(j: dict) -> list[str]:
                      + (f"violation **{m:.4g} rad**" if m > 0 else f"margin **{-m:.4g} rad** (no violation)")
                      + f" on the grid ({j['best_achievable_violation_fine_grid']:+.4g} replayed on a 20x finer grid), "
                        f"tightest at t = {oc['worst_time']:.2f} s ({oc['worst_axis']}).")
+    if j.get("half_step_check"):
+        h = j["half_step_check"]
+        lines.append(f"- The same problem on a grid twice as fine (step {h['step']:g} s): worst violation "
+                     f"{h['violation']:.4g} rad ({h['violation_fine']:+.4g} replayed 20x finer): the bound does not "
+                     "come from the grid.")
     lines.append(f"- Verdict: feasible = **{j['feasible']}** ({j['basis']}).")
     return lines
 

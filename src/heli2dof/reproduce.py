@@ -76,6 +76,14 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
         c["numerics"] = study.numerics(sc)
         c["controller"] = study.controller_table(sc)
         rep, j, f, _ = _feasibility(sc, out / name / "feasibility", log)
+        if j["feasible"] is False and j["certificate"] is None:
+            # the verdict rests on the optimal-control bound alone: check it does not depend on the grid
+            from .feasibility import best_achievable
+
+            half = best_achievable(sc, step=rep.optimal["step"] / 2)
+            j = {**j, "half_step_check": {"step": half["step"], "violation": half["violation"],
+                                           "violation_fine": half["violation_fine"]}}
+            log(f"{name}: optimal-control bound at step {half['step']:g} s: {half['violation']:.5g} rad")
         c["feasibility"] = j
         if fig_dir:
             c["fig_feasibility"] = _save_doc_figure(f, fig_dir / f"{name}_feasibility")

@@ -60,6 +60,7 @@ def _flat(row: dict) -> dict:
 
 
 def write_csv(rows: list[dict], path: Path) -> None:
+    """comparison.csv: one row per controller, per-axis metrics as ``<name>_pitch``, ``<name>_yaw``."""
     flat = [_flat(r) for r in rows]
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w", newline="") as fh:
@@ -72,6 +73,7 @@ def write_csv(rows: list[dict], path: Path) -> None:
 
 def markdown_table(rows: list[dict], keys=("iae", "max_abs_error_constrained", "settling_time", "error_total_variation",
                                            "total_variation_u", "saturation_fraction")) -> str:
+    """A Markdown table of the rows with the metrics ``keys`` (per axis as ``pitch / yaw``)."""
     from .results import fmt
 
     def f(v):
@@ -169,6 +171,7 @@ def compare(sc: Scenario, names: list[str], out: Path, log=print) -> list[dict]:
 
 
 def parse_names(text: str) -> list[str]:
+    """``"proposed,pid"`` -> ``["proposed", "pid"]``; unknown names are a ScenarioError."""
     from .errors import ScenarioError
 
     names = [n.strip() for n in text.split(",") if n.strip()]

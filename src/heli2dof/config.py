@@ -109,6 +109,7 @@ class Reference:
         _check(self.T_y >= self.T_x, "T_y", f"must be >= T_x ({self.T_x}), got {self.T_y}")
 
     def vector(self) -> np.ndarray:
+        """The float64 vector :func:`heli2dof.reference.reference` reads (``REF_*`` order)."""
         v = np.array([self.T_x, self.T_y, self.steepness, self.amplitude, self.offset], dtype=np.float64)
         assert v.size == N_REF_PARAMS
         return v
@@ -146,6 +147,7 @@ class Constraint:
                    f"|{name}| must be < {name[:2]}_a so the bound stays > 0, got {b!r} with {a!r}")
 
     def vector(self) -> np.ndarray:
+        """The float64 vector the time-shift and bound kernels read (``CON_*`` order)."""
         v = np.array([self.T_x, self.T_y, self.mu_1, self.mu_2, self.order,
                       *self.Qf_a, *self.Qf_b, *self.Qg_a, *self.Qg_b, self.frequency], dtype=np.float64)
         assert v.size == N_CON_PARAMS
@@ -257,6 +259,7 @@ class Network:
                f"must exceed centre_min ({self.centre_min}), got {self.centre_max}")
 
     def centres(self) -> np.ndarray:
+        """The RBF centres, shape ``(nodes, 8)`` (NOTES 1.7)."""
         return diagonal_centres(self.nodes, self.centre_min, self.centre_max)
 
 

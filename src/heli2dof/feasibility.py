@@ -382,6 +382,7 @@ class FeasibilityReport:
 
     @property
     def basis(self) -> str | None:
+        """What ``feasible`` rests on: the certificate (proof) or optimal control (evidence)."""
         if self.certificate is not None:
             return "certificate (proof)"
         if self.optimal is not None and self.feasible is not None:
@@ -395,6 +396,7 @@ class FeasibilityReport:
         return _constraint_horizon(self.scenario, 1e-3) > 0
 
     def to_json(self) -> dict:
+        """The content of feasibility.json (no arrays; None where a check was not run)."""
         o = self.optimal
         return {
             "scenario": self.scenario.name,

@@ -23,6 +23,7 @@ LEADING_COLUMNS = ("t", "theta", "psi", "theta_d", "psi_d", "e11", "e12", "u1", 
 
 
 def csv_columns(result: SimulationResult) -> list[str]:
+    """The columns of trajectory.csv: :data:`LEADING_COLUMNS`, then every other signal."""
     rest = [c for c in result.columns if c not in LEADING_COLUMNS]
     return [*LEADING_COLUMNS, *rest]
 
@@ -34,6 +35,7 @@ def _atomic_write(path: Path, text: str) -> None:
 
 
 def write_trajectory(result: SimulationResult, path: Path) -> None:
+    """trajectory.csv with a header row; refuses to write a non-finite value."""
     cols = csv_columns(result)
     data = np.column_stack([result[c] for c in cols])
     if not np.all(np.isfinite(data)):
@@ -44,6 +46,7 @@ def write_trajectory(result: SimulationResult, path: Path) -> None:
 
 
 def write_json(obj, path: Path) -> None:
+    """JSON without NaN or Infinity (``allow_nan=False``), written atomically."""
     _atomic_write(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
 
 

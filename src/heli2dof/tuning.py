@@ -75,10 +75,12 @@ def cost(sc: Scenario) -> float:
 
 
 def with_pid(sc: Scenario, w) -> Scenario:
+    """The scenario with the PID law and the gains of poles ``w`` (:func:`pid_gains`)."""
     return replace(sc, controller=replace(sc.controller, law="pid"), pid=pid_gains(w))
 
 
 def with_lqr(sc: Scenario, q) -> Scenario:
+    """The scenario with the LQR law and weights ``q = (q_angle, q_rate, q_integral)``."""
     return replace(sc, controller=replace(sc.controller, law="lqr"),
                    lqr=replace(sc.lqr, q_angle=float(q[0]), q_rate=float(q[1]), q_integral=float(q[2])))
 

@@ -75,10 +75,11 @@ def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, work, 
     a buffer rather than a tuple because indexing a tuple by a loop variable is slow
     in numba.
 
-    Returns an event code: ``EV_OK``; ``EV_VIOLATED_PITCH`` / ``EV_VIOLATED_YAW``
-    when ``theta = omega z`` is outside the barrier's domain; ``EV_DIVERGED`` for a
-    non-finite state. On an event ``dy`` is not written and ``out`` holds the
-    time-domain signals and margins computed so far.
+    Returns an event code: ``EV_OK``; ``EV_VIOLATED_PITCH`` / ``EV_VIOLATED_YAW`` when a
+    barrier controller's error leaves its barrier's domain (``-Q_g < omega z < Q_f`` for
+    (18), ``-Q_g < z < Q_f`` for ATVBLF; controllers without a barrier run on and the
+    margins record it); ``EV_DIVERGED`` for a non-finite state. On an event ``dy`` is not
+    written and ``out`` holds the time-domain signals and margins computed so far.
     """
     th, ps, thd, psd = y[0], y[1], y[2], y[3]
 
@@ -140,7 +141,7 @@ def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, work, 
         dz2 = psd - xdd2
         g = ctl[CTL_LIN:CTL_LIN + 12]
         if law == 1.0:
-            u1, u2 = pid_control(plant_nom, th, ps, thd, psd, z1, z2, dz1, dz2, i1, i2, xddd1, xddd2, g)
+            u1, u2 = pid_control(plant_nom, th, n11, n12, n21, n22, z1, z2, dz1, dz2, i1, i2, xddd1, xddd2, g)
         else:
             u1, u2 = lqr_control(plant_nom, xd1, xd2, xdd1, xdd2, xddd1, xddd2, z1, z2, dz1, dz2, i1, i2, g)
         su1 = saturation(u1, env[ENV_UMIN1], env[ENV_UMAX1])

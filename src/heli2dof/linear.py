@@ -26,27 +26,30 @@ from .plant import GV, LA, MV, TPP, plant_terms, solve2
 
 
 @kernel
-def pid_control(p_nom, th, ps, thd, psd, z1, z2, dz1, dz2, i1, i2, xdd1, xdd2, gains):
-    """PID voltages; ``gains = [kp1, kp2, ki1, ki2, kd1, kd2, ...]``."""
-    v1 = xdd1 - gains[0] * z1 - gains[2] * i1 - gains[4] * dz1
-    v2 = xdd2 - gains[1] * z2 - gains[3] * i2 - gains[5] * dz2
-    _, _, n11, n12, n21, n22 = plant_terms(p_nom, th, ps, thd, psd)
+def pid_control(p_nom, th, n11, n12, n21, n22, z1, z2, dz1, dz2, i1, i2, xd_ddot1, xd_ddot2, gains):
+    """PID voltages; ``gains = [kp1, kp2, ki1, ki2, kd1, kd2, ...]``.
+
+    ``n11 ... n22`` is the nominal input matrix N at the measured state (the caller has it).
+    """
+    v1 = xd_ddot1 - gains[0] * z1 - gains[2] * i1 - gains[4] * dz1
+    v2 = xd_ddot2 - gains[1] * z2 - gains[3] * i2 - gains[5] * dz2
     ml2 = p_nom[MV] * p_nom[LA] * p_nom[LA]
     g1 = -p_nom[MV] * p_nom[GV] * p_nom[LA] * np.cos(th) / (p_nom[TPP] + ml2)
     return solve2(n11, n12, n21, n22, v1 - g1, v2)
 
 
 @kernel
-def lqr_control(p_nom, xd1, xd2, xdd1, xdd2, xddd1, xddd2, z1, z2, dz1, dz2, i1, i2, gains):
-    """LQR voltages; ``gains`` holds K (2 x 6, row-major) in its first 12 entries."""
-    b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, xd1, xd2, xdd1, xdd2)
-    uf1, uf2 = solve2(n11, n12, n21, n22, xddd1 - b1, xddd2 - b2)
-    e = (z1, z2, dz1, dz2, i1, i2)
-    u1 = uf1
-    u2 = uf2
-    for j in range(6):
-        u1 -= gains[j] * e[j]
-        u2 -= gains[6 + j] * e[j]
+def lqr_control(p_nom, xd1, xd2, xd_dot1, xd_dot2, xd_ddot1, xd_ddot2, z1, z2, dz1, dz2, i1, i2, gains):
+    """LQR voltages; ``gains`` holds K (2 x 6, row-major) in its first 12 entries.
+
+    Written out rather than looped over a tuple of the six errors: indexing a tuple by a
+    loop variable is slow in numba.
+    """
+    b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, xd1, xd2, xd_dot1, xd_dot2)
+    uf1, uf2 = solve2(n11, n12, n21, n22, xd_ddot1 - b1, xd_ddot2 - b2)
+    k = gains
+    u1 = uf1 - (k[0] * z1 + k[1] * z2 + k[2] * dz1 + k[3] * dz2 + k[4] * i1 + k[5] * i2)
+    u2 = uf2 - (k[6] * z1 + k[7] * z2 + k[8] * dz1 + k[9] * dz2 + k[10] * i1 + k[11] * i2)
     return u1, u2
 
 

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from heli2dof.barrier import barrier, barrier_margin, barrier_partials
+from heli2dof.model.barrier import barrier, barrier_margin, barrier_partials
 
 bounds = st.floats(0.01, 1.0)
 omegas = st.floats(0.0, 1.0)

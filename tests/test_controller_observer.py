@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from heli2dof import Scenario
-from heli2dof.closed_loop import Y_W, Y_X2, Y_VARRHO, evaluate
-from heli2dof.config import Disturbance, Plant, PlantUncertainty
-from heli2dof.simulate import initial_state, output_at
+from heli2dof.sim.loop import Y_W, Y_X2, Y_VARRHO, evaluate
+from heli2dof.scenario.config import Disturbance, Plant, PlantUncertainty
+from heli2dof.sim.simulate import initial_state, output_at
 
 IDEAL = Scenario(  # true plant = nominal, no disturbance, no saturation, case-2 style window
     plant=Plant(uncertainty=PlantUncertainty(), u_min=(-np.inf, -np.inf), u_max=(np.inf, np.inf)),
@@ -49,7 +49,7 @@ def test_e1_dynamics_after_virtual_control(t, seed):
     y = _point(sc, t, seed)
     h = 1e-6
     o_m, o, o_p, _ = _along(sc, t, y, h)
-    from heli2dof.barrier import barrier_partials
+    from heli2dof.model.barrier import barrier_partials
     for ax, k1 in zip((1, 2), sc.controller.k1):
         xi_dot = (o_p[f"xi{ax}"] - o_m[f"xi{ax}"]) / (2 * h)
         z = o[f"e1{ax}"]
@@ -70,7 +70,7 @@ def test_control_law_cancels_cross_term(t, seed):
     h = 1e-6
     o_m, o, o_p, dy = _along(sc, t, y, h)
     md = np.array(sc.observer.M_D)
-    from heli2dof.approximators import rbf_basis
+    from heli2dof.controllers.approximators import rbf_basis
     x_in = np.array([o[k] for k in ("theta", "psi", "theta_dot", "psi_dot", "theta_d", "psi_d",
                                       "theta_d_dot", "psi_d_dot")])
     hv = np.empty(sc.network.nodes)
@@ -105,8 +105,8 @@ def test_observer_estimate_dynamics(mode):
     assert ev == 0
     o = dict(zip(output_at(sc, t, y), out))
     assert abs(o["u1"]) > 24 or abs(o["u2"]) > 24, "the check must cover saturation"
-    from heli2dof.plant import plant_terms
-    from heli2dof.approximators import rbf_basis
+    from heli2dof.model.plant import plant_terms
+    from heli2dof.controllers.approximators import rbf_basis
     b1, b2, n11, n12, n21, n22 = plant_terms(sc.plant.nominal.vector(), *y[:4])
     uo = (o["u1"], o["u2"]) if mode == "commanded" else (o["su1"], o["su2"])
     d_obs = np.array([dy[2] - b1 - n11 * uo[0] - n12 * uo[1], dy[3] - b2 - n21 * uo[0] - n22 * uo[1]])
@@ -128,7 +128,7 @@ def test_weight_update_matches_law_46():
     ev, dy, out = evaluate(5.0, y, *sc.kernel_arguments())
     assert ev == 0
     o = dict(zip(output_at(sc, 5.0, y), out))
-    from heli2dof.approximators import rbf_basis
+    from heli2dof.controllers.approximators import rbf_basis
     x_in = np.array([o[k] for k in ("theta", "psi", "theta_dot", "psi_dot", "theta_d", "psi_d",
                                       "theta_d_dot", "psi_d_dot")])
     hv = np.empty(sc.network.nodes)

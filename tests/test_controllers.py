@@ -10,13 +10,13 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from heli2dof import load_scenario, scenario as scenario_mod
-from heli2dof.atvblf import atvblf_cross, atvblf_value, atvblf_virtual_control
-from heli2dof.closed_loop import Y_X2, Y_VARRHO, Y_W, evaluate
-from heli2dof.compare import run_all
-from heli2dof.controllers import CONTROLLERS, configure
-from heli2dof.linear import linearise, lqr_gain
-from heli2dof.plant import PAPER, plant_terms
-from heli2dof.simulate import initial_state, output_at
+from heli2dof.controllers.atvblf import atvblf_cross, atvblf_value, atvblf_virtual_control
+from heli2dof.sim.loop import Y_X2, Y_VARRHO, Y_W, evaluate
+from heli2dof.analysis.compare import run_all
+from heli2dof.controllers.registry import CONTROLLERS, configure
+from heli2dof.controllers.linear import linearise, lqr_gain
+from heli2dof.model.plant import PAPER, plant_terms
+from heli2dof.sim.simulate import initial_state, output_at
 
 bounds = st.floats(0.02, 1.0)
 
@@ -80,7 +80,7 @@ def test_atvblf_control_law_cancels_its_cross_term():
     ev, dy, out = evaluate(t, y, *sc.kernel_arguments())
     assert ev == 0
     o = output_at(sc, t, y)
-    from heli2dof.approximators import rbf_basis
+    from heli2dof.controllers.approximators import rbf_basis
 
     x_in = np.array([o[k] for k in ("theta", "psi", "theta_dot", "psi_dot", "theta_d", "psi_d",
                                       "theta_d_dot", "psi_d_dot")])
@@ -96,7 +96,7 @@ def test_atvblf_control_law_cancels_its_cross_term():
 
 
 def test_fuzzy_basis_is_normalised_rbf():
-    from heli2dof.approximators import fuzzy_basis, rbf_basis
+    from heli2dof.controllers.approximators import fuzzy_basis, rbf_basis
 
     rng = np.random.default_rng(3)
     c = load_scenario("case1").network.centres()
@@ -205,7 +205,7 @@ def test_barrier_free_controllers_keep_running_and_count_violations():
 
 
 def test_shipped_tuned_gains_are_a_local_minimum():
-    from heli2dof.tuning import MAX_BANDWIDTH, is_local_minimum, lqr_bandwidth, pid_gains, with_lqr, with_pid
+    from heli2dof.analysis.tuning import MAX_BANDWIDTH, is_local_minimum, lqr_bandwidth, pid_gains, with_lqr, with_pid
 
     train = load_scenario("train")
     w = [math.sqrt(k / 3.0) for k in train.pid.kp]
@@ -220,7 +220,7 @@ def test_shipped_tuned_gains_are_a_local_minimum():
 
 @pytest.mark.slow
 def test_tuning_procedure_reproduces_the_shipped_gains():
-    from heli2dof.tuning import tune
+    from heli2dof.analysis.tuning import tune
 
     r = tune(log=lambda s: None)
     sc = load_scenario("case1")
@@ -231,7 +231,7 @@ def test_tuning_procedure_reproduces_the_shipped_gains():
 
 
 def test_better_rule():
-    from heli2dof.comparison_report import better
+    from heli2dof.reports.comparison import better
 
     assert better([1.0, 1.0], [2.0, 2.0]) == "both"
     assert better([1.0, 1.0], [1.02, 1.02]) == "neither"  # within 5 %
@@ -259,7 +259,7 @@ def test_compare_command_writes_table_and_figure(tmp_path, capsys):
 
 
 def test_comparison_document_short(tmp_path):
-    from heli2dof.comparison_report import write_comparison
+    from heli2dof.reports.comparison import write_comparison
 
     res = write_comparison(tmp_path / "docs", tmp_path / "out", log=lambda s: None, overrides=["duration=1"])
     doc = (tmp_path / "docs" / "COMPARISON.md").read_text()

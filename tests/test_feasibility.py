@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from heli2dof import load_scenario
-from heli2dof.feasibility import (
+from heli2dof.analysis.feasibility import (
     _cos_range, acceleration_bounds, best_achievable, certificate, check, feedforward, reachable, true_intervals,
 )
-from heli2dof.plant import disturbance, plant_terms
+from heli2dof.model.plant import disturbance, plant_terms
 
 
 def test_cos_range_exact():
@@ -33,7 +33,7 @@ def test_feedforward_reproduces_reference_acceleration():
     sc = load_scenario("case1", ["duration=2"])
     ff = feedforward(sc, dt=0.05)
     p = sc.plant.true.vector()
-    from heli2dof.feasibility import _reference_arrays
+    from heli2dof.analysis.feasibility import _reference_arrays
 
     xd = _reference_arrays(sc, ff["t"])
     for k in range(0, ff["t"].size, 7):
@@ -116,7 +116,7 @@ def test_certificate_closed_form_double_integrator():
     A = p.L_dd / p.T_yy * 24.0
     from scipy.optimize import brentq
 
-    from heli2dof.feasibility import _reference_arrays
+    from heli2dof.analysis.feasibility import _reference_arrays
 
     def gap(t):
         psi_d = _reference_arrays(sc, np.array([t]))[0, 1]

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from heli2dof import load_scenario, simulate
-from heli2dof.results import csv_columns, write_trajectory
+from heli2dof.sim.results import csv_columns, write_trajectory
 
 GOLDEN = Path(__file__).parent / "golden" / "case1_1s.csv"
 OVERRIDES = ["duration=1", "record_every=100"]

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from heli2dof.plant import PAPER, DEFAULT_UNCERTAINTY, disturbance, perturbed, plant_terms, saturation, solve2
-from heli2dof.reference import reference
+from heli2dof.model.plant import PAPER, DEFAULT_UNCERTAINTY, disturbance, perturbed, plant_terms, saturation, solve2
+from heli2dof.model.reference import reference
 
 angles = st.floats(-1.5, 1.5)
 rates = st.floats(-5, 5)

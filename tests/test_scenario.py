@@ -5,7 +5,7 @@ import math
 import pytest
 
 from heli2dof import ScenarioError, scenario
-from heli2dof.scenario import dumps, from_dict, load, override, to_dict
+from heli2dof.scenario.files import dumps, from_dict, load, override, to_dict
 
 
 def test_shipped_cases_as_printed():
@@ -32,7 +32,7 @@ def test_shipped_files_hold_every_key():
     import tomllib
 
     for name in scenario.shipped():
-        data = tomllib.loads(resources.files("heli2dof.scenarios").joinpath(f"{name}.toml").read_text())
+        data = tomllib.loads(resources.files("heli2dof.scenario.toml").joinpath(f"{name}.toml").read_text())
         assert data == to_dict(load(name)), f"{name}.toml must list every key explicitly"
 
 

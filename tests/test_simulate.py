@@ -11,7 +11,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from heli2dof import Constraint, Controller, Initial, InfeasibleInitialCondition, Plant, Reference, Scenario, simulate
-from heli2dof.simulate import closed_loop_rhs, initial_state
+from heli2dof.sim.simulate import closed_loop_rhs, initial_state
 
 INF = float("inf")
 

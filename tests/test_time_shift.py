@@ -7,7 +7,7 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from heli2dof.time_shift import sinusoidal_bound, time_shift
+from heli2dof.model.time_shift import sinusoidal_bound, time_shift
 
 M = 2.0
 times = st.floats(0.0, 60.0, allow_nan=False)
@@ -110,8 +110,8 @@ def test_sinusoidal_bound_derivative(t, a, b, f):
 
 @given(st.floats(0, 100), st.floats(-0.009, 0.009), st.floats(-0.009, 0.009), st.floats(0.1, 3))
 def test_constraint_bounds_equal_single_bounds(t, b1, b2, f):
-    from heli2dof.config import Constraint
-    from heli2dof.time_shift import constraint_bounds
+    from heli2dof.scenario.config import Constraint
+    from heli2dof.model.time_shift import constraint_bounds
 
     c = Constraint(Qf_a=(0.08, 0.07), Qf_b=(b1, b2), Qg_a=(0.09, 0.1), Qg_b=(b2, b1), frequency=f)
     got = constraint_bounds(t, c.vector())

@@ -4,16 +4,16 @@ The closed loop of the paper (Sections II-III) with the readings documented in t
 README, compiled with numba. Start with :func:`simulate` on a :class:`Scenario`.
 """
 
-from .config import (
+from .scenario.config import (
     ConfigError, Constraint, Controller, Disturbance, Initial, Network, Observer, Plant,
     PlantUncertainty, Reference, Scenario,
 )
-from .plant import DEFAULT_UNCERTAINTY, PAPER, PlantParameters
+from .model.plant import DEFAULT_UNCERTAINTY, PAPER, PlantParameters
 from .errors import ScenarioError
-from .results import write_run
-from .scenario import load as load_scenario
-from .scenario import override, save as save_scenario
-from .simulate import InfeasibleInitialCondition, SimulationResult, simulate
+from .sim.results import write_run
+from .scenario.files import load as load_scenario
+from .scenario.files import override, save as save_scenario
+from .sim.simulate import InfeasibleInitialCondition, SimulationResult, simulate
 
 __version__ = "0.1.0"
 

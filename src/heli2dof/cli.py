@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from .errors import ScenarioError
-from .simulate import InfeasibleInitialCondition
+from .sim.simulate import InfeasibleInitialCondition
 
 
 def _print(msg: str = "") -> None:
@@ -19,7 +19,7 @@ def _print(msg: str = "") -> None:
 
 
 def cmd_list(args) -> int:
-    from .scenario import shipped
+    from .scenario.files import shipped
 
     items = shipped()
     width = max(len(n) for n in items)
@@ -30,7 +30,8 @@ def cmd_list(args) -> int:
 
 def run_scenario(sc, out: Path, quiet: bool = False) -> tuple:
     """Simulate one scenario with a progress bar and write its result files; returns (result, metrics)."""
-    from . import results, simulate
+    from .sim import results
+    from .sim.simulate import simulate
     from .progress import ProgressBar
 
     bar = ProgressBar(f"{sc.name}")
@@ -48,7 +49,7 @@ def run_scenario(sc, out: Path, quiet: bool = False) -> tuple:
 
 
 def cmd_run(args) -> int:
-    from . import scenario
+    from .scenario import files as scenario
 
     sc = scenario.load(args.scenario, args.set or [])
     run_scenario(sc, Path(args.out) if args.out else Path("results") / sc.name)
@@ -56,7 +57,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from .reproduce import reproduce
+    from .reports.reproduce import reproduce
 
     reproduce(Path(args.out), overrides=args.set or [], log=_print,
               docs=None if args.no_docs else Path(args.docs))
@@ -66,9 +67,11 @@ def cmd_reproduce(args) -> int:
 def cmd_feasibility(args) -> int:
     import matplotlib.pyplot as plt
 
-    from . import plots, scenario
-    from .feasibility import check
-    from .results import write_json
+    from .reports import plots
+
+    from .scenario import files as scenario
+    from .analysis.feasibility import check
+    from .sim.results import write_json
 
     sc = scenario.load(args.scenario, args.set or [])
     out = Path(args.out) if args.out else Path("results") / sc.name / "feasibility"
@@ -94,8 +97,8 @@ def cmd_feasibility(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from . import scenario
-    from .compare import compare, parse_names
+    from .scenario import files as scenario
+    from .analysis.compare import compare, parse_names
 
     names = parse_names(args.controllers)
     sc = scenario.load(args.scenario, args.set or [])
@@ -104,8 +107,8 @@ def cmd_compare(args) -> int:
 
 
 def cmd_tune(args) -> int:
-    from .results import write_json
-    from .tuning import tune
+    from .sim.results import write_json
+    from .analysis.tuning import tune
 
     r = tune(log=_print)
     out = {"pid": {"kp": list(r["pid"].kp), "ki": list(r["pid"].ki), "kd": list(r["pid"].kd),
@@ -146,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--skip-optimal", action="store_true", help="leave out the optimal-control bound (quick check)")
     s.add_argument("--ocp-step", type=float, default=0.02, help="grid step of the optimal-control problem, s")
     s.set_defaults(func=cmd_feasibility)
-    from .controllers import CONTROLLERS
+    from .controllers.registry import CONTROLLERS
 
     s = sub.add_parser("compare", help="several controllers on one scenario: table and overlay figures")
     s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")

@@ -1,7 +1,7 @@
 """Scenario files: TOML in, TOML out, dotted-key overrides.
 
 A scenario file holds the whole configuration of a run (:class:`heli2dof.config.Scenario`),
-key for key. Shipped scenarios live in ``heli2dof/scenarios/*.toml``; :func:`load`
+key for key. Shipped scenarios live in ``heli2dof/scenario/toml/*.toml``; :func:`load`
 takes a shipped name (``"case1"``) or a path. Errors name the file, the dotted key and
 what was expected::
 
@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from .config import Scenario
-from .errors import ConfigError, ScenarioError
+from ..errors import ConfigError, ScenarioError
 
 _PAIR = tuple[float, float]
 
@@ -30,7 +30,7 @@ _PAIR = tuple[float, float]
 def shipped() -> dict[str, str]:
     """The shipped scenarios: name -> description."""
     out = {}
-    for entry in sorted(resources.files("heli2dof.scenarios").iterdir(), key=lambda p: p.name):
+    for entry in sorted(resources.files("heli2dof.scenario.toml").iterdir(), key=lambda p: p.name):
         if entry.name.endswith(".toml"):
             data = tomllib.loads(entry.read_text())
             out[entry.name[:-5]] = data.get("description", "")
@@ -44,7 +44,7 @@ def _read(name_or_path: str | Path) -> tuple[dict, str]:
             raise ScenarioError(f"{p}: no such scenario file")
         text, source = p.read_text(), str(p)
     else:
-        entry = resources.files("heli2dof.scenarios").joinpath(f"{name_or_path}.toml")
+        entry = resources.files("heli2dof.scenario.toml").joinpath(f"{name_or_path}.toml")
         if not entry.is_file():
             raise ScenarioError(f"unknown scenario {str(name_or_path)!r}: not a file, and not one of "
                                 f"{', '.join(shipped())}")

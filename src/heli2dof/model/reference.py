@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from ._jit import kernel
+from .._jit import kernel
 
 # Layout of the reference parameter vector.
 REF_TX, REF_TY, REF_STEEPNESS, REF_AMPLITUDE, REF_OFFSET = range(5)

@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import kernel
-from .plant import GV, LA, MV, TPP, plant_terms, solve2
+from .._jit import kernel
+from ..model.plant import GV, LA, MV, TPP, plant_terms, solve2
 
 
 @kernel

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from ._jit import kernel
+from .._jit import kernel
 
 # Layout of the constraint parameter vector (time shift and bounds).
 CON_TX, CON_TY, CON_MU1, CON_MU2, CON_ORDER = range(5)

@@ -10,8 +10,8 @@ from pathlib import Path
 
 from functools import partial
 
-from .compare import markdown_table, plot_overlay, run_all, write_csv
-from .results import fmt
+from ..analysis.compare import markdown_table, plot_overlay, run_all, write_csv
+from ..sim.results import fmt
 
 #: A difference counts when the proposed method's metric is at least 5 % lower.
 MATERIAL = 0.05
@@ -148,9 +148,9 @@ def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
     """Run every comparison, write results into ``out/compare_*`` and ``docs/COMPARISON.md``."""
     import matplotlib.pyplot as plt
 
-    from . import scenario
+    from ..scenario import files as scenario
     from .plots import save
-    from .variants import start_on_reference
+    from ..scenario.variants import start_on_reference
 
     fig_dir = docs / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)

@@ -35,7 +35,7 @@ ACTIVE_OMEGA = 0.01
 
 def feedforward_fits(sc: Scenario, dt: float = 2e-3) -> bool:
     """Does the exact-tracking input stay inside the box wherever omega >= ACTIVE_OMEGA?"""
-    from .feasibility import _constraint_arrays, feedforward
+    from ..analysis.feasibility import _constraint_arrays, feedforward
 
     ff = feedforward(sc, dt=dt)
     om, _, _ = _constraint_arrays(sc, ff["t"])
@@ -54,7 +54,7 @@ def fair_steepness(sc: Scenario) -> float | None:
 
 def start_on_reference(sc: Scenario) -> Scenario:
     """The same scenario with ``x1(0) = x_d(0)`` and ``x2(0) = x_d'(0)``."""
-    from .reference import reference
+    from ..model.reference import reference
 
     th, ps, thd, psd, _, _ = reference(0.0, sc.reference.vector())
     return replace(sc, initial=replace(sc.initial, x1=(float(th), float(ps)), x2=(float(thd), float(psd))))
@@ -69,7 +69,7 @@ def applied_variant(sc: Scenario) -> Scenario:
 
 def fair_variant(sc: Scenario) -> tuple[Scenario, list[str]]:
     """Rules 1-3 applied to a case as printed; returns the variant and what was changed, in words."""
-    from .feasibility import certificate
+    from ..analysis.feasibility import certificate
 
     changes = ["observer input: applied S(u) instead of commanded u (rule 1)"]
     out = replace(sc, controller=replace(sc.controller, do_input="applied"))

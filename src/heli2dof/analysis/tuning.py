@@ -31,7 +31,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .config import PID, Scenario
+from ..scenario.config import PID, Scenario
 
 MAX_BANDWIDTH = 60.0
 #: Convergence tolerance of the search on the cost (Nelder-Mead ``fatol``).
@@ -48,7 +48,7 @@ def pid_gains(w) -> PID:
 
 def lqr_bandwidth(sc: Scenario) -> float:
     """Largest |pole| of the linearised closed loop with the scenario's LQR gain."""
-    from .linear import linearise, lqr_gain
+    from ..controllers.linear import linearise, lqr_gain
 
     q = sc.lqr
     p = sc.plant.nominal.vector()
@@ -63,7 +63,7 @@ def lqr_bandwidth(sc: Scenario) -> float:
 
 def cost(sc: Scenario) -> float:
     """ISE of both axes + 1e-6 * integral of S(u)^2; 1e6 for a run that does not complete."""
-    from .simulate import simulate
+    from ..sim.simulate import simulate
 
     r = simulate(sc)
     if r.status != "ok":
@@ -109,7 +109,7 @@ def _search(make, start, max_evals: int, log=None):
 
 def tune(train: Scenario | None = None, max_evals: int = 400, log=print) -> dict:
     """Run the procedure; returns the tuned ``PID`` and ``LQR`` and the costs."""
-    from . import scenario
+    from ..scenario import files as scenario
 
     train = train if train is not None else scenario.load("train")
     log("tuning PID on the training scenario ...")

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .simulate import SimulationResult
+from ..sim.simulate import SimulationResult
 
 #: Window length of ``final_max_abs_error``, s.
 FINAL_WINDOW = 5.0

@@ -12,9 +12,9 @@ Readings adopted:
 
 from __future__ import annotations
 
-from ._jit import kernel
+from .._jit import kernel
 
-from .plant import solve2
+from ..model.plant import solve2
 
 # Layout of the controller parameter vector.
 (CTL_K1_1, CTL_K1_2, CTL_K2_1, CTL_K2_2, CTL_TAU, CTL_MD1, CTL_MD2,

@@ -39,10 +39,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import Scenario
-from .plant import disturbance, plant_terms, solve2
-from .reference import reference
-from .time_shift import constraint_bounds, time_shift
+from ..scenario.config import Scenario
+from ..model.plant import disturbance, plant_terms, solve2
+from ..model.reference import reference
+from ..model.time_shift import constraint_bounds, time_shift
 
 AXES = ("pitch", "yaw")
 

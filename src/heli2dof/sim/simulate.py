@@ -19,12 +19,12 @@ from typing import Callable
 
 import numpy as np
 
-from .closed_loop import (
+from .loop import (
     EV_DIVERGED, EV_OK, EV_VIOLATED_PITCH, EV_VIOLATED_YAW, N_OUT, O_ALPHA1, O_ALPHA2,
     O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2, OUTPUT_NAMES, Y_ALPHA_M, Y_VARRHO, Y_W,
     evaluate, integrate,
 )
-from .config import Scenario
+from ..scenario.config import Scenario
 
 AXES = ("pitch", "yaw")
 STATUSES = ("ok", "constraint_violated", "diverged")
@@ -104,7 +104,7 @@ class SimulationResult:
 
     def plot(self, path=None, **kwargs):
         """Figure laid out like Fig. 3-5 of the paper; see :func:`heli2dof.plots.plot_run`."""
-        from .plots import plot_run
+        from ..reports.plots import plot_run
 
         return plot_run(self, path=path, **kwargs)
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 
 
-from . import study
-from .results import fmt
+from ..analysis import study
+from ..sim.results import fmt
 
 PAPER_CLAIMS = {
     "case1": "Fig. 3: \"the system satisfies constraints within the prescribed period of 10-30 s ... the errors "

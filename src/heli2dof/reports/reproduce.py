@@ -28,9 +28,9 @@ def _save_doc_figure(fig, path: Path) -> Path:
 def _feasibility(sc, out: Path, log):
     import matplotlib.pyplot as plt
 
-    from .feasibility import check
+    from ..analysis.feasibility import check
     from .plots import plot_feasibility
-    from .results import write_json
+    from ..sim.results import write_json
 
     rep = check(sc)
     j = rep.to_json()
@@ -48,10 +48,16 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
     """
     import matplotlib.pyplot as plt
 
-    from . import plots, scenario, study, variants
-    from .cli import run_scenario
-    from .report import short_verdict, write_reproduction
-    from .results import summary_table
+    from . import plots
+
+    from ..scenario import files as scenario
+
+    from ..analysis import study
+
+    from ..scenario import variants
+    from ..cli import run_scenario
+    from .reproduction import short_verdict, write_reproduction
+    from ..sim.results import summary_table
 
     out.mkdir(parents=True, exist_ok=True)
     fig_dir = docs / "figures" if docs is not None else None
@@ -78,7 +84,7 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
         rep, j, f, _ = _feasibility(sc, out / name / "feasibility", log)
         if j["feasible"] is False and j["certificate"] is None:
             # the verdict rests on the optimal-control bound alone: check it does not depend on the grid
-            from .feasibility import best_achievable
+            from ..analysis.feasibility import best_achievable
 
             half = best_achievable(sc, step=rep.optimal["step"] / 2)
             j = {**j, "half_step_check": {"step": half["step"], "violation": half["violation"],
@@ -123,7 +129,7 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
     if docs is not None:
         write_reproduction(docs / "REPRODUCTION.md", fig_dir, cases, fig2)
         log(f"study: wrote {docs}/REPRODUCTION.md")
-        from .comparison_report import write_comparison
+        from .comparison import write_comparison
 
         write_comparison(docs, out, log=log, overrides=overrides)
     return {c["name"]: c for c in cases}
@@ -131,7 +137,7 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
 
 def _conclusions(c: dict) -> dict:
     """Which causes the numbers point to, and the sentence that says so."""
-    from . import study
+    from ..analysis import study
 
     numerics_ok, _ = study.numerics_verdict(c["numerics"])
     tab = {(r["do_input"], r["saturation"]): r for r in c["controller"]}

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .simulate import SimulationResult
+from ..sim.simulate import SimulationResult
 
 #: Colours: measured signal, reference, bounds, event marker.
 C_SIG, C_REF, C_BOUND, C_EVENT = "tab:blue", "k", "tab:red", "tab:purple"
@@ -159,7 +159,7 @@ def plot_run(result: SimulationResult, path: str | Path | None = None, title: st
 def plot_time_shift(path: str | Path | None = None, t_x: float = 10.0, t_y: float = 30.0,
                     mus=(0.3, 0.5, 0.7, 1.0, 1.5), duration: float = 40.0, order: float = 2.0):
     """Fig. 2: omega(t) of (16) for ``T_x = 10``, ``T_y = 30`` and several ``mu_1 = mu_2``."""
-    from .time_shift import time_shift
+    from ..model.time_shift import time_shift
 
     plt = _plt()
     t = np.linspace(0.0, duration, 8001)
@@ -208,7 +208,7 @@ def plot_feasibility(report, path: str | Path | None = None):
             ax.plot(t, lo, color=C_BOUND, lw=1.0)
             if opt is not None:
                 m = opt["t"] <= t[-1]
-                from .feasibility import _reference_arrays
+                from ..analysis.feasibility import _reference_arrays
 
                 xd = _reference_arrays(sc, opt["t"][m])
                 ax.plot(opt["t"][m], opt["x"][m, col] - xd[:, col], color="k", lw=1.0, label="optimal-control z1")
@@ -230,7 +230,7 @@ def plot_feasibility(report, path: str | Path | None = None):
 
         ax = axes[1, col]
         if opt is not None:
-            from .feasibility import _constraint_arrays, _reference_arrays
+            from ..analysis.feasibility import _constraint_arrays, _reference_arrays
 
             xd = _reference_arrays(sc, opt["t"])
             om, qf, qg = _constraint_arrays(sc, opt["t"])

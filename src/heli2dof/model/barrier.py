@@ -22,7 +22,7 @@ They are tested against finite differences in ``tests/test_barrier.py``.
 
 from __future__ import annotations
 
-from ._jit import kernel
+from .._jit import kernel
 
 
 @kernel

@@ -15,14 +15,14 @@ from dataclasses import dataclass, field, fields, make_dataclass
 
 import numpy as np
 
-from .approximators import diagonal_centres
-from .closed_loop import N_ENV_PARAMS
-from .controller import BARRIER_CODES, BASIS_CODES, CTL_LIN, LAW_CODES, N_CTL_PARAMS
-from .errors import ConfigError
-from .observer import DO_INPUT_CODES
-from .plant import DEFAULT_UNCERTAINTY, PAPER, PlantParameters, perturbed
-from .reference import N_REF_PARAMS
-from .time_shift import N_CON_PARAMS
+from ..controllers.approximators import diagonal_centres
+from ..sim.loop import N_ENV_PARAMS
+from ..controllers.backstepping import BARRIER_CODES, BASIS_CODES, CTL_LIN, LAW_CODES, N_CTL_PARAMS
+from ..errors import ConfigError
+from ..controllers.observer import DO_INPUT_CODES
+from ..model.plant import DEFAULT_UNCERTAINTY, PAPER, PlantParameters, perturbed
+from ..model.reference import N_REF_PARAMS
+from ..model.time_shift import N_CON_PARAMS
 
 Pair = tuple[float, float]
 
@@ -319,7 +319,7 @@ class Scenario:
         if c.law == "pid":
             ctl[CTL_LIN:CTL_LIN + 6] = [*self.pid.kp, *self.pid.ki, *self.pid.kd]
         elif c.law == "lqr":
-            from .linear import lqr_gain
+            from ..controllers.linear import lqr_gain
 
             q = self.lqr
             ctl[CTL_LIN:CTL_LIN + 12] = lqr_gain(p.nominal.vector(), q.q_angle, q.q_rate, q.q_integral, q.r,

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from ._jit import kernel
+from .._jit import kernel
 
 #: Dimension of the network input X = [x1, x2, x_d, x_d'].
 INPUT_DIM = 8

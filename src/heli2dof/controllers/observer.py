@@ -18,7 +18,7 @@ so (26) is the only ODE and (27) follows. ``varrho(0)`` is chosen so that
 
 from __future__ import annotations
 
-from ._jit import kernel
+from .._jit import kernel
 
 #: Codes of the ``do_input`` option in the compiled kernels.
 DO_INPUT_CODES = {"commanded": 0, "applied": 1}

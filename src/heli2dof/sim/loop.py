@@ -23,21 +23,21 @@ import math
 
 import numpy as np
 
-from ._jit import inlined_kernel, kernel
+from .._jit import inlined_kernel, kernel
 
-from .approximators import INPUT_DIM, fuzzy_basis, network_output, rbf_basis, weight_norm, weight_update
-from .atvblf import atvblf_cross, atvblf_virtual_control
-from .barrier import barrier, barrier_margin, barrier_partials
-from .controller import (
+from ..controllers.approximators import INPUT_DIM, fuzzy_basis, network_output, rbf_basis, weight_norm, weight_update
+from ..controllers.atvblf import atvblf_cross, atvblf_virtual_control
+from ..model.barrier import barrier, barrier_margin, barrier_partials
+from ..controllers.backstepping import (
     CTL_ATV_BETA, CTL_ATV_P, CTL_BARRIER, CTL_BASIS, CTL_DO_INPUT, CTL_GAIN_W, CTL_K1_1, CTL_K1_2, CTL_K2_1,
     CTL_K2_2, CTL_LAW, CTL_LIN, CTL_MD1, CTL_MD2, CTL_SIGMA_W, CTL_TAU, CTL_USE_NETWORK, CTL_USE_OBSERVER,
     CTL_VARIANCE, control_law, dsc_filter_rate, virtual_control,
 )
-from .linear import lqr_control, pid_control
-from .observer import observer_estimate, observer_rate
-from .plant import disturbance, plant_terms, saturation
-from .reference import reference
-from .time_shift import CON_MU1, CON_MU2, CON_ORDER, CON_TX, CON_TY, constraint_bounds, time_shift
+from ..controllers.linear import lqr_control, pid_control
+from ..controllers.observer import observer_estimate, observer_rate
+from ..model.plant import disturbance, plant_terms, saturation
+from ..model.reference import reference
+from ..model.time_shift import CON_MU1, CON_MU2, CON_ORDER, CON_TX, CON_TY, constraint_bounds, time_shift
 
 # Environment vector: actuator limits and disturbance scale.
 ENV_UMIN1, ENV_UMIN2, ENV_UMAX1, ENV_UMAX2, ENV_DIST_SCALE = range(5)

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import metrics as _metrics
-from . import scenario as _scenario
+from ..analysis import metrics as _metrics
+from ..scenario import files as _scenario
 from .simulate import SimulationResult
 
 #: The leading columns of trajectory.csv, in this order; every other signal follows.
@@ -59,7 +59,7 @@ def write_run(result: SimulationResult, out_dir: str | Path, figure: bool = True
     write_json(m, out / "metrics.json")
     _atomic_write(out / "scenario.toml", _scenario.dumps(_scenario.to_dict(result.scenario)))
     if figure:
-        from . import plots
+        from ..reports import plots
 
         fig = plots.plot_run(result, out / "figure")
         import matplotlib.pyplot as plt

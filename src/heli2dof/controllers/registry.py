@@ -21,7 +21,7 @@ lqr           LQR with integral action (control.lqr)     linear.py (tuned: tunin
 
 from __future__ import annotations
 
-from .config import Scenario
+from ..scenario.config import Scenario
 
 CONTROLLERS: dict[str, tuple[dict, str]] = {
     "proposed": ({}, "the paper's controller, as configured in the scenario"),
@@ -39,8 +39,8 @@ CONTROLLERS: dict[str, tuple[dict, str]] = {
 
 def configure(scenario: Scenario, name: str) -> Scenario:
     """The scenario with controller ``name`` (a key of :data:`CONTROLLERS`)."""
-    from .errors import ScenarioError
-    from .scenario import override
+    from ..errors import ScenarioError
+    from ..scenario.files import override
 
     if name not in CONTROLLERS:
         raise ScenarioError(f"unknown controller {name!r}; expected one of {', '.join(CONTROLLERS)}")

@@ -12,8 +12,8 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-from .config import Scenario
-from .controllers import CONTROLLERS, configure
+from ..scenario.config import Scenario
+from ..controllers.registry import CONTROLLERS, configure
 
 #: Per-axis metrics written as <name>_pitch, <name>_yaw; then scalars.
 PAIR_METRICS = ("iae", "iae_steady", "ise", "itae", "rmse", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
@@ -27,7 +27,7 @@ ZOOM_FROM = 5.0
 def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
     """Simulate each controller; returns rows ``{controller, status, ..., result, metrics}``."""
     from .metrics import compute
-    from .simulate import InfeasibleInitialCondition, simulate
+    from ..sim.simulate import InfeasibleInitialCondition, simulate
 
     rows = []
     for name in names:
@@ -74,7 +74,7 @@ def write_csv(rows: list[dict], path: Path) -> None:
 def markdown_table(rows: list[dict], keys=("iae", "max_abs_error_constrained", "settling_time", "error_total_variation",
                                            "total_variation_u", "saturation_fraction")) -> str:
     """A Markdown table of the rows with the metrics ``keys`` (per axis as ``pitch / yaw``)."""
-    from .results import fmt
+    from ..sim.results import fmt
 
     def f(v):
         return fmt(v, 3)
@@ -95,7 +95,7 @@ def plot_overlay(rows: list[dict], path: Path | None = None, title: str = ""):
     A third row, (e) and (f), shows the errors after :data:`ZOOM_FROM` s on their own scale,
     where the start-up transient no longer hides the differences between controllers.
     """
-    from .plots import _plt, save
+    from ..reports.plots import _plt, save
 
     plt = _plt()
     fig, axes3 = plt.subplots(3, 2, figsize=(11, 10))
@@ -172,7 +172,7 @@ def compare(sc: Scenario, names: list[str], out: Path, log=print) -> list[dict]:
 
 def parse_names(text: str) -> list[str]:
     """``"proposed,pid"`` -> ``["proposed", "pid"]``; unknown names are a ScenarioError."""
-    from .errors import ScenarioError
+    from ..errors import ScenarioError
 
     names = [n.strip() for n in text.split(",") if n.strip()]
     if not names:

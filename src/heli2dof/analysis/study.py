@@ -18,8 +18,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from .config import Scenario
-from .simulate import SimulationResult, simulate
+from ..scenario.config import Scenario
+from ..sim.simulate import SimulationResult, simulate
 
 #: Practical bound for "bounded" (C2): larger than any excursion of x_d from its mean.
 BOUNDED_RAD = 1.0
@@ -136,8 +136,8 @@ def adaptive_check(sc: Scenario, t_end: float, max_nfev: int = 300_000, rtol: fl
     """
     from scipy.integrate import solve_ivp
 
-    from .closed_loop import EV_OK, OUTPUT_NAMES, evaluate
-    from .simulate import initial_state
+    from ..sim.loop import EV_OK, OUTPUT_NAMES, evaluate
+    from ..sim.simulate import initial_state
 
     args = sc.kernel_arguments()
     i1, i2 = OUTPUT_NAMES.index("margin1"), OUTPUT_NAMES.index("margin2")

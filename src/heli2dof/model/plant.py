@@ -21,9 +21,9 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from ._jit import kernel
+from .._jit import kernel
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
 # Layout of the parameter vector used by the compiled kernels.
 TPP, TYY, LA, MV, GV, DPP, DYY, LFF, LFD, LDF, LDD = range(11)

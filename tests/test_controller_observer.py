@@ -10,7 +10,13 @@ import numpy as np
 import pytest
 
 from heli2dof import Scenario
-from heli2dof.sim.loop import Y_W, Y_X2, Y_VARRHO, evaluate
+from heli2dof.controllers.backstepping import XC_ALPHA_M, XC_VARRHO, XC_W
+from heli2dof.sim.loop import N_PLANT_STATE
+from heli2dof.sim.simulate import evaluate
+
+Y_X2 = 2
+Y_VARRHO = N_PLANT_STATE + XC_VARRHO  # also the PID/LQR integrators
+Y_W = N_PLANT_STATE + XC_W
 from heli2dof.scenario.config import Disturbance, Plant, PlantUncertainty
 from heli2dof.sim.simulate import initial_state, output_at
 
@@ -34,8 +40,7 @@ def _point(scenario, t, seed):
 
 def _along(scenario, t, y, h):
     """(out(t-h), out(t), out(t+h), dy) with y moved along the exact derivative."""
-    args = scenario.kernel_arguments()
-    ev, dy, out = evaluate(t, y, *args)
+    ev, dy, out = evaluate(scenario, t, y)
     assert ev == 0
     o_m = output_at(scenario, t - h, y - h * dy)
     o_p = output_at(scenario, t + h, y + h * dy)
@@ -82,7 +87,7 @@ def test_control_law_cancels_cross_term(t, seed):
         e1_dot = (o_p[f"xi{ax}"] - o_m[f"xi{ax}"]) / (2 * h)
         alpha_dot = (o_p[f"alpha{ax}"] - o_m[f"alpha{ax}"]) / (2 * h)
         e2_dot = dy[Y_X2 + i] - alpha_dot
-        alpha_m_dot = dy[6 + i]
+        alpha_m_dot = dy[N_PLANT_STATE + XC_ALPHA_M + i]
         v1 += e1 * e1_dot + e2 * e2_dot
         v2 += (-sc.controller.k1[i] * e1 ** 2 - sc.controller.k2[i] * e2 ** 2
                + e2 * (alpha_m_dot - alpha_dot) - e2 * (o[f"Dhat{ax}"] + wh[i] / md[i]))
@@ -100,8 +105,7 @@ def test_observer_estimate_dynamics(mode):
     t = 4.0
     y = _point(sc, t, 7)
     y[2:4] += [3.0, -2.0]  # fast enough that u saturates
-    args = sc.kernel_arguments()
-    ev, dy, out = evaluate(t, y, *args)
+    ev, dy, out = evaluate(sc, t, y)
     assert ev == 0
     o = dict(zip(output_at(sc, t, y), out))
     assert abs(o["u1"]) > 24 or abs(o["u2"]) > 24, "the check must cover saturation"
@@ -125,7 +129,7 @@ def test_observer_estimate_dynamics(mode):
 def test_weight_update_matches_law_46():
     sc = Scenario()
     y = _point(sc, 5.0, 3)
-    ev, dy, out = evaluate(5.0, y, *sc.kernel_arguments())
+    ev, dy, out = evaluate(sc, 5.0, y)
     assert ev == 0
     o = dict(zip(output_at(sc, 5.0, y), out))
     from heli2dof.controllers.approximators import rbf_basis

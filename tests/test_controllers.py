@@ -11,7 +11,13 @@ from hypothesis import strategies as st
 
 from heli2dof import load_scenario, scenario as scenario_mod
 from heli2dof.controllers.atvblf import atvblf_cross, atvblf_value, atvblf_virtual_control
-from heli2dof.sim.loop import Y_X2, Y_VARRHO, Y_W, evaluate
+from heli2dof.controllers.backstepping import XC_ALPHA_M, XC_VARRHO, XC_W
+from heli2dof.sim.loop import N_PLANT_STATE
+from heli2dof.sim.simulate import evaluate
+
+Y_X2 = 2
+Y_VARRHO = N_PLANT_STATE + XC_VARRHO  # also the PID/LQR integrators
+Y_W = N_PLANT_STATE + XC_W
 from heli2dof.analysis.compare import run_all
 from heli2dof.controllers.registry import CONTROLLERS, configure
 from heli2dof.controllers.linear import linearise, lqr_gain
@@ -77,7 +83,7 @@ def test_atvblf_control_law_cancels_its_cross_term():
     sc = load_scenario("case2", IDEAL + ["controller.barrier=atvblf", "initial.x1=[0.3, -0.5]"])
     t = 12.0
     y = _state_near_reference(sc, t, 0)
-    ev, dy, out = evaluate(t, y, *sc.kernel_arguments())
+    ev, dy, out = evaluate(sc, t, y)
     assert ev == 0
     o = output_at(sc, t, y)
     from heli2dof.controllers.approximators import rbf_basis
@@ -91,7 +97,7 @@ def test_atvblf_control_law_cancels_its_cross_term():
     for i, ax in enumerate((1, 2)):
         c = atvblf_cross(o[f"e1{ax}"], o[f"Qg{ax}"], o[f"Qf{ax}"], 1.0)
         assert o[f"xi{ax}"] == pytest.approx(c)
-        expect = -c - o[f"Dhat{ax}"] + dy[6 + i] - sc.controller.k2[i] * o[f"e2{ax}"] - wh[i] / md[i]
+        expect = -c - o[f"Dhat{ax}"] + dy[N_PLANT_STATE + XC_ALPHA_M + i] - sc.controller.k2[i] * o[f"e2{ax}"] - wh[i] / md[i]
         assert dy[Y_X2 + i] == pytest.approx(expect, rel=1e-9, abs=1e-9)
 
 
@@ -115,7 +121,7 @@ def test_pid_gives_the_designed_error_dynamics_on_the_ideal_plant():
     sc = load_scenario("case1_fair", IDEAL + ["controller.law=pid"])
     t = 20.0
     y = _state_near_reference(sc, t, 1)
-    ev, dy, _ = evaluate(t, y, *sc.kernel_arguments())
+    ev, dy, _ = evaluate(sc, t, y)
     o = output_at(sc, t, y)
     # gravity is fed forward; the rest of the drift B (damping, Coriolis) stays in the loop
     p = sc.plant.nominal
@@ -136,7 +142,7 @@ def test_integrators_hold_while_saturated():
     t = 10.0
     y = _state_near_reference(sc, t, 2)
     y[2] += 3.0
-    ev, dy, out = evaluate(t, y, *sc.kernel_arguments())
+    ev, dy, out = evaluate(sc, t, y)
     o = output_at(sc, t, y)
     assert abs(o["u1"]) > 1 or abs(o["u2"]) > 1
     assert dy[Y_VARRHO] == 0.0 and dy[Y_VARRHO + 1] == 0.0

@@ -16,7 +16,7 @@ from ..scenario.config import Scenario
 from ..controllers.registry import CONTROLLERS, configure
 
 #: Per-axis metrics written as <name>_pitch, <name>_yaw; then scalars.
-PAIR_METRICS = ("iae", "iae_steady", "ise", "itae", "rmse", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
+PAIR_METRICS = ("worst_violation", "iae", "iae_steady", "ise", "itae", "rmse", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
                 "settling_time", "saturation_fraction", "control_energy", "total_variation_u", "error_total_variation",
                 "max_abs_u")
 SCALAR_METRICS = ("violation_steps",)

@@ -44,6 +44,8 @@ def compute(result: SimulationResult) -> dict:
     ``iae``, ``ise``, ``itae`` (integrals of ``|e|``, ``e^2``, ``t |e|``), ``iae_steady`` (IAE
     from 5 s on, after the start-up transient; ``None`` if the run ends before), ``settling_time``
     (from when on ``|e1| < 0.01`` rad; ``None`` if never, or the run stopped),
+    ``worst_violation`` (the largest amount by which ``omega z1`` left ``(-Q_g, Q_f)`` at any
+    plant step, rad, 0 if never: whatever the controller, the scenario's constraint),
     ``violation_steps`` (steps outside the scenario's constraint, estimated from the
     recorded samples, plus the one that ends a run), ``total_variation_u`` (sum of
     ``|S(u)|`` changes between samples, V: chattering), ``error_total_variation`` (rad:
@@ -87,6 +89,7 @@ def compute(result: SimulationResult) -> dict:
         "iae_steady": (_pair(_integral(np.abs(e1[steady]), t[steady]), _integral(np.abs(e2[steady]), t[steady]))
                        if steady.sum() > 1 else None),
         "settling_time": [_settling(e, t, result.status) for e in (e1, e2)],
+        "worst_violation": _pair(*result.worst_violation),
         "violation_steps": int(outside.sum()) * sc.record_every + (1 if result.status == "constraint_violated" else 0),
         "total_variation_u": _pair(np.abs(np.diff(result["su1"])).sum(), np.abs(np.diff(result["su2"])).sum()),
         "error_total_variation": _pair(np.abs(np.diff(e1)).sum(), np.abs(np.diff(e2)).sum()),

@@ -136,11 +136,12 @@ def adaptive_check(sc: Scenario, t_end: float, max_nfev: int = 300_000, rtol: fl
     """
     from scipy.integrate import solve_ivp
 
-    from ..sim.loop import EV_OK, OUTPUT_NAMES, evaluate
-    from ..sim.simulate import initial_state
+    from ..controllers.base import EV_OK
+    from ..sim.loop import O_MARGIN1, O_MARGIN2
+    from ..sim.simulate import compose, evaluate, initial_state
 
-    args = sc.kernel_arguments()
-    i1, i2 = OUTPUT_NAMES.index("margin1"), OUTPUT_NAMES.index("margin2")
+    loop = compose(sc)
+    i1, i2 = O_MARGIN1, O_MARGIN2
     state = {"nfev": 0, "t": 0.0, "margin": math.inf, "outside": None}
 
     class Budget(Exception):
@@ -150,7 +151,7 @@ def adaptive_check(sc: Scenario, t_end: float, max_nfev: int = 300_000, rtol: fl
         state["nfev"] += 1
         if state["nfev"] > max_nfev:
             raise Budget
-        ev, dy, out = evaluate(float(t), np.ascontiguousarray(y), *args)
+        ev, dy, out = evaluate(loop, float(t), y)
         if ev != EV_OK:
             state["outside"] = (float(t), "pitch" if out[i1] <= 0 else "yaw")
             raise FloatingPointError
@@ -160,14 +161,14 @@ def adaptive_check(sc: Scenario, t_end: float, max_nfev: int = 300_000, rtol: fl
 
     def margin(ax):
         def g(t, y):
-            _, _, out = evaluate(float(t), np.ascontiguousarray(y), *args)
+            _, _, out = evaluate(loop, float(t), y)
             return out[i1 if ax == 0 else i2]
         g.terminal, g.direction = True, -1
         return g
 
     res = {"method": f"LSODA rtol={rtol:g} atol={rtol * 1e-2:g}", "t_end": t_end}
     try:
-        sol = solve_ivp(f, (0.0, t_end), initial_state(sc), method="LSODA", rtol=rtol, atol=rtol * 1e-2,
+        sol = solve_ivp(f, (0.0, t_end), initial_state(sc, loop), method="LSODA", rtol=rtol, atol=rtol * 1e-2,
                         events=[margin(0), margin(1)])
         hit = [(float(te[0]), ax) for ax, te in zip(("pitch", "yaw"), sol.t_events) if te.size]
         if hit:

@@ -48,6 +48,43 @@ def rbf_basis(x, centres, variance, h):
 
 
 @kernel
+def rbf_basis_diagonal(x, centres, v0, dv, ratio, variance, h):
+    """H(X) of (12) for the paper's layout, collinear equally spaced centres
+    ``c_q = (v0 + q dv) (1, ..., 1)`` (NOTES 1.7), with two exponentials instead of ``nodes``.
+
+    With ``A = ||X||^2``, ``S = sum_i X_i`` and ``D = dim``, the exponent of ``h_q`` is
+    ``E_q = -(A - 2 v_q S + D v_q^2) / iota^2``, quadratic in ``q``, so the ratios
+    ``r_q = h_(q+1) / h_q`` form a geometric sequence::
+
+        h_0 = exp(E_0),  r_0 = exp((2 dv S - D dv (2 v0 + dv)) / iota^2),
+        h_(q+1) = h_q r_q,  r_(q+1) = r_q * ratio,  ratio = exp(-2 D dv^2 / iota^2).
+
+    ``E_q`` is concave in ``q``, so it is smallest at the two ends; where an end or
+    ``log r_0`` is beyond -600 or +600 (underflow or overflow would lose the product) the
+    direct form :func:`rbf_basis` is used. Tested against it in tests/test_approximators.py.
+    """
+    nodes, dim = centres.shape
+    a = 0.0
+    s = 0.0
+    for i in range(dim):
+        a += x[i] * x[i]
+        s += x[i]
+    v_end = v0 + (nodes - 1) * dv
+    e0 = -(a - 2.0 * v0 * s + dim * v0 * v0) / variance
+    e_end = -(a - 2.0 * v_end * s + dim * v_end * v_end) / variance
+    lr = (2.0 * dv * s - dim * dv * (2.0 * v0 + dv)) / variance
+    if e0 < -600.0 or e_end < -600.0 or abs(lr) > 600.0:
+        rbf_basis(x, centres, variance, h)
+        return
+    hq = math.exp(e0)
+    r = math.exp(lr)
+    for q in range(nodes):
+        h[q] = hq
+        hq *= r
+        r *= ratio
+
+
+@kernel
 def fuzzy_basis(x, centres, variance, h):
     """Normalised fuzzy basis functions (Wang), written into ``h``: the FLS comparison.
 

@@ -1,4 +1,5 @@
-"""The proposed controller: virtual control (38), DSC filter (40), control law (45).
+"""The paper's controller: virtual control (38), DSC filter (40), control law (45), with the
+RBF network (12)/(46) and the disturbance observer (25)-(26); and its variants.
 
 Readings adopted:
 
@@ -8,25 +9,58 @@ Readings adopted:
 * NOTES 1.6: ``e2 = x2 - alpha`` (23); ``rho = alpha_M - alpha``; ``alpha_M(0) = alpha(0)``;
   and the ``alpha_M'`` in (45) is the filter output rate ``-rho / tau``, so alpha is
   never differentiated.
+
+Variants, by ``[controller]`` keys: ``basis = "fuzzy"`` (FLS comparison),
+``barrier = "atvblf"`` (Tee-Ren-Ge, :mod:`heli2dof.controllers.atvblf`) or ``"none"``
+(backstepping on z1), ``observer = false``, ``network = false``, ``do_input``.
+
+Controller state ``xc`` (:func:`backstepping_law`)::
+
+    xc[0:2]  varrho     observer (26)
+    xc[2:4]  alpha_M    DSC filter (40)
+    xc[4:]   W_hat      adaptive law (46), row-major (nodes, 2)
+
+In the sampled loop all three advance by forward Euler at the control period from the
+sampled measurement (see :mod:`heli2dof.controllers.base`).
 """
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
+from numba import njit
+
 from .._jit import kernel
+from ..model.barrier import barrier, barrier_margin, barrier_partials
+from ..model.plant import plant_terms, saturation, solve2
+from .approximators import INPUT_DIM, fuzzy_basis, network_output, rbf_basis_diagonal, weight_norm, weight_update
+from .atvblf import atvblf_cross, atvblf_virtual_control
+from .base import (
+    C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF1_DOT, C_QF2, C_QF2_DOT, C_QG1, C_QG1_DOT, C_QG2,
+    C_QG2_DOT, C_RECORD, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2, C_XD_DOT1,
+    C_XD_DOT2, EV_OK, EV_VIOLATED_PITCH, EV_VIOLATED_YAW, LAW_SIGNATURE, S_AMOUNT, S_OWN, S_U1, S_U2,
+    ControllerSpec,
+)
+from .observer import DO_INPUT_CODES, observer_estimate, observer_rate
 
-from ..model.plant import solve2
-
-# Layout of the controller parameter vector.
-(CTL_K1_1, CTL_K1_2, CTL_K2_1, CTL_K2_2, CTL_TAU, CTL_MD1, CTL_MD2,
- CTL_GAIN_W, CTL_SIGMA_W, CTL_VARIANCE, CTL_DO_INPUT,
- CTL_LAW, CTL_BASIS, CTL_BARRIER, CTL_USE_OBSERVER, CTL_USE_NETWORK, CTL_ATV_BETA, CTL_ATV_P) = range(18)
-CTL_LIN = 18  # 12 gains of the PID or LQR law (heli2dof.linear)
-N_CTL_PARAMS = CTL_LIN + 12
-
-#: Codes of the structural options in the compiled kernels.
-LAW_CODES = {"backstepping": 0, "pid": 1, "lqr": 2}
+#: Codes of the structural options in the parameter vector.
 BASIS_CODES = {"rbf": 0, "fuzzy": 1}
 BARRIER_CODES = {"time_shift": 0, "atvblf": 1, "none": 2}
+
+# Layout of the parameter vector p.
+(P_K1_1, P_K1_2, P_K2_1, P_K2_2, P_TAU, P_MD1, P_MD2, P_GAIN_W, P_SIGMA_W, P_VARIANCE, P_DO_INPUT,
+ P_BASIS, P_BARRIER, P_USE_OBSERVER, P_USE_NETWORK, P_ATV_BETA, P_ATV_P,
+ P_NODES, P_V0, P_DV, P_RATIO) = range(21)
+P_PLANT = 21          # the nominal plant vector (heli2dof.model.plant), 11 entries
+P_CENTRES = P_PLANT + 11  # the centres, (nodes, INPUT_DIM) row-major
+
+# Layout of the state xc.
+XC_VARRHO, XC_ALPHA_M, XC_W = 0, 2, 4
+
+#: Names of sig[S_OWN:].
+SIGNALS = ("xi1", "xi2", "Dhat1", "Dhat2", "W_norm", "alpha1", "alpha2", "e21", "e22")
+(G_XI1, G_XI2, G_DHAT1, G_DHAT2, G_WNORM, G_ALPHA1, G_ALPHA2, G_E21, G_E22) = range(S_OWN, S_OWN + len(SIGNALS))
 
 
 @kernel
@@ -58,3 +92,184 @@ def control_law(b1, b2, n11, n12, n21, n22, nn1, nn2, cross1, cross2,
     r1 = -b1 - nn1 - cross1 - dh1 + dam1 - k2_1 * e2_1
     r2 = -b2 - nn2 - cross2 - dh2 + dam2 - k2_2 * e2_2
     return solve2(n11, n12, n21, n22, r1, r2)
+
+
+@njit(LAW_SIGNATURE, cache=True, error_model="numpy")
+def backstepping_law(ctx, p, xc, dxc, sig, work):
+    """The paper's law (38)-(46) and its variants: writes u, the state rates and the signals.
+
+    ``work`` holds the network input X = [x1, x2, x_d, x_d'] (NOTES 1.8) and H(X).
+    """
+    th = ctx[C_THETA]
+    ps = ctx[C_PSI]
+    thd = ctx[C_THETA_DOT]
+    psd = ctx[C_PSI_DOT]
+    xd1 = ctx[C_XD1]
+    xd2 = ctx[C_XD2]
+    xdd1 = ctx[C_XD_DOT1]
+    xdd2 = ctx[C_XD_DOT2]
+    om = ctx[C_OMEGA]
+    om_dot = ctx[C_OMEGA_DOT]
+    qf1 = ctx[C_QF1]
+    qf2 = ctx[C_QF2]
+    qg1 = ctx[C_QG1]
+    qg2 = ctx[C_QG2]
+    z1 = th - xd1
+    z2 = ps - xd2
+    bar = p[P_BARRIER]
+    if bar != 2.0:
+        # A barrier law cannot act outside its domain: (18) on omega z, ATVBLF on z (omega = 1).
+        w = om if bar == 0.0 else 1.0
+        m1 = barrier_margin(z1, w, qf1, qg1)
+        m2 = barrier_margin(z2, w, qf2, qg2)
+        if not m1 > 0.0:
+            sig[S_AMOUNT] = -m1
+            return EV_VIOLATED_PITCH
+        if not m2 > 0.0:
+            sig[S_AMOUNT] = -m2
+            return EV_VIOLATED_YAW
+    b1, b2, n11, n12, n21, n22 = plant_terms(p[P_PLANT:P_CENTRES], th, ps, thd, psd)
+    k1_1 = p[P_K1_1]
+    k1_2 = p[P_K1_2]
+    if bar == 0.0:
+        # Barrier (18), partials (33), virtual control (38); the law cancels beta e1 (45).
+        e1_1 = barrier(z1, om, qf1, qg1)
+        e1_2 = barrier(z2, om, qf2, qg2)
+        be1, ep1, ps1, ga1 = barrier_partials(z1, om, qf1, qg1)
+        be2, ep2, ps2, ga2 = barrier_partials(z2, om, qf2, qg2)
+        al1 = virtual_control(k1_1, e1_1, be1, ep1, ps1, ga1, om_dot, ctx[C_QF1_DOT], ctx[C_QG1_DOT], xdd1)
+        al2 = virtual_control(k1_2, e1_2, be2, ep2, ps2, ga2, om_dot, ctx[C_QF2_DOT], ctx[C_QG2_DOT], xdd2)
+        c1 = be1 * e1_1
+        c2 = be2 * e1_2
+    elif bar == 1.0:
+        # ATVBLF (Tee, Ren, Ge 2011) with k_b = Q_f, k_a = Q_g.
+        pp = p[P_ATV_P]
+        beta = p[P_ATV_BETA]
+        e1_1 = atvblf_cross(z1, qg1, qf1, pp)
+        e1_2 = atvblf_cross(z2, qg2, qf2, pp)
+        al1 = atvblf_virtual_control(z1, qg1, qf1, ctx[C_QG1_DOT], ctx[C_QF1_DOT], k1_1, beta, xdd1)
+        al2 = atvblf_virtual_control(z2, qg2, qf2, ctx[C_QG2_DOT], ctx[C_QF2_DOT], k1_2, beta, xdd2)
+        c1 = e1_1
+        c2 = e1_2
+    else:
+        # No barrier: plain backstepping on z1, V1 = z1^2 / 2.
+        e1_1 = z1
+        e1_2 = z2
+        al1 = xdd1 - k1_1 * z1
+        al2 = xdd2 - k1_2 * z2
+        c1 = z1
+        c2 = z2
+    e2_1 = thd - al1  # (23)
+    e2_2 = psd - al2
+
+    # DSC filter (40).
+    tau = p[P_TAU]
+    dam1 = dsc_filter_rate(al1, xc[XC_ALPHA_M], tau)
+    dam2 = dsc_filter_rate(al2, xc[XC_ALPHA_M + 1], tau)
+
+    # Network (12) or fuzzy basis on X = [x1, x2, x_d, x_d'], and its output W^T H.
+    nodes = int(p[P_NODES])
+    w = xc[XC_W:XC_W + 2 * nodes]
+    dw = dxc[XC_W:XC_W + 2 * nodes]
+    md1 = p[P_MD1]
+    md2 = p[P_MD2]
+    if p[P_USE_NETWORK] != 0.0:
+        x_in = work[:INPUT_DIM]
+        h = work[INPUT_DIM:INPUT_DIM + nodes]
+        x_in[0] = th
+        x_in[1] = ps
+        x_in[2] = thd
+        x_in[3] = psd
+        x_in[4] = xd1
+        x_in[5] = xd2
+        x_in[6] = xdd1
+        x_in[7] = xdd2
+        centres = p[P_CENTRES:P_CENTRES + nodes * INPUT_DIM].reshape((nodes, INPUT_DIM))
+        if p[P_BASIS] == 0.0:
+            rbf_basis_diagonal(x_in, centres, p[P_V0], p[P_DV], p[P_RATIO], p[P_VARIANCE], h)
+        else:
+            fuzzy_basis(x_in, centres, p[P_VARIANCE], h)
+        wh1, wh2 = network_output(w, h)
+        weight_update(h, w, e2_1, e2_2, md1, md2, p[P_GAIN_W], p[P_SIGMA_W], dw)  # (46)
+    else:
+        wh1 = 0.0
+        wh2 = 0.0
+        for j in range(dw.shape[0]):
+            dw[j] = 0.0
+
+    # Observer estimate (25); without the observer the law does not use it.
+    dh1 = observer_estimate(xc[XC_VARRHO], md1, thd)
+    dh2 = observer_estimate(xc[XC_VARRHO + 1], md2, psd)
+    obs = p[P_USE_OBSERVER] != 0.0
+    u1, u2 = control_law(b1, b2, n11, n12, n21, n22, wh1 / md1, wh2 / md2, c1, c2,
+                         dh1 if obs else 0.0, dh2 if obs else 0.0, dam1, dam2,
+                         p[P_K2_1], p[P_K2_2], e2_1, e2_2)  # (45)
+
+    # Observer ODE (26) with the input it is configured to see.
+    if p[P_DO_INPUT] == 0.0:
+        uo1, uo2 = u1, u2
+    else:
+        uo1 = saturation(u1, ctx[C_UMIN1], ctx[C_UMAX1])  # (8)
+        uo2 = saturation(u2, ctx[C_UMIN2], ctx[C_UMAX2])
+    dxc[XC_VARRHO] = observer_rate(md1, b1, n11 * uo1 + n12 * uo2, dh1, wh1, e2_1)
+    dxc[XC_VARRHO + 1] = observer_rate(md2, b2, n21 * uo1 + n22 * uo2, dh2, wh2, e2_2)
+    dxc[XC_ALPHA_M] = dam1
+    dxc[XC_ALPHA_M + 1] = dam2
+
+    sig[S_U1] = u1
+    sig[S_U2] = u2
+    sig[G_XI1] = e1_1
+    sig[G_XI2] = e1_2
+    sig[G_DHAT1] = dh1
+    sig[G_DHAT2] = dh2
+    if ctx[C_RECORD] != 0.0:
+        sig[G_WNORM] = weight_norm(w)  # only needed on recorded samples
+    sig[G_ALPHA1] = al1
+    sig[G_ALPHA2] = al2
+    sig[G_E21] = e2_1
+    sig[G_E22] = e2_2
+    return EV_OK
+
+
+def parameters(sc) -> np.ndarray:
+    """The vector ``p`` of :func:`backstepping_law` for a scenario."""
+    c, o, n = sc.controller, sc.observer, sc.network
+    centres = n.centres()
+    dv = (n.centre_max - n.centre_min) / (n.nodes - 1)
+    head = [*c.k1, *c.k2, c.tau, *o.M_D, n.gain, n.sigma, n.variance, DO_INPUT_CODES[c.do_input],
+            BASIS_CODES[c.basis], BARRIER_CODES[c.barrier], float(c.observer), float(c.network), c.atvblf_beta,
+            c.atvblf_p, float(n.nodes), n.centre_min, dv, math.exp(-2.0 * INPUT_DIM * dv * dv / n.variance)]
+    assert len(head) == P_PLANT
+    return np.concatenate([np.array(head, dtype=np.float64), sc.plant.nominal.vector(), centres.ravel()])
+
+
+def n_states(sc) -> int:
+    return XC_W + 2 * sc.network.nodes
+
+
+def work_size(sc) -> int:
+    return INPUT_DIM + sc.network.nodes
+
+
+def initial_state(sc, ctx0: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``varrho(0) = D_hat0 - M_D x2(0)`` so that ``D_hat(0) = D_hat0`` (NOTES 1.4),
+    ``alpha_M(0) = alpha(0)`` (40), ``W_hat(0) = W0``. Raises ``ValueError(event, amount)``
+    when the law cannot act at t = 0 (outside its barrier's domain)."""
+    xc = np.zeros(n_states(sc))
+    md = np.asarray(sc.observer.M_D)
+    xc[XC_VARRHO:XC_VARRHO + 2] = np.asarray(sc.observer.D_hat0) - md * ctx0[[C_THETA_DOT, C_PSI_DOT]]
+    xc[XC_W:] = sc.network.W0
+    dxc = np.zeros_like(xc)
+    sig = np.zeros(S_OWN + len(SIGNALS))
+    ev = backstepping_law(ctx0, p, xc, dxc, sig, np.zeros(work_size(sc)))
+    if ev != EV_OK:
+        raise ValueError(ev, float(sig[S_AMOUNT]))
+    xc[XC_ALPHA_M] = sig[G_ALPHA1]
+    xc[XC_ALPHA_M + 1] = sig[G_ALPHA2]
+    return xc
+
+
+SPEC = ControllerSpec(
+    name="backstepping", law=backstepping_law, signals=SIGNALS, parameters=parameters, n_states=n_states,
+    initial_state=initial_state, work_size=work_size, barrier=lambda sc: sc.controller.barrier != "none",
+)

@@ -1,9 +1,10 @@
 """The controllers rig owners already use: per-axis PID and LQR with integral action.
 
-Both act on the same measured state and saturated actuators as the proposed controller,
-and share one integrator state per axis (``y[4:6]``, the integral of the tracking error
-``z1 = x1 - x_d``) with conditional-integration anti-windup: the integrators hold while
-any input is saturated.
+Both act on the same measured state and saturated actuators as the proposed controller.
+Each has its own state, one integrator per axis (``xc[0:2]``, the integral of the tracking
+error ``z1 = x1 - x_d``, recorded as ``z_int1``, ``z_int2``), with conditional-integration
+anti-windup: the integrators hold while any input is saturated. In the sampled loop the
+integrators advance by forward Euler at the control period.
 
 * **PID** (:func:`pid_control`): per axis, a desired acceleration
   ``v = x_d'' - Kp z1 - Ki int(z1) - Kd (x2 - x_d')``, mapped to voltages through the
@@ -20,9 +21,19 @@ The gains are tuned by :mod:`heli2dof.tuning`, not by hand.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from .._jit import kernel
-from ..model.plant import GV, LA, MV, TPP, plant_terms, solve2
+from ..model.plant import GV, LA, MV, TPP, plant_terms, saturation, solve2
+from .base import (
+    C_PSI, C_PSI_DOT, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2, C_XD_DDOT1,
+    C_XD_DDOT2, C_XD_DOT1, C_XD_DOT2, EV_OK, LAW_SIGNATURE, S_OWN, S_U1, S_U2, ControllerSpec,
+)
+
+#: Names of the recorded signals of both laws (sig[S_OWN:]).
+SIGNALS = ("z_int1", "z_int2")
+#: Start of the nominal plant vector in p (after the 12 gains).
+P_PLANT = 12
 
 
 @kernel
@@ -83,3 +94,71 @@ def lqr_gain(p_nom: np.ndarray, q_angle: float, q_rate: float, q_integral: float
     Q = np.diag([q_angle, q_angle, q_rate, q_rate, q_integral, q_integral])
     K, _, _ = control.lqr(Aa, Ba, Q, r * np.eye(2))
     return np.asarray(K)
+
+
+@kernel
+def _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig):
+    """Conditional integration: the integrators hold while either input is saturated."""
+    su1 = saturation(u1, ctx[C_UMIN1], ctx[C_UMAX1])
+    su2 = saturation(u2, ctx[C_UMIN2], ctx[C_UMAX2])
+    hold = su1 != u1 or su2 != u2
+    dxc[0] = 0.0 if hold else z1
+    dxc[1] = 0.0 if hold else z2
+    sig[S_U1] = u1
+    sig[S_U2] = u2
+    sig[S_OWN] = xc[0]
+    sig[S_OWN + 1] = xc[1]
+
+
+@njit(LAW_SIGNATURE, cache=True, error_model="numpy")
+def pid_law(ctx, p, xc, dxc, sig, work):
+    """The PID law of this module as a controller component; ``p = [gains (12), nominal plant]``."""
+    th = ctx[C_THETA]
+    z1 = th - ctx[C_XD1]
+    z2 = ctx[C_PSI] - ctx[C_XD2]
+    dz1 = ctx[C_THETA_DOT] - ctx[C_XD_DOT1]
+    dz2 = ctx[C_PSI_DOT] - ctx[C_XD_DOT2]
+    p_nom = p[P_PLANT:]
+    _, _, n11, n12, n21, n22 = plant_terms(p_nom, th, ctx[C_PSI], ctx[C_THETA_DOT], ctx[C_PSI_DOT])
+    u1, u2 = pid_control(p_nom, th, n11, n12, n21, n22, z1, z2, dz1, dz2, xc[0], xc[1],
+                         ctx[C_XD_DDOT1], ctx[C_XD_DDOT2], p)
+    _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig)
+    return EV_OK
+
+
+@njit(LAW_SIGNATURE, cache=True, error_model="numpy")
+def lqr_law(ctx, p, xc, dxc, sig, work):
+    """The LQR law of this module as a controller component; ``p = [K (12), nominal plant]``."""
+    z1 = ctx[C_THETA] - ctx[C_XD1]
+    z2 = ctx[C_PSI] - ctx[C_XD2]
+    dz1 = ctx[C_THETA_DOT] - ctx[C_XD_DOT1]
+    dz2 = ctx[C_PSI_DOT] - ctx[C_XD_DOT2]
+    u1, u2 = lqr_control(p[P_PLANT:], ctx[C_XD1], ctx[C_XD2], ctx[C_XD_DOT1], ctx[C_XD_DOT2], ctx[C_XD_DDOT1],
+                         ctx[C_XD_DDOT2], z1, z2, dz1, dz2, xc[0], xc[1], p)
+    _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig)
+    return EV_OK
+
+
+def pid_parameters(sc) -> np.ndarray:
+    gains = np.zeros(P_PLANT)
+    gains[:6] = [*sc.pid.kp, *sc.pid.ki, *sc.pid.kd]
+    return np.concatenate([gains, sc.plant.nominal.vector()])
+
+
+def lqr_parameters(sc) -> np.ndarray:
+    q = sc.lqr
+    p_nom = sc.plant.nominal.vector()
+    return np.concatenate([lqr_gain(p_nom, q.q_angle, q.q_rate, q.q_integral, q.r, q.theta0).ravel(), p_nom])
+
+
+def _integrators(sc, ctx0, p) -> np.ndarray:
+    return np.zeros(2)
+
+
+def _spec(name, law, parameters) -> ControllerSpec:
+    return ControllerSpec(name=name, law=law, signals=SIGNALS, parameters=parameters, n_states=lambda sc: 2,
+                          initial_state=_integrators, work_size=lambda sc: 1, barrier=lambda sc: False)
+
+
+PID_SPEC = _spec("pid", pid_law, pid_parameters)
+LQR_SPEC = _spec("lqr", lqr_law, lqr_parameters)

@@ -1,4 +1,9 @@
-"""The controllers that ``heli2dof compare`` runs, each a configuration of one closed loop.
+"""The registry: the control laws the loop can run, and the named configurations that
+``heli2dof compare`` runs.
+
+:data:`LAWS` maps ``controller.law`` to the controller component (its spec,
+:class:`heli2dof.controllers.base.ControllerSpec`). Adding a law is one module with its
+compiled law and spec, and one line here.
 
 Every controller takes the same scenario (plant, saturation, reference, disturbance,
 constraint) and differs only in the keys below. The equations live in their modules:
@@ -6,12 +11,12 @@ constraint) and differs only in the keys below. The equations live in their modu
 ============  =========================================  ===================================
 name          what changes                               equations
 ============  =========================================  ===================================
-proposed      nothing (the scenario's controller)        controller.py, (38)-(46)
+proposed      nothing (the scenario's controller)        backstepping.py, (38)-(46)
 fls           fuzzy basis instead of the RBF basis       approximators.fuzzy_basis
 atvblf        Tee-Ren-Ge log barrier, active for t >= 0  atvblf.py
-no_observer   D_hat left out of the law (45)             controller.py
-no_network    W^T H left out of (45), no adaptation      controller.py
-no_barrier    plain backstepping on z1                   closed_loop._backstepping
+no_observer   D_hat left out of the law (45)             backstepping.py
+no_network    W^T H left out of (45), no adaptation      backstepping.py
+no_barrier    plain backstepping on z1                   backstepping.py
 commanded     observer (26) sees the commanded u         observer.py
 applied       observer (26) sees S(u)                    observer.py
 pid           per-axis PID, gravity feed-forward         linear.py (tuned: tuning.py)
@@ -21,7 +26,16 @@ lqr           LQR with integral action (control.lqr)     linear.py (tuned: tunin
 
 from __future__ import annotations
 
-from ..scenario.config import Scenario
+from .backstepping import SPEC as BACKSTEPPING
+from .base import ControllerSpec
+from .linear import LQR_SPEC, PID_SPEC
+
+#: ``controller.law`` -> controller component.
+LAWS: dict[str, ControllerSpec] = {
+    "backstepping": BACKSTEPPING,
+    "pid": PID_SPEC,
+    "lqr": LQR_SPEC,
+}
 
 CONTROLLERS: dict[str, tuple[dict, str]] = {
     "proposed": ({}, "the paper's controller, as configured in the scenario"),
@@ -37,7 +51,7 @@ CONTROLLERS: dict[str, tuple[dict, str]] = {
 }
 
 
-def configure(scenario: Scenario, name: str) -> Scenario:
+def configure(scenario, name: str):
     """The scenario with controller ``name`` (a key of :data:`CONTROLLERS`)."""
     from ..errors import ScenarioError
     from ..scenario.files import override

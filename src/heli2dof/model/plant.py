@@ -79,8 +79,21 @@ class PlantParameters:
 #: The parameter set of Section IV (it matches the public Quanser AERO model).
 PAPER = PlantParameters()
 
-#: Named presets usable from scenario files.
-PRESETS = {"paper": PAPER}
+#: The Quanser 2-DOF Helicopter (NOTES 3), in the structure of (1)-(2). Readings adopted:
+#: ``T_pp``, ``T_yy`` are Quanser's equivalent inertias J_eq,p = 0.0384 and J_eq,y = 0.0432
+#: kg m^2, to which (1)-(2) add ``m_v l_a^2`` as Quanser's model does; ``L_ff = K_pp``,
+#: ``L_fd = K_py``, ``L_df = K_yp``, ``L_dd = K_yy`` (N m/V) are taken per *motor* volt, with
+#: the amplifier limits +-24 V (pitch, UPM-24-05) and +-15 V (yaw, UPM-15-03) in the shipped
+#: scenario. Caveat: Quanser's courseware may fold the cable gains 5 and 3 into these
+#: constants, making them per DAC volt (DAC +-10 V); the motor-volt reading is the one whose
+#: limits the amplifiers can actually deliver.
+QUANSER_2DOF_HELICOPTER = PlantParameters(
+    T_pp=0.0384, T_yy=0.0432, l_a=0.186, m_v=1.3872, g_v=9.81, D_pp=0.800, D_yy=0.318,
+    L_ff=0.204, L_fd=0.0068, L_df=0.0219, L_dd=0.072,
+)
+
+#: Named presets usable from scenario files (``plant.preset``).
+PRESETS = {"paper": PAPER, "quanser_2dof_helicopter": QUANSER_2DOF_HELICOPTER}
 
 #: Default relative deviation of the true plant from the nominal model,
 #: ``true = nominal * (1 + delta)``. The paper leaves Delta B and Delta N unspecified;

@@ -15,12 +15,12 @@ from dataclasses import dataclass, field, fields, make_dataclass
 
 import numpy as np
 
+from ..components.sensor import VELOCITY_MODES
 from ..controllers.approximators import diagonal_centres
-from ..sim.loop import N_ENV_PARAMS
-from ..controllers.backstepping import BARRIER_CODES, BASIS_CODES, CTL_LIN, LAW_CODES, N_CTL_PARAMS
-from ..errors import ConfigError
+from ..controllers.backstepping import BARRIER_CODES, BASIS_CODES
 from ..controllers.observer import DO_INPUT_CODES
-from ..model.plant import DEFAULT_UNCERTAINTY, PAPER, PlantParameters, perturbed
+from ..errors import ConfigError
+from ..model.plant import DEFAULT_UNCERTAINTY, PAPER, PRESETS, PlantParameters, perturbed
 from ..model.reference import N_REF_PARAMS
 from ..model.time_shift import N_CON_PARAMS
 
@@ -65,14 +65,20 @@ PlantUncertainty.__module__ = __name__
 
 @dataclass(frozen=True)
 class Plant:
-    """Nominal model, true-plant uncertainty and input saturation (8)."""
+    """Nominal model, true-plant uncertainty and input saturation (8).
 
+    ``preset`` names the parameter set (:data:`heli2dof.model.plant.PRESETS`) that the
+    keys of ``[plant.nominal]`` not given in a scenario file default to.
+    """
+
+    preset: str = "paper"
     nominal: PlantParameters = PAPER
     uncertainty: PlantUncertainty = PlantUncertainty(**DEFAULT_UNCERTAINTY)
     u_min: Pair = (-24.0, -24.0)
     u_max: Pair = (24.0, 24.0)
 
     def __post_init__(self) -> None:
+        _check(self.preset in PRESETS, "preset", f"must be one of {sorted(PRESETS)}, got {self.preset!r}")
         for lo, hi in zip(self.u_min, self.u_max):
             _check(lo < 0.0 and not math.isnan(lo), "u_min", f"must be < 0 (-inf allowed), got {self.u_min!r}")
             _check(hi > 0.0 and not math.isnan(hi), "u_max", f"must be > 0 (inf allowed), got {self.u_max!r}")
@@ -180,10 +186,12 @@ class Controller:
     atvblf_p: float = 1.0
 
     def __post_init__(self) -> None:
+        from ..controllers.registry import LAWS
+
         _positive(self, "k1", "k2", "tau", "atvblf_beta")
         _check(self.do_input in DO_INPUT_CODES, "do_input",
                f"must be one of {sorted(DO_INPUT_CODES)}, got {self.do_input!r}")
-        for name, codes in (("law", LAW_CODES), ("basis", BASIS_CODES), ("barrier", BARRIER_CODES)):
+        for name, codes in (("law", LAWS), ("basis", BASIS_CODES), ("barrier", BARRIER_CODES)):
             _check(getattr(self, name) in codes, name, f"must be one of {sorted(codes)}, got {getattr(self, name)!r}")
         for name in ("observer", "network"):
             _check(isinstance(getattr(self, name), bool), name, f"must be true or false, got {getattr(self, name)!r}")
@@ -275,10 +283,80 @@ class Initial:
 
 
 @dataclass(frozen=True)
+class Loop:
+    """How the loop runs (:mod:`heli2dof.sim.loop`).
+
+    ``mode = "continuous"``: plant and controller integrated together by RK4 at ``dt``, the
+    controller reading the true state (the paper's idealisation). ``mode = "sampled"``: the
+    controller runs at ``rate`` Hz from the sensor's output, its command held between
+    samples; ``1 / rate`` must be an integer multiple of ``dt``.
+    """
+
+    mode: str = "continuous"
+    rate: float = 1000.0
+
+    def __post_init__(self) -> None:
+        _check(self.mode in ("continuous", "sampled"), "mode",
+               f"must be 'continuous' or 'sampled', got {self.mode!r}")
+        _positive(self, "rate")
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """The sensor of the sampled loop (:mod:`heli2dof.components.sensor`); all off by default.
+
+    ``counts_per_rev``: encoder counts per revolution per axis (0: no quantisation);
+    ``noise_std``: Gaussian noise on the angles, rad; ``velocity``: ``"exact"`` or
+    ``"filter"`` (second-order filtered derivative with ``velocity_cutoff`` Hz and
+    ``velocity_damping``); ``delay``: whole samples between measuring and acting.
+    """
+
+    counts_per_rev: tuple[int, int] = (0, 0)
+    noise_std: Pair = (0.0, 0.0)
+    velocity: str = "exact"
+    velocity_cutoff: float = 20.0
+    velocity_damping: float = 0.85
+    delay: int = 0
+
+    def __post_init__(self) -> None:
+        _check(all(isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in self.counts_per_rev),
+               "counts_per_rev", f"must be integers >= 0 (0: no quantisation), got {self.counts_per_rev!r}")
+        _finite(self, "noise_std")
+        _check(all(v >= 0 for v in self.noise_std), "noise_std", f"must be >= 0, got {self.noise_std!r}")
+        _check(self.velocity in VELOCITY_MODES, "velocity",
+               f"must be one of {', '.join(VELOCITY_MODES)}, got {self.velocity!r}")
+        _positive(self, "velocity_cutoff", "velocity_damping")
+        _check(isinstance(self.delay, int) and not isinstance(self.delay, bool) and self.delay >= 0, "delay",
+               f"must be an integer >= 0 (samples), got {self.delay!r}")
+
+    @property
+    def ideal(self) -> bool:
+        """True when the controller sees the true state exactly."""
+        return self == Sensor()
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """The actuator (:mod:`heli2dof.components.actuator`): a first-order lag of the voltage
+    with ``time_constant`` s per axis (0: none) and DAC quantisation in steps of
+    ``dac_step`` V (0: none), behind the saturation (8)."""
+
+    time_constant: Pair = (0.0, 0.0)
+    dac_step: Pair = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        _finite(self, "time_constant", "dac_step")
+        for name in ("time_constant", "dac_step"):
+            _check(all(v >= 0 for v in getattr(self, name)), name, f"must be >= 0 (0: none), got {getattr(self, name)!r}")
+
+
+@dataclass(frozen=True)
 class Scenario:
     """Complete configuration of one run; defaults are case 1 of Section IV.
 
-    ``dt`` is the fixed RK4 step; every ``record_every``-th step is recorded.
+    ``dt`` is the fixed RK4 step of the plant; every ``record_every``-th step is recorded.
+    ``seed`` drives every random draw of a run (sensor noise), so a run is a pure function
+    of its scenario.
     """
 
     name: str = "custom"
@@ -286,6 +364,7 @@ class Scenario:
     duration: float = 50.0
     dt: float = 1e-3
     record_every: int = 10
+    seed: int = 0
     initial: Initial = Initial()
     plant: Plant = Plant()
     disturbance: Disturbance = Disturbance()
@@ -296,34 +375,36 @@ class Scenario:
     network: Network = Network()
     pid: PID = PID()
     lqr: LQR = LQR()
+    loop: Loop = Loop()
+    sensor: Sensor = Sensor()
+    actuator: Actuator = Actuator()
 
     def __post_init__(self) -> None:
         _positive(self, "duration", "dt")
         _check(self.dt <= self.duration, "dt", f"must be <= duration ({self.duration}), got {self.dt}")
         _check(isinstance(self.record_every, int) and self.record_every >= 1, "record_every",
                f"must be an integer >= 1, got {self.record_every!r}")
+        _check(isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0, "seed",
+               f"must be an integer >= 0, got {self.seed!r}")
+        if self.loop.mode == "sampled":
+            ratio = 1.0 / (self.loop.rate * self.dt)
+            _check(ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) <= 1e-6 * ratio, "loop.rate",
+                   f"the control period 1/rate = {1.0 / self.loop.rate:g} s must be an integer multiple of dt = "
+                   f"{self.dt:g} s, got rate {self.loop.rate:g} Hz")
+            sub = int(round(ratio))
+            _check(self.n_steps % sub == 0, "duration",
+                   f"must be a whole number of control periods (1/rate = {1.0 / self.loop.rate:g} s), "
+                   f"got {self.duration:g}")
+        else:
+            _check(self.sensor.ideal, "sensor",
+                   "a sensor model (quantisation, noise, filtered velocity, delay) needs loop.mode = \"sampled\"")
 
     @property
     def n_steps(self) -> int:
         """Number of RK4 steps: ``round(duration / dt)``."""
         return int(round(self.duration / self.dt))
 
-    def kernel_arguments(self) -> tuple:
-        """``(plant_true, plant_nom, env, ref, con, ctl, centres)`` for the compiled kernels."""
-        p, c, o, n = self.plant, self.controller, self.observer, self.network
-        env = np.array([*p.u_min, *p.u_max, self.disturbance.scale], dtype=np.float64)
-        ctl = np.zeros(N_CTL_PARAMS)
-        ctl[:CTL_LIN] = [*c.k1, *c.k2, c.tau, *o.M_D, n.gain, n.sigma, n.variance,
-                         DO_INPUT_CODES[c.do_input], LAW_CODES[c.law], BASIS_CODES[c.basis],
-                         BARRIER_CODES[c.barrier], float(c.observer), float(c.network), c.atvblf_beta, c.atvblf_p]
-        if c.law == "pid":
-            ctl[CTL_LIN:CTL_LIN + 6] = [*self.pid.kp, *self.pid.ki, *self.pid.kd]
-        elif c.law == "lqr":
-            from ..controllers.linear import lqr_gain
-
-            q = self.lqr
-            ctl[CTL_LIN:CTL_LIN + 12] = lqr_gain(p.nominal.vector(), q.q_angle, q.q_rate, q.q_integral, q.r,
-                                                 q.theta0).ravel()
-        assert env.size == N_ENV_PARAMS
-        return (p.true.vector(), p.nominal.vector(), env, self.reference.vector(),
-                self.constraint.vector(), ctl, n.centres())
+    @property
+    def substeps(self) -> int:
+        """Plant steps per control period in the sampled loop (1 in the continuous one)."""
+        return int(round(1.0 / (self.loop.rate * self.dt))) if self.loop.mode == "sampled" else 1

@@ -25,6 +25,7 @@ from .config import Scenario
 from ..errors import ConfigError, ScenarioError
 
 _PAIR = tuple[float, float]
+_INT_PAIR = tuple[int, int]
 
 
 def shipped() -> dict[str, str]:
@@ -72,6 +73,8 @@ def override(scenario: Scenario, overrides: Iterable[str] | dict) -> Scenario:
         data = to_dict(scenario)
         for key, value in overrides.items():
             _check_known_path(key)
+            if key == "plant.preset":
+                data["plant"].pop("nominal", None)  # the new preset's parameters, not the old ones
             node = data
             *parents, last = key.split(".")
             for part in parents:
@@ -103,6 +106,8 @@ def apply_overrides(data: dict, overrides: Iterable[str], source: str = "--set")
     for text in overrides:
         key, value = parse_override(text)
         _check_known_path(key)
+        if key == "plant.preset" and isinstance(out.get("plant"), dict):
+            out["plant"].pop("nominal", None)  # the new preset's parameters, not the old ones
         node = out
         parts = key.split(".")
         for part in parts[:-1]:
@@ -153,6 +158,14 @@ def _coerce(value: Any, hint: Any, key: str) -> Any:
             return (float(value[0]), float(value[1]))
         got = f"a list of length {len(value)}" if isinstance(value, list) else f"{type(value).__name__} {value!r}"
         raise ConfigError(key, f"expected a number or a list of 2 numbers [pitch, yaw], got {got}")
+    if hint == _INT_PAIR:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return (value, value)
+        if isinstance(value, list) and len(value) == 2 and all(isinstance(v, int) and not isinstance(v, bool)
+                                                               for v in value):
+            return (value[0], value[1])
+        got = f"a list of length {len(value)}" if isinstance(value, list) else f"{type(value).__name__} {value!r}"
+        raise ConfigError(key, f"expected an integer or a list of 2 integers [pitch, yaw], got {got}")
     raise TypeError(f"unsupported field type {hint!r} at {key}")  # pragma: no cover - programming error
 
 
@@ -169,10 +182,25 @@ def _build(cls, data: dict, prefix: str):
         raise exc.under(prefix) from None
 
 
+def _with_preset(data: dict) -> dict:
+    """Missing ``[plant.nominal]`` keys default to the parameter set ``plant.preset`` names."""
+    from ..model.plant import PRESETS
+
+    plant = data.get("plant")
+    if not isinstance(plant, dict) or not isinstance(plant.get("preset"), str) or plant["preset"] not in PRESETS:
+        return data
+    nominal = plant.get("nominal", {})
+    if not isinstance(nominal, dict):
+        return data
+    base = dataclasses.asdict(PRESETS[plant["preset"]])
+    return {**data, "plant": {**plant, "nominal": {**base, **nominal}}}
+
+
 def from_dict(data: dict, source: str = "<dict>") -> Scenario:
-    """Build and validate a :class:`Scenario` from nested dictionaries (missing keys take defaults)."""
+    """Build and validate a :class:`Scenario` from nested dictionaries (missing keys take defaults;
+    missing ``[plant.nominal]`` keys those of ``plant.preset``)."""
     try:
-        return _build(Scenario, data, "")
+        return _build(Scenario, _with_preset(data), "")
     except ConfigError as exc:
         raise ScenarioError(f"{source}: {exc.key}: {exc.message}") from None
 

@@ -1,37 +1,45 @@
-"""The closed-loop simulator: one entry point, :func:`simulate`.
+"""The simulator: one entry point, :func:`simulate`.
 
-It integrates the whole closed loop (plant, observer, filter, weights) with fixed-step
-RK4 in the compiled kernel :func:`heli2dof.closed_loop.integrate`, in chunks so that a
-progress callback can report between them, and returns a :class:`SimulationResult`.
+It composes the components of a scenario (plant with actuator, sensor, the controller
+named by ``controller.law`` in :data:`heli2dof.controllers.registry.LAWS`), runs the
+compiled loop of :mod:`heli2dof.sim.loop` in the mode ``loop.mode`` in chunks (so that a
+progress callback can report between them), and returns a :class:`SimulationResult`.
 
-* An initial state outside the barrier's domain is refused before the run
+* An initial state outside the controller's barrier domain is refused before the run
   (:class:`InfeasibleInitialCondition`, naming axis, value and bounds).
 * Leaving the domain stops the run with status ``constraint_violated`` (time, axis and
-  amount kept on the result); a non-finite state stops it with ``diverged``. The
-  signals recorded before the event are kept, and they contain no NaN.
+  amount kept on the result); a non-finite value stops it with ``diverged``. The signals
+  recorded before the event are kept, and they contain no NaN.
+* A run is a pure function of its scenario: the sensor noise is drawn from ``seed``.
 """
 
 from __future__ import annotations
 
+import math
 import time as _time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
-from .loop import (
-    EV_DIVERGED, EV_OK, EV_VIOLATED_PITCH, EV_VIOLATED_YAW, N_OUT, O_ALPHA1, O_ALPHA2,
-    O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2, OUTPUT_NAMES, Y_ALPHA_M, Y_VARRHO, Y_W,
-    evaluate, integrate,
-)
+from ..components import actuator as _actuator
+from ..components import sensor as _sensor
+from ..controllers.base import EV_DIVERGED, EV_OK, EV_VIOLATED_PITCH, EV_VIOLATED_YAW, N_CTX, S_OWN, S_U1, S_U2
+from ..controllers.base import ControllerSpec
+from ..controllers.registry import LAWS
+from ..model.plant import saturation
 from ..scenario.config import Scenario
+from .loop import (
+    LOOP_SIGNALS, N_LOOP, N_PLANT_STATE, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2,
+    evaluate_continuous, integrate_continuous, integrate_sampled, observe,
+)
 
 AXES = ("pitch", "yaw")
 STATUSES = ("ok", "constraint_violated", "diverged")
 
 
 class InfeasibleInitialCondition(ValueError):
-    """The initial tracking error lies outside the barrier's domain at t = 0."""
+    """The initial tracking error lies outside the controller's barrier domain at t = 0."""
 
 
 @dataclass(frozen=True)
@@ -42,9 +50,10 @@ class SimulationResult:
     ----------
     scenario : Scenario
         The configuration that produced it.
+    t : numpy.ndarray
+        Sample times, s.
     signals : numpy.ndarray
-        Shape ``(n_samples, len(names))``; columns named by :attr:`names`; the first
-        column of :meth:`time` is ``t``.
+        Shape ``(n_samples, len(names))``, columns named by :attr:`names`.
     status : str
         ``"ok"``, ``"constraint_violated"`` or ``"diverged"``.
     event_time : float or None
@@ -52,9 +61,14 @@ class SimulationResult:
     violation_axis : str or None
         ``"pitch"`` or ``"yaw"`` for a violation.
     violation_amount : float or None
-        By how much ``theta = omega z`` left ``(-Q_g, Q_f)``, rad.
+        By how much the controller's barrier domain was left, rad.
     wall_time : float
         Seconds spent integrating.
+    names : tuple of str
+        The loop's signals (:data:`heli2dof.sim.loop.LOOP_SIGNALS`), then the controller's own.
+    worst_violation : tuple of float
+        Per axis, the largest amount by which ``omega z1`` left ``(-Q_g, Q_f)`` at any
+        plant step (0 if never).
     """
 
     scenario: Scenario
@@ -65,8 +79,8 @@ class SimulationResult:
     violation_axis: str | None = None
     violation_amount: float | None = None
     wall_time: float = 0.0
-
-    names = OUTPUT_NAMES
+    names: tuple = LOOP_SIGNALS
+    worst_violation: tuple = (0.0, 0.0)
 
     def __getitem__(self, name: str) -> np.ndarray:
         """A signal by name (``"t"``, ``"theta"``, ``"e11"``, ``"u1"``, ..., ``"EF1"``, ``"EG2"``)."""
@@ -77,9 +91,12 @@ class SimulationResult:
         if name in ("EG1", "EG2"):
             return -self[f"Qg{name[-1]}"] - self.scenario.constraint.state_margin
         try:
-            return self.signals[:, OUTPUT_NAMES.index(name)]
+            return self.signals[:, self.names.index(name)]
         except ValueError:
-            raise KeyError(f"no signal {name!r}; known: t, {', '.join(OUTPUT_NAMES)}, EF1, EF2, EG1, EG2") from None
+            raise KeyError(f"no signal {name!r}; known: {', '.join(self.columns)}") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.columns
 
     @property
     def end_time(self) -> float:
@@ -88,7 +105,7 @@ class SimulationResult:
 
     @property
     def columns(self) -> tuple[str, ...]:
-        return ("t", *OUTPUT_NAMES, "EF1", "EF2", "EG1", "EG2")
+        return ("t", *self.names, "EF1", "EF2", "EG1", "EG2")
 
     def to_dict(self) -> dict[str, np.ndarray]:
         """Every signal as a name -> array mapping (the columns of :meth:`to_frame`)."""
@@ -103,48 +120,106 @@ class SimulationResult:
         return pd.DataFrame(self.to_dict())
 
     def plot(self, path=None, **kwargs):
-        """Figure laid out like Fig. 3-5 of the paper; see :func:`heli2dof.plots.plot_run`."""
+        """Figure laid out like Fig. 3-5 of the paper; see :func:`heli2dof.reports.plots.plot_run`."""
         from ..reports.plots import plot_run
 
         return plot_run(self, path=path, **kwargs)
 
 
-def initial_state(scenario: Scenario, args: tuple | None = None) -> np.ndarray:
-    """The full closed-loop state at t = 0 (plant, varrho, alpha_M, W_hat).
+@dataclass(frozen=True)
+class Loop:
+    """The composed loop of one scenario: every array the compiled kernels read."""
 
-    ``varrho(0) = D_hat0 - M_D x2(0)`` so that ``D_hat(0) = D_hat0`` (NOTES 1.4), and
-    ``alpha_M(0) = alpha(0)`` (40); for PID and LQR these slots hold the error integrators,
-    which start at 0. Raises :class:`InfeasibleInitialCondition` when the
-    initial error is outside the barrier's domain. ``args`` are the scenario's
-    :meth:`~heli2dof.config.Scenario.kernel_arguments`, if already computed.
+    scenario: Scenario
+    spec: ControllerSpec
+    p: np.ndarray
+    work: np.ndarray
+    plant_true: np.ndarray
+    env: np.ndarray
+    ap: np.ndarray
+    ref: np.ndarray
+    con: np.ndarray
+    sp: np.ndarray
+    names: tuple = field(default=())
+
+    @property
+    def n_sig(self) -> int:
+        return len(self.spec.signals)
+
+    def context(self, t: float, xp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(ctx, row)`` at ``(t, xp)`` with the true state as the measurement."""
+        ctx = np.zeros(N_CTX)
+        row = np.zeros(N_LOOP + self.n_sig)
+        observe(float(t), np.ascontiguousarray(xp[:N_PLANT_STATE], dtype=np.float64), self.ref, self.con, self.env,
+                row, ctx)
+        return ctx, row
+
+
+def compose(scenario: Scenario) -> Loop:
+    """The components of ``scenario`` as the arrays of the compiled loop."""
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"expected a heli2dof.Scenario (see heli2dof.load_scenario), got {type(scenario).__name__}")
+    sc = scenario
+    spec = LAWS[sc.controller.law]
+    pl = sc.plant
+    env = np.array([*pl.u_min, *pl.u_max, sc.disturbance.scale], dtype=np.float64)
+    h = 1.0 / sc.loop.rate if sc.loop.mode == "sampled" else sc.dt
+    return Loop(scenario=sc, spec=spec, p=np.ascontiguousarray(spec.parameters(sc), dtype=np.float64),
+                work=np.zeros(max(1, spec.work_size(sc))), plant_true=pl.true.vector(), env=env,
+                ap=_actuator.parameters(sc.actuator), ref=sc.reference.vector(), con=sc.constraint.vector(),
+                sp=_sensor.parameters(sc.sensor, h), names=(*LOOP_SIGNALS, *spec.signals))
+
+
+def _infeasible(loop: Loop, ev: int, row: np.ndarray, x1) -> InfeasibleInitialCondition:
+    axis = ev - EV_VIOLATED_PITCH
+    z = row[(O_E11, O_E12)[axis]]
+    qf, qg = row[(O_QF1, O_QF2)[axis]], row[(O_QG1, O_QG2)[axis]]
+    om = row[O_OMEGA]
+    if loop.scenario.controller.barrier == "atvblf":
+        where = f"the ATVBLF bounds are active from t = 0: z1 must lie in (-Q_g(0), Q_f(0)) = ({-qg:.6g}, {qf:.6g})"
+    else:
+        where = (f"omega(0) z1 = {om * z:.6g} must lie in (-Q_g(0), Q_f(0)) = ({-qg:.6g}, {qf:.6g}); "
+                 "change initial.x1, constraint.T_x or the bounds")
+    return InfeasibleInitialCondition(
+        f"initial {AXES[axis]} error z1 = {z:.6g} rad (x1 = {x1[axis]:.6g}) is outside the barrier's domain: {where}")
+
+
+def _initial_plant(sc: Scenario) -> np.ndarray:
+    xp = np.zeros(N_PLANT_STATE)
+    xp[0:2] = sc.initial.x1
+    xp[2:4] = sc.initial.x2
+    return xp
+
+
+def _start(loop: Loop, xp: np.ndarray, ctx0: np.ndarray, row0: np.ndarray) -> np.ndarray:
+    """The controller's initial state, and the actuator lag started at the first applied command."""
+    sc = loop.scenario
+    try:
+        xc = np.ascontiguousarray(loop.spec.initial_state(sc, ctx0, loop.p), dtype=np.float64)
+    except ValueError as exc:
+        if len(exc.args) == 2 and exc.args[0] in (EV_VIOLATED_PITCH, EV_VIOLATED_YAW):
+            raise _infeasible(loop, exc.args[0], row0, sc.initial.x1) from None
+        raise
+    if any(tc > 0 for tc in sc.actuator.time_constant):
+        sig = np.zeros(S_OWN + loop.n_sig)
+        loop.spec.law(ctx0, loop.p, xc.copy(), np.zeros_like(xc), sig, loop.work)
+        for i, (lo, hi, step) in enumerate(zip(sc.plant.u_min, sc.plant.u_max, sc.actuator.dac_step)):
+            a = saturation(float(sig[(S_U1, S_U2)[i]]), lo, hi)
+            xp[4 + i] = step * math.floor(a / step + 0.5) if step > 0 else a
+    return xc
+
+
+def initial_state(scenario: Scenario, loop: Loop | None = None) -> np.ndarray:
+    """The continuous loop's state at t = 0, ``y = [xp, xc]`` (plant with actuator, controller).
+
+    Raises :class:`InfeasibleInitialCondition` when the initial error is outside the
+    controller's barrier domain.
     """
-    args = scenario.kernel_arguments() if args is None else args
-    nodes = scenario.network.nodes
-    y = np.zeros(Y_W + 2 * nodes)
-    y[0:2] = scenario.initial.x1
-    y[2:4] = scenario.initial.x2
-    md = np.asarray(scenario.observer.M_D)
-    y[Y_VARRHO:Y_VARRHO + 2] = np.asarray(scenario.observer.D_hat0) - md * y[2:4]
-    y[Y_W:] = scenario.network.W0
-    ev, _, out = evaluate(0.0, y, *args)
-    if ev in (EV_VIOLATED_PITCH, EV_VIOLATED_YAW):
-        axis = ev - EV_VIOLATED_PITCH
-        z = out[OUTPUT_NAMES.index("e11") + axis]
-        qf, qg = out[(O_QF1, O_QF2)[axis]], out[(O_QG1, O_QG2)[axis]]
-        om = out[O_OMEGA]
-        if scenario.controller.barrier == "atvblf":
-            where = f"the ATVBLF bounds are active from t = 0: z1 must lie in (-Q_g(0), Q_f(0)) = ({-qg:.6g}, {qf:.6g})"
-        else:
-            where = (f"omega(0) z1 = {om * z:.6g} must lie in (-Q_g(0), Q_f(0)) = ({-qg:.6g}, {qf:.6g}); "
-                     "change initial.x1, constraint.T_x or the bounds")
-        raise InfeasibleInitialCondition(
-            f"initial {AXES[axis]} error z1 = {z:.6g} rad (x1 = {y[axis]:.6g}) is outside the barrier's domain: {where}")
-    if scenario.controller.law == "backstepping":
-        y[Y_ALPHA_M] = out[O_ALPHA1]
-        y[Y_ALPHA_M + 1] = out[O_ALPHA2]
-    else:  # PID / LQR: y[4:6] are the error integrators, starting at 0
-        y[Y_VARRHO:Y_W] = 0.0
-    return y
+    loop = compose(scenario) if loop is None else loop
+    xp = _initial_plant(scenario)
+    ctx0, row0 = loop.context(0.0, xp)
+    xc = _start(loop, xp, ctx0, row0)
+    return np.concatenate([xp, xc])
 
 
 def simulate(scenario: Scenario, *, progress: Callable[[float, float], None] | None = None,
@@ -154,7 +229,7 @@ def simulate(scenario: Scenario, *, progress: Callable[[float, float], None] | N
     Parameters
     ----------
     scenario : Scenario
-        Complete configuration.
+        Complete configuration; ``loop.mode`` selects the continuous or the sampled loop.
     progress : callable, optional
         Called as ``progress(t, duration)`` after each chunk of simulated time.
     chunk_seconds : float
@@ -164,53 +239,104 @@ def simulate(scenario: Scenario, *, progress: Callable[[float, float], None] | N
     -------
     SimulationResult
     """
-    args = scenario.kernel_arguments()
-    y = initial_state(scenario, args)
-    n_total = scenario.n_steps
-    k = scenario.record_every
-    dt = scenario.dt
-    rec = np.zeros((n_total // k + 1, N_OUT))
-    chunk = max(1, int(round(chunk_seconds / dt)))
-    event, step, amount = EV_OK, n_total, 0.0
+    loop = compose(scenario)
+    sc = scenario
+    n_total = sc.n_steps
+    k = sc.record_every
+    dt = sc.dt
+    rec = np.zeros((n_total // k + 1, N_LOOP + loop.n_sig))
+    acc = np.zeros(2)
+    xp = _initial_plant(sc)
+    ctx0, row0 = loop.context(0.0, xp)
     start = _time.perf_counter()
-    i = 0
-    while True:
-        stop = min(i + chunk, n_total)
-        event, step, amount = integrate(y, i, stop, n_total, dt, k, rec, *args)
-        if progress is not None:
-            progress(min(step, n_total) * dt, scenario.duration)
-        if event != EV_OK or stop == n_total:
-            break
-        i = stop
+    if sc.loop.mode == "continuous":
+        y = np.concatenate([xp, _start(loop, xp, ctx0, row0)])
+        chunk = max(1, int(round(chunk_seconds / dt)))
+        i = 0
+        while True:
+            stop = min(i + chunk, n_total)
+            event, step, amount = integrate_continuous(loop.spec.law, y, i, stop, n_total, dt, k, rec, acc,
+                                                       loop.plant_true, loop.env, loop.ap, loop.ref, loop.con,
+                                                       loop.p, loop.work, loop.n_sig)
+            if progress is not None:
+                progress(min(step, n_total) * dt, sc.duration)
+            if event != EV_OK or stop == n_total:
+                break
+            i = stop
+    else:
+        sub = sc.substeps
+        n_periods = n_total // sub
+        rng = np.random.default_rng(sc.seed)
+        ss = _sensor.initial_state(loop.sp, xp)
+        chunk = max(1, int(round(chunk_seconds * sc.loop.rate)))
+        noise = _sensor.noise_block(rng, min(chunk, n_periods) or 1)
+        meas = np.zeros(4)
+        _sensor.sense(xp, loop.sp, ss.copy(), noise[0], meas)  # what the controller sees at t = 0
+        ctx0[1:5] = meas
+        xc = _start(loop, xp, ctx0, row0)
+        hold = np.zeros(6 + loop.n_sig)
+        ctx = np.zeros(N_CTX)
+        sig = np.zeros(S_OWN + loop.n_sig)
+        kk = 0
+        while True:
+            stop = min(kk + chunk, n_periods)
+            event, step, amount = integrate_sampled(loop.spec.law, xp, xc, kk, stop, n_periods, sub, dt, k, rec, acc,
+                                                    loop.plant_true, loop.env, loop.ap, loop.ref, loop.con, loop.p,
+                                                    loop.work, loop.sp, ss, noise, hold, ctx, sig)
+            if progress is not None:
+                progress(min(step, n_total) * dt, sc.duration)
+            if event != EV_OK or stop == n_periods:
+                break
+            kk = stop
+            noise = _sensor.noise_block(rng, min(chunk, n_periods - kk))
     wall = _time.perf_counter() - start
+    event, step = int(event), int(step)
     if event == EV_OK:
         n_rows = n_total // k + 1
     else:
         n_rows = (step - 1) // k + 1 if step > 0 else 0
     signals = rec[:n_rows].copy()
+    bad = ~np.all(np.isfinite(signals), axis=1)
+    if bad.any():  # defensive: the kernels stop before a non-finite row; never let one through
+        n_rows = int(np.argmax(bad))
+        signals = signals[:n_rows]
+        event, step = EV_DIVERGED, n_rows * k
     t = np.arange(n_rows) * (k * dt)
     status = {EV_OK: "ok", EV_VIOLATED_PITCH: "constraint_violated", EV_VIOLATED_YAW: "constraint_violated",
               EV_DIVERGED: "diverged"}[event]
-    result = SimulationResult(
-        scenario=scenario, t=t, signals=signals, status=status,
+    violated = event in (EV_VIOLATED_PITCH, EV_VIOLATED_YAW)
+    return SimulationResult(
+        scenario=sc, t=t, signals=signals, status=status,
         event_time=None if event == EV_OK else step * dt,
-        violation_axis=AXES[event - EV_VIOLATED_PITCH] if event in (EV_VIOLATED_PITCH, EV_VIOLATED_YAW) else None,
-        violation_amount=float(amount) if event in (EV_VIOLATED_PITCH, EV_VIOLATED_YAW) else None,
-        wall_time=wall,
+        violation_axis=AXES[event - EV_VIOLATED_PITCH] if violated else None,
+        violation_amount=float(amount) if violated else None,
+        wall_time=wall, names=loop.names,
+        worst_violation=(float(acc[0]), float(acc[1])) if np.all(np.isfinite(acc)) else (0.0, 0.0),
     )
-    assert np.all(np.isfinite(signals)), "internal error: a non-finite value reached the recorded signals"
-    return result
+
+
+def evaluate(scenario_or_loop, t: float, y: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+    """``(event, dy, row)`` of the continuous loop at ``(t, y)``; ``row`` over the loop's ``names``."""
+    loop = scenario_or_loop if isinstance(scenario_or_loop, Loop) else compose(scenario_or_loop)
+    y = np.ascontiguousarray(y, dtype=np.float64)
+    dy = np.zeros_like(y)
+    row = np.zeros(N_LOOP + loop.n_sig)
+    sig = np.zeros(S_OWN + loop.n_sig)
+    ctx = np.zeros(N_CTX)
+    ev = evaluate_continuous(loop.spec.law, float(t), y, loop.plant_true, loop.env, loop.ap, loop.ref, loop.con,
+                             loop.p, loop.work, sig, dy, row, ctx)
+    return int(ev), dy, row
 
 
 def closed_loop_rhs(scenario: Scenario):
-    """``f(t, y)`` of the closed loop for use with ``scipy.integrate.solve_ivp``.
+    """``f(t, y)`` of the continuous loop for use with ``scipy.integrate.solve_ivp``.
 
-    Raises ``FloatingPointError`` where the state leaves the barrier's domain.
+    Raises ``FloatingPointError`` where the state leaves the controller's barrier domain.
     """
-    args = scenario.kernel_arguments()
+    loop = compose(scenario)
 
     def f(t, y):
-        ev, dy, _ = evaluate(float(t), np.ascontiguousarray(y, dtype=np.float64), *args)
+        ev, dy, _ = evaluate(loop, t, y)
         if ev != EV_OK:
             raise FloatingPointError(f"closed loop left the barrier's domain at t = {t}")
         return dy
@@ -219,10 +345,11 @@ def closed_loop_rhs(scenario: Scenario):
 
 
 def output_at(scenario: Scenario, t: float, y: np.ndarray) -> dict[str, float]:
-    """The recorded signals at one point ``(t, y)``, by name."""
-    _, _, out = evaluate(float(t), np.ascontiguousarray(y, dtype=np.float64), *scenario.kernel_arguments())
-    return dict(zip(OUTPUT_NAMES, out.tolist()))
+    """The recorded signals at one point ``(t, y)`` of the continuous loop, by name."""
+    loop = compose(scenario)
+    _, _, row = evaluate(loop, t, y)
+    return dict(zip(loop.names, row.tolist()))
 
 
-__all__ = ["simulate", "SimulationResult", "InfeasibleInitialCondition", "initial_state",
+__all__ = ["simulate", "SimulationResult", "InfeasibleInitialCondition", "initial_state", "compose", "evaluate",
            "closed_loop_rhs", "output_at"]

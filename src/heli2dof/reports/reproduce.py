@@ -1,12 +1,13 @@
-"""``heli2dof reproduce``: the paper's experiments and the reproduction study, in one run.
+"""``heli2dof reproduce``: the paper's experiments and the studies, in one run.
 
 Writes into ``out`` (default ``results/``): ``fig2_time_shift.png/.pdf`` (Fig. 2); one
 folder per case as printed (``case1/`` ... with the files of ``heli2dof run`` and a
 ``feasibility/`` folder with the files of ``heli2dof feasibility``); the variants
-``case1_applied/``, ``case1_fair/`` ...; and ``summary.md`` with one metrics row per run.
-Into ``docs`` (default ``docs/``): ``REPRODUCTION.md`` and ``COMPARISON.md`` (Fig. 6 and
-7, ablations, PID and LQR; its runs go to ``out/compare_*``) and the figures they show
-(``docs/figures/``), regenerated from these runs.
+``case1_applied/``, ``case1_fair/`` ...; the second rig's ``quanser_case1_fair/``; and
+``summary.md`` with one metrics row per run. Into ``docs`` (default ``docs/``):
+``REPRODUCTION.md``, ``COMPARISON.md`` (Fig. 6 and 7, ablations, PID and LQR; its runs go
+to ``out/compare_*``) and ``REALISM.md`` (the rig-realism study; ``out/realism/``), with
+the figures they show (``docs/figures/``), regenerated from these runs.
 """
 
 from __future__ import annotations
@@ -117,6 +118,14 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
         c["short"] = short_verdict(c)
         cases.append(c)
 
+    # The second rig: case 1 on the Quanser 2-DOF Helicopter, by the rules of variants.quanser_fair.
+    quanser = scenario.load("quanser_case1_fair", overrides)
+    if not overrides and quanser != variants.quanser_fair(scenario.load("case1"))[0]:
+        raise RuntimeError("the shipped quanser_case1_fair.toml differs from what variants.quanser_fair gives; "
+                           "regenerate it")
+    _, mq = run_scenario(quanser, out / quanser.name)
+    rows.append(mq)
+
     lines = ["# heli2dof reproduce: summary", "",
              "Each row comes from `heli2dof run <scenario>` on the shipped scenario"
              + (f" with `--set {' --set '.join(overrides)}`" if overrides else "") + ".",
@@ -132,6 +141,10 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
         from .comparison import write_comparison
 
         write_comparison(docs, out, log=log, overrides=overrides)
+        if not overrides:  # the realism study runs the shipped fair variants as they are
+            from .realism import write_realism
+
+            write_realism(docs, out / "realism", log=log)
     return {c["name"]: c for c in cases}
 
 

@@ -86,3 +86,33 @@ def fair_variant(sc: Scenario) -> tuple[Scenario, list[str]]:
         out = start_on_reference(out)
     desc = f"fair variant of {sc.name}: " + "; ".join(c.split(" (rule")[0] for c in changes)
     return replace(out, name=f"{sc.name}_fair", description=desc), changes
+
+
+#: The Quanser 2-DOF Helicopter's amplifier limits (NOTES 3): pitch UPM-24-05, yaw UPM-15-03.
+QUANSER_LIMITS = (24.0, 15.0)
+
+
+def quanser_case(sc: Scenario) -> Scenario:
+    """A case of the paper on the Quanser 2-DOF Helicopter (``plant.preset``), with its amplifier limits.
+
+    Rule for the gains: every gain of the case is kept. The law (45) inverts the *nominal*
+    model, so the nominal closed-loop error dynamics that k1, k2, tau, M_D and the network
+    set do not depend on the plant's parameters; only the saturation and the model error
+    do, and those are what the fair-variant rules then handle. The default relative
+    uncertainty is applied to this plant too.
+    """
+    from .files import override
+
+    lo, hi = (-QUANSER_LIMITS[0], -QUANSER_LIMITS[1]), QUANSER_LIMITS
+    out = override(sc, {"plant.preset": "quanser_2dof_helicopter", "plant.u_min": list(lo), "plant.u_max": list(hi)})
+    return replace(out, name=f"quanser_{sc.name}",
+                   description=f"{sc.name} on the Quanser 2-DOF Helicopter (+-24 V pitch, +-15 V yaw), gains kept")
+
+
+def quanser_fair(case: Scenario) -> tuple[Scenario, list[str]]:
+    """The fair-variant rules 1-3 applied to :func:`quanser_case` of a case as printed."""
+    q = quanser_case(case)
+    fair, changes = fair_variant(q)
+    return replace(fair, name=f"quanser_{case.name}_fair",
+                   description=f"fair variant of {case.name} on the Quanser 2-DOF Helicopter: "
+                               + fair.description.split(": ", 1)[1]), changes

@@ -34,6 +34,11 @@ def _atomic_write(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+def atomic_text(path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically (temporary file, then rename)."""
+    _atomic_write(Path(path), text)
+
+
 def write_trajectory(result: SimulationResult, path: Path) -> None:
     """trajectory.csv with a header row; refuses to write a non-finite value."""
     cols = csv_columns(result)

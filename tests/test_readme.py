@@ -42,3 +42,15 @@ def test_cli_quick_start_commands_parse_and_run(tmp_path):
             args += ["--set", "duration=1", "--ocp-step", "0.05"]
         r = subprocess.run([sys.executable, "-m", "heli2dof", *args], capture_output=True, text=True, cwd=tmp_path)
         assert r.returncode == 0, (cmd, r.stderr)
+
+
+def test_rig_realism_example_runs(tmp_path):
+    import shlex
+
+    block = re.search(r"```sh\n(heli2dof run case1_fair --set 'loop.mode=.*?)```", README, re.S).group(1)
+    args = shlex.split(block.replace("\\\n", " "))[1:]
+    r = subprocess.run([sys.executable, "-m", "heli2dof", *args, "--set", "duration=0.5", "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    head = (tmp_path / "o" / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert {"y1", "y1_dot", "v1"} <= set(head)

@@ -17,6 +17,13 @@ from .sim.simulate import InfeasibleInitialCondition, SimulationResult, simulate
 
 __version__ = "0.1.0"
 
+try:  # the gymnasium environment heli2dof/Heli2DOF-v0 (gymnasium is a dependency; be tolerant if absent)
+    from .envs import register as _register_env
+except ImportError:  # pragma: no cover - depends on the environment
+    pass
+else:
+    _register_env()
+
 __all__ = [
     "Scenario", "Initial", "Plant", "PlantParameters", "PlantUncertainty", "Disturbance", "Reference",
     "Constraint", "Controller", "Observer", "Network", "ConfigError", "simulate", "SimulationResult",

@@ -28,22 +28,29 @@ def cmd_list(args) -> int:
     return 0
 
 
-def run_scenario(sc, out: Path, quiet: bool = False) -> tuple:
-    """Simulate one scenario with a progress bar and write its result files; returns (result, metrics)."""
+def run_scenario(sc, out: Path, quiet: bool = False, controller=None) -> tuple:
+    """Simulate one scenario with a progress bar and write its result files; returns (result, metrics).
+
+    ``controller``: ``(factory, label)`` of a Python controller (``--controller``), or None.
+    """
     from .sim import results
-    from .sim.simulate import simulate
+    from .sim.simulate import simulate, simulate_python
     from .progress import ProgressBar
 
     bar = ProgressBar(f"{sc.name}")
     try:
-        res = simulate(sc, progress=bar)
+        if controller is None:
+            res = simulate(sc, progress=bar)
+        else:
+            res = simulate_python(sc, controller[0], progress=bar, name=controller[1])
     finally:
         bar.close()
     m = results.write_run(res, out)
     if not quiet:
         ev = "" if res.event_time is None else f" at t = {res.event_time:.3f} s"
         ax = f" ({res.violation_axis}, by {res.violation_amount:.3g} rad)" if res.violation_axis else ""
-        _print(f"{sc.name}: {res.status}{ev}{ax}; max |e| = {m['max_abs_error'][0]:.4g} / "
+        why = f" ({res.message})" if res.message else ""
+        _print(f"{sc.name}: {res.status}{ev}{ax}{why}; max |e| = {m['max_abs_error'][0]:.4g} / "
                f"{m['max_abs_error'][1]:.4g} rad; wrote {out}")
     return res, m
 
@@ -52,7 +59,16 @@ def cmd_run(args) -> int:
     from .scenario import files as scenario
 
     sc = scenario.load(args.scenario, args.set or [])
-    run_scenario(sc, Path(args.out) if args.out else Path("results") / sc.name)
+    controller = None
+    if args.controller:
+        from .controllers.user import load_controller
+
+        factory, label = load_controller(args.controller)
+        controller = (factory, label)
+        if sc.loop.mode == "continuous":
+            _print(f"{sc.name}: {label} is a Python controller: running the sampled loop at {sc.loop.rate:g} Hz "
+                   "(the scenario's loop.mode is continuous)")
+    run_scenario(sc, Path(args.out) if args.out else Path("results") / sc.name, controller=controller)
     return 0
 
 
@@ -141,6 +157,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("scenario", help="a shipped scenario name (see 'heli2dof list') or a path to a TOML file")
     s.add_argument("--out", help="output folder (default results/<scenario>/)")
     s.add_argument("--set", **setter)
+    s.add_argument("--controller", metavar="PATH.py:NAME",
+                   help="your own Python controller (a class or factory called with the scenario; "
+                        "also package.module:NAME), run in the sampled loop at loop.rate")
     s.set_defaults(func=cmd_run)
     s = sub.add_parser("feasibility", help="can any admissible input meet the constraint? (controller-free)")
     s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
@@ -154,7 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("compare", help="several controllers on one scenario: table and overlay figures")
     s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
     s.add_argument("--controllers", required=True,
-                   help="comma-separated, from: " + ", ".join(CONTROLLERS))
+                   help="comma-separated, from: " + ", ".join(CONTROLLERS) + ", or PATH.py:NAME of your own")
     s.add_argument("--out", help="output folder (default results/<scenario>/compare/)")
     s.add_argument("--set", **setter)
     s.set_defaults(func=cmd_compare)

@@ -31,9 +31,15 @@ def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
 
     rows = []
     for name in names:
-        v = configure(sc, name)
         try:
-            r = simulate(v)
+            if is_user_controller(name):
+                from ..controllers.user import load_controller
+                from ..sim.simulate import simulate_python
+
+                factory, label = load_controller(name)
+                r = simulate_python(sc, factory, name=label)
+            else:
+                r = simulate(configure(sc, name))
         except InfeasibleInitialCondition as exc:
             rows.append({"controller": name, "status": "infeasible_initial_condition", "message": str(exc),
                          "result": None, "metrics": None})
@@ -170,14 +176,25 @@ def compare(sc: Scenario, names: list[str], out: Path, log=print) -> list[dict]:
     return rows
 
 
+def is_user_controller(name: str) -> bool:
+    """``PATH.py:NAME`` or ``package.module:NAME``: a Python controller, not a built-in name."""
+    return ":" in name
+
+
 def parse_names(text: str) -> list[str]:
-    """``"proposed,pid"`` -> ``["proposed", "pid"]``; unknown names are a ScenarioError."""
+    """``"proposed,pid,my.py:Mine"`` -> the names; unknown built-in names are a ScenarioError, and
+    every Python controller is loaded once here so that a bad one fails before any run."""
     from ..errors import ScenarioError
 
     names = [n.strip() for n in text.split(",") if n.strip()]
     if not names:
         raise ScenarioError("--controllers: give at least one name")
-    bad = [n for n in names if n not in CONTROLLERS]
+    for n in names:
+        if is_user_controller(n):
+            from ..controllers.user import load_controller
+
+            load_controller(n)
+    bad = [n for n in names if n not in CONTROLLERS and not is_user_controller(n)]
     if bad:
         raise ScenarioError(f"--controllers: unknown controller(s) {', '.join(bad)}; expected {', '.join(CONTROLLERS)}")
     return names

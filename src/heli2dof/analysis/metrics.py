@@ -35,7 +35,8 @@ def _integral(y: np.ndarray, t: np.ndarray) -> float:
 def compute(result: SimulationResult) -> dict:
     """The metrics of one run as a JSON-ready dictionary.
 
-    Keys: ``scenario``, ``status``, ``end_time``, ``first_violation_time``,
+    Keys: ``scenario``, ``status``, ``message`` (what a Python controller did wrong, for
+    ``controller_error``), ``controller`` (the Python controller, None for a built-in law), ``end_time``, ``first_violation_time``,
     ``violation_axis``, ``violation_amount``, ``diverged_time``, ``max_abs_error``,
     ``max_abs_error_constrained`` (over ``[T_x, T_y)``, ``None`` when that window is
     empty or not reached), ``rmse``, ``final_max_abs_error`` (last 5 s simulated),
@@ -70,6 +71,8 @@ def compute(result: SimulationResult) -> dict:
     out = {
         "scenario": sc.name,
         "status": result.status,
+        "message": result.message,
+        "controller": result.controller,
         "end_time": result.end_time,
         "duration": sc.duration,
         "first_violation_time": result.event_time if result.status == "constraint_violated" else None,

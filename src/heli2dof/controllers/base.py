@@ -61,6 +61,8 @@ S_OWN = 3
 
 # Event codes (shared with the loop).
 EV_OK, EV_VIOLATED_PITCH, EV_VIOLATED_YAW, EV_DIVERGED = 0, 1, 2, 3
+#: A controller outside the compiled code raised or returned an invalid command.
+EV_CONTROLLER_ERROR = 4
 
 
 @dataclass(frozen=True)

@@ -65,20 +65,19 @@ def lqr_control(p_nom, xd1, xd2, xd_dot1, xd_dot2, xd_ddot1, xd_ddot2, z1, z2, d
 
 
 def linearise(p_nom: np.ndarray, theta0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """``(A, B)`` of x' = f(x, u) = [x2, B(x) + N(x) u] about ``Theta = theta0`` at rest, with
-    the input ``u0`` that holds it there; derivatives by central differences of (6)-(7)."""
-    x0 = np.array([theta0, 0.0, 0.0, 0.0])
-    b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, *x0)
-    u0 = np.array(solve2(n11, n12, n21, n22, -b1, -b2))
+    """``(A, B)`` of x' = f(x, u) = [x2, B(x) + N(x) u] about ``Theta = theta0`` at rest, with the
+    input ``u0`` that holds it there, by ``control.linearize`` of the plant as a python-control
+    system (:func:`heli2dof.interop.control.plant_nlsys`)."""
+    import control
 
-    def f(x, u):
-        b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, *x)
-        return np.array([x[2], x[3], b1 + n11 * u[0] + n12 * u[1], b2 + n21 * u[0] + n22 * u[1]])
+    from ..interop.control import equilibrium_input, plant_nlsys
+    from ..model.plant import PlantParameters
+    from ..scenario.config import Plant, PlantUncertainty, Scenario
 
-    h = 1e-6
-    A = np.column_stack([(f(x0 + h * e, u0) - f(x0 - h * e, u0)) / (2 * h) for e in np.eye(4)])
-    B = np.column_stack([(f(x0, u0 + h * e) - f(x0, u0 - h * e)) / (2 * h) for e in np.eye(2)])
-    return A, B
+    nominal = PlantParameters(*[float(v) for v in p_nom])
+    sys = plant_nlsys(Scenario(plant=Plant(nominal=nominal, uncertainty=PlantUncertainty())), "nominal")
+    lin = control.linearize(sys, [theta0, 0.0, 0.0, 0.0], equilibrium_input(p_nom, theta0))
+    return np.asarray(lin.A), np.asarray(lin.B)
 
 
 def lqr_gain(p_nom: np.ndarray, q_angle: float, q_rate: float, q_integral: float, r: float,

@@ -268,7 +268,7 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
 
 
 @inlined_kernel
-def _record(t, xp, i, record_every, rec, row, hold, n_sig, ctx, plant_true, env, ap, dxp, acc):
+def _record(t, xp, i, record_every, rec, row, hold, n_sig, plant_true, env, ap, dxp, acc):
     """Complete ``row`` (already holding the loop's state part at ``t``) with the held command,
     the controller's last signals and measurement; store it when step ``i`` is recorded."""
     _track_violation(row, acc)
@@ -284,97 +284,180 @@ def _record(t, xp, i, record_every, rec, row, hold, n_sig, ctx, plant_true, env,
     rec[i // record_every, :] = row
 
 
+# Layout of the workspace of the sampled loop.
+W_ROW = 0
+
+
+def workspace_size(row_width: int) -> int:
+    """Length of the ``ws`` buffer of :func:`integrate_sampled` and :func:`python_period`."""
+    return row_width + N_CTX + 6 * N_PLANT_STATE + 4
+
+
+@inlined_kernel
+def _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref, con, ws):
+    """The plant over control period ``k`` with the command ``hold[0:2]`` held: records and RK4
+    substeps at ``dt``. Returns ``(event, step)``: ``EV_OK`` or ``EV_DIVERGED`` at plant step ``step``."""
+    nr = rec.shape[1]
+    row = ws[W_ROW:W_ROW + nr]
+    scratch_ctx = ws[nr:nr + N_CTX]
+    b = nr + N_CTX
+    dxp = ws[b:b + N_PLANT_STATE]
+    k1 = ws[b + N_PLANT_STATE:b + 2 * N_PLANT_STATE]
+    k2 = ws[b + 2 * N_PLANT_STATE:b + 3 * N_PLANT_STATE]
+    k3 = ws[b + 3 * N_PLANT_STATE:b + 4 * N_PLANT_STATE]
+    k4 = ws[b + 4 * N_PLANT_STATE:b + 5 * N_PLANT_STATE]
+    xt = ws[b + 5 * N_PLANT_STATE:b + 6 * N_PLANT_STATE]
+    u1 = hold[0]
+    u2 = hold[1]
+    i0 = k * substeps
+    for s in range(substeps):
+        i = i0 + s
+        ts = i * dt
+        m1, m2 = observe(ts, xp, ref, con, env, row, scratch_ctx)
+        if not (math.isfinite(m1) and math.isfinite(m2)):
+            return EV_DIVERGED, i
+        _record(ts, xp, i, record_every, rec, row, hold, n_sig, plant_true, env, ap, dxp, acc)
+        if not _all_finite(row):
+            return EV_DIVERGED, i
+        # RK4 of the plant with the held command.
+        plant_rhs(ts, xp, u1, u2, plant_true, env, ap, k1, row)
+        for j in range(N_PLANT_STATE):
+            xt[j] = xp[j] + 0.5 * dt * k1[j]
+        plant_rhs(ts + 0.5 * dt, xt, u1, u2, plant_true, env, ap, k2, row)
+        for j in range(N_PLANT_STATE):
+            xt[j] = xp[j] + 0.5 * dt * k2[j]
+        plant_rhs(ts + 0.5 * dt, xt, u1, u2, plant_true, env, ap, k3, row)
+        for j in range(N_PLANT_STATE):
+            xt[j] = xp[j] + dt * k3[j]
+        plant_rhs(ts + dt, xt, u1, u2, plant_true, env, ap, k4, row)
+        for j in range(N_PLANT_STATE):
+            xt[j] = xp[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        if not _all_finite(xt):
+            return EV_DIVERGED, i + 1
+        for j in range(N_PLANT_STATE):
+            xp[j] = xt[j]
+    return EV_OK, i0 + substeps
+
+
+@inlined_kernel
+def _sample(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref, con, sp, ss, noise,
+            ctx, ws):
+    """The sampling instant ``t_k``: the final state when ``k`` is past the last period (recorded
+    with the last command held), else the sensor's measurement into ``ctx`` (with the reference and
+    constraint at ``t_k``). Returns ``EV_OK`` or ``EV_DIVERGED``."""
+    nr = rec.shape[1]
+    row = ws[W_ROW:W_ROW + nr]
+    t = k * substeps * dt
+    m1, m2 = observe(t, xp, ref, con, env, row, ctx)
+    if not (math.isfinite(m1) and math.isfinite(m2)):
+        return EV_DIVERGED
+    b = nr + N_CTX + 6 * N_PLANT_STATE
+    meas = ws[b:b + 4]
+    sense(xp, sp, ss, noise, meas)
+    ctx[C_THETA] = meas[0]
+    ctx[C_PSI] = meas[1]
+    ctx[C_THETA_DOT] = meas[2]
+    ctx[C_PSI_DOT] = meas[3]
+    ctx[C_RECORD] = 1.0
+    return EV_OK
+
+
+@inlined_kernel
+def _finish(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref, con, ctx, ws):
+    """The final state at ``t = k h`` (``k = n_periods``), recorded with the last command held."""
+    nr = rec.shape[1]
+    row = ws[W_ROW:W_ROW + nr]
+    i = k * substeps
+    t = i * dt
+    m1, m2 = observe(t, xp, ref, con, env, row, ctx)
+    if not (math.isfinite(m1) and math.isfinite(m2)):
+        return EV_DIVERGED
+    _record(t, xp, i, record_every, rec, row, hold, n_sig, plant_true, env, ap, ws[nr + N_CTX:nr + N_CTX + 6], acc)
+    if not _all_finite(row):
+        return EV_DIVERGED
+    return EV_OK
+
+
+@inlined_kernel
+def _hold_from(ctx, sig, n_sig, hold):
+    hold[0] = sig[S_U1]
+    hold[1] = sig[S_U2]
+    for j in range(n_sig):
+        hold[2 + j] = sig[S_OWN + j]
+    hold[2 + n_sig] = ctx[C_THETA]
+    hold[3 + n_sig] = ctx[C_PSI]
+    hold[4 + n_sig] = ctx[C_THETA_DOT]
+    hold[5 + n_sig] = ctx[C_PSI_DOT]
+
+
 @njit(_RESULT(_LAW, _A, _A, _I, _I, _I, _I, types.float64, _I, _A2, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A,
-              _A2, _A, _A, _A),
+              _A2, _A, _A, _A, _A),
       cache=True, error_model="numpy")
 def integrate_sampled(law, xp, xc, k_start, k_stop, n_periods, substeps, dt, record_every, rec, acc,
-                      plant_true, env, ap, ref, con, p, work, sp, ss, noise, hold, ctx, sig):
+                      plant_true, env, ap, ref, con, p, work, sp, ss, noise, hold, ctx, sig, ws):
     """Advance the sampled loop over control periods ``k_start`` to ``k_stop`` (``t_k = k h``,
     ``h = substeps dt``).
 
     At each ``t_k``: the sensor measures ``xp`` (``noise[k - k_start]``), the law computes u
     and ``dxc`` from the measurement, ``xc += h dxc`` (forward Euler), and u is held over the
-    ``substeps`` RK4 steps of the plant. ``hold`` keeps ``[u1, u2]`` and the controller's
-    signals between calls; ``ctx`` the last measurement. Rows are recorded at every
-    ``record_every``-th plant step from the true state, the held command and the
-    controller's last signals; after the last period (``k_stop == n_periods``) the final
-    state is evaluated too. Returns ``(event, step, amount)`` like
+    ``substeps`` RK4 steps of the plant. ``hold`` keeps ``[u1, u2]``, the controller's
+    signals and the measurement between calls; ``ws`` is scratch of :func:`workspace_size`.
+    Rows are recorded at every ``record_every``-th plant step from the true state, the held
+    command and the controller's last signals; after the last period (``k_stop ==
+    n_periods``) the final state is recorded too. Returns ``(event, step, amount)`` like
     :func:`integrate_continuous`, ``step`` counted in plant steps.
     """
     nc = xc.shape[0]
     n_sig = sig.shape[0] - S_OWN
     h = substeps * dt
-    row = np.empty(rec.shape[1])
-    scratch_ctx = np.zeros(N_CTX)
     dxc = np.zeros(nc)
-    dxp = np.empty(N_PLANT_STATE)
-    k1 = np.empty(N_PLANT_STATE)
-    k2 = np.empty(N_PLANT_STATE)
-    k3 = np.empty(N_PLANT_STATE)
-    k4 = np.empty(N_PLANT_STATE)
-    xt = np.empty(N_PLANT_STATE)
-    meas = np.empty(4)
-    for k in range(k_start, k_stop + (1 if k_stop == n_periods else 0)):
-        t = k * h
-        i0 = k * substeps
-        m1, m2 = observe(t, xp, ref, con, env, row, ctx)
-        if not (math.isfinite(m1) and math.isfinite(m2)):
-            return float(EV_DIVERGED), float(i0), 0.0
-        if k == n_periods:
-            # the final state: recorded with the last command held
-            _record(t, xp, i0, record_every, rec, row, hold, n_sig, ctx, plant_true, env, ap, dxp, acc)
-            if not _all_finite(row):
-                return float(EV_DIVERGED), float(i0), 0.0
-            break
-        sense(xp, sp, ss, noise[k - k_start], meas)
-        ctx[C_THETA] = meas[0]
-        ctx[C_PSI] = meas[1]
-        ctx[C_THETA_DOT] = meas[2]
-        ctx[C_PSI_DOT] = meas[3]
-        ctx[C_RECORD] = 1.0
+    for k in range(k_start, k_stop):
+        ev = _sample(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref, con, sp, ss,
+                     noise[k - k_start], ctx, ws)
+        if ev != EV_OK:
+            return float(ev), float(k * substeps), 0.0
         ev = law(ctx, p, xc, dxc, sig, work)
         if ev != EV_OK:
-            _track_violation(row, acc)
-            return float(ev), float(i0), sig[S_AMOUNT]
+            _track_violation(ws[W_ROW:W_ROW + rec.shape[1]], acc)
+            return float(ev), float(k * substeps), sig[S_AMOUNT]
         if not _all_finite(sig):
-            return float(EV_DIVERGED), float(i0), 0.0
+            return float(EV_DIVERGED), float(k * substeps), 0.0
         for j in range(nc):
             xc[j] += h * dxc[j]
-        hold[0] = sig[S_U1]
-        hold[1] = sig[S_U2]
-        for j in range(n_sig):
-            hold[2 + j] = sig[S_OWN + j]
-        hold[2 + n_sig] = meas[0]
-        hold[3 + n_sig] = meas[1]
-        hold[4 + n_sig] = meas[2]
-        hold[5 + n_sig] = meas[3]
-        u1 = hold[0]
-        u2 = hold[1]
-        for s in range(substeps):
-            i = i0 + s
-            ts = i * dt
-            if s > 0:
-                m1, m2 = observe(ts, xp, ref, con, env, row, scratch_ctx)
-            _record(ts, xp, i, record_every, rec, row, hold, n_sig, ctx, plant_true, env, ap, dxp, acc)
-            if not _all_finite(row):
-                return float(EV_DIVERGED), float(i), 0.0
-            # RK4 of the plant with the held command.
-            plant_rhs(ts, xp, u1, u2, plant_true, env, ap, k1, row)
-            for j in range(N_PLANT_STATE):
-                xt[j] = xp[j] + 0.5 * dt * k1[j]
-            plant_rhs(ts + 0.5 * dt, xt, u1, u2, plant_true, env, ap, k2, row)
-            for j in range(N_PLANT_STATE):
-                xt[j] = xp[j] + 0.5 * dt * k2[j]
-            plant_rhs(ts + 0.5 * dt, xt, u1, u2, plant_true, env, ap, k3, row)
-            for j in range(N_PLANT_STATE):
-                xt[j] = xp[j] + dt * k3[j]
-            plant_rhs(ts + dt, xt, u1, u2, plant_true, env, ap, k4, row)
-            for j in range(N_PLANT_STATE):
-                xt[j] = xp[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-            if not _all_finite(xt):
-                return float(EV_DIVERGED), float(i + 1), 0.0
-            xp[:] = xt
+        _hold_from(ctx, sig, n_sig, hold)
+        ev, step = _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref,
+                                con, ws)
+        if ev != EV_OK:
+            return float(ev), float(step), 0.0
+    if k_stop == n_periods:
+        ev = _finish(n_periods, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref, con,
+                     ctx, ws)
+        if ev != EV_OK:
+            return float(ev), float(n_periods * substeps), 0.0
     return float(EV_OK), float(k_stop * substeps), 0.0
+
+
+@njit(types.UniTuple(types.int64, 2)(_A, _I, _I, _I, types.float64, _I, _A2, _A, _A, _A, _A, _A, _A, _A, _A, _A,
+                                     _A, _A, _A),
+      cache=True, error_model="numpy")
+def python_period(xp, k, n_periods, substeps, dt, record_every, rec, acc, plant_true, env, ap, ref, con, sp, ss,
+                  noise, hold, ctx, ws):
+    """The sampled loop for a controller outside the compiled code (a Python object): the plant
+    over period ``k - 1`` with the command in ``hold`` (``k > 0``), then the measurement at ``t_k``
+    into ``ctx`` (or, for ``k = n_periods``, the final state). The caller computes the command
+    for period ``k`` from ``ctx`` and writes it (and its signals) into ``hold``.
+    Returns ``(event, step)``."""
+    n_sig = hold.shape[0] - 6
+    if k > 0:
+        ev, step = _hold_period(k - 1, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap,
+                                ref, con, ws)
+        if ev != EV_OK:
+            return ev, step
+    if k == n_periods:
+        return _finish(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref, con, ctx,
+                       ws), k * substeps
+    return _sample(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref, con, sp, ss,
+                   noise, ctx, ws), k * substeps
 
 
 @njit(types.int64(_LAW, types.float64, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A),

@@ -24,18 +24,22 @@ import numpy as np
 
 from ..components import actuator as _actuator
 from ..components import sensor as _sensor
-from ..controllers.base import EV_DIVERGED, EV_OK, EV_VIOLATED_PITCH, EV_VIOLATED_YAW, N_CTX, S_OWN, S_U1, S_U2
+from ..controllers.base import (
+    EV_CONTROLLER_ERROR, EV_DIVERGED, EV_OK, EV_VIOLATED_PITCH, EV_VIOLATED_YAW, N_CTX, S_OWN, S_U1, S_U2,
+)
 from ..controllers.base import ControllerSpec
 from ..controllers.registry import LAWS
 from ..model.plant import saturation
 from ..scenario.config import Scenario
 from .loop import (
     LOOP_SIGNALS, N_LOOP, N_PLANT_STATE, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2,
-    evaluate_continuous, integrate_continuous, integrate_sampled, observe,
+    evaluate_continuous, integrate_continuous, integrate_sampled, observe, workspace_size,
 )
 
 AXES = ("pitch", "yaw")
-STATUSES = ("ok", "constraint_violated", "diverged")
+STATUSES = ("ok", "constraint_violated", "diverged", "controller_error")
+_STATUS = {EV_OK: "ok", EV_VIOLATED_PITCH: "constraint_violated", EV_VIOLATED_YAW: "constraint_violated",
+           EV_DIVERGED: "diverged", EV_CONTROLLER_ERROR: "controller_error"}
 
 
 class InfeasibleInitialCondition(ValueError):
@@ -55,7 +59,8 @@ class SimulationResult:
     signals : numpy.ndarray
         Shape ``(n_samples, len(names))``, columns named by :attr:`names`.
     status : str
-        ``"ok"``, ``"constraint_violated"`` or ``"diverged"``.
+        ``"ok"``, ``"constraint_violated"``, ``"diverged"`` or ``"controller_error"`` (a Python
+        controller raised or returned an invalid command; :attr:`message` says what).
     event_time : float or None
         Time of the violation or divergence.
     violation_axis : str or None
@@ -69,6 +74,10 @@ class SimulationResult:
     worst_violation : tuple of float
         Per axis, the largest amount by which ``omega z1`` left ``(-Q_g, Q_f)`` at any
         plant step (0 if never).
+    message : str or None
+        For ``controller_error``: what the controller did.
+    controller : str or None
+        The Python controller that ran (``PATH.py:NAME``), None for a built-in law.
     """
 
     scenario: Scenario
@@ -81,6 +90,8 @@ class SimulationResult:
     wall_time: float = 0.0
     names: tuple = LOOP_SIGNALS
     worst_violation: tuple = (0.0, 0.0)
+    message: str | None = None
+    controller: str | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         """A signal by name (``"t"``, ``"theta"``, ``"e11"``, ``"u1"``, ..., ``"EF1"``, ``"EG2"``)."""
@@ -222,7 +233,7 @@ def initial_state(scenario: Scenario, loop: Loop | None = None) -> np.ndarray:
     return np.concatenate([xp, xc])
 
 
-def simulate(scenario: Scenario, *, progress: Callable[[float, float], None] | None = None,
+def simulate(scenario: Scenario, *, controller=None, progress: Callable[[float, float], None] | None = None,
              chunk_seconds: float = 1.0) -> SimulationResult:
     """Simulate the closed loop of ``scenario``.
 
@@ -230,6 +241,10 @@ def simulate(scenario: Scenario, *, progress: Callable[[float, float], None] | N
     ----------
     scenario : Scenario
         Complete configuration; ``loop.mode`` selects the continuous or the sampled loop.
+    controller : callable or object, optional
+        A Python controller (:mod:`heli2dof.controllers.user`): a class or factory called
+        with the scenario, or an object with ``step``. It replaces ``controller.law`` and runs
+        in the sampled loop at ``loop.rate`` (a continuous scenario is switched to sampled).
     progress : callable, optional
         Called as ``progress(t, duration)`` after each chunk of simulated time.
     chunk_seconds : float
@@ -239,6 +254,8 @@ def simulate(scenario: Scenario, *, progress: Callable[[float, float], None] | N
     -------
     SimulationResult
     """
+    if controller is not None:
+        return simulate_python(scenario, controller, progress=progress, chunk_seconds=chunk_seconds)
     loop = compose(scenario)
     sc = scenario
     n_total = sc.n_steps
@@ -277,21 +294,126 @@ def simulate(scenario: Scenario, *, progress: Callable[[float, float], None] | N
         hold = np.zeros(6 + loop.n_sig)
         ctx = np.zeros(N_CTX)
         sig = np.zeros(S_OWN + loop.n_sig)
+        ws = np.zeros(workspace_size(rec.shape[1]))
         kk = 0
         while True:
             stop = min(kk + chunk, n_periods)
             event, step, amount = integrate_sampled(loop.spec.law, xp, xc, kk, stop, n_periods, sub, dt, k, rec, acc,
                                                     loop.plant_true, loop.env, loop.ap, loop.ref, loop.con, loop.p,
-                                                    loop.work, loop.sp, ss, noise, hold, ctx, sig)
+                                                    loop.work, loop.sp, ss, noise, hold, ctx, sig, ws)
             if progress is not None:
                 progress(min(step, n_total) * dt, sc.duration)
             if event != EV_OK or stop == n_periods:
                 break
             kk = stop
             noise = _sensor.noise_block(rng, min(chunk, n_periods - kk))
-    wall = _time.perf_counter() - start
-    event, step = int(event), int(step)
-    if event == EV_OK:
+    return finish(sc, rec, acc, int(event), int(step), amount, _time.perf_counter() - start, loop.names)
+
+
+def as_sampled(scenario: Scenario) -> Scenario:
+    """The scenario in the sampled loop (unchanged if it is already)."""
+    if scenario.loop.mode == "sampled":
+        return scenario
+    from ..scenario.files import override
+
+    return override(scenario, {"loop.mode": "sampled"})
+
+
+def simulate_python(scenario: Scenario, controller, *, progress=None, chunk_seconds: float = 1.0,
+                    name: str | None = None) -> SimulationResult:
+    """:func:`simulate` with a Python controller (see there); ``name`` labels it in the result."""
+    from ..controllers.user import ControllerError, Observation, command, instantiate
+    from .loop import N_LOOP
+    from .stepper import Stepper
+
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"expected a heli2dof.Scenario (see heli2dof.load_scenario), got {type(scenario).__name__}")
+    sc = as_sampled(scenario)
+    label = name or getattr(controller, "__name__", type(controller).__name__)
+    obj = controller if callable(getattr(controller, "step", None)) and not isinstance(controller, type) \
+        else instantiate(controller, sc, label)
+    signals_of = getattr(obj, "signals", None)
+    start = _time.perf_counter()
+    stepper = Stepper(sc, n_sig=0)  # measures at t = 0; rebuilt below if the controller has signals
+    preview = _previewer(stepper)
+    obs = Observation(stepper.ctx, preview)
+    message, names = None, ()
+    try:
+        if callable(getattr(obj, "reset", None)):
+            obj.reset(obs)
+        u1, u2 = command(obj.step(obs), 0.0)
+        extra = _signals(signals_of, 0.0)
+        names = tuple(extra)
+        if names:
+            stepper = Stepper(sc, n_sig=len(names))  # the same measurement at t = 0
+        stepper.start_actuator(u1, u2)
+        every = max(1, int(round(chunk_seconds * sc.loop.rate)))
+        while True:
+            ev = stepper.advance(u1, u2, list(extra.values()))
+            if stepper.k % every == 0 and progress is not None:
+                progress(stepper.t, sc.duration)
+            if stepper.done:
+                break
+            obs = Observation(stepper.ctx, preview)
+            u1, u2 = command(obj.step(obs), obs.t)
+            extra = _signals(signals_of, obs.t, names)
+        status = None
+    except ControllerError as exc:
+        message, status = str(exc), "controller_error"
+    except Exception as exc:  # the user's code raised: the run stops there, the samples before it are kept
+        message, status = f"{type(exc).__name__} at t = {obs.t:.6g} s: {exc}", "controller_error"
+    st = stepper
+    if status == "controller_error":
+        st.event, st.step_index = EV_CONTROLLER_ERROR, st.k * st.sub
+    if progress is not None:
+        progress(min(st.t, sc.duration), sc.duration)
+    all_names = (*st.loop.names[:N_LOOP], *names)
+    return finish(sc, st.rec, st.acc, st.event, st.step_index, 0.0, _time.perf_counter() - start, all_names,
+                  status=status, message=message, stopped=not (st.k >= st.n_periods and st.event == EV_OK),
+                  controller=label)
+
+
+def _signals(signals_of, t: float, names: tuple | None = None) -> dict:
+    from ..controllers.user import ControllerError
+
+    if signals_of is None:
+        return {}
+    try:
+        out = dict(signals_of())
+        out = {str(k): float(v) for k, v in out.items()}
+    except Exception as exc:
+        raise ControllerError(f"signals() at t = {t:.6g} s: {type(exc).__name__}: {exc}") from None
+    if names is not None and tuple(out) != names:
+        raise ControllerError(f"signals() at t = {t:.6g} s returned keys {list(out)}, expected {list(names)}")
+    if not all(math.isfinite(v) for v in out.values()):
+        raise ControllerError(f"signals() at t = {t:.6g} s returned a non-finite value: {out}")
+    return out
+
+
+def _previewer(stepper):
+    """``preview(t, obs)``: an Observation at a future ``t`` with the present measurement."""
+    from ..controllers.user import Observation
+
+    loop = stepper.loop
+
+    def preview(t: float, obs):
+        ctx, _ = loop.context(t, stepper.xp)
+        ctx[1:3] = obs.y
+        ctx[3:5] = obs.y_dot
+        return Observation(ctx, preview)
+
+    return preview
+
+
+def finish(sc: Scenario, rec: np.ndarray, acc: np.ndarray, event: int, step: int, amount: float, wall: float,
+           names: tuple, status: str | None = None, message: str | None = None, stopped: bool | None = None,
+           controller: str | None = None) -> SimulationResult:
+    """The result of a run from the kernels' record: the rows before an event, never a non-finite one."""
+    k = sc.record_every
+    n_total = sc.n_steps
+    if stopped is None:
+        stopped = event != EV_OK
+    if not stopped:
         n_rows = n_total // k + 1
     else:
         n_rows = (step - 1) // k + 1 if step > 0 else 0
@@ -300,18 +422,18 @@ def simulate(scenario: Scenario, *, progress: Callable[[float, float], None] | N
     if bad.any():  # defensive: the kernels stop before a non-finite row; never let one through
         n_rows = int(np.argmax(bad))
         signals = signals[:n_rows]
-        event, step = EV_DIVERGED, n_rows * k
-    t = np.arange(n_rows) * (k * dt)
-    status = {EV_OK: "ok", EV_VIOLATED_PITCH: "constraint_violated", EV_VIOLATED_YAW: "constraint_violated",
-              EV_DIVERGED: "diverged"}[event]
-    violated = event in (EV_VIOLATED_PITCH, EV_VIOLATED_YAW)
+        event, step, stopped = EV_DIVERGED, n_rows * k, True
+    t = np.arange(n_rows) * (k * sc.dt)
+    status = status or _STATUS[event]
+    violated = status == "constraint_violated"
     return SimulationResult(
         scenario=sc, t=t, signals=signals, status=status,
-        event_time=None if event == EV_OK else step * dt,
+        event_time=step * sc.dt if stopped else None,
         violation_axis=AXES[event - EV_VIOLATED_PITCH] if violated else None,
         violation_amount=float(amount) if violated else None,
-        wall_time=wall, names=loop.names,
+        wall_time=wall, names=tuple(names),
         worst_violation=(float(acc[0]), float(acc[1])) if np.all(np.isfinite(acc)) else (0.0, 0.0),
+        message=message, controller=controller,
     )
 
 

@@ -1,0 +1,196 @@
+"""Your own controller: the Python interface, loading it from a file or module, and the
+built-in laws behind the same interface.
+
+A user controller is any class (or factory) called with the scenario that returns an
+object with
+
+* ``reset(obs) -> None``, called once at t = 0 (optional);
+* ``step(obs) -> u``, called once per control period, returning the two commanded
+  voltages (before saturation) as a sequence of two floats;
+* ``signals() -> dict[str, float]`` (optional), extra signals recorded in trajectory.csv.
+
+It runs in the sampled loop (:mod:`heli2dof.sim.loop`) at ``loop.rate``, on the same plant,
+sensor, actuator and saturation as the built-in laws. ``obs`` is an :class:`Observation`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ScenarioError
+from .base import (
+    C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF2, C_QG1, C_QG2, C_T, C_THETA, C_THETA_DOT, C_UMAX1,
+    C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2, C_XD_DDOT1, C_XD_DDOT2, C_XD_DOT1, C_XD_DOT2, EV_OK, N_CTX,
+    S_OWN, S_U1, S_U2,
+)
+
+
+class Observation:
+    """What a controller may know at one sampling instant (all arrays ``[pitch, yaw]``).
+
+    Attributes
+    ----------
+    t : float
+        Time, s.
+    y, y_dot : numpy.ndarray
+        Measured angles [Theta, Psi] (rad) and the sensor's velocity estimate (rad/s), after
+        the sensor model (quantisation, noise, filter, delay).
+    xd, xd_dot, xd_ddot : numpy.ndarray
+        Reference x_d and its first two derivatives at ``t``.
+    Qf, Qg : numpy.ndarray
+        Constraint bounds at ``t``: the prescribed constraint is ``-Qg < omega (y - xd) < Qf``.
+    omega, omega_dot : float
+        Time-shift function (16) and its rate.
+    u_min, u_max : numpy.ndarray
+        Saturation limits, V.
+    """
+
+    __slots__ = ("t", "y", "y_dot", "xd", "xd_dot", "xd_ddot", "Qf", "Qg", "omega", "omega_dot", "u_min", "u_max",
+                 "_preview")
+
+    def __init__(self, ctx: np.ndarray, preview=None):
+        c = ctx.copy()  # one copy; the attributes are views of it (slices: fancy indexing costs ~1 us each)
+        self.t = float(c[C_T])
+        self.y = c[C_THETA:C_PSI + 1]
+        self.y_dot = c[C_THETA_DOT:C_PSI_DOT + 1]
+        self.xd = c[C_XD1:C_XD2 + 1]
+        self.xd_dot = c[C_XD_DOT1:C_XD_DOT2 + 1]
+        self.xd_ddot = c[C_XD_DDOT1:C_XD_DDOT2 + 1]
+        self.Qf = c[C_QF1:C_QF2 + 1:C_QF2 - C_QF1]
+        self.Qg = c[C_QG1:C_QG2 + 1:C_QG2 - C_QG1]
+        self.omega = float(c[C_OMEGA])
+        self.omega_dot = float(c[C_OMEGA_DOT])
+        self.u_min = c[C_UMIN1:C_UMIN2 + 1]
+        self.u_max = c[C_UMAX1:C_UMAX2 + 1]
+        self._preview = preview
+
+    def preview(self, t: float) -> "Observation":
+        """The reference and the constraint at a future time ``t`` (``y`` and ``y_dot`` repeat the
+        present measurement): every case of the paper knows its reference in advance."""
+        if self._preview is None:
+            raise RuntimeError("no preview available")
+        return self._preview(float(t), self)
+
+    def __repr__(self) -> str:
+        return f"Observation(t={self.t:g}, y={self.y.tolist()}, xd={self.xd.tolist()})"
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, Observation):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, k), getattr(other, k)) for k in self.__slots__[:-1])
+
+    __hash__ = None
+
+
+def load_controller(spec: str):
+    """The factory named by ``PATH.py:NAME`` or ``package.module:NAME``; ScenarioError if it cannot be had."""
+    path_or_module, sep, name = spec.rpartition(":")
+    if not sep or not path_or_module or not name:
+        raise ScenarioError(f"--controller {spec!r}: expected PATH.py:NAME or package.module:NAME")
+    if path_or_module.endswith(".py") or "/" in path_or_module:
+        path = Path(path_or_module)
+        if not path.is_file():
+            raise ScenarioError(f"{path}: no such controller file (from --controller {spec!r})")
+        mod_name = f"heli2dof_user_{abs(hash(str(path.resolve())))}"
+        try:
+            loader = importlib.util.spec_from_file_location(mod_name, path)
+            module = importlib.util.module_from_spec(loader)
+            sys.modules[mod_name] = module
+            loader.loader.exec_module(module)
+        except Exception as exc:  # the user's code: any failure is bad input, with its message
+            raise ScenarioError(f"{path}: importing it failed: {type(exc).__name__}: {exc}") from None
+        where = str(path)
+    else:
+        try:
+            module = importlib.import_module(path_or_module)
+        except Exception as exc:
+            raise ScenarioError(f"--controller {spec!r}: cannot import module {path_or_module!r}: "
+                                f"{type(exc).__name__}: {exc}") from None
+        where = path_or_module
+    if not hasattr(module, name):
+        raise ScenarioError(f"{where}: has no {name!r} (from --controller {spec!r})")
+    return getattr(module, name), f"{where}:{name}"
+
+
+def instantiate(factory, scenario, where: str = "controller"):
+    """Call the factory with the scenario and check the result has ``step``; ScenarioError otherwise."""
+    try:
+        obj = factory(scenario)
+    except Exception as exc:
+        raise ScenarioError(f"{where}: constructing it with the scenario failed: {type(exc).__name__}: {exc}") from None
+    if not callable(getattr(obj, "step", None)):
+        raise ScenarioError(f"{where}: the object it returns has no step(obs) method")
+    return obj
+
+
+class ControllerError(RuntimeError):
+    """A user controller raised, or returned something that is not two finite numbers."""
+
+
+def command(u, t: float) -> tuple[float, float]:
+    """``u`` as two finite floats, or ControllerError saying what was wrong."""
+    try:
+        u1, u2 = u
+        u1, u2 = float(u1), float(u2)
+    except Exception:
+        raise ControllerError(f"step() at t = {t:.6g} s returned {u!r}; expected a sequence of two numbers") from None
+    if not (math.isfinite(u1) and math.isfinite(u2)):
+        raise ControllerError(f"step() at t = {t:.6g} s returned a non-finite command [{u1!r}, {u2!r}]")
+    return u1, u2
+
+
+class BuiltinController:
+    """A compiled law of :data:`heli2dof.controllers.registry.LAWS` behind the Python interface:
+    the same law and the same forward-Euler update of its state as the sampled loop, driven
+    from Python (for the gymnasium agent test and as an example)."""
+
+    def __init__(self, scenario, law: str | None = None):
+        from .registry import LAWS
+
+        self.scenario = scenario
+        self.spec = LAWS[law or scenario.controller.law]
+        self.p = np.ascontiguousarray(self.spec.parameters(scenario), dtype=np.float64)
+        self.work = np.zeros(max(1, self.spec.work_size(scenario)))
+        self.sig = np.zeros(S_OWN + len(self.spec.signals))
+        self.h = scenario.substeps * scenario.dt  # the period exactly as the compiled loop computes it
+        self.ctx = np.zeros(N_CTX)
+
+    def _ctx(self, obs: Observation) -> np.ndarray:
+        c = self.ctx
+        c[C_T] = obs.t
+        c[[C_THETA, C_PSI]] = obs.y
+        c[[C_THETA_DOT, C_PSI_DOT]] = obs.y_dot
+        c[[C_XD1, C_XD2]] = obs.xd
+        c[[C_XD_DOT1, C_XD_DOT2]] = obs.xd_dot
+        c[[C_XD_DDOT1, C_XD_DDOT2]] = obs.xd_ddot
+        c[[C_QF1, C_QF2]] = obs.Qf
+        c[[C_QG1, C_QG2]] = obs.Qg
+        c[C_OMEGA] = obs.omega
+        c[C_OMEGA_DOT] = obs.omega_dot
+        c[[C_UMIN1, C_UMIN2]] = obs.u_min
+        c[[C_UMAX1, C_UMAX2]] = obs.u_max
+        from .base import C_RECORD
+
+        c[C_RECORD] = 1.0
+        return c
+
+    def reset(self, obs: Observation) -> None:
+        self.xc = np.ascontiguousarray(self.spec.initial_state(self.scenario, self._ctx(obs), self.p), dtype=np.float64)
+        self.dxc = np.zeros_like(self.xc)
+
+    def step(self, obs: Observation):
+        ev = self.spec.law(self._ctx(obs), self.p, self.xc, self.dxc, self.sig, self.work)
+        if ev != EV_OK:
+            raise ControllerError(f"the {self.spec.name} law left its barrier's domain at t = {obs.t:.6g} s")
+        for j in range(self.xc.shape[0]):
+            self.xc[j] += self.h * self.dxc[j]
+        return float(self.sig[S_U1]), float(self.sig[S_U2])
+
+    def signals(self) -> dict[str, float]:
+        return {n: float(v) for n, v in zip(self.spec.signals, self.sig[S_OWN:])}

@@ -1,0 +1,20 @@
+"""gymnasium environments: ``heli2dof/Heli2DOF-v0`` (registered when heli2dof is imported).
+
+>>> import gymnasium, heli2dof
+>>> env = gymnasium.make("heli2dof/Heli2DOF-v0", scenario="case1_fair")
+"""
+
+from .helicopter import Heli2DOFEnv
+
+ENV_ID = "heli2dof/Heli2DOF-v0"
+
+
+def register() -> None:
+    """Register :data:`ENV_ID` with gymnasium (idempotent)."""
+    import gymnasium
+
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=ENV_ID, entry_point="heli2dof.envs.helicopter:Heli2DOFEnv")
+
+
+__all__ = ["Heli2DOFEnv", "ENV_ID", "register"]

@@ -1,0 +1,142 @@
+"""The 2-DOF helicopter as a gymnasium environment, with the constraint exposed the way
+safe-control-gym and safety-gymnasium expose theirs.
+
+One environment step is one control period of the sampled loop
+(:class:`heli2dof.sim.stepper.Stepper`): the action is held (zero-order hold) while the
+plant (with the scenario's uncertainty, disturbance, actuator and saturation) is integrated
+at ``dt``, and the observation is the sensor's output at the next sampling instant.
+
+* **Action**: ``[-1, 1]^2``, scaled affinely to ``[u_min, u_max]`` per axis (so the command
+  is always inside the saturation box; infinite limits are refused).
+* **Observation** (float32, 10 entries): measured angles ``y`` and velocities ``y_dot``,
+  reference ``x_d`` and ``x_d'``, and the measured tracking error ``y - x_d``, each
+  ``[pitch, yaw]``. Values are clipped to the finite bounds of the observation space
+  (:data:`OBS_LIMITS`); the constraint is in ``info``.
+* **Reward**: ``-(e1^2 + e2^2) h`` with ``e`` the measured tracking error and ``h`` the control
+  period: the negative tracking cost (ISE) of the period.
+* **info**: ``constraint_values`` (4 values, ``<= 0`` where the constraint
+  ``-Q_g < omega e < Q_f`` holds: ``omega e - Q_f`` and ``-Q_g - omega e`` per axis, from the
+  true state), ``constraint_violation`` (0/1), ``cost`` (= the violation, safety-gymnasium's
+  convention), ``u_applied`` (the saturated command), ``t``, and ``observation``: the
+  full-precision :class:`~heli2dof.controllers.user.Observation` a Python controller receives.
+* **Episode**: terminates on leaving the constraint when ``terminate_on_violation=True``
+  (default), or when the plant diverges; truncates at the scenario's duration.
+  ``reset(seed=...)`` sets the scenario's ``seed`` (sensor noise), so it is deterministic.
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ..controllers.base import EV_OK
+from ..controllers.user import Observation
+from ..model.plant import saturation
+from ..scenario import load, override
+from ..scenario.config import Scenario
+from ..sim.loop import O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2, observe
+from ..sim.simulate import as_sampled
+from ..sim.stepper import Stepper
+
+#: Bounds of the observation entries: angles, velocities, reference, its rate, error.
+OBS_LIMITS = np.array([50.0, 50.0, 500.0, 500.0, 50.0, 50.0, 500.0, 500.0, 50.0, 50.0], dtype=np.float32)
+
+
+class Heli2DOFEnv(gym.Env):
+    """The environment ``heli2dof/Heli2DOF-v0``.
+
+    Parameters
+    ----------
+    scenario : str or Scenario
+        A shipped name, a TOML path or a :class:`Scenario`; run in the sampled loop at its
+        ``loop.rate``.
+    terminate_on_violation : bool
+        End the episode when the true error leaves ``(-Q_g, Q_f) / omega``.
+    overrides : dict, optional
+        Dotted-key overrides applied to the scenario.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, scenario: str | Scenario = "case1_fair", terminate_on_violation: bool = True,
+                 overrides: dict | None = None, render_mode=None):
+        sc = scenario if isinstance(scenario, Scenario) else load(scenario)
+        if overrides:
+            sc = override(sc, overrides)
+        sc = as_sampled(sc)
+        lo, hi = np.array(sc.plant.u_min), np.array(sc.plant.u_max)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            raise ValueError("the environment scales actions to [u_min, u_max]: the saturation limits must be finite")
+        self.scenario = sc
+        self.terminate_on_violation = bool(terminate_on_violation)
+        self.render_mode = render_mode
+        self._lo, self._hi = lo, hi
+        self.h = sc.substeps * sc.dt
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_space = spaces.Box(-OBS_LIMITS, OBS_LIMITS, dtype=np.float32)
+        self._stepper: Stepper | None = None
+
+    # ------------------------------------------------------------------ helpers
+    def _scale(self, action) -> tuple[float, float]:
+        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        u = self._lo + (a + 1.0) * 0.5 * (self._hi - self._lo)
+        return float(u[0]), float(u[1])
+
+    def _obs(self) -> np.ndarray:
+        c = self._stepper.ctx
+        o = np.array([c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[1] - c[5], c[2] - c[6]])
+        return np.clip(o, -OBS_LIMITS, OBS_LIMITS).astype(np.float32)
+
+    def _constraint(self) -> np.ndarray:
+        """``[omega e - Q_f, -Q_g - omega e]`` per axis from the true state at the current instant."""
+        st = self._stepper
+        L = st.loop
+        row = np.zeros(len(L.names))
+        ctx = np.zeros(st.ctx.shape[0])
+        observe(st.t, st.xp, L.ref, L.con, L.env, row, ctx)
+        w = row[O_OMEGA]
+        out = np.array([w * row[O_E11] - row[O_QF1], -row[O_QG1] - w * row[O_E11],
+                        w * row[O_E12] - row[O_QF2], -row[O_QG2] - w * row[O_E12]])
+        return np.nan_to_num(out, nan=1e9, posinf=1e9, neginf=-1e9)
+
+    def _info(self, u=(0.0, 0.0)) -> dict:
+        g = self._constraint()
+        viol = float(np.any(g >= 0.0))
+        lo, hi = self.scenario.plant.u_min, self.scenario.plant.u_max
+        return {"constraint_values": g, "constraint_violation": viol, "cost": viol,
+                "u_applied": np.array([saturation(u[0], lo[0], hi[0]), saturation(u[1], lo[1], hi[1])]),
+                "t": self._stepper.t, "observation": Observation(self._stepper.ctx)}
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        sc = self.scenario if seed is None else override(self.scenario, {"seed": int(seed)})
+        self._stepper = Stepper(sc)
+        self._started = False
+        return self._obs(), self._info()
+
+    def step(self, action):
+        if self._stepper is None:
+            raise RuntimeError("call reset() before step()")
+        st = self._stepper
+        u1, u2 = self._scale(action)
+        if not self._started:
+            st.start_actuator(u1, u2)
+            self._started = True
+        ev = st.advance(u1, u2)
+        c = st.ctx
+        e1, e2 = c[1] - c[5], c[2] - c[6]
+        reward = -float(e1 * e1 + e2 * e2) * self.h
+        if not math.isfinite(reward):
+            reward = -1e9
+        info = self._info((u1, u2))
+        terminated = ev != EV_OK or (self.terminate_on_violation and info["constraint_violation"] > 0)
+        truncated = (not terminated) and st.k >= st.n_periods
+        return self._obs(), reward, bool(terminated), bool(truncated), info
+
+    def result(self):
+        """The :class:`~heli2dof.sim.simulate.SimulationResult` of the episode so far (all signals)."""
+        return self._stepper.result()

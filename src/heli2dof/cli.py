@@ -84,10 +84,12 @@ def cmd_feasibility(args) -> int:
     _print("  certificate: " + ("none found" if cert is None else
                                 f"every admissible input violates the {cert['axis']} constraint by t = "
                                 f"{cert['earliest_violation_time']:.4f} s"))
-    if j["best_achievable_margin"] is not None:
+    if j["best_achievable_signed_violation"] is not None:
         oc = j["optimal_control"]
-        _print(f"  best achievable worst violation: {j['best_achievable_violation']:.4g} rad (margin "
-               f"{j['best_achievable_margin']:+.4g}; fine grid {j['best_achievable_violation_fine_grid']:+.4g}; "
+        sv, fine = j["best_achievable_signed_violation"], j["best_achievable_signed_violation_fine_grid"]
+        _print(f"  best achievable worst violation: {j['best_achievable_violation']:.4g} rad (signed violation, "
+               f"> 0 outside the constraint: {sv:+.4g} on the grid, "
+               + ("-" if fine is None else f"{fine:+.4g}") + " replayed 20x finer; "
                f"worst at t = {oc['worst_time']:.2f} s, {oc['worst_axis']}; IPOPT {oc['solver_status']})")
     _print(f"  wrote {out}")
     return 0

@@ -406,9 +406,11 @@ class FeasibilityReport:
             "certificate_horizon": None if self.reach is None else self.reach["horizon"],
             "feedforward_exceeds": self.feedforward["exceeds"],
             "feedforward_max_abs_u": self.feedforward["max_abs_u"],
+            # one sign convention throughout: a signed violation is > 0 outside the constraint and < 0
+            # inside it (then -value is the margin kept); best_achievable_violation is its positive part
             "best_achievable_violation": None if o is None else max(o["violation"], 0.0),
-            "best_achievable_margin": None if o is None else o["violation"],
-            "best_achievable_violation_fine_grid": None if o is None else o["violation_fine"],
+            "best_achievable_signed_violation": None if o is None else o["violation"],
+            "best_achievable_signed_violation_fine_grid": None if o is None else o["violation_fine"],
             "optimal_control": None if o is None else {"step": o["step"], "horizon": o["horizon"],
                                                        "solver_status": o["solver_status"],
                                                        "worst_time": o["worst_time"], "worst_axis": o["worst_axis"]},

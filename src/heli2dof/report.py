@@ -44,11 +44,14 @@ def _evidence(c: dict) -> list[str]:
 
 def _numerics_text(name: str, n: dict) -> tuple[list[str], bool]:
     rows = n["rk4"]
-    lines = ["| RK4 dt (s) | status | event time (s) | axis | max abs e (rad) | Theta, Psi at t = 5 s (rad) |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| RK4 dt (s) | status | event time (s) | axis | max abs e (rad) | sampled at t (s) | Theta, Psi there (rad) |",
+             "|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['dt']:g} | {r['status']} | {_f(r['event_time'], 6)} | {_f(r['axis'])} | "
-                     f"{_f(r['max_abs_error'])} | {_f(r['state_at_5s'], 6)} |")
+                     f"{_f(r['max_abs_error'])} | {_f(r['state_time'], 6)} | {_f(r['state_at_5s'], 6)} |")
+    lines.append("")
+    lines.append("Theta, Psi are taken at t = 5 s, or at the last sample before the stop when the run ends earlier "
+                 "(the column 'sampled at t' says which).")
     a = n["adaptive"]
     lines.append("")
     if a["status"] == "budget_exhausted":
@@ -94,18 +97,20 @@ def _feasibility_text(j: dict) -> list[str]:
     else:
         lines.append(f"- Certificate: none found (the reachable sets, verified for {_f(j['certificate_horizon'])} s, "
                      "do not lie outside the constraint; this proves nothing either way).")
-    if j["best_achievable_margin"] is not None:
+    if j["best_achievable_signed_violation"] is not None:
         oc = j["optimal_control"]
-        m = j["best_achievable_margin"]
+        m = j["best_achievable_signed_violation"]
+        fine = j["best_achievable_signed_violation_fine_grid"]
         lines.append(f"- Best achievable with full preview (CasADi/IPOPT, step {oc['step']:g} s, horizon "
-                     f"{oc['horizon']:.4g} s, {oc['solver_status']}): worst "
-                     + (f"violation **{m:.4g} rad**" if m > 0 else f"margin **{-m:.4g} rad** (no violation)")
-                     + f" on the grid ({j['best_achievable_violation_fine_grid']:+.4g} replayed on a 20x finer grid), "
-                       f"tightest at t = {oc['worst_time']:.2f} s ({oc['worst_axis']}).")
+                     f"{oc['horizon']:.4g} s, {oc['solver_status']}): worst signed violation (> 0: outside the "
+                     f"constraint) **{m:+.4g} rad** on the grid, {_f(fine, 4) if fine is None else f'{fine:+.4g}'} "
+                     "replayed on a 20x finer grid"
+                     + (" (an input exists that keeps this margin)" if m < 0 else "")
+                     + f"; tightest at t = {oc['worst_time']:.2f} s ({oc['worst_axis']}).")
     if j.get("half_step_check"):
         h = j["half_step_check"]
-        lines.append(f"- The same problem on a grid twice as fine (step {h['step']:g} s): worst violation "
-                     f"{h['violation']:.4g} rad ({h['violation_fine']:+.4g} replayed 20x finer): the bound does not "
+        lines.append(f"- The same problem on a grid twice as fine (step {h['step']:g} s): worst signed violation "
+                     f"{h['violation']:+.4g} rad ({h['violation_fine']:+.4g} replayed 20x finer): the bound does not "
                      "come from the grid.")
     lines.append(f"- Verdict: feasible = **{j['feasible']}** ({j['basis']}).")
     return lines

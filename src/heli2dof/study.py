@@ -4,7 +4,7 @@ Section IV claims, for each case: (C1) the outputs respect the constraints durin
 prescribed period; (C2) the errors stay bounded; (C3) they converge near zero; (C4) the
 transitions between unconstrained and constrained phases are smooth; (C5) all of this
 "even when subjected to saturation". :func:`claims` turns a run into a verdict per claim
-by the rules in :data:`RULES`, stated once here and printed in docs/REPRODUCTION.md.
+by the rules of :mod:`heli2dof.rules`, stated once there and printed in docs/REPRODUCTION.md.
 
 Causes of a failure are separated by runs anyone can repeat (:func:`numerics`,
 :func:`controller_table`) and by the controller-free checks of
@@ -21,109 +21,8 @@ import numpy as np
 from .config import Scenario
 from .simulate import SimulationResult, simulate
 
-#: Practical bound for "bounded" (C2): larger than any excursion of x_d from its mean.
-BOUNDED_RAD = 1.0
-#: "Near zero" (C3): the largest error over the last 5 s simulated.
-CONVERGED_RAD = 0.01
-#: Half-width of the window around T_x and T_y examined for C4, s.
-TRANSITION_WINDOW = 2.0
-
-RULES = {
-    "C1": "no sample leaves the barrier's domain (status is not constraint_violated) and every sample in "
-          "[T_x, T_y) satisfies -Q_g < e1 < Q_f; for T_x = T_y = 0 the claim is that the run is free of "
-          "constraints, which holds when no violation occurs (the barrier acts only while omega(t) > 0)",
-    "C2": f"the run completes and max |e1| <= {BOUNDED_RAD:g} rad on both axes (leaving the barrier's domain "
-          "means xi, the paper's e1, is unbounded)",
-    "C3": f"max |e1| over the last 5 s of a completed run <= {CONVERGED_RAD:g} rad on both axes",
-    "C4": f"for each transition time T in {{T_x, T_y}} inside (0, duration): the run passes T + "
-          f"{TRANSITION_WINDOW:g} s without violation and max |e1| within {TRANSITION_WINDOW:g} s of T stays "
-          "below the tightest bound min(Q_f, Q_g)",
-    "C5": "C1-C3 hold in a run in which the commanded input exceeds a saturation bound at some time",
-}
-
-
-def _verdict(state: str, evidence: str) -> dict:
-    return {"verdict": state, "evidence": evidence}
-
-
-def claims(r: SimulationResult) -> dict[str, dict]:
-    """Verdicts ``holds`` / ``fails`` / ``undecided`` / ``n/a`` with their evidence, per claim."""
-    from .metrics import compute
-
-    sc = r.scenario
-    m = compute(r)
-    c = sc.constraint
-    t = r.t
-    e = np.column_stack([r["e11"], r["e12"]])
-    stopped = r.status != "ok"
-    stop = (f"{r.status} at t = {r.event_time:.4g} s" + (f" ({r.violation_axis})" if r.violation_axis else "")
-            if stopped else "completed")
-    out = {}
-    # C1
-    if r.status == "constraint_violated":
-        out["C1"] = _verdict("fails", f"leaves the barrier's domain at t = {r.event_time:.4g} s "
-                                      f"({r.violation_axis}, by {r.violation_amount:.3g} rad)")
-    elif r.status == "diverged":
-        out["C1"] = _verdict("undecided", f"the run diverged at t = {r.event_time:.4g} s")
-    else:
-        win = (t >= c.T_x) & (t < c.T_y)
-        inside = bool(np.all((e[win] < np.column_stack([r["Qf1"], r["Qf2"]])[win])
-                             & (e[win] > -np.column_stack([r["Qg1"], r["Qg2"]])[win])))
-        if c.T_y <= c.T_x:
-            out["C1"] = _verdict("holds", "no violation over the whole run (no constrained period)")
-        elif not win.any():
-            out["C1"] = _verdict("undecided", f"the run ends at {r.end_time:.4g} s, before the constrained "
-                                              f"period [{c.T_x:g}, {c.T_y:g}) s")
-        else:
-            ce = m["max_abs_error_constrained"]
-            out["C1"] = _verdict("holds" if inside else "fails",
-                                 f"max |e1| in [T_x, T_y) = {ce[0]:.3g} / {ce[1]:.3g} rad against bounds >= "
-                                 f"{min(min(c.Qf_a), min(c.Qg_a)) - max(max(c.Qf_b), max(c.Qg_b)):.3g} rad")
-    # C2
-    mx = m["max_abs_error"]
-    if stopped:
-        out["C2"] = _verdict("fails", f"{stop}; max |e1| = {mx[0]:.3g} / {mx[1]:.3g} rad before it")
-    else:
-        ok = max(mx) <= BOUNDED_RAD
-        out["C2"] = _verdict("holds" if ok else "fails", f"max |e1| = {mx[0]:.3g} / {mx[1]:.3g} rad")
-    # C3
-    fe = m["final_max_abs_error"]
-    if stopped:
-        out["C3"] = _verdict("undecided", f"{stop}, before convergence could be judged")
-    else:
-        ok = max(fe) <= CONVERGED_RAD
-        out["C3"] = _verdict("holds" if ok else "fails", f"max |e1| over the last 5 s = {fe[0]:.3g} / {fe[1]:.3g} rad")
-    # C4
-    times = [T for T in (c.T_x, c.T_y) if 0 < T < sc.duration]
-    if not times:
-        out["C4"] = _verdict("n/a", "no transition inside the run (T_x, T_y not in (0, duration))")
-    else:
-        parts, states = [], []
-        qmin = min(min(a - abs(b) for a, b in zip(c.Qf_a, c.Qf_b)), min(a - abs(b) for a, b in zip(c.Qg_a, c.Qg_b)))
-        for T in times:
-            if r.end_time < T + TRANSITION_WINDOW:
-                states.append("fails" if r.status == "constraint_violated" and r.event_time >= T - TRANSITION_WINDOW
-                              else "undecided")
-                parts.append(f"T = {T:g} s: {stop}")
-                continue
-            w = np.abs(t - T) <= TRANSITION_WINDOW
-            peak = float(np.abs(e[w]).max())
-            states.append("holds" if peak < qmin else "fails")
-            parts.append(f"T = {T:g} s: max |e1| = {peak:.3g} rad against {qmin:.3g}")
-        state = "fails" if "fails" in states else ("undecided" if "undecided" in states else "holds")
-        out["C4"] = _verdict(state, "; ".join(parts))
-    # C5
-    sat = max(m["saturation_fraction"])
-    base = [out[k]["verdict"] for k in ("C1", "C2", "C3")]
-    if sat == 0:
-        out["C5"] = _verdict("undecided", "the input never saturates in this run")
-    elif all(v == "holds" for v in base):
-        out["C5"] = _verdict("holds", f"C1-C3 hold with the command saturated {100 * sat:.1f} % of the time")
-    elif "fails" in base:
-        out["C5"] = _verdict("fails", f"saturated {100 * sat:.1f} % of the time, and C1-C3 do not all hold")
-    else:
-        out["C5"] = _verdict("undecided", "C1-C3 undecided")
-    return out
+# The claim rules and their thresholds live in heli2dof.rules (stated once, quoted by the reports).
+from .rules import BOUNDED_RAD, CLAIM_RULES as RULES, CONVERGED_RAD, TRANSITION_WINDOW, claims  # noqa: E402,F401
 
 
 # ------------------------------------------------------------------------ causes
@@ -196,6 +95,8 @@ def numerics(sc: Scenario, dts=(1e-3, 2.5e-4, 1e-4), adaptive_until: float | Non
         rows.append({"dt": dt, "status": r.status, "event_time": r.event_time, "axis": r.violation_axis,
                      "max_abs_error": [float(np.abs(r["e11"]).max()), float(np.abs(r["e12"]).max())],
                      "final_max_abs_error": [float(np.abs(r["e11"][fin]).max()), float(np.abs(r["e12"][fin]).max())],
+                     # Theta, Psi at t = 5 s, or at the last sample when the run stopped before 5 s
+                     "state_time": float(r.t[min(int(round(5.0 / (k * dt))), r.t.size - 1)]),
                      "state_at_5s": [float(r[n][min(int(round(5.0 / (k * dt))), r.t.size - 1)])
                                      for n in ("theta", "psi")]})
     base = rows[0]
@@ -244,7 +145,7 @@ def numerics_verdict(n: dict) -> tuple[bool, list[str]]:
                      f"{abs(t_ad - rows[-1]['event_time']):.2g} s of the finest step's")
         agree = agree and max(ev) - min(ev) <= 2e-3 and abs(t_ad - rows[-1]["event_time"]) <= 2e-3
     else:
-        facts.append(f"Theta, Psi at 5 s differ by at most {d5:.2g} rad across the steps")
+        facts.append(f"Theta, Psi at {rows[-1]['state_time']:.4g} s differ by at most {d5:.2g} rad across the steps")
         if a.get("final_state") is not None and a["t_reached"] >= 5.0 - 1e-9:
             d_ad = float(np.abs(np.array(a["final_state"][:2]) - s5[-1]).max())
             facts.append(f"and by {d_ad:.2g} rad from the adaptive solver")

@@ -1,0 +1,281 @@
+"""Every rule that turns runs into a verdict, stated once: the reports quote this module.
+
+Two families:
+
+* **Claim rules C1-C5** (:func:`claims`) decide, per run, the claims of Section IV for
+  docs/REPRODUCTION.md.
+* **Comparison rules** (:func:`better`, :func:`dominance`, :func:`is_inert`,
+  :func:`fig6_verdict`, :func:`fig7_start`, :func:`fig7_verdict`) decide Fig. 6, Fig. 7,
+  the ablations and the PID/LQR comparison for docs/COMPARISON.md.
+
+Each rule carries a note (:data:`FIXED`) of *when* it was fixed relative to the results it
+decides, because a rule chosen after seeing a result could have been chosen to fit it.
+The notes are printed with the rules in both documents.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# ------------------------------------------------------------------ thresholds
+#: Practical bound for "bounded" (C2): larger than any excursion of x_d from its mean, rad.
+BOUNDED_RAD = 1.0
+#: "Near zero" (C3): the largest error over the last 5 s simulated, rad.
+CONVERGED_RAD = 0.01
+#: Half-width of the window around T_x and T_y examined for C4, s.
+TRANSITION_WINDOW = 2.0
+#: A difference between two controllers is material when a metric is at least 5 % lower.
+MATERIAL = 0.05
+#: An approximator is inert when removing it changes the IAE by less than this on both axes.
+INERT = MATERIAL
+#: Early window of the Fig. 7 multi-start comparison: IAE over [0, EARLY_WINDOW] s.
+EARLY_WINDOW = 5.0
+#: Fractions of the admissible bound (k_b = Q_f(0) above, k_a = Q_g(0) below) at which the
+#: Fig. 7 starts place the initial error, on each axis in turn (the other on the reference).
+START_FRACTIONS = (-0.8, -0.4, 0.4, 0.8)
+#: Width added to the ATVBLF bounds outside the constrained period (wide-bound variant), rad:
+#: the C2 bound, so that no start that C2 would call bounded is refused.
+ATVBLF_WIDE = BOUNDED_RAD
+
+#: When each rule was fixed, relative to the results it decides.
+FIXED = {
+    "C1-C5": "written with the first reproduction study (commit 3686e7c), in the same commit as the results they "
+             "decide, so not blind to them; unchanged since, except C1 for a run without a constrained period "
+             "(T_y <= T_x), which said 'holds' and is 'n/a' since issue 13, after the review pointed at case 3 "
+             "as printed (pitch error 76 rad with C1 'holds'); C5 then judges the C1-C3 that apply",
+    "MATERIAL": "the 5 % materiality threshold was fixed with the comparison controllers (commit 7d02c81), before "
+                "any comparison result was written",
+    "INERT": "fixed in issue 13 after the review had reported that at the printed sigma_W = 2 the proposed method, FLS "
+             "and no network agree to 1e-6 in IAE; set equal to MATERIAL (no new number) before the sensitivity "
+             "grid and the new FLS were run",
+    "FIG7": "multi-start rule, START_FRACTIONS, EARLY_WINDOW (= the metrics' existing 5 s start-up window) and "
+            "ATVBLF_WIDE (= BOUNDED_RAD) fixed in issue 13 before any multi-start run; the review had reported one "
+            "start (z0 = +0.05) and the on-reference results",
+    "BASELINE": "matched-bandwidth tuning and the dominance rule fixed in issue 13 before the new PID/LQR runs; the "
+                "review had reported PID at 60 rad/s winning on error",
+}
+
+CLAIM_RULES = {
+    "C1": "no sample leaves the barrier's domain (status is not constraint_violated) and every sample in "
+          "[T_x, T_y) satisfies -Q_g < e1 < Q_f; **n/a** when T_y <= T_x (no constrained period: there is "
+          "nothing to respect, and a completed run says nothing about the constraint); **undecided** when the "
+          "run diverged or ended before T_x",
+    "C2": f"the run completes and max |e1| <= {BOUNDED_RAD:g} rad on both axes (leaving the barrier's domain "
+          "means xi, the paper's e1, is unbounded)",
+    "C3": f"max |e1| over the last 5 s of a completed run <= {CONVERGED_RAD:g} rad on both axes; undecided when "
+          "the run stopped",
+    "C4": f"for each transition time T in {{T_x, T_y}} inside (0, duration): the run passes T + "
+          f"{TRANSITION_WINDOW:g} s without violation and max |e1| within {TRANSITION_WINDOW:g} s of T stays "
+          "strictly below the tightest bound min(Q_f, Q_g); fails when the run stops by a violation at or after "
+          f"T - {TRANSITION_WINDOW:g} s; n/a without a transition",
+    "C5": "the command exceeds a saturation bound at some sample, and every one of C1-C3 that applies holds "
+          "(holds); some fails (fails); undecided when the input never saturates or none fails but some is "
+          "undecided",
+}
+
+COMPARISON_RULES = {
+    "better": f"a metric is better when it is at least {100 * MATERIAL:g} % lower on both axes ('both'), on "
+              "none ('neither') or on one ('mixed')",
+    "inert": f"an approximator is inert when the run without it (`no_network`) has an IAE within "
+             f"{100 * INERT:g} % of the run with it on both axes",
+    "fig6": "Fig. 6 (proposed better than FLS, with consistently smaller errors): **untestable** when both the RBF "
+            "network and the FLS are inert (then the two controllers are one controller); otherwise **confirmed** "
+            "when IAE and max |e| are both better, **refuted** when neither is better, **undecided** otherwise or "
+            "when a run does not complete",
+    "fig7": f"Fig. 7 (proposed converges faster, with smaller oscillations, than ATVBLF), from starts with the "
+            f"initial error at the fractions {', '.join(f'{f:+g}' for f in START_FRACTIONS)} of the admissible "
+            "bound, on each axis in turn (the other on the reference): on the started axis, 'faster' when the "
+            f"settling time (|e1| < 0.01 rad from then on) and the IAE over [0, {EARLY_WINDOW:g}] s are both at "
+            f"least {100 * MATERIAL:g} % lower, 'smaller oscillations' when the error total variation is. Each part "
+            "is confirmed when it holds at every start, refuted when at none, mixed otherwise; the claim is "
+            "confirmed when both parts are, refuted when either is, undecided otherwise",
+    "ablation": "a component **matters** when the run without it has a material IAE increase on both axes, more "
+                "violation steps, or does not complete while the proposed does; **better without it** when the IAE "
+                "falls materially on both axes",
+    "baseline": "A **dominates** B when A is better (5 %, both axes) in at least one of IAE, control energy and "
+                "total variation of S(u), B in none, and A has no more violation steps; otherwise the two are a "
+                "**trade-off** (no winner is named)",
+}
+
+
+def _verdict(state: str, evidence: str) -> dict:
+    return {"verdict": state, "evidence": evidence}
+
+
+# ------------------------------------------------------------------ claim rules
+def claims(r) -> dict[str, dict]:
+    """Verdicts ``holds`` / ``fails`` / ``undecided`` / ``n/a`` with their evidence, per claim
+    (rules :data:`CLAIM_RULES`) for one :class:`~heli2dof.simulate.SimulationResult`."""
+    from .metrics import compute
+
+    sc = r.scenario
+    m = compute(r)
+    c = sc.constraint
+    t = r.t
+    e = np.column_stack([r["e11"], r["e12"]])
+    stopped = r.status != "ok"
+    stop = (f"{r.status} at t = {r.event_time:.4g} s" + (f" ({r.violation_axis})" if r.violation_axis else "")
+            if stopped else "completed")
+    out = {}
+    # C1
+    if c.T_y <= c.T_x:
+        out["C1"] = _verdict("n/a", "no constrained period (T_y <= T_x): there is no constraint to respect"
+                             + (f"; the run ended {stop}" if stopped else ""))
+    elif r.status == "constraint_violated":
+        out["C1"] = _verdict("fails", f"leaves the barrier's domain at t = {r.event_time:.4g} s "
+                                      f"({r.violation_axis}, by {r.violation_amount:.3g} rad)")
+    elif r.status == "diverged":
+        out["C1"] = _verdict("undecided", f"the run diverged at t = {r.event_time:.4g} s")
+    else:
+        win = (t >= c.T_x) & (t < c.T_y)
+        if not win.any():
+            out["C1"] = _verdict("undecided", f"the run ends at {r.end_time:.4g} s, before the constrained "
+                                              f"period [{c.T_x:g}, {c.T_y:g}) s")
+        else:
+            inside = bool(np.all((e[win] < np.column_stack([r["Qf1"], r["Qf2"]])[win])
+                                 & (e[win] > -np.column_stack([r["Qg1"], r["Qg2"]])[win])))
+            ce = m["max_abs_error_constrained"]
+            out["C1"] = _verdict("holds" if inside else "fails",
+                                 f"max |e1| in [T_x, T_y) = {ce[0]:.3g} / {ce[1]:.3g} rad against bounds >= "
+                                 f"{min(min(c.Qf_a), min(c.Qg_a)) - max(max(c.Qf_b), max(c.Qg_b)):.3g} rad")
+    # C2
+    mx = m["max_abs_error"]
+    if stopped:
+        out["C2"] = _verdict("fails", f"{stop}; max |e1| = {mx[0]:.3g} / {mx[1]:.3g} rad before it")
+    else:
+        ok = max(mx) <= BOUNDED_RAD
+        out["C2"] = _verdict("holds" if ok else "fails", f"max |e1| = {mx[0]:.3g} / {mx[1]:.3g} rad")
+    # C3
+    fe = m["final_max_abs_error"]
+    if stopped:
+        out["C3"] = _verdict("undecided", f"{stop}, before convergence could be judged")
+    else:
+        ok = max(fe) <= CONVERGED_RAD
+        out["C3"] = _verdict("holds" if ok else "fails", f"max |e1| over the last 5 s = {fe[0]:.3g} / {fe[1]:.3g} rad")
+    # C4
+    times = [T for T in (c.T_x, c.T_y) if 0 < T < sc.duration]
+    if not times:
+        out["C4"] = _verdict("n/a", "no transition inside the run (T_x, T_y not in (0, duration))")
+    else:
+        parts, states = [], []
+        qmin = min(min(a - abs(b) for a, b in zip(c.Qf_a, c.Qf_b)), min(a - abs(b) for a, b in zip(c.Qg_a, c.Qg_b)))
+        for T in times:
+            if r.end_time < T + TRANSITION_WINDOW:
+                states.append("fails" if r.status == "constraint_violated" and r.event_time >= T - TRANSITION_WINDOW
+                              else "undecided")
+                parts.append(f"T = {T:g} s: {stop}")
+                continue
+            w = np.abs(t - T) <= TRANSITION_WINDOW
+            peak = float(np.abs(e[w]).max())
+            states.append("holds" if peak < qmin else "fails")
+            parts.append(f"T = {T:g} s: max |e1| = {peak:.3g} rad against {qmin:.3g}")
+        state = "fails" if "fails" in states else ("undecided" if "undecided" in states else "holds")
+        out["C4"] = _verdict(state, "; ".join(parts))
+    # C5
+    sat = max(m["saturation_fraction"])
+    base = [out[k]["verdict"] for k in ("C1", "C2", "C3") if out[k]["verdict"] != "n/a"]
+    judged = "C1-C3" if len(base) == 3 else "C2-C3"
+    if sat == 0:
+        out["C5"] = _verdict("undecided", "the input never saturates in this run")
+    elif all(v == "holds" for v in base):
+        out["C5"] = _verdict("holds", f"{judged} hold with the command saturated {100 * sat:.1f} % of the time")
+    elif "fails" in base:
+        out["C5"] = _verdict("fails", f"saturated {100 * sat:.1f} % of the time, and {judged} do not all hold")
+    else:
+        out["C5"] = _verdict("undecided", f"{judged} undecided")
+    return out
+
+
+# ------------------------------------------------------------------ comparison rules
+def better(a, b) -> str:
+    """Per-axis comparison of metric pairs ``a`` and ``b``, lower is better.
+
+    ``"both"``: a is at least :data:`MATERIAL` lower on both axes; ``"neither"``: on no
+    axis; ``"mixed"`` otherwise; ``"n/a"`` when either is missing.
+    """
+    if a is None or b is None or any(v is None for v in (*a, *b)):
+        return "n/a"
+    wins = [ai < (1 - MATERIAL) * bi for ai, bi in zip(a, b)]
+    return "both" if all(wins) else ("neither" if not any(wins) else "mixed")
+
+
+def is_inert(with_it, without_it) -> bool:
+    """Is the component inert: the IAE pairs within :data:`INERT` of each other on both axes?"""
+    return all(abs(a - b) < INERT * abs(b) for a, b in zip(with_it, without_it))
+
+
+DOMINANCE_METRICS = ("iae", "control_energy", "total_variation_u")
+
+
+def dominance(ma: dict, mb: dict) -> str:
+    """``"a"`` or ``"b"`` when that one dominates (rule ``baseline``), else ``"trade-off"``."""
+    wa = [better(ma[k], mb[k]) == "both" for k in DOMINANCE_METRICS]
+    wb = [better(mb[k], ma[k]) == "both" for k in DOMINANCE_METRICS]
+    if any(wa) and not any(wb) and ma["violation_steps"] <= mb["violation_steps"]:
+        return "a"
+    if any(wb) and not any(wa) and mb["violation_steps"] <= ma["violation_steps"]:
+        return "b"
+    return "trade-off"
+
+
+def fig6_verdict(p: dict | None, f: dict | None, nonet: dict | None) -> tuple[str, str]:
+    """Fig. 6 from the metrics of the proposed, FLS and no-network runs (``None``: did not complete)."""
+    if p is None or f is None:
+        return "undecided", "no completed runs of both to compare"
+    ev = (f"IAE proposed {_g(p['iae'])} vs FLS {_g(f['iae'])}" + (f" vs no network {_g(nonet['iae'])}" if nonet else "")
+          + f"; max |e| {_g(p['max_abs_error'])} vs {_g(f['max_abs_error'])}")
+    if nonet is not None and is_inert(p["iae"], nonet["iae"]) and is_inert(f["iae"], nonet["iae"]):
+        return "untestable", ev + ": the approximator is inert at these parameters (both within " \
+                                  f"{100 * INERT:g} % of no network)"
+    iae = better(p["iae"], f["iae"])
+    mx = better(p["max_abs_error"], f["max_abs_error"])
+    if iae == "both" and mx == "both":
+        return "confirmed", ev
+    if iae == "neither" and mx == "neither":
+        return "refuted", ev + ": the proposed method is not materially better on either axis"
+    return "undecided", ev + f": IAE {iae}, max |e| {mx}"
+
+
+def fig7_start(p: dict, a: dict, axis: int) -> dict:
+    """One Fig. 7 start: is the proposed method faster / less oscillatory on the started ``axis``?
+
+    ``p``, ``a``: metrics of the proposed and the ATVBLF run (both completed). A settling time of
+    ``None`` (never settles) counts as infinitely slow.
+    """
+    def ts(m):
+        v = m["settling_time"][axis]
+        return float("inf") if v is None else v
+
+    def mat(x, y):
+        return x < (1 - MATERIAL) * y if np.isfinite(y) else np.isfinite(x)
+
+    faster = mat(ts(p), ts(a)) and mat(p["iae_early"][axis], a["iae_early"][axis])
+    calmer = mat(p["error_total_variation"][axis], a["error_total_variation"][axis])
+    return {"faster": bool(faster), "calmer": bool(calmer)}
+
+
+def _part(flags: list[bool]) -> str:
+    return "confirmed" if all(flags) else ("refuted" if not any(flags) else "mixed")
+
+
+def fig7_verdict(starts: list[dict]) -> tuple[str, str]:
+    """Fig. 7 over the starts (each the output of :func:`fig7_start`, or ``None`` when a run did not
+    complete, which makes the claim undecided)."""
+    if not starts or any(s is None for s in starts):
+        return "undecided", "not every start gave two completed runs"
+    fast = _part([s["faster"] for s in starts])
+    calm = _part([s["calmer"] for s in starts])
+    n = len(starts)
+    ev = (f"faster at {sum(s['faster'] for s in starts)} of {n} starts ({fast}); smaller oscillations at "
+          f"{sum(s['calmer'] for s in starts)} of {n} ({calm})")
+    if fast == "confirmed" and calm == "confirmed":
+        return "confirmed", ev
+    if "refuted" in (fast, calm):
+        return "refuted", ev
+    return "undecided", ev
+
+
+def _g(v) -> str:
+    from .results import fmt
+
+    return fmt(v, 3)

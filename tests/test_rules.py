@@ -1,0 +1,311 @@
+"""Every branch of the claim rules C1-C5 and of the comparison rules, at its thresholds.
+
+The results are synthetic: :func:`synthetic` is the ONE place that builds a
+SimulationResult here (adapt it alone when SimulationResult changes). Samples are on a
+grid of 0.125 s, exact in binary, so that a sample can sit exactly on a threshold time.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from heli2dof import load_scenario, override
+from heli2dof.closed_loop import OUTPUT_NAMES
+from heli2dof.rules import (
+    BOUNDED_RAD, CONVERGED_RAD, INERT, MATERIAL, TRANSITION_WINDOW, better, claims, dominance, fig6_verdict,
+    fig7_start, fig7_verdict, is_inert,
+)
+from heli2dof.simulate import SimulationResult
+
+STEP = 0.125
+
+
+def synthetic(sc, e1=0.0, e2=0.0, *, status="ok", event=None, axis=None, u1=0.0, u2=0.0):
+    """A result of scenario ``sc`` with tracking errors ``e1``, ``e2`` and commands ``u1``, ``u2``
+    (constants or functions of the time array); everything else benign. ``event``: the stop time
+    of a run with ``status`` other than ok (samples strictly before it)."""
+    end = sc.duration if event is None else event
+    n = int(math.floor(end / STEP + 1e-9)) + (1 if event is None else 0)
+    if event is not None and n * STEP >= event:
+        n -= 1
+    t = np.arange(max(n, 1)) * STEP
+    col = {name: i for i, name in enumerate(OUTPUT_NAMES)}
+    sig = np.zeros((t.size, len(OUTPUT_NAMES)))
+
+    def val(v):
+        return np.broadcast_to(v(t) if callable(v) else v, t.shape)
+
+    c = sc.constraint
+    for ax in (0, 1):
+        sig[:, col[f"Qf{ax + 1}"]] = c.Qf_a[ax] + c.Qf_b[ax] * np.sin(c.frequency * t)
+        sig[:, col[f"Qg{ax + 1}"]] = c.Qg_a[ax] + c.Qg_b[ax] * np.sin(c.frequency * t)
+        sig[:, col[f"margin{ax + 1}"]] = 1.0
+    sig[:, col["e11"]], sig[:, col["e12"]] = val(e1), val(e2)
+    sig[:, col["u1"]], sig[:, col["u2"]] = val(u1), val(u2)
+    sig[:, col["su1"]] = np.clip(sig[:, col["u1"]], sc.plant.u_min[0], sc.plant.u_max[0])
+    sig[:, col["su2"]] = np.clip(sig[:, col["u2"]], sc.plant.u_min[1], sc.plant.u_max[1])
+    amount = 1e-3 if status == "constraint_violated" else None
+    return SimulationResult(sc, t, sig, status, event, axis, amount)
+
+
+CASE1 = load_scenario("case1")  # T_x = 10, T_y = 30, duration 50, Q_f = 0.08 + 0.02 sin t, Q_g = 0.09 + 0.025 sin t
+CASE3 = load_scenario("case3")  # T_x = T_y = 0
+FLAT = override(CASE1, {"constraint.Qf_b": [0.0, 0.0], "constraint.Qg_b": [0.0, 0.0]})  # constant bounds
+QMIN = min(0.08 - 0.02, 0.09 - 0.025)
+
+
+def verdicts(r):
+    return {k: v["verdict"] for k, v in claims(r).items()}
+
+
+def spike(t0, value, width=0.0):
+    """Error ``value`` on the samples with t0 <= t <= t0 + width, zero elsewhere."""
+    return lambda t: np.where((t >= t0) & (t <= t0 + width), value, 0.0)
+
+
+# ----------------------------------------------------------------- C1
+def test_c1_is_na_without_constrained_period_even_with_huge_error():
+    sc = override(CASE1, {"constraint.T_x": 20.0, "constraint.T_y": 20.0})  # T_y == T_x: the boundary of <=
+    assert verdicts(synthetic(sc, 76.0, 0.0))["C1"] == "n/a"
+    assert verdicts(synthetic(CASE3, 76.0, 0.0))["C1"] == "n/a"
+
+
+def test_c1_is_judged_when_the_period_is_one_sample_long():
+    sc = override(CASE1, {"constraint.T_x": 20.0, "constraint.T_y": 20.125})
+    assert verdicts(synthetic(sc))["C1"] == "holds"
+    assert verdicts(synthetic(sc, spike(20.0, 0.5)))["C1"] == "fails"
+
+
+def test_c1_fails_on_violation_and_is_undecided_on_divergence():
+    assert verdicts(synthetic(CASE1, status="constraint_violated", event=4.5, axis="yaw"))["C1"] == "fails"
+    assert verdicts(synthetic(CASE1, status="diverged", event=12.0))["C1"] == "undecided"
+
+
+def test_c1_undecided_when_the_run_ends_before_the_period():
+    assert verdicts(synthetic(override(CASE1, {"duration": 9.875})))["C1"] == "undecided"
+    assert verdicts(synthetic(override(CASE1, {"duration": 10.0})))["C1"] == "holds"  # t = T_x is in the window
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_c1_bounds_are_strict_on_each_axis(axis):
+    below = 0.08 * (1 - 1e-9)
+    for value, state in ((below, "holds"), (0.08, "fails"), (-0.09 * (1 - 1e-9), "holds"), (-0.09, "fails")):
+        e = [0.0, 0.0]
+        e[axis] = spike(15.0, value)
+        assert verdicts(synthetic(FLAT, *e))["C1"] == state, (value, state)
+
+
+def test_c1_window_is_closed_at_T_x_and_open_at_T_y():
+    assert verdicts(synthetic(FLAT, spike(10.0 - STEP, 0.5)))["C1"] == "holds"
+    assert verdicts(synthetic(FLAT, spike(10.0, 0.5)))["C1"] == "fails"
+    assert verdicts(synthetic(FLAT, spike(30.0 - STEP, 0.5)))["C1"] == "fails"
+    assert verdicts(synthetic(FLAT, spike(30.0, 0.5)))["C1"] == "holds"
+
+
+# ----------------------------------------------------------------- C2
+@pytest.mark.parametrize("axis", [0, 1])
+def test_c2_threshold_is_inclusive_on_either_axis(axis):
+    e = [0.0, 0.0]
+    e[axis] = spike(40.0, BOUNDED_RAD)
+    assert verdicts(synthetic(CASE3, *e))["C2"] == "holds"
+    e[axis] = spike(40.0, -BOUNDED_RAD * (1 + 1e-9))
+    assert verdicts(synthetic(CASE3, *e))["C2"] == "fails"
+
+
+def test_c2_fails_for_any_stopped_run():
+    assert verdicts(synthetic(CASE1, status="constraint_violated", event=4.5, axis="yaw"))["C2"] == "fails"
+    assert verdicts(synthetic(CASE1, status="diverged", event=4.5))["C2"] == "fails"
+
+
+# ----------------------------------------------------------------- C3
+@pytest.mark.parametrize("axis", [0, 1])
+def test_c3_threshold_is_inclusive_on_either_axis(axis):
+    e = [0.0, 0.0]
+    e[axis] = spike(48.0, CONVERGED_RAD)
+    assert verdicts(synthetic(CASE3, *e))["C3"] == "holds"
+    e[axis] = spike(48.0, -CONVERGED_RAD * (1 + 1e-9))
+    assert verdicts(synthetic(CASE3, *e))["C3"] == "fails"
+
+
+def test_c3_looks_at_the_last_five_seconds_only():
+    assert verdicts(synthetic(CASE3, spike(45.0 - STEP, 0.5)))["C3"] == "holds"
+    assert verdicts(synthetic(CASE3, spike(45.0, 0.5)))["C3"] == "fails"
+
+
+def test_c3_undecided_for_a_stopped_run():
+    assert verdicts(synthetic(CASE1, status="constraint_violated", event=4.5, axis="yaw"))["C3"] == "undecided"
+
+
+# ----------------------------------------------------------------- C4
+def test_c4_na_without_transition_inside_the_run():
+    assert verdicts(synthetic(CASE3))["C4"] == "n/a"
+    sc = override(CASE1, {"duration": 10.0, "constraint.T_x": 10.0, "constraint.T_y": 10.0,
+                          "reference.T_x": 10.0, "reference.T_y": 10.0})  # T = duration is not inside
+    assert verdicts(synthetic(sc))["C4"] == "n/a"
+
+
+@pytest.mark.parametrize("T", [10.0, 30.0])
+def test_c4_peak_must_stay_strictly_below_the_tightest_bound(T):
+    assert verdicts(synthetic(CASE1, spike(T, QMIN * (1 - 1e-9))))["C4"] == "holds"
+    assert verdicts(synthetic(CASE1, 0.0, spike(T, -QMIN)))["C4"] == "fails"
+
+
+@pytest.mark.parametrize("T", [10.0, 30.0])
+def test_c4_window_is_closed_at_both_ends(T):
+    big = 0.5 * QMIN + 0.5 * 0.08  # above QMIN, inside the C1 bound Q_f >= 0.06 ... only outside the window
+    for t0, state in ((T - TRANSITION_WINDOW - STEP, "holds"), (T - TRANSITION_WINDOW, "fails"),
+                      (T + TRANSITION_WINDOW, "fails"), (T + TRANSITION_WINDOW + STEP, "holds")):
+        assert verdicts(synthetic(CASE1, spike(t0, big)))["C4"] == state, (t0, state)
+
+
+def test_c4_run_ending_before_the_window_closes():
+    stop = dict(status="constraint_violated", axis="yaw")
+    # stopped by a violation at or after T_x - 2 s: fails; earlier: undecided
+    assert verdicts(synthetic(CASE1, event=10.0 - TRANSITION_WINDOW, **stop))["C4"] == "fails"
+    assert verdicts(synthetic(CASE1, event=8.0 - STEP, **stop))["C4"] == "undecided"
+    assert verdicts(synthetic(CASE1, status="diverged", event=11.0))["C4"] == "undecided"
+    # the run must pass T + 2 s: ending exactly there is enough
+    sc = override(CASE1, {"duration": 12.0})
+    assert verdicts(synthetic(sc))["C4"] == "holds"
+    assert verdicts(synthetic(override(CASE1, {"duration": 12.0 - STEP})))["C4"] == "undecided"
+
+
+def test_c4_combines_transitions_fails_first_then_undecided():
+    assert verdicts(synthetic(CASE1, spike(30.0, 0.07)))["C4"] == "fails"  # T_x holds, T_y fails
+    short = override(CASE1, {"duration": 31.0})  # T_x judged (holds), T_y not reached
+    assert verdicts(synthetic(short))["C4"] == "undecided"
+    assert verdicts(synthetic(short, spike(10.0, 0.07)))["C4"] == "fails"
+
+
+# ----------------------------------------------------------------- C5
+SAT = 24.0 * (1 + 1e-9)
+
+
+def test_c5_needs_a_saturated_sample():
+    assert verdicts(synthetic(CASE1, u1=24.0, u2=-24.0))["C5"] == "undecided"  # at the bound, not beyond
+    assert verdicts(synthetic(CASE1, u1=spike(20.0, SAT)))["C5"] == "holds"
+    assert verdicts(synthetic(CASE1, u2=spike(20.0, -SAT)))["C5"] == "holds"
+
+
+@pytest.mark.parametrize("bad", ["C1", "C2", "C3"])
+def test_c5_fails_when_any_of_c1_to_c3_fails(bad):
+    e = {"C1": spike(15.0, 0.085), "C2": spike(40.0, 1.5), "C3": spike(48.0, 0.02)}[bad]
+    v = verdicts(synthetic(FLAT, e, u1=spike(20.0, SAT)))
+    assert v[bad] == "fails"
+    assert [k for k in ("C1", "C2", "C3") if v[k] != "holds"] == [bad]
+    assert v["C5"] == "fails"
+
+
+def test_c5_undecided_when_none_fails_but_one_is_undecided():
+    v = verdicts(synthetic(override(CASE1, {"duration": 9.0}), u1=spike(2.0, SAT)))
+    assert (v["C1"], v["C2"], v["C3"]) == ("undecided", "holds", "holds")
+    assert v["C5"] == "undecided"
+
+
+def test_c5_judges_the_claims_that_apply():
+    v = verdicts(synthetic(CASE3, u1=spike(2.0, SAT)))
+    assert v["C1"] == "n/a" and v["C5"] == "holds"
+    v = verdicts(synthetic(CASE3, spike(40.0, 76.0), u1=spike(2.0, SAT)))  # case 3 as printed, in miniature
+    assert (v["C1"], v["C2"], v["C5"]) == ("n/a", "fails", "fails")
+
+
+def test_c5_stopped_run():
+    v = verdicts(synthetic(CASE1, status="constraint_violated", event=4.5, axis="yaw", u1=SAT))
+    assert [v[k] for k in ("C1", "C2", "C3", "C4", "C5")] == ["fails", "fails", "undecided", "undecided", "fails"]
+
+
+# ----------------------------------------------------------------- comparison rules
+def test_better_threshold_and_axes():
+    assert better([1.0, 1.0], [2.0, 2.0]) == "both"
+    edge = 1.0 / (1 - MATERIAL)
+    assert better([1.0, 1.0], [edge * (1 + 1e-9)] * 2) == "both"
+    assert better([1.0, 1.0], [edge * (1 - 1e-9)] * 2) == "neither"
+    assert better([1.0, 3.0], [2.0, 2.0]) == "mixed"
+    assert better([3.0, 1.0], [2.0, 2.0]) == "mixed"
+    assert better(None, [1.0, 1.0]) == "n/a" and better([1.0, None], [1.0, 1.0]) == "n/a"
+
+
+def test_inert_threshold_on_both_axes():
+    assert is_inert([1.0, 1.0], [1.0, 1.0])
+    assert is_inert([1.0 + 0.999 * INERT, 1.0 - 0.999 * INERT], [1.0, 1.0])
+    assert not is_inert([1.0 + INERT * 1.001, 1.0], [1.0, 1.0])
+    assert not is_inert([1.0, 1.0 - INERT * 1.001], [1.0, 1.0])
+
+
+def _m(iae, mx=None, **kw):
+    m = {"iae": list(iae), "max_abs_error": list(mx if mx is not None else iae), "control_energy": [1.0, 1.0],
+         "total_variation_u": [1.0, 1.0], "violation_steps": 0}
+    m.update(kw)
+    return m
+
+
+def test_fig6_untestable_only_when_both_approximators_are_inert():
+    nonet = _m([1.0, 1.0])
+    assert fig6_verdict(_m([1.0, 1.0]), _m([1.01, 1.0]), nonet)[0] == "untestable"
+    assert fig6_verdict(_m([0.5, 0.5]), _m([1.0, 1.0]), nonet)[0] == "confirmed"  # RBF active, FLS inert
+    assert fig6_verdict(_m([1.0, 1.0]), _m([0.5, 0.5]), nonet)[0] == "refuted"  # FLS active and better
+    assert fig6_verdict(_m([0.5, 0.5], [1.0, 1.0]), _m([1.0, 1.0]), nonet)[0] == "undecided"  # IAE only
+    assert fig6_verdict(None, _m([1.0, 1.0]), nonet)[0] == "undecided"
+    assert fig6_verdict(_m([1.0, 1.0]), _m([1.0, 1.0]), None)[0] == "refuted"  # without a no-network run
+
+
+def _s(ts, early, tv):
+    return {"settling_time": list(ts), "iae_early": list(early), "error_total_variation": list(tv)}
+
+
+def test_fig7_start_needs_both_convergence_measures():
+    a = _s([1.0, 1.0], [1.0, 1.0], [1.0, 1.0])
+    assert fig7_start(_s([0.5, 9], [0.5, 9], [0.5, 9]), a, 0) == {"faster": True, "calmer": True}
+    assert fig7_start(_s([0.5, 9], [0.5, 9], [0.5, 9]), a, 1) == {"faster": False, "calmer": False}
+    assert fig7_start(_s([0.5, 1], [1.0, 1], [1.0, 1]), a, 0)["faster"] is False  # settling only
+    assert fig7_start(_s([1.0, 1], [0.5, 1], [1.0, 1]), a, 0)["faster"] is False  # early IAE only
+    edge = 1 - MATERIAL
+    assert fig7_start(_s([edge * 0.999] * 2, [edge * 0.999] * 2, [edge * 0.999] * 2), a, 0) == \
+        {"faster": True, "calmer": True}
+    assert fig7_start(_s([edge * 1.001] * 2, [0.1] * 2, [edge * 1.001] * 2), a, 0) == {"faster": False, "calmer": False}
+    never = _s([None, None], [1.0, 1.0], [1.0, 1.0])
+    assert fig7_start(_s([5.0, 5.0], [0.5, 0.5], [1, 1]), never, 0)["faster"] is True
+    assert fig7_start(never, never, 0)["faster"] is False
+
+
+def test_fig7_verdict_parts():
+    T, F = True, False
+    st_ = lambda f, c: {"faster": f, "calmer": c}  # noqa: E731
+    assert fig7_verdict([st_(T, T), st_(T, T)])[0] == "confirmed"
+    assert fig7_verdict([st_(T, T), st_(F, T)])[0] == "undecided"  # faster mixed, calmer confirmed
+    assert fig7_verdict([st_(F, T), st_(F, T)])[0] == "refuted"  # never faster
+    assert fig7_verdict([st_(T, F), st_(T, F)])[0] == "refuted"  # never calmer
+    assert fig7_verdict([st_(T, F), st_(F, T)])[0] == "undecided"
+    assert fig7_verdict([st_(T, T), None])[0] == "undecided"
+    assert fig7_verdict([])[0] == "undecided"
+
+
+def test_dominance():
+    base = _m([1.0, 1.0])
+    assert dominance(_m([0.5, 0.5]), base) == "a"
+    assert dominance(base, _m([0.5, 0.5])) == "b"
+    assert dominance(_m([0.5, 0.5], control_energy=[2.0, 2.0]), base) == "trade-off"
+    assert dominance(_m([0.5, 0.5], total_variation_u=[2.0, 2.0]), base) == "trade-off"
+    assert dominance(_m([0.5, 0.5], violation_steps=3), base) == "trade-off"
+    assert dominance(_m([1.0, 1.0], control_energy=[0.5, 0.5]), base) == "a"
+    assert dominance(base, base) == "trade-off"
+
+
+@given(st.lists(st.floats(0.01, 10.0), min_size=2, max_size=2), st.lists(st.floats(0.01, 10.0), min_size=2, max_size=2))
+def test_better_is_antisymmetric(a, b):
+    assert not (better(a, b) == "both" and better(b, a) in ("both", "mixed"))
+
+
+def test_material_threshold_is_five_percent_and_strict():
+    """Literal numbers, not MATERIAL, so that a changed threshold fails here."""
+    assert MATERIAL == 0.05 and INERT == 0.05
+    assert better([0.95, 0.95], [1.0, 1.0]) == "neither"  # exactly 5 % lower: not material
+    assert better([0.9499, 0.9499], [1.0, 1.0]) == "both"
+    assert better([0.961, 0.961], [1.0, 1.0]) == "neither"  # 3.9 %
+    a = _s([1.0, 1.0], [1.0, 1.0], [1.0, 1.0])
+    assert fig7_start(_s([0.95] * 2, [0.95] * 2, [0.95] * 2), a, 0) == {"faster": False, "calmer": False}
+    assert fig7_start(_s([0.9499] * 2, [0.9499] * 2, [0.9499] * 2), a, 0) == {"faster": True, "calmer": True}
+    assert is_inert([1.0499, 0.9501], [1.0, 1.0]) and not is_inert([1.0501, 1.0], [1.0, 1.0])

@@ -9,8 +9,8 @@ The network approximates ``M_D P(x, u) = W*^T H(X) + eta(X)`` (19) with input
 Reading adopted (NOTES 1.7): "variance 16" is ``iota^2 = 16``; "2^5 nodes with centres
 from [-1, 1]^8" is 32 centres ``c_q = v_q (1, ..., 1)`` with ``v_q = linspace(-1, 1, 32)``.
 Both are configurable (``nodes``, ``variance``, ``centre_min``, ``centre_max``).
-:func:`fuzzy_basis` is the FLS of the comparison (Section IV-B): the same rules and
-centres, normalised.
+:func:`fls_basis` is the FLS of the comparison (Section IV-B): a standard Wang fuzzy
+logic system, see its docstring and :func:`grid_centres`.
 """
 
 from __future__ import annotations
@@ -47,21 +47,54 @@ def rbf_basis(x, centres, variance, h):
         h[q] = math.exp(-acc / variance)
 
 
-@kernel
-def fuzzy_basis(x, centres, variance, h):
-    """Normalised fuzzy basis functions (Wang), written into ``h``: the FLS comparison.
+def grid_centres(per_input: int, low: float = -1.0, high: float = 1.0, dim: int = INPUT_DIM) -> np.ndarray:
+    """Rule centres of a grid fuzzy logic system: every combination of ``per_input`` membership
+    centres ``linspace(low, high, per_input)`` on each of ``dim`` inputs; shape ``(per_input**dim, dim)``.
 
-    Rule q has Gaussian memberships ``exp(-(x_i - c_qi)^2 / iota^2)`` on every input; their
-    product is the Gaussian (12), and the basis is that product divided by its sum over
-    the rules, so the same centres and width give ``h_q / sum_r h_r``.
+    Rule ``q`` uses, on input ``i``, the membership whose index is digit ``i`` of ``q`` in base
+    ``per_input`` (input 0 the least significant).
     """
-    rbf_basis(x, centres, variance, h)
+    if per_input < 2:
+        raise ValueError(f"a grid FLS needs >= 2 membership functions per input, got {per_input}")
+    v = np.linspace(low, high, per_input)
+    q = np.arange(per_input ** dim)
+    idx = (q[:, None] // per_input ** np.arange(dim)[None, :]) % per_input
+    return np.ascontiguousarray(v[idx])
+
+
+def fls_width(per_input: int, low: float = -1.0, high: float = 1.0) -> float:
+    """Standard deviation of each FLS membership function: half the spacing of its centres."""
+    return (high - low) / (2.0 * (per_input - 1))
+
+
+@kernel
+def fls_basis(x, centres, variance, h):
+    """Normalised firing strengths of a Wang fuzzy logic system, written into ``h``.
+
+    Rule q has the Gaussian membership ``mu_qi(x_i) = exp(-(x_i - c_qi)^2 / variance)`` on every
+    input i (``variance = 2 s^2``, s from :func:`fls_width`); its firing strength is the product
+    ``prod_i mu_qi(x_i)`` and the basis is the firing strength divided by the sum over all rules,
+    so the centre-average defuzzifier is ``W^T h`` (Wang, "Adaptive Fuzzy Systems and Control",
+    1994). The product is formed as ``exp(-sum_i (x_i - c_qi)^2 / variance)``, shifted by the
+    smallest exponent before normalising, which leaves the ratio unchanged and keeps the sum
+    >= 1 however far x is from every centre.
+    """
+    nodes, dim = centres.shape
+    dmin = math.inf
+    for q in range(nodes):
+        acc = 0.0
+        for i in range(dim):
+            d = x[i] - centres[q, i]
+            acc += d * d
+        h[q] = acc
+        if acc < dmin:
+            dmin = acc
     s = 0.0
-    for q in range(h.shape[0]):
+    for q in range(nodes):
+        h[q] = math.exp(-(h[q] - dmin) / variance)
         s += h[q]
-    if s > 0.0:
-        for q in range(h.shape[0]):
-            h[q] /= s
+    for q in range(nodes):
+        h[q] /= s
 
 
 @kernel

@@ -17,6 +17,13 @@ Derived here (and tested in tests/test_atvblf.py): with ``c = dV1/dz = z^(2p-1) 
 because ``kbar1 >= |k'/k|``. The second step is the proposed one's (same network, observer
 and DSC filter), with the cross term ``beta e1`` of (45) replaced by ``c``, which cancels
 ``c e2``.
+
+The order p matters near z = 0: c ~ z^(2p-1) / k^(2p), so for p = 1 the law feeds back
+z / k^2 (with k = 0.08 about 150 z), for p = 2 only z^3 / k^4, which is far smaller for
+|z| << k: the p = 1 barrier adds a strong linear gain on small errors, the p = 2 barrier acts
+only near the bounds.
+
+:func:`atvblf_bound` gives the wide-bound variant, ``k = Q + wide (1 - omega)``.
 """
 
 from __future__ import annotations
@@ -51,3 +58,17 @@ def atvblf_virtual_control(z, k_a, k_b, ka_dot, kb_dot, k1, beta, xd_dot):
     """alpha = x_d' - (k1 + kbar1) z with kbar1 = sqrt((k_a'/k_a)^2 + (k_b'/k_b)^2 + beta)."""
     kbar = math.sqrt((ka_dot / k_a) ** 2 + (kb_dot / k_b) ** 2 + beta)
     return xd_dot - (k1 + kbar) * z
+
+
+@kernel
+def atvblf_bound(q, q_dot, omega, omega_dot, wide):
+    """A bound of the wide-bound ATVBLF variant and its derivative::
+
+        k(t) = Q(t) + wide (1 - omega(t)),   k'(t) = Q'(t) - wide omega'(t)
+
+    Tee, Ren and Ge allow any smooth time-varying bounds; with the time shift omega of (16)
+    this instance equals Q on [T_x, T_y] (omega = 1) and is wider by up to ``wide`` outside,
+    so that a start with a large error is admissible. ``wide = 0`` is the ATVBLF with the
+    bounds Q active from t = 0.
+    """
+    return q + wide * (1.0 - omega), q_dot - wide * omega_dot

@@ -25,11 +25,11 @@ import numpy as np
 
 from ._jit import inlined_kernel, kernel
 
-from .approximators import INPUT_DIM, fuzzy_basis, network_output, rbf_basis, weight_norm, weight_update
-from .atvblf import atvblf_cross, atvblf_virtual_control
+from .approximators import INPUT_DIM, fls_basis, network_output, rbf_basis, weight_norm, weight_update
+from .atvblf import atvblf_bound, atvblf_cross, atvblf_virtual_control
 from .barrier import barrier, barrier_margin, barrier_partials
 from .controller import (
-    CTL_ATV_BETA, CTL_ATV_P, CTL_BARRIER, CTL_BASIS, CTL_DO_INPUT, CTL_GAIN_W, CTL_K1_1, CTL_K1_2, CTL_K2_1,
+    CTL_ATV_BETA, CTL_ATV_P, CTL_ATV_WIDE, CTL_BARRIER, CTL_BASIS, CTL_DO_INPUT, CTL_GAIN_W, CTL_K1_1, CTL_K1_2, CTL_K2_1,
     CTL_K2_2, CTL_LAW, CTL_LIN, CTL_MD1, CTL_MD2, CTL_SIGMA_W, CTL_TAU, CTL_USE_NETWORK, CTL_USE_OBSERVER,
     CTL_VARIANCE, control_law, dsc_filter_rate, virtual_control,
 )
@@ -93,9 +93,10 @@ def closed_loop(t, y, plant_true, plant_nom, env, ref, con, ctl, centres, work, 
     law = ctl[CTL_LAW]
     bar = ctl[CTL_BARRIER]
     if law == 0.0 and bar == 1.0:
-        # ATVBLF: its bounds -Q_g < z < Q_f are active for all t (omega plays no part)
-        m1 = barrier_margin(z1, 1.0, qf1, qg1)
-        m2 = barrier_margin(z2, 1.0, qf2, qg2)
+        # ATVBLF: its bounds -k_a < z < k_b are active for all t (k = Q + wide (1 - omega), atvblf.atvblf_bound)
+        wide = ctl[CTL_ATV_WIDE]
+        m1 = barrier_margin(z1, 1.0, qf1 + wide * (1.0 - om), qg1 + wide * (1.0 - om))
+        m2 = barrier_margin(z2, 1.0, qf2 + wide * (1.0 - om), qg2 + wide * (1.0 - om))
     else:
         # the scenario's prescribed constraint -Q_g < omega z < Q_f
         m1 = barrier_margin(z1, om, qf1, qg1)
@@ -196,13 +197,18 @@ def _backstepping(t, y, z1, z2, om, om_dot, qf1, qf1_dot, qf2, qf2_dot, qg1, qg1
         c1 = be1 * e1_1
         c2 = be2 * e1_2
     elif bar == 1.0:
-        # ATVBLF (Tee, Ren, Ge 2011) with k_b = Q_f, k_a = Q_g.
+        # ATVBLF (Tee, Ren, Ge 2011) with k_b = Q_f, k_a = Q_g, widened by wide (1 - omega).
         p = ctl[CTL_ATV_P]
         beta = ctl[CTL_ATV_BETA]
-        e1_1 = atvblf_cross(z1, qg1, qf1, p)
-        e1_2 = atvblf_cross(z2, qg2, qf2, p)
-        al1 = atvblf_virtual_control(z1, qg1, qf1, qg1_dot, qf1_dot, k1_1, beta, xdd1)
-        al2 = atvblf_virtual_control(z2, qg2, qf2, qg2_dot, qf2_dot, k1_2, beta, xdd2)
+        wide = ctl[CTL_ATV_WIDE]
+        kb1, kb1_dot = atvblf_bound(qf1, qf1_dot, om, om_dot, wide)
+        ka1, ka1_dot = atvblf_bound(qg1, qg1_dot, om, om_dot, wide)
+        kb2, kb2_dot = atvblf_bound(qf2, qf2_dot, om, om_dot, wide)
+        ka2, ka2_dot = atvblf_bound(qg2, qg2_dot, om, om_dot, wide)
+        e1_1 = atvblf_cross(z1, ka1, kb1, p)
+        e1_2 = atvblf_cross(z2, ka2, kb2, p)
+        al1 = atvblf_virtual_control(z1, ka1, kb1, ka1_dot, kb1_dot, k1_1, beta, xdd1)
+        al2 = atvblf_virtual_control(z2, ka2, kb2, ka2_dot, kb2_dot, k1_2, beta, xdd2)
         c1 = e1_1
         c2 = e1_2
     else:
@@ -221,7 +227,7 @@ def _backstepping(t, y, z1, z2, om, om_dot, qf1, qf1_dot, qf2, qf2_dot, qg1, qg1
     dam1 = dsc_filter_rate(al1, y[Y_ALPHA_M], tau)
     dam2 = dsc_filter_rate(al2, y[Y_ALPHA_M + 1], tau)
 
-    # Network (12) or fuzzy basis on X = [x1, x2, x_d, x_d'], and its output W^T H.
+    # Network (12) or Wang FLS basis on X = [x1, x2, x_d, x_d'], and its output W^T H.
     nodes = centres.shape[0]
     w = y[Y_W:Y_W + 2 * nodes]
     dw = dy[Y_W:Y_W + 2 * nodes]
@@ -242,7 +248,7 @@ def _backstepping(t, y, z1, z2, om, om_dot, qf1, qf1_dot, qf2, qf2_dot, qg1, qg1
         if ctl[CTL_BASIS] == 0.0:
             rbf_basis(x_in, centres, ctl[CTL_VARIANCE], h)
         else:
-            fuzzy_basis(x_in, centres, ctl[CTL_VARIANCE], h)
+            fls_basis(x_in, centres, ctl[CTL_VARIANCE], h)
         wh1, wh2 = network_output(w, h)
         weight_update(h, w, e2_1, e2_2, md1, md2, ctl[CTL_GAIN_W], ctl[CTL_SIGMA_W], dw)  # (46)
     else:

@@ -12,6 +12,8 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+import numpy as np
+
 from .config import Scenario
 from .controllers import CONTROLLERS, configure
 
@@ -24,8 +26,20 @@ SCALAR_METRICS = ("violation_steps",)
 ZOOM_FROM = 5.0
 
 
+def early_iae(r, window: float | None = None) -> list[float]:
+    """IAE per axis over ``[0, window]`` s (default :data:`heli2dof.rules.EARLY_WINDOW`)."""
+    from .rules import EARLY_WINDOW
+
+    w = r.t <= (EARLY_WINDOW if window is None else window)
+    t = r.t[w]
+    return [float(np.trapezoid(np.abs(r[e][w]), t)) if t.size > 1 else 0.0 for e in ("e11", "e12")]
+
+
 def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
-    """Simulate each controller; returns rows ``{controller, status, ..., result, metrics}``."""
+    """Simulate each controller; returns rows ``{controller, status, ..., result, metrics}``.
+
+    The metrics are those of :func:`heli2dof.metrics.compute` plus ``iae_early`` (:func:`early_iae`).
+    """
     from .metrics import compute
     from .simulate import InfeasibleInitialCondition, simulate
 
@@ -39,7 +53,13 @@ def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
                          "result": None, "metrics": None})
             log(f"{sc.name} / {name}: cannot start: {exc}")
             continue
+        except AssertionError as exc:  # a non-finite value reached the record: a blow-up (issue 13, item 7)
+            rows.append({"controller": name, "status": "diverged", "message": f"non-finite state ({exc})",
+                         "result": None, "metrics": None})
+            log(f"{sc.name} / {name}: diverged: {exc}")
+            continue
         m = compute(r)
+        m["iae_early"] = early_iae(r)
         rows.append({"controller": name, "status": r.status, "result": r, "metrics": m})
         log(f"{sc.name} / {name}: {r.status}" + (f" at t = {r.event_time:.4g} s" if r.event_time is not None else ""))
     return rows

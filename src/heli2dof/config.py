@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, fields, make_dataclass
 
 import numpy as np
 
-from .approximators import diagonal_centres
+from .approximators import INPUT_DIM, diagonal_centres, fls_width, grid_centres
 from .closed_loop import N_ENV_PARAMS
 from .controller import BARRIER_CODES, BASIS_CODES, CTL_LIN, LAW_CODES, N_CTL_PARAMS
 from .errors import ConfigError
@@ -161,8 +161,11 @@ class Controller:
 
     ``law = "backstepping"`` is the paper's design; with ``basis = "rbf"``,
     ``barrier = "time_shift"`` and both ``observer`` and ``network`` on it is the proposed
-    controller. ``basis = "fuzzy"`` gives the FLS comparison, ``barrier = "atvblf"`` the
-    ATVBLF comparison (``atvblf_beta``, ``atvblf_p``: its constants), ``barrier = "none"``
+    controller. ``basis = "fls"`` gives the FLS comparison (a Wang grid fuzzy logic system
+    with ``network.nodes = m^8`` rules, m membership functions per input on
+    ``[centre_min, centre_max]``), ``barrier = "atvblf"`` the
+    ATVBLF comparison (``atvblf_beta``, ``atvblf_p``: its constants; ``atvblf_wide`` > 0 widens
+    its bounds by ``atvblf_wide (1 - omega(t))`` outside the constrained period), ``barrier = "none"``
     plain backstepping on z1; ``observer = false`` / ``network = false`` drop D_hat /
     W^T H from the law. ``law = "pid"`` / ``"lqr"`` use the sections ``[pid]`` / ``[lqr]``.
     """
@@ -178,9 +181,12 @@ class Controller:
     network: bool = True
     atvblf_beta: float = 0.01
     atvblf_p: float = 1.0
+    atvblf_wide: float = 0.0
 
     def __post_init__(self) -> None:
         _positive(self, "k1", "k2", "tau", "atvblf_beta")
+        _check(math.isfinite(self.atvblf_wide) and self.atvblf_wide >= 0.0, "atvblf_wide",
+               f"must be finite and >= 0, got {self.atvblf_wide!r}")
         _check(self.do_input in DO_INPUT_CODES, "do_input",
                f"must be one of {sorted(DO_INPUT_CODES)}, got {self.do_input!r}")
         for name, codes in (("law", LAW_CODES), ("basis", BASIS_CODES), ("barrier", BARRIER_CODES)):
@@ -302,6 +308,16 @@ class Scenario:
         _check(self.dt <= self.duration, "dt", f"must be <= duration ({self.duration}), got {self.dt}")
         _check(isinstance(self.record_every, int) and self.record_every >= 1, "record_every",
                f"must be an integer >= 1, got {self.record_every!r}")
+        if self.controller.basis == "fls":
+            m = self.fls_per_input
+            _check(m ** INPUT_DIM == self.network.nodes, "network.nodes",
+                   f"must be m^{INPUT_DIM} (m membership functions per input, m >= 2) for controller.basis = "
+                   f"\"fls\", e.g. 256 for m = 2; got {self.network.nodes}")
+
+    @property
+    def fls_per_input(self) -> int:
+        """Membership functions per input of the FLS: ``round(nodes^(1/8))`` (at least 2)."""
+        return max(2, int(round(self.network.nodes ** (1.0 / INPUT_DIM))))
 
     @property
     def n_steps(self) -> int:
@@ -313,9 +329,15 @@ class Scenario:
         p, c, o, n = self.plant, self.controller, self.observer, self.network
         env = np.array([*p.u_min, *p.u_max, self.disturbance.scale], dtype=np.float64)
         ctl = np.zeros(N_CTL_PARAMS)
-        ctl[:CTL_LIN] = [*c.k1, *c.k2, c.tau, *o.M_D, n.gain, n.sigma, n.variance,
+        centres, variance = n.centres(), n.variance
+        if c.basis == "fls":  # Wang FLS: grid rule centres, membership variance 2 s^2
+            m = self.fls_per_input
+            centres = grid_centres(m, n.centre_min, n.centre_max)
+            variance = 2.0 * fls_width(m, n.centre_min, n.centre_max) ** 2
+        ctl[:CTL_LIN] = [*c.k1, *c.k2, c.tau, *o.M_D, n.gain, n.sigma, variance,
                          DO_INPUT_CODES[c.do_input], LAW_CODES[c.law], BASIS_CODES[c.basis],
-                         BARRIER_CODES[c.barrier], float(c.observer), float(c.network), c.atvblf_beta, c.atvblf_p]
+                         BARRIER_CODES[c.barrier], float(c.observer), float(c.network), c.atvblf_beta, c.atvblf_p,
+                         c.atvblf_wide]
         if c.law == "pid":
             ctl[CTL_LIN:CTL_LIN + 6] = [*self.pid.kp, *self.pid.ki, *self.pid.kd]
         elif c.law == "lqr":
@@ -326,4 +348,4 @@ class Scenario:
                                                  q.theta0).ravel()
         assert env.size == N_ENV_PARAMS
         return (p.true.vector(), p.nominal.vector(), env, self.reference.vector(),
-                self.constraint.vector(), ctl, n.centres())
+                self.constraint.vector(), ctl, centres)

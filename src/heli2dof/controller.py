@@ -19,13 +19,14 @@ from .plant import solve2
 # Layout of the controller parameter vector.
 (CTL_K1_1, CTL_K1_2, CTL_K2_1, CTL_K2_2, CTL_TAU, CTL_MD1, CTL_MD2,
  CTL_GAIN_W, CTL_SIGMA_W, CTL_VARIANCE, CTL_DO_INPUT,
- CTL_LAW, CTL_BASIS, CTL_BARRIER, CTL_USE_OBSERVER, CTL_USE_NETWORK, CTL_ATV_BETA, CTL_ATV_P) = range(18)
-CTL_LIN = 18  # 12 gains of the PID or LQR law (heli2dof.linear)
+ CTL_LAW, CTL_BASIS, CTL_BARRIER, CTL_USE_OBSERVER, CTL_USE_NETWORK, CTL_ATV_BETA, CTL_ATV_P,
+ CTL_ATV_WIDE) = range(19)
+CTL_LIN = 19  # 12 gains of the PID or LQR law (heli2dof.linear)
 N_CTL_PARAMS = CTL_LIN + 12
 
 #: Codes of the structural options in the compiled kernels.
 LAW_CODES = {"backstepping": 0, "pid": 1, "lqr": 2}
-BASIS_CODES = {"rbf": 0, "fuzzy": 1}
+BASIS_CODES = {"rbf": 0, "fls": 1}
 BARRIER_CODES = {"time_shift": 0, "atvblf": 1, "none": 2}
 
 

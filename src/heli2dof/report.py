@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 
-from . import study
+from . import rules, study
 from .results import fmt
 
 PAPER_CLAIMS = {
@@ -92,7 +92,7 @@ def _feasibility_text(j: dict) -> list[str]:
              f"the +-24 V box on " + (", ".join(f"[{a:.3f}, {b:.3f}] s" for a, b in j["feedforward_exceeds"])
                                       or "no interval") + "."]
     if cert is not None:
-        lines.append(f"- Certificate (proof under the stated assumptions): **every admissible input violates the "
+        lines.append(f"- Certificate (proof under the stated assumptions, for the scenario's true plant, i.e. with its uncertainty): **every admissible input violates the "
                      f"{cert['axis']} constraint by t = {cert['earliest_violation_time']:.4f} s**.")
     else:
         lines.append(f"- Certificate: none found (the reachable sets, verified for {_f(j['certificate_horizon'])} s, "
@@ -132,10 +132,12 @@ def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str) 
         rows += [(f"{c['name']} as printed", c["literal_claims"]), (f"{c['name']}_applied", c["applied_claims"]),
                  (f"{c['name']}_fair", c["fair_claims"])]
     L += _claims_table(rows)
-    L += ["", "How a verdict is decided (the same rule for every run, `heli2dof/study.py`):", ""]
-    L += [f"- {k}: {v}." for k, v in study.RULES.items()]
-    L += ["", "\"undecided\" means that the run stopped before the claim could be judged; \"n/a\" that the claim "
-          "does not apply (case 3 has no transition).", "",
+    L += ["", "How a verdict is decided (the same rule for every run, stated once in `heli2dof/rules.py`, every "
+          "branch and threshold held by `tests/test_rules.py`):", ""]
+    L += [f"- {k}: {v}." for k, v in rules.CLAIM_RULES.items()]
+    L += ["", f"When the rules were fixed: {rules.FIXED['C1-C5']}.", "",
+          "\"undecided\" means that the run stopped before the claim could be judged; \"n/a\" that the claim "
+          "does not apply (case 3 has no constrained period and no transition).", "",
           "## In short", ""]
     L += [f"- **{c['name']}**: {c['short']}" for c in cases]
     L += ["", "## Readings of the text and choices the paper leaves open", "",

@@ -1,6 +1,23 @@
-"""The stated, reproducible tuning procedure of the PID and LQR baselines.
+"""The stated, reproducible tuning procedures of the PID and LQR baselines.
 
-Procedure (``heli2dof tune``):
+**Matched bandwidth** (:func:`matched_pid`, :func:`matched_lqr`; what ``heli2dof compare``
+and docs/COMPARISON.md use as ``pid`` and ``lqr``). Per case, at the closed-loop bandwidth
+the proposed controller is given in that case, so that neither side gets faster gains:
+
+* the proposed controller's linearised error dynamics near z = 0 have their poles at
+  ``-k1`` and ``-k2`` per axis ((38), (45); beta ~ 1 near z = 0), so its bandwidth on
+  axis i is ``w_i = max(k1_i, k2_i)`` (15 rad/s in cases 1 and 3, 60 in case 2);
+* **PID**: a triple closed-loop pole per axis at ``-w_i`` (``kp = 3 w^2``, ``ki = w^3``,
+  ``kd = 3 w``, on the decoupled acceleration-level loop);
+* **LQR**: the weights of the training procedure below (their shape), all scaled by one
+  factor found by bisection so that the largest |pole| of the linearised closed loop with
+  integral action equals ``max_i w_i``.
+
+Nothing is simulated; the gains are computed when a comparison runs, from the scenario's
+own k1, k2, so they cannot drift from the procedure.
+
+**Training** (``heli2dof tune``, the gains in the scenarios' ``[pid]`` and ``[lqr]``
+sections, compared as ``pid_trained`` and ``lqr_trained``):
 
 * **Training scenario** ``train`` (shipped): not one of the compared cases. Reference
   amplitude 0.4, offset 0.2, steepness 1, transitions at 5 s and 15 s, 20 s long,
@@ -10,8 +27,9 @@ Procedure (``heli2dof tune``):
   ``1e-6`` times the integral of ``S(u)^2`` (a tie-breaker against needless effort); a
   run that diverges costs ``1e6``.
 * **Bandwidth bound**: closed-loop poles no faster than :data:`MAX_BANDWIDTH` = 60 rad/s,
-  the largest gain the paper uses (k = 60, case 2). Without it the search drives the
-  gains to a bang-bang controller (kp ~ 1e4), which no encoder-based rig would run.
+  the largest gain the paper uses (k = 60, case 2). It does not bind: the cost rises above
+  the poles found (about 8.2 and 11.1 rad/s for PID, LQR bandwidth about 10 rad/s), and
+  the search without it returns the same gains.
 * **PID** is parametrised by one triple closed-loop pole per axis (on the decoupled
   acceleration-level loop): ``kp = 3 w^2``, ``ki = w^3``, ``kd = 3 w``, ``w <= 60``.
 * **LQR**: ``r = 1`` fixed, ``q_angle``, ``q_rate``, ``q_integral`` searched; a gain whose
@@ -20,8 +38,7 @@ Procedure (``heli2dof tune``):
   ``q = (100, 1, 100)``, ``xatol = 1e-3``, ``fatol = 1e-7``, at most 400 evaluations.
   Deterministic: the same inputs give the same gains.
 
-The result is what the shipped scenarios hold in ``[pid]`` and ``[lqr]``; a test checks
-that the shipped gains are a local minimum of the same cost.
+A test checks that the shipped trained gains are a local minimum of the same cost.
 """
 
 from __future__ import annotations
@@ -150,5 +167,39 @@ def is_local_minimum(sc_with_gains: Scenario, which: str, rel: float = 0.1) -> t
     return all(w >= base - FATOL for w in worse), base, worse
 
 
-__all__ = ["tune", "cost", "with_pid", "with_lqr", "is_local_minimum", "pid_gains", "lqr_bandwidth",
+def proposed_bandwidth(sc: Scenario) -> tuple[float, float]:
+    """Per-axis bandwidth of the proposed controller: ``max(k1_i, k2_i)``, rad/s."""
+    k1, k2 = sc.controller.k1, sc.controller.k2
+    return (max(k1[0], k2[0]), max(k1[1], k2[1]))
+
+
+def matched_pid(sc: Scenario) -> PID:
+    """PID with a triple pole at the proposed controller's bandwidth, per axis."""
+    return pid_gains(proposed_bandwidth(sc))
+
+
+def matched_lqr(sc: Scenario, rtol: float = 1e-6):
+    """The scenario's LQR weights scaled so that the LQR bandwidth equals ``max`` of
+    :func:`proposed_bandwidth`; returns the :class:`~heli2dof.config.LQR` section."""
+    target = max(proposed_bandwidth(sc))
+    q0 = sc.lqr
+
+    def bw(log_s):
+        s = math.exp(log_s)
+        return lqr_bandwidth(with_lqr(sc, [q0.q_angle * s, q0.q_rate * s, q0.q_integral * s]))
+
+    lo, hi = math.log(1e-8), math.log(1e12)
+    if not bw(lo) < target < bw(hi):
+        raise ValueError(f"LQR bandwidth {target} rad/s is outside what scaling the weights reaches")
+    while hi - lo > rtol:
+        mid = 0.5 * (lo + hi)
+        if bw(mid) < target:
+            lo = mid
+        else:
+            hi = mid
+    s = math.exp(0.5 * (lo + hi))
+    return replace(q0, q_angle=q0.q_angle * s, q_rate=q0.q_rate * s, q_integral=q0.q_integral * s)
+
+
+__all__ = ["matched_pid", "matched_lqr", "proposed_bandwidth", "tune", "cost", "with_pid", "with_lqr", "is_local_minimum", "pid_gains", "lqr_bandwidth",
            "MAX_BANDWIDTH", "PID_START", "LQR_START"]

@@ -60,6 +60,19 @@ def start_on_reference(sc: Scenario) -> Scenario:
     return replace(sc, initial=replace(sc.initial, x1=(float(th), float(ps)), x2=(float(thd), float(psd))))
 
 
+def nominal_plant(sc: Scenario) -> Scenario:
+    """The same scenario with the true plant equal to the nominal one (no uncertainty)."""
+    from .config import PlantUncertainty
+
+    return replace(sc, plant=replace(sc.plant, uncertainty=PlantUncertainty()))
+
+
+def _uncertain(sc: Scenario) -> list[str]:
+    from dataclasses import fields
+
+    return [f.name for f in fields(sc.plant.uncertainty) if getattr(sc.plant.uncertainty, f.name) != 0.0]
+
+
 def applied_variant(sc: Scenario) -> Scenario:
     """Rule 1 alone: the observer sees S(u)."""
     return replace(sc, name=f"{sc.name}_applied",
@@ -81,8 +94,16 @@ def fair_variant(sc: Scenario) -> tuple[Scenario, list[str]]:
         out = replace(out, reference=replace(out.reference, steepness=k))
     cert, _ = certificate(out)
     if cert is not None:
+        nominal, _ = certificate(nominal_plant(out))
         changes.append(f"initial state on the reference: the printed one is infeasible (every input violates "
-                       f"the {cert['axis']} constraint by t = {cert['earliest_violation_time']:.4f} s) (rule 3)")
+                       f"the {cert['axis']} constraint by t = {cert['earliest_violation_time']:.4f} s) (rule 3)"
+                       + ("; the certificate holds for the true plant of the scenario (default uncertainty) and for "
+                          "the nominal plant" if nominal is not None else
+                          "; the certificate holds for the true plant of the scenario (default uncertainty) only: on "
+                          "the nominal plant none is found, so there the rule's outcome rests on numerical evidence "
+                          "(`heli2dof feasibility " + sc.name + " --set controller.do_input=applied --set "
+                          f"reference.steepness={k:g} " + " ".join(f"--set plant.uncertainty.{n}=0" for n in
+                                                                   _uncertain(out)) + "`)"))
         out = start_on_reference(out)
     desc = f"fair variant of {sc.name}: " + "; ".join(c.split(" (rule")[0] for c in changes)
     return replace(out, name=f"{sc.name}_fair", description=desc), changes

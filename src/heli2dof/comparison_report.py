@@ -23,6 +23,9 @@ BASELINES = ("proposed", "pid", "lqr", "pid_trained", "lqr_trained")
 #: The sensitivity grid of Fig. 6 (network.sigma x network.gain), fixed before it was run.
 SIGMAS = (2.0, 0.2, 0.02)
 GAINS = (15.0, 150.0, 1500.0)
+#: Settings beyond the grid, added after the grid had been seen (FLS inert everywhere on it), to
+#: ask whether any setting makes the FLS active. Reported, never part of a verdict.
+EXTRA = ((0.02, 15000.0), (0.002, 15000.0), (0.002, 150000.0))
 FIG7_ATVBLF = ("atvblf", "atvblf_p2")
 
 _f = partial(fmt, digits=3)
@@ -64,19 +67,19 @@ def fig6(rows) -> tuple[str, str]:
     return v, ev + f"; proposed |e| below FLS's at {_f([100 * s for s in share])} % of samples"
 
 
-def sensitivity(sc, log) -> list[dict]:
-    """Fig. 6 on ``sc`` over :data:`SIGMAS` x :data:`GAINS` (proposed, fls; one no_network run)."""
+def sensitivity(sc, log, points=None) -> list[dict]:
+    """Fig. 6 on ``sc`` over :data:`SIGMAS` x :data:`GAINS`, or over ``points`` ``[(sigma, gain), ...]``
+    (proposed, fls; one no_network run)."""
     from .scenario import override
 
     nn = run_all(sc, ["no_network"], log=lambda s: None)[0]
     out = []
-    for s in SIGMAS:
-        for g in GAINS:
-            v = override(sc, {"network.sigma": s, "network.gain": g})
-            rows = run_all(v, ["proposed", "fls"], log=lambda s_: None) + [nn]
-            verdict, ev = fig6(rows)
-            out.append({"sigma": s, "gain": g, "rows": rows, "verdict": verdict, "evidence": ev})
-            log(f"fig6 sensitivity sigma={s:g} gain={g:g}: {verdict}")
+    for s, g in (points if points is not None else [(s, g) for s in SIGMAS for g in GAINS]):
+        v = override(sc, {"network.sigma": s, "network.gain": g})
+        rows = run_all(v, ["proposed", "fls"], log=lambda s_: None) + [nn]
+        verdict, ev = fig6(rows)
+        out.append({"sigma": s, "gain": g, "rows": rows, "verdict": verdict, "evidence": ev})
+        log(f"fig6 sensitivity sigma={s:g} gain={g:g}: {verdict}")
     return out
 
 
@@ -138,18 +141,46 @@ def multistart(sc, log) -> dict:
 
 def _multistart_table(ms) -> list[str]:
     names = ("proposed", *FIG7_ATVBLF)
-    head = ["axis", "z0 (rad)"] + [f"{k} {n}" for k in ("settling (s)", f"IAE [0, {rules.EARLY_WINDOW:g}] s",
+    head = ["axis", "z0 (rad)", "initial.x1"] + [f"{k} {n}" for k in ("settling (s)", f"IAE [0, {rules.EARLY_WINDOW:g}] s",
                                                           "error TV (rad)") for n in names]
     L = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for st in ms["starts"]:
         ax = st["axis"]
-        cells = ["pitch" if ax == 0 else "yaw", f"{st['z0']:+.4g}"]
+        x1 = st["scenario"].initial.x1
+        cells = ["pitch" if ax == 0 else "yaw", f"{st['z0']:+.4g}", f"[{x1[0]!r}, {x1[1]!r}]"]
         for key in ("settling_time", "iae_early", "error_total_variation"):
             for n in names:
                 m = _ok(_row(st["rows"], n))
                 cells.append(_row(st["rows"], n)["status"] if m is None else _f(m[key][ax]))
         L.append("| " + " | ".join(cells) + " |")
     return L
+
+
+def _x2(ms) -> str:
+    x2 = ms["starts"][0]["scenario"].initial.x2
+    return f"[{x2[0]!r}, {x2[1]!r}]"
+
+
+def basis_norms(row) -> dict | None:
+    """Range of |H(X)|^2 (RBF, the scenario's network) and |xi(X)|^2 (the 256-rule FLS) along a run."""
+    from .approximators import fls_basis, fls_width, grid_centres, rbf_basis
+
+    r = row["result"]
+    if r is None:
+        return None
+    n = r.scenario.network
+    X = np.column_stack([r[k] for k in ("theta", "psi", "theta_dot", "psi_dot", "theta_d", "psi_d",
+                                         "theta_d_dot", "psi_d_dot")])
+    c_rbf, c_fls = n.centres(), grid_centres(2, n.centre_min, n.centre_max)
+    var_fls = 2.0 * fls_width(2, n.centre_min, n.centre_max) ** 2
+    h, xi = np.empty(c_rbf.shape[0]), np.empty(c_fls.shape[0])
+    a, b = [], []
+    for x in X[::10]:
+        rbf_basis(x, c_rbf, n.variance, h)
+        fls_basis(x, c_fls, var_fls, xi)
+        a.append(float(h @ h))
+        b.append(float(xi @ xi))
+    return {"rbf": (min(a), max(a)), "fls": (min(b), max(b))}
 
 
 def _cross_term_note(sc) -> str:
@@ -261,6 +292,7 @@ def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
         "all_case1": run(case1, ABLATIONS + BASELINES[1:] + ("fls", "atvblf", "atvblf_wide"), "all_case1"),
     }
     res["fig6_grid"] = sensitivity(fair1, log)
+    res["fig6_extra"] = sensitivity(fair1, log, EXTRA)
     active = next((g for g in res["fig6_grid"] if g["sigma"] == 0.02 and g["gain"] == 1500.0), None)
     if active is not None:
         res["fig6_active"] = active["rows"]
@@ -355,13 +387,22 @@ def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
     L += _sensitivity_table(grid)
     L += ["", "Evidence per setting:", ""]
     L += [f"- sigma_W = {g['sigma']:g}, Lambda_W = {g['gain']:g}: **{g['verdict']}**: {g['evidence']}." for g in grid]
+    L += ["", "Beyond the grid (added after the grid had shown the FLS inert at every setting, to ask whether any "
+          "setting activates it; not part of any verdict):", ""]
+    L += _sensitivity_table(res["fig6_extra"])
     if active is not None:
         L += ["", "sigma_W = 0.02, Lambda_W = 1500 (`heli2dof compare case1_fair --controllers proposed,fls,no_network "
               "--set network.sigma=0.02 --set network.gain=1500`):", "", markdown_table(active["rows"]),
               "![fig6 active](figures/compare_fig6_case1_fair_active.png)", ""]
-    L += ["The normalised FLS basis has |xi(X)|^2 far below 1 (256 firing strengths that sum to 1), so with the "
-          "same Lambda_W and sigma_W its output W^T xi is much weaker than the RBF network's, whose 32 unnormalised "
-          "Gaussians of variance 16 are all near 1. The max |e| part of the rule is decided on the yaw axis by the "
+    bn = basis_norms(_row(res["fig6_fair"], "proposed"))
+    L += ["Why: where W follows (46) quasi-statically, W ~ H e2 / (sigma_W M_D), and the network term "
+          "M_D^-1 W^T H of (45) adds about |H(X)|^2 / (sigma_W M_D^2) to the gain k2 on e2. At sigma_W = 2, "
+          "M_D = 10 that is |H|^2 / 200 against k2 = 15; at sigma_W = 0.02 it is |H|^2 / 2. The 256 normalised "
+          "firing strengths of the FLS sum to 1, so |xi(X)|^2 is small"
+          + (f": along the proposed run on `case1_fair`, |xi(X)|^2 lies in [{bn['fls'][0]:.3g}, {bn['fls'][1]:.3g}] "
+             f"against |H(X)|^2 in [{bn['rbf'][0]:.3g}, {bn['rbf'][1]:.3g}] for the RBF network (32 unnormalised "
+             "Gaussians of variance 16)" if bn else "")
+          + ". With the same Lambda_W and sigma_W the FLS's output is that much weaker. The max |e| part of the rule is decided on the yaw axis by the "
           "initial error (0.2 rad at t = 0), which no controller can change.", "",
           "## Fig. 7: proposed vs ATVBLF", "",
           "**Cannot start is a consequence of a choice.** The ATVBLF instance of NOTES (`atvblf`) keeps the bounds Q "
@@ -380,8 +421,8 @@ def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
           "the bound at t = 0 on its side (Q_f(0) above, Q_g(0) below, so every start is admissible for ATVBLF with "
           "the bounds active), the other axis and both rates on the reference; metrics on the started axis. "
           "Reproduce one: `heli2dof compare case1_fair --controllers proposed,atvblf,atvblf_p2 --set "
-          "'initial.x1=[THETA, PSI]' --set 'initial.x2=[THETA_DOT, PSI_DOT]'` with the values of "
-          "`heli2dof.comparison_report.starts(load_scenario('case1_fair'))`.", ""]
+          "'initial.x1=[THETA, PSI]' --set 'initial.x2=" + _x2(ms) + "'` with `initial.x1` from the table "
+          "(`heli2dof.comparison_report.starts` builds them).", ""]
     L += _multistart_table(ms)
     L += ["", *(f"- vs `{k}`: **{v}**: {e}." for k, (v, e) in ms["verdicts"].items()), "",
           _cross_term_note(fair1), "",
@@ -395,8 +436,8 @@ def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
         L += [""]
     L += ["## PID and LQR: the controllers rig owners already use", "",
           "**Tuned at a matched bandwidth, per case** (`heli2dof/tuning.py`): the proposed controller's linearised "
-          "error dynamics have poles at -k1 and -k2, so its bandwidth is max(k1, k2) per axis (15 rad/s in cases 1 "
-          "and 3, 60 rad/s in case 2). `pid` puts a triple pole there; `lqr` scales the trained LQR weights until "
+          "error dynamics have poles at -k1 and -k2, so its bandwidth is max(k1, k2) per axis (the paper's gains differ "
+          "per case; each section below states them). `pid` puts a triple pole there; `lqr` scales the trained LQR weights until "
           "its largest closed-loop pole is there. The gains are computed from the scenario when the comparison runs. "
           "`pid_trained`, `lqr_trained` are the gains of the training procedure (`heli2dof tune`, Nelder-Mead on "
           "the ISE of the `train` scenario; its 60 rad/s pole bound never binds, the search without it returns the "

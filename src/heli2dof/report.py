@@ -186,6 +186,19 @@ def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str) 
               "`heli2dof/variants.py`; each rule is decided by a controller-free check, never by the controller's "
               "result:", ""]
         L += [f"- {ch}" for ch in c["fair_changes"]]
+        n3 = c.get("rule3_nominal")
+        if n3 is not None:
+            if n3["certificate"] is not None:
+                L.append(f"- Rule 3 on the nominal plant (no uncertainty): the certificate holds there too (violation "
+                         f"by t = {n3['certificate']['earliest_violation_time']:.4f} s).")
+            else:
+                sv = n3["signed_violation"]
+                L.append("- Rule 3 on the nominal plant (no uncertainty): no certificate is found; the optimal-control "
+                         "bound gives a worst signed violation of "
+                         + ("-" if sv is None else f"**{sv:+.4g} rad**")
+                         + (" (> 0: no admissible input found that meets the constraint; numerical evidence, not proof)"
+                            if sv is not None and sv > 0 else "")
+                         + f" (`{n3['command']}`).")
         L += ["", f"Feasibility of `{name}_fair`, checked first (`heli2dof feasibility {name}_fair`):", ""]
         L += _feasibility_text(c["fair_feasibility"])
         L += ["", f"`heli2dof run {name}_applied`:", ""]

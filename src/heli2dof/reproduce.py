@@ -96,6 +96,7 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
             raise RuntimeError(f"the shipped {name}_fair.toml differs from what the rules in variants.py give; "
                                "regenerate it")
         c["fair_changes"] = changes
+        c["rule3_nominal"] = variants.rule3_nominal_check(sc, fair) if not overrides else None
         ra, ma = run_scenario(applied, out / applied.name)
         rf, mf = run_scenario(fair, out / fair.name)
         rows += [ma, mf]

@@ -6,7 +6,7 @@ the proposed controller is given in that case, so that neither side gets faster 
 
 * the proposed controller's linearised error dynamics near z = 0 have their poles at
   ``-k1`` and ``-k2`` per axis ((38), (45); beta ~ 1 near z = 0), so its bandwidth on
-  axis i is ``w_i = max(k1_i, k2_i)`` (15 rad/s in cases 1 and 3, 60 in case 2);
+  axis i is ``w_i = max(k1_i, k2_i)`` (15 rad/s in case 1, 60 in case 2, 50 in case 3);
 * **PID**: a triple closed-loop pole per axis at ``-w_i`` (``kp = 3 w^2``, ``ki = w^3``,
   ``kd = 3 w``, on the decoupled acceleration-level loop);
 * **LQR**: the weights of the training procedure below (their shape), all scaled by one

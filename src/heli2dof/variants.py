@@ -73,6 +73,29 @@ def _uncertain(sc: Scenario) -> list[str]:
     return [f.name for f in fields(sc.plant.uncertainty) if getattr(sc.plant.uncertainty, f.name) != 0.0]
 
 
+def rule3_nominal_check(printed: Scenario, fair: Scenario) -> dict | None:
+    """When rule 3 moved the start of ``fair``: does its certificate also hold on the nominal plant?
+
+    Returns ``None`` when rule 3 was not applied, else ``{"certificate", "signed_violation",
+    "command"}``: the certificate on the nominal plant from the printed start and, when there is
+    none, the optimal-control worst signed violation (> 0: outside; evidence, not proof).
+    """
+    from .feasibility import best_achievable, certificate
+
+    if fair.initial == printed.initial:
+        return None
+    pre = nominal_plant(replace(fair, initial=printed.initial))
+    cert, _ = certificate(pre)
+    out = {"certificate": cert, "signed_violation": None,
+           "command": f"heli2dof feasibility {printed.name} --set controller.do_input={fair.controller.do_input} "
+                      f"--set reference.steepness={fair.reference.steepness:g} "
+                      + " ".join(f"--set plant.uncertainty.{n}=0" for n in _uncertain(fair))}
+    if cert is None:
+        opt = best_achievable(pre)
+        out["signed_violation"] = None if opt is None else opt["violation"]
+    return out
+
+
 def applied_variant(sc: Scenario) -> Scenario:
     """Rule 1 alone: the observer sees S(u)."""
     return replace(sc, name=f"{sc.name}_applied",

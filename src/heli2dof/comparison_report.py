@@ -397,7 +397,9 @@ def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
     bn = basis_norms(_row(res["fig6_fair"], "proposed"))
     L += ["Why: where W follows (46) quasi-statically, W ~ H e2 / (sigma_W M_D), and the network term "
           "M_D^-1 W^T H of (45) adds about |H(X)|^2 / (sigma_W M_D^2) to the gain k2 on e2. At sigma_W = 2, "
-          "M_D = 10 that is |H|^2 / 200 against k2 = 15; at sigma_W = 0.02 it is |H|^2 / 2. The 256 normalised "
+          "M_D = 10 that is |H|^2 / 200 against k2 = 15; at sigma_W = 0.02 it is |H|^2 / 2, but W follows that "
+          "fast only when Lambda_W sigma_W is (30 /s at Lambda_W = 1500; 0.3 and 3 /s at 15 and 150, where the "
+          "RBF network stays inert). The 256 normalised "
           "firing strengths of the FLS sum to 1, so |xi(X)|^2 is small"
           + (f": along the proposed run on `case1_fair`, |xi(X)|^2 lies in [{bn['fls'][0]:.3g}, {bn['fls'][1]:.3g}] "
              f"against |H(X)|^2 in [{bn['rbf'][0]:.3g}, {bn['rbf'][1]:.3g}] for the RBF network (32 unnormalised "

@@ -212,7 +212,7 @@ def test_every_controller_runs_in_both_modes(name):
             try:
                 r = simulate(configure(sc, c))
             except InfeasibleInitialCondition:
-                assert c == "atvblf"
+                assert c.startswith("atvblf")  # its bounds are active from t = 0
                 continue
             assert r.status in ("ok", "constraint_violated", "diverged")
             assert np.all(np.isfinite(r.signals)) and r.t.size > 0

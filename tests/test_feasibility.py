@@ -166,7 +166,8 @@ def test_optimal_bound_consistent_with_certificate():
 
 
 @pytest.mark.parametrize("name", ["case1", "case1_applied", "case1_fair", "case2", "case2_applied", "case2_fair",
-                                  "case3", "case3_applied", "case3_fair", "train"])
+                                  "case3", "case3_applied", "case3_fair", "quanser_case1_fair",
+                                  "train"])
 def test_feasibility_runs_on_every_shipped_scenario(name, tmp_path):
     from heli2dof import scenario as scenario_mod
     from heli2dof.cli import main

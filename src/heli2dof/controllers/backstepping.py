@@ -10,8 +10,9 @@ Readings adopted:
   and the ``alpha_M'`` in (45) is the filter output rate ``-rho / tau``, so alpha is
   never differentiated.
 
-Variants, by ``[controller]`` keys: ``basis = "fuzzy"`` (FLS comparison),
-``barrier = "atvblf"`` (Tee-Ren-Ge, :mod:`heli2dof.controllers.atvblf`) or ``"none"``
+Variants, by ``[controller]`` keys: ``basis = "fls"`` (FLS comparison, a Wang grid fuzzy
+logic system), ``barrier = "atvblf"`` (Tee-Ren-Ge, :mod:`heli2dof.controllers.atvblf`, with
+``atvblf_wide`` its wide-bound variant) or ``"none"``
 (backstepping on z1), ``observer = false``, ``network = false``, ``do_input``.
 
 Controller state ``xc`` (:func:`backstepping_law`)::
@@ -34,8 +35,10 @@ from numba import njit
 from .._jit import kernel
 from ..model.barrier import barrier, barrier_margin, barrier_partials
 from ..model.plant import plant_terms, saturation, solve2
-from .approximators import INPUT_DIM, fuzzy_basis, network_output, rbf_basis_diagonal, weight_norm, weight_update
-from .atvblf import atvblf_cross, atvblf_virtual_control
+from .approximators import (
+    INPUT_DIM, fls_basis, fls_width, grid_centres, network_output, rbf_basis_diagonal, weight_norm, weight_update,
+)
+from .atvblf import atvblf_bound, atvblf_cross, atvblf_virtual_control
 from .base import (
     C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF1_DOT, C_QF2, C_QF2_DOT, C_QG1, C_QG1_DOT, C_QG2,
     C_QG2_DOT, C_RECORD, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2, C_XD_DOT1,
@@ -45,14 +48,14 @@ from .base import (
 from .observer import DO_INPUT_CODES, observer_estimate, observer_rate
 
 #: Codes of the structural options in the parameter vector.
-BASIS_CODES = {"rbf": 0, "fuzzy": 1}
+BASIS_CODES = {"rbf": 0, "fls": 1}
 BARRIER_CODES = {"time_shift": 0, "atvblf": 1, "none": 2}
 
 # Layout of the parameter vector p.
 (P_K1_1, P_K1_2, P_K2_1, P_K2_2, P_TAU, P_MD1, P_MD2, P_GAIN_W, P_SIGMA_W, P_VARIANCE, P_DO_INPUT,
- P_BASIS, P_BARRIER, P_USE_OBSERVER, P_USE_NETWORK, P_ATV_BETA, P_ATV_P,
- P_NODES, P_V0, P_DV, P_RATIO) = range(21)
-P_PLANT = 21          # the nominal plant vector (heli2dof.model.plant), 11 entries
+ P_BASIS, P_BARRIER, P_USE_OBSERVER, P_USE_NETWORK, P_ATV_BETA, P_ATV_P, P_ATV_WIDE,
+ P_NODES, P_V0, P_DV, P_RATIO) = range(22)
+P_PLANT = 22          # the nominal plant vector (heli2dof.model.plant), 11 entries
 P_CENTRES = P_PLANT + 11  # the centres, (nodes, INPUT_DIM) row-major
 
 # Layout of the state xc.
@@ -118,10 +121,15 @@ def backstepping_law(ctx, p, xc, dxc, sig, work):
     z2 = ps - xd2
     bar = p[P_BARRIER]
     if bar != 2.0:
-        # A barrier law cannot act outside its domain: (18) on omega z, ATVBLF on z (omega = 1).
-        w = om if bar == 0.0 else 1.0
-        m1 = barrier_margin(z1, w, qf1, qg1)
-        m2 = barrier_margin(z2, w, qf2, qg2)
+        # A barrier law cannot act outside its domain: (18) on omega z; ATVBLF on z with its bounds
+        # k = Q + wide (1 - omega) (atvblf.atvblf_bound), active for all t.
+        if bar == 0.0:
+            m1 = barrier_margin(z1, om, qf1, qg1)
+            m2 = barrier_margin(z2, om, qf2, qg2)
+        else:
+            widen = p[P_ATV_WIDE] * (1.0 - om)
+            m1 = barrier_margin(z1, 1.0, qf1 + widen, qg1 + widen)
+            m2 = barrier_margin(z2, 1.0, qf2 + widen, qg2 + widen)
         if not m1 > 0.0:
             sig[S_AMOUNT] = -m1
             return EV_VIOLATED_PITCH
@@ -142,13 +150,18 @@ def backstepping_law(ctx, p, xc, dxc, sig, work):
         c1 = be1 * e1_1
         c2 = be2 * e1_2
     elif bar == 1.0:
-        # ATVBLF (Tee, Ren, Ge 2011) with k_b = Q_f, k_a = Q_g.
+        # ATVBLF (Tee, Ren, Ge 2011) with k_b = Q_f, k_a = Q_g, widened by wide (1 - omega).
         pp = p[P_ATV_P]
         beta = p[P_ATV_BETA]
-        e1_1 = atvblf_cross(z1, qg1, qf1, pp)
-        e1_2 = atvblf_cross(z2, qg2, qf2, pp)
-        al1 = atvblf_virtual_control(z1, qg1, qf1, ctx[C_QG1_DOT], ctx[C_QF1_DOT], k1_1, beta, xdd1)
-        al2 = atvblf_virtual_control(z2, qg2, qf2, ctx[C_QG2_DOT], ctx[C_QF2_DOT], k1_2, beta, xdd2)
+        wide = p[P_ATV_WIDE]
+        kb1, kb1_dot = atvblf_bound(qf1, ctx[C_QF1_DOT], om, om_dot, wide)
+        ka1, ka1_dot = atvblf_bound(qg1, ctx[C_QG1_DOT], om, om_dot, wide)
+        kb2, kb2_dot = atvblf_bound(qf2, ctx[C_QF2_DOT], om, om_dot, wide)
+        ka2, ka2_dot = atvblf_bound(qg2, ctx[C_QG2_DOT], om, om_dot, wide)
+        e1_1 = atvblf_cross(z1, ka1, kb1, pp)
+        e1_2 = atvblf_cross(z2, ka2, kb2, pp)
+        al1 = atvblf_virtual_control(z1, ka1, kb1, ka1_dot, kb1_dot, k1_1, beta, xdd1)
+        al2 = atvblf_virtual_control(z2, ka2, kb2, ka2_dot, kb2_dot, k1_2, beta, xdd2)
         c1 = e1_1
         c2 = e1_2
     else:
@@ -167,7 +180,7 @@ def backstepping_law(ctx, p, xc, dxc, sig, work):
     dam1 = dsc_filter_rate(al1, xc[XC_ALPHA_M], tau)
     dam2 = dsc_filter_rate(al2, xc[XC_ALPHA_M + 1], tau)
 
-    # Network (12) or fuzzy basis on X = [x1, x2, x_d, x_d'], and its output W^T H.
+    # Network (12) or Wang FLS basis on X = [x1, x2, x_d, x_d'], and its output W^T H.
     nodes = int(p[P_NODES])
     w = xc[XC_W:XC_W + 2 * nodes]
     dw = dxc[XC_W:XC_W + 2 * nodes]
@@ -188,7 +201,7 @@ def backstepping_law(ctx, p, xc, dxc, sig, work):
         if p[P_BASIS] == 0.0:
             rbf_basis_diagonal(x_in, centres, p[P_V0], p[P_DV], p[P_RATIO], p[P_VARIANCE], h)
         else:
-            fuzzy_basis(x_in, centres, p[P_VARIANCE], h)
+            fls_basis(x_in, centres, p[P_VARIANCE], h)
         wh1, wh2 = network_output(w, h)
         weight_update(h, w, e2_1, e2_2, md1, md2, p[P_GAIN_W], p[P_SIGMA_W], dw)  # (46)
     else:
@@ -234,11 +247,16 @@ def backstepping_law(ctx, p, xc, dxc, sig, work):
 def parameters(sc) -> np.ndarray:
     """The vector ``p`` of :func:`backstepping_law` for a scenario."""
     c, o, n = sc.controller, sc.observer, sc.network
-    centres = n.centres()
+    centres, variance = n.centres(), n.variance
+    if c.basis == "fls":  # Wang FLS: grid rule centres, membership variance 2 s^2
+        m = sc.fls_per_input
+        centres = grid_centres(m, n.centre_min, n.centre_max)
+        variance = 2.0 * fls_width(m, n.centre_min, n.centre_max) ** 2
     dv = (n.centre_max - n.centre_min) / (n.nodes - 1)
-    head = [*c.k1, *c.k2, c.tau, *o.M_D, n.gain, n.sigma, n.variance, DO_INPUT_CODES[c.do_input],
+    head = [*c.k1, *c.k2, c.tau, *o.M_D, n.gain, n.sigma, variance, DO_INPUT_CODES[c.do_input],
             BASIS_CODES[c.basis], BARRIER_CODES[c.barrier], float(c.observer), float(c.network), c.atvblf_beta,
-            c.atvblf_p, float(n.nodes), n.centre_min, dv, math.exp(-2.0 * INPUT_DIM * dv * dv / n.variance)]
+            c.atvblf_p, c.atvblf_wide, float(n.nodes), n.centre_min, dv,
+            math.exp(-2.0 * INPUT_DIM * dv * dv / variance)]
     assert len(head) == P_PLANT
     return np.concatenate([np.array(head, dtype=np.float64), sc.plant.nominal.vector(), centres.ravel()])
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, fields, make_dataclass
 import numpy as np
 
 from ..components.sensor import VELOCITY_MODES
-from ..controllers.approximators import diagonal_centres
+from ..controllers.approximators import INPUT_DIM, diagonal_centres
 from ..controllers.backstepping import BARRIER_CODES, BASIS_CODES
 from ..controllers.observer import DO_INPUT_CODES
 from ..errors import ConfigError
@@ -167,8 +167,11 @@ class Controller:
 
     ``law = "backstepping"`` is the paper's design; with ``basis = "rbf"``,
     ``barrier = "time_shift"`` and both ``observer`` and ``network`` on it is the proposed
-    controller. ``basis = "fuzzy"`` gives the FLS comparison, ``barrier = "atvblf"`` the
-    ATVBLF comparison (``atvblf_beta``, ``atvblf_p``: its constants), ``barrier = "none"``
+    controller. ``basis = "fls"`` gives the FLS comparison (a Wang grid fuzzy logic system
+    with ``network.nodes = m^8`` rules, m membership functions per input on
+    ``[centre_min, centre_max]``), ``barrier = "atvblf"`` the
+    ATVBLF comparison (``atvblf_beta``, ``atvblf_p``: its constants; ``atvblf_wide`` > 0 widens
+    its bounds by ``atvblf_wide (1 - omega(t))`` outside the constrained period), ``barrier = "none"``
     plain backstepping on z1; ``observer = false`` / ``network = false`` drop D_hat /
     W^T H from the law. ``law = "pid"`` / ``"lqr"`` use the sections ``[pid]`` / ``[lqr]``.
     """
@@ -184,11 +187,14 @@ class Controller:
     network: bool = True
     atvblf_beta: float = 0.01
     atvblf_p: float = 1.0
+    atvblf_wide: float = 0.0
 
     def __post_init__(self) -> None:
         from ..controllers.registry import LAWS
 
         _positive(self, "k1", "k2", "tau", "atvblf_beta")
+        _check(math.isfinite(self.atvblf_wide) and self.atvblf_wide >= 0.0, "atvblf_wide",
+               f"must be finite and >= 0, got {self.atvblf_wide!r}")
         _check(self.do_input in DO_INPUT_CODES, "do_input",
                f"must be one of {sorted(DO_INPUT_CODES)}, got {self.do_input!r}")
         for name, codes in (("law", LAWS), ("basis", BASIS_CODES), ("barrier", BARRIER_CODES)):
@@ -384,6 +390,11 @@ class Scenario:
         _check(self.dt <= self.duration, "dt", f"must be <= duration ({self.duration}), got {self.dt}")
         _check(isinstance(self.record_every, int) and self.record_every >= 1, "record_every",
                f"must be an integer >= 1, got {self.record_every!r}")
+        if self.controller.basis == "fls":
+            m = self.fls_per_input
+            _check(m ** INPUT_DIM == self.network.nodes, "network.nodes",
+                   f"must be m^{INPUT_DIM} (m membership functions per input, m >= 2) for controller.basis = "
+                   f"\"fls\", e.g. 256 for m = 2; got {self.network.nodes}")
         _check(isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0, "seed",
                f"must be an integer >= 0, got {self.seed!r}")
         if self.loop.mode == "sampled":
@@ -398,6 +409,11 @@ class Scenario:
         else:
             _check(self.sensor.ideal, "sensor",
                    "a sensor model (quantisation, noise, filtered velocity, delay) needs loop.mode = \"sampled\"")
+
+    @property
+    def fls_per_input(self) -> int:
+        """Membership functions per input of the FLS: ``round(nodes^(1/8))`` (at least 2)."""
+        return max(2, int(round(self.network.nodes ** (1.0 / INPUT_DIM))))
 
     @property
     def n_steps(self) -> int:

@@ -187,7 +187,12 @@ def _infeasible(loop: Loop, ev: int, row: np.ndarray, x1) -> InfeasibleInitialCo
     qf, qg = row[(O_QF1, O_QF2)[axis]], row[(O_QG1, O_QG2)[axis]]
     om = row[O_OMEGA]
     if loop.scenario.controller.barrier == "atvblf":
-        where = f"the ATVBLF bounds are active from t = 0: z1 must lie in (-Q_g(0), Q_f(0)) = ({-qg:.6g}, {qf:.6g})"
+        widen = loop.scenario.controller.atvblf_wide * (1.0 - om)
+        if widen > 0:
+            where = (f"the wide ATVBLF bounds are active from t = 0: z1 must lie in (-(Q_g(0) + wide (1 - omega(0))), "
+                     f"Q_f(0) + wide (1 - omega(0))) = ({-qg - widen:.6g}, {qf + widen:.6g})")
+        else:
+            where = f"the ATVBLF bounds are active from t = 0: z1 must lie in (-Q_g(0), Q_f(0)) = ({-qg:.6g}, {qf:.6g})"
     else:
         where = (f"omega(0) z1 = {om * z:.6g} must lie in (-Q_g(0), Q_f(0)) = ({-qg:.6g}, {qf:.6g}); "
                  "change initial.x1, constraint.T_x or the bounds")

@@ -269,3 +269,16 @@ def test_quanser_preset():
 def test_bad_loop_sensor_actuator_keys(sets, key):
     with pytest.raises(ScenarioError, match=f": {key}: "):
         load_scenario("case1", sets)
+
+
+def test_huge_adaptation_gain_is_diverged_not_a_crash(tmp_path):
+    """Issue 13, item 7: the weights overflow (W_norm = inf) -> status diverged, finite files."""
+    from heli2dof.cli import main
+
+    assert main(["run", "case1_fair", "--set", "network.sigma=0.02", "--set", "network.gain=150000",
+                 "--set", "duration=3", "--out", str(tmp_path / "o")]) == 0
+    import json
+
+    m = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    assert m["status"] == "diverged" and 0 < m["diverged_time"] < 3
+    assert "nan" not in (tmp_path / "o" / "trajectory.csv").read_text().lower()

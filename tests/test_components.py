@@ -209,6 +209,8 @@ def test_every_controller_runs_in_both_modes(name):
     for mode in ("continuous", "sampled"):
         sc = override(load_scenario(name), {"duration": 0.2, "loop.mode": mode})
         for c in CONTROLLERS:
+            if c == "mpc":  # builds an NLP per run (seconds): tests/test_mpc.py runs it
+                continue
             try:
                 r = simulate(configure(sc, c))
             except InfeasibleInitialCondition:

@@ -50,7 +50,8 @@ def compute(result: SimulationResult) -> dict:
     ``violation_steps`` (steps outside the scenario's constraint, estimated from the
     recorded samples, plus the one that ends a run), ``total_variation_u`` (sum of
     ``|S(u)|`` changes between samples, V: chattering), ``error_total_variation`` (rad:
-    oscillation of e1), ``wall_time``.
+    oscillation of e1), ``wall_time``, and for a controller that times its work (the MPC)
+    ``controller_time_mean``, ``controller_time_max`` (s per solve) and ``controller_fallbacks``.
     """
     sc = result.scenario
     t = result.t
@@ -97,6 +98,9 @@ def compute(result: SimulationResult) -> dict:
         "total_variation_u": _pair(np.abs(np.diff(result["su1"])).sum(), np.abs(np.diff(result["su2"])).sum()),
         "error_total_variation": _pair(np.abs(np.diff(e1)).sum(), np.abs(np.diff(e2)).sum()),
         "wall_time": result.wall_time,
+        "controller_time_mean": (float(np.mean(result.controller_times)) if result.controller_times else None),
+        "controller_time_max": (float(np.max(result.controller_times)) if result.controller_times else None),
+        "controller_fallbacks": result.controller_fallbacks if result.controller_times else None,
     }
     if out["first_violation_time"] is None and outside.any():  # controllers without a barrier keep running
         k = int(np.argmax(outside))

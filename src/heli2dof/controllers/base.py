@@ -86,6 +86,9 @@ class ControllerSpec:
         ``work_size(scenario) -> int``.
     barrier : callable
         ``barrier(scenario) -> bool``: does the law stop at a barrier?
+    python : callable or None
+        For a controller that is not a compiled law (the MPC): its Python factory
+        (:mod:`heli2dof.controllers.user`), run in the sampled loop; ``law`` is then unused.
     """
 
     name: str
@@ -96,3 +99,4 @@ class ControllerSpec:
     initial_state: Callable
     work_size: Callable
     barrier: Callable
+    python: object = None

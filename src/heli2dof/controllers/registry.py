@@ -43,6 +43,7 @@ from ..analysis.rules import ATVBLF_WIDE
 from .backstepping import SPEC as BACKSTEPPING
 from .base import ControllerSpec
 from .linear import LQR_SPEC, PID_SPEC
+from .mpc import spec as _mpc_spec
 
 if TYPE_CHECKING:  # the scenario layer imports this registry to validate controller.law
     from ..scenario.config import Scenario
@@ -52,6 +53,7 @@ LAWS: dict[str, ControllerSpec] = {
     "backstepping": BACKSTEPPING,
     "pid": PID_SPEC,
     "lqr": LQR_SPEC,
+    "mpc": _mpc_spec(),
 }
 
 
@@ -87,6 +89,8 @@ CONTROLLERS: dict[str, tuple] = {
     "lqr": (_matched_lqr, "LQR with integral action, weights scaled to the same bandwidth"),
     "pid_trained": ({"controller.law": "pid"}, "per-axis PID with the trained gains of the scenario's [pid]"),
     "lqr_trained": ({"controller.law": "lqr"}, "LQR with the trained weights of the scenario's [lqr]"),
+    "mpc": ({"controller.law": "mpc"}, "nonlinear MPC (CasADi, IPOPT) on the nominal model with the observer's "
+                                        "disturbance estimate, soft constraint, hard saturation; [mpc] table"),
 }
 
 

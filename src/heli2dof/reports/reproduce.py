@@ -6,7 +6,8 @@ folder per case as printed (``case1/`` ... with the files of ``heli2dof run`` an
 ``case1_applied/``, ``case1_fair/`` ...; the second rig's ``quanser_case1_fair/``; and
 ``summary.md`` with one metrics row per run. Into ``docs`` (default ``docs/``):
 ``REPRODUCTION.md``, ``COMPARISON.md`` (Fig. 6 and 7, ablations, PID and LQR; its runs go
-to ``out/compare_*``) and ``REALISM.md`` (the rig-realism study; ``out/realism/``), with
+to ``out/compare_*``), ``REALISM.md`` (the rig-realism study; ``out/realism/``) and
+``BEYOND.md`` (optimal-control bound, proposed, MPC, PID, LQR; ``out/beyond.json``), with
 the figures they show (``docs/figures/``), regenerated from these runs.
 """
 
@@ -146,6 +147,9 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
             from .realism import write_realism
 
             write_realism(docs, out / "realism", log=log)
+            from .beyond import write_beyond
+
+            write_beyond(docs, out, log=log)
     return {c["name"]: c for c in cases}
 
 

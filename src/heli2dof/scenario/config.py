@@ -241,6 +241,38 @@ class LQR:
 
 
 @dataclass(frozen=True)
+class MPC:
+    """The preview controller ``controller.law = "mpc"`` (:mod:`heli2dof.controllers.mpc`).
+
+    ``rate`` Hz (a divisor of ``loop.rate``); prediction ``horizon`` s in nodes of ``step`` s;
+    weights on the tracking error, the velocity error, the input (relative to the limit) and
+    the constraint's slack (L1 per node, L-infinity over the horizon); IPOPT's ``max_iter``
+    and ``tol``.
+    """
+
+    rate: float = 50.0
+    horizon: float = 1.2
+    step: float = 0.04
+    w_error: float = 1000.0
+    w_rate: float = 1.0
+    w_input: float = 0.01
+    w_slack: float = 1.0e4
+    w_slack_max: float = 1.0e5
+    max_iter: int = 50
+    tol: float = 1e-6
+
+    def __post_init__(self) -> None:
+        _positive(self, "rate", "horizon", "step", "tol")
+        for name in ("w_error", "w_rate", "w_input", "w_slack", "w_slack_max"):
+            v = getattr(self, name)
+            _check(math.isfinite(v) and v >= 0, name, f"must be finite and >= 0, got {v!r}")
+        _check(self.horizon >= self.step - 1e-12, "horizon",
+               f"must be at least one step ({self.step:g} s), got {self.horizon!r}")
+        _check(isinstance(self.max_iter, int) and not isinstance(self.max_iter, bool) and self.max_iter >= 1,
+               "max_iter", f"must be an integer >= 1, got {self.max_iter!r}")
+
+
+@dataclass(frozen=True)
 class Observer:
     """Disturbance observer (25)-(26): ``M_D = diag(M_D)`` and the initial estimate."""
 
@@ -381,6 +413,7 @@ class Scenario:
     network: Network = Network()
     pid: PID = PID()
     lqr: LQR = LQR()
+    mpc: MPC = MPC()
     loop: Loop = Loop()
     sensor: Sensor = Sensor()
     actuator: Actuator = Actuator()
@@ -390,6 +423,10 @@ class Scenario:
         _check(self.dt <= self.duration, "dt", f"must be <= duration ({self.duration}), got {self.dt}")
         _check(isinstance(self.record_every, int) and self.record_every >= 1, "record_every",
                f"must be an integer >= 1, got {self.record_every!r}")
+        if self.controller.law == "mpc":
+            ratio = self.loop.rate / self.mpc.rate
+            _check(abs(ratio - round(ratio)) <= 1e-9 * ratio and round(ratio) >= 1, "mpc.rate",
+                   f"must divide loop.rate ({self.loop.rate:g} Hz), got {self.mpc.rate:g} Hz")
         if self.controller.basis == "fls":
             m = self.fls_per_input
             _check(m ** INPUT_DIM == self.network.nodes, "network.nodes",

@@ -78,6 +78,10 @@ class SimulationResult:
         For ``controller_error``: what the controller did.
     controller : str or None
         The Python controller that ran (``PATH.py:NAME``), None for a built-in law.
+    controller_times : tuple of float
+        Seconds per solve of a controller that times its work (the MPC).
+    controller_fallbacks : int
+        Solves that did not converge, where the previous solution shifted was applied.
     """
 
     scenario: Scenario
@@ -92,6 +96,8 @@ class SimulationResult:
     worst_violation: tuple = (0.0, 0.0)
     message: str | None = None
     controller: str | None = None
+    controller_times: tuple = ()
+    controller_fallbacks: int = 0
 
     def __getitem__(self, name: str) -> np.ndarray:
         """A signal by name (``"t"``, ``"theta"``, ``"e11"``, ``"u1"``, ..., ``"EF1"``, ``"EG2"``)."""
@@ -261,6 +267,10 @@ def simulate(scenario: Scenario, *, controller=None, progress: Callable[[float, 
     """
     if controller is not None:
         return simulate_python(scenario, controller, progress=progress, chunk_seconds=chunk_seconds)
+    spec = LAWS[scenario.controller.law] if isinstance(scenario, Scenario) else None
+    if spec is not None and spec.python is not None:  # a law that is not compiled (the MPC)
+        return simulate_python(scenario, spec.python, progress=progress, chunk_seconds=chunk_seconds,
+                               name=scenario.controller.law)
     loop = compose(scenario)
     sc = scenario
     n_total = sc.n_steps
@@ -373,9 +383,16 @@ def simulate_python(scenario: Scenario, controller, *, progress=None, chunk_seco
     if progress is not None:
         progress(min(st.t, sc.duration), sc.duration)
     all_names = (*st.loop.names[:N_LOOP], *names)
-    return finish(sc, st.rec, st.acc, st.event, st.step_index, 0.0, _time.perf_counter() - start, all_names,
-                  status=status, message=message, stopped=not (st.k >= st.n_periods and st.event == EV_OK),
-                  controller=label)
+    r = finish(sc, st.rec, st.acc, st.event, st.step_index, 0.0, _time.perf_counter() - start, all_names,
+               status=status, message=message, stopped=not (st.k >= st.n_periods and st.event == EV_OK),
+               controller=label)
+    times = getattr(obj, "solve_times", None)  # a controller that times its own work (the MPC)
+    if times:
+        from dataclasses import replace
+
+        r = replace(r, controller_times=tuple(float(x) for x in times),
+                    controller_fallbacks=int(getattr(obj, "fallbacks", 0)))
+    return r
 
 
 def _signals(signals_of, t: float, names: tuple | None = None) -> dict:

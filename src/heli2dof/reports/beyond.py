@@ -1,0 +1,161 @@
+"""docs/BEYOND.md: what physics allows (the optimal-control bound), the paper's controller, the
+preview controller (MPC), PID and LQR side by side, and the MPC under rig realism."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ..analysis import realism
+from ..analysis.metrics import compute
+from ..controllers.registry import configure
+from ..scenario import load, override
+from ..sim.results import atomic_text, fmt
+
+#: The scenarios of the table (the paper's cases, their fair variants).
+SCENARIOS = ("case1", "case1_fair", "case2", "case2_fair", "case3", "case3_fair")
+CONTROLLERS = ("proposed", "mpc", "pid", "lqr")
+#: The MPC's realism ladder: the steps of the realism study up to the lag, on this case.
+REALISM_CASE = "case1_fair"
+REALISM_STEPS = ("zoh_1khz", "encoders", "velocity", "noise", "lag")
+REALISM_SEEDS = (0, 1)
+
+
+def _bound(out: Path, name: str) -> float | None:
+    """The optimal-control bound written by ``heli2dof reproduce`` (feasibility.json), if any."""
+    p = out / name / "feasibility" / "feasibility.json"
+    if not p.is_file():
+        return None
+    j = json.loads(p.read_text())
+    return j.get("best_achievable_violation")
+
+
+def _row(sc) -> dict:
+    from ..sim.simulate import InfeasibleInitialCondition, simulate
+
+    try:
+        r = simulate(sc)
+    except InfeasibleInitialCondition as exc:
+        return {"status": "infeasible_initial_condition", "message": str(exc)}
+    m = compute(r)
+    return {"status": r.status, "event_time": r.event_time, "worst_violation": m["worst_violation"],
+            "iae": m["iae"], "final_max_abs_error": m["final_max_abs_error"],
+            "saturation_fraction": m["saturation_fraction"], "controller_time_mean": m["controller_time_mean"],
+            "controller_time_max": m["controller_time_max"], "controller_fallbacks": m["controller_fallbacks"]}
+
+
+def _cells(r: dict) -> list[str]:
+    if "iae" not in r:
+        return [r["status"]] + ["-"] * 6
+    st = r["status"] + (f" (t = {r['event_time']:.3g} s)" if r["event_time"] is not None else "")
+    ct = ("-" if r["controller_time_mean"] is None else
+          f"{1e3 * r['controller_time_mean']:.1f} / {1e3 * r['controller_time_max']:.1f} ms")
+    return [st, fmt(max(r["worst_violation"]), 3), fmt(r["iae"], 3), fmt(r["final_max_abs_error"], 3),
+            fmt(max(r["saturation_fraction"]), 2), ct, fmt(r["controller_fallbacks"])]
+
+
+HEAD = ["controller", "status", "worst violation (rad)", "IAE (pitch / yaw)", "final max abs e (pitch / yaw)",
+        "saturated share", "solve time mean / max", "fallbacks"]
+
+
+def run(out: Path, log=print, scenarios=SCENARIOS, base_overrides: dict | None = None,
+        realism_steps=REALISM_STEPS) -> dict:
+    """Every (scenario, controller) of the table and the MPC's realism ladder."""
+    res: dict = {"table": {}, "bounds": {}, "realism": []}
+    for name in scenarios:
+        base = load(name)
+        if base_overrides:
+            base = override(base, base_overrides)
+        res["bounds"][name] = _bound(out, name)
+        res["table"][name] = {c: _row(configure(base, c)) for c in CONTROLLERS}
+        log(f"beyond: {name} done")
+    base = configure(load(REALISM_CASE), "mpc")
+    if base_overrides:
+        base = override(base, base_overrides)
+    for step in realism_steps:
+        keys = realism.ladder_overrides(step)
+        seeds = REALISM_SEEDS if "sensor.noise_std" in keys else (0,)
+        for seed in seeds:
+            res["realism"].append({"step": step, "seed": seed, **_row(override(base, {**keys, "seed": seed}))})
+    log("beyond: MPC realism ladder done")
+    return res
+
+
+def _goals(res: dict) -> list[str]:
+    t, b = res["table"], res["bounds"]
+    lines = []
+    if "case1" in t and b.get("case1") is not None and "iae" in t["case1"]["mpc"]:
+        wv, bound = max(t["case1"]["mpc"]["worst_violation"]), b["case1"]
+        lines.append(f"- Case 1 as printed: the MPC's worst violation is {fmt(wv, 3)} rad against the optimal-control "
+                     f"bound {fmt(bound, 3)} rad, {wv / bound:.2f} times the bound: the goal (within 50 %, at most "
+                     f"{fmt(1.5 * bound, 3)} rad) is **{'met' if wv <= 1.5 * bound else 'not met'}**.")
+    for name in ("case1_fair", "case3_fair"):
+        if name in t and "iae" in t[name]["mpc"] and "iae" in t[name]["proposed"]:
+            m, p = t[name]["mpc"], t[name]["proposed"]
+            zero = max(m["worst_violation"]) == 0 and m["status"] == "ok"
+            lower = all(a < c for a, c in zip(m["iae"], p["iae"]))
+            lines.append(f"- {name}: the MPC's worst violation is {fmt(max(m['worst_violation']), 3)} rad "
+                         f"({'zero' if zero else 'not zero'}) and its IAE {fmt(m['iae'], 3)} against the proposed "
+                         f"controller's {fmt(p['iae'], 3)} ({'lower on both axes' if lower else 'not lower on both'}): "
+                         f"the goal is **{'met' if zero and lower else 'not met'}**.")
+    times = [r["mpc"]["controller_time_mean"] for r in t.values() if r["mpc"].get("controller_time_mean")]
+    maxes = [r["mpc"]["controller_time_max"] for r in t.values() if r["mpc"].get("controller_time_max")]
+    if times:
+        from ..scenario.config import MPC
+
+        period = 1.0 / MPC().rate
+        lines.append(f"- Real time: mean solve time {1e3 * min(times):.1f}-{1e3 * max(times):.1f} ms per scenario "
+                     f"against the {1e3 * period:.0f} ms period at {MPC().rate:g} Hz: "
+                     f"**{'met' if max(times) < period else 'not met'}** on average; the longest single solve took "
+                     f"{1e3 * max(maxes):.1f} ms, so a hard real-time deadline would "
+                     f"{'hold' if max(maxes) < period else 'be missed by some solves'} (measured on this 2-core "
+                     "machine while other jobs ran).")
+    return lines
+
+
+def write_beyond(docs: Path, out: Path, log=print, **study) -> dict:
+    """Run the comparison and write docs/BEYOND.md and ``out/beyond.json``."""
+    from ..scenario.config import MPC
+
+    res = run(out, log=log, **study)
+    docs.mkdir(parents=True, exist_ok=True)
+    m = MPC()
+    L = ["# Beyond the paper: what physics allows, and a controller that gets closer", "",
+         "*Generated by `heli2dof reproduce` (`make reproduce`); do not edit by hand.*", "",
+         "The **optimal-control bound** is the smallest worst violation that *any* input inside the saturation box "
+         "can achieve with full knowledge of the plant and the disturbance (`heli2dof feasibility`, "
+         "docs/REPRODUCTION.md): a lower bound for every controller, so what lies between it and a controller is "
+         "the price of feedback without that knowledge. The **MPC** (`controller.law = \"mpc\"`, "
+         "`heli2dof/controllers/mpc.py`) is a preview controller built on the same nominal model as every other "
+         f"controller: CasADi/IPOPT multiple shooting, a {m.horizon:g} s horizon in steps of {m.step:g} s at "
+         f"{m.rate:g} Hz with zero-order hold, the constraint -Q_g < omega z1 < Q_f soft (an L1 slack per node and "
+         "an L-infinity slack over the horizon), the saturation hard, warm-started from the shifted previous "
+         "solution, and the paper's disturbance observer (25)-(26) on the applied input as its disturbance model "
+         "(offset-free MPC: the estimate is held over the horizon). It runs in the sampled loop (1 kHz plant "
+         "loop, ideal sensor unless stated). PID and LQR are the matched-bandwidth baselines of "
+         "docs/COMPARISON.md. Rerun any cell with `heli2dof run SCENARIO --set controller.law=\"mpc\"` (or "
+         "`heli2dof compare SCENARIO --controllers proposed,mpc,pid,lqr`).", "",
+         "## The table", ""]
+    for name, rows in res["table"].items():
+        bound = res["bounds"].get(name)
+        L += [f"### {name}", "",
+              f"Optimal-control bound (best achievable worst violation): "
+              f"{'-' if bound is None else fmt(bound, 3) + ' rad'}"
+              + (" (no constraint is active in this case)" if bound is None and name == "case3" else ""), "",
+              "| " + " | ".join(HEAD) + " |", "|" + "---|" * len(HEAD)]
+        for c, r in rows.items():
+            L.append(f"| {c} | " + " | ".join(_cells(r)) + " |")
+        L.append("")
+    L += ["## The goals", ""] + _goals(res) + [""]
+    L += ["## The MPC under rig realism", "",
+          f"On {REALISM_CASE}, the steps of docs/REALISM.md (cumulative; the `noise` step and after with seeds "
+          f"{', '.join(map(str, REALISM_SEEDS))}):", "",
+          "| step | seed | " + " | ".join(HEAD[1:]) + " |", "|" + "---|" * (len(HEAD) + 1)]
+    for r in res["realism"]:
+        L.append(f"| `{r['step']}` | {r['seed']} | " + " | ".join(_cells(r)) + " |")
+    L.append("")
+    atomic_text(docs / "BEYOND.md", "\n".join(L) + "\n")
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_text(out / "beyond.json", json.dumps(res, indent=1, allow_nan=False) + "\n")
+    log(f"beyond: wrote {docs}/BEYOND.md")
+    return res

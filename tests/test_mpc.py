@@ -81,9 +81,11 @@ def test_beyond_document_on_a_short_run(tmp_path):
     (tmp_path / "out" / "case1_fair" / "feasibility" / "feasibility.json").write_text(
         '{"best_achievable_violation": -0.01}')
     res = write_beyond(tmp_path / "docs", tmp_path / "out", log=lambda s: None, scenarios=("case1_fair",),
-                       base_overrides={"duration": 1.0}, realism_steps=("zoh_1khz",))
+                       base_overrides={"duration": 1.0}, realism_steps=("zoh_1khz",),
+                       case1_variants=(("no gain margin", {"mpc.gain_margin": 0.0}),))
     text = (tmp_path / "docs" / "BEYOND.md").read_text()
     assert "### case1_fair" in text and "| mpc | ok" in text and "-0.01 rad" in text
     assert set(res["table"]["case1_fair"]) == {"proposed", "mpc", "pid", "lqr"}
     assert len(res["realism"]) == 1 and res["realism"][0]["status"] == "ok"
+    assert len(res["variants"]) == 1 and "## What was tried on case 1" in text
     assert "nan" not in (tmp_path / "out" / "beyond.json").read_text().lower()

@@ -6,7 +6,8 @@ IPOPT, the multiple-shooting problem over ``N = horizon / step`` nodes::
 
     min  sum_j  w_error |x1_j - x_d(t_j)|^2 + w_rate |x2_j - x_d'(t_j)|^2 + w_input |u_j / u_max|^2
          + w_slack sum_j (s_j1 + s_j2) + w_slack_max s_max
-    s.t. x_(j+1) = RK4_step(x_j, u_j, D_hat)        nominal plant_terms (6)-(7), like every controller
+    s.t. x_(j+1) = RK4_step(x_j, u_j, D_hat)        nominal plant_terms (6)-(7), like every controller,
+                                                     with N u scaled by 1 - gain_margin
          x_0 = measurement
          -Q_g(t_j) - s_ji <= omega(t_j) (x1_ji - x_d,i(t_j)) <= Q_f(t_j) + s_ji,   0 <= s_ji <= s_max
          u_min <= u_j <= u_max                       the saturation, as a hard constraint
@@ -17,7 +18,10 @@ bound of :mod:`heli2dof.analysis.feasibility` solves. The model error is handled
 paper's disturbance observer (25)-(26) run at the loop rate on the applied input (without
 the network term): its estimate ``D_hat`` of the lumped disturbance is held constant over
 the horizon (offset-free MPC). The reference and the constraint are known in advance (the
-preview). Each solve is warm-started from the previous solution shifted by one MPC period;
+preview). ``gain_margin`` is robust tightening against the error in the input gain, which
+an additive estimate cannot remove and which matters most under saturation: the plan
+assumes the rotors deliver that fraction less torque than the nominal model says, so that
+the maneuvers it plans stay within what the true plant can do. Each solve is warm-started from the previous solution shifted by one MPC period;
 when IPOPT does not converge the previous solution shifted is applied instead, and the
 fallbacks are counted (``fallbacks``). Solve times are kept (``solve_times``) for the
 metrics ``controller_time_mean`` and ``controller_time_max``.
@@ -54,9 +58,12 @@ class MPCController:
         self.md = np.array(sc.observer.M_D, dtype=float)
         terms = plant_terms.py_func
 
+        g_plan = 1.0 - m.gain_margin  # the plan's pessimistic input authority (robust tightening)
+
         def f(x, u, d):
             b1, b2, n11, n12, n21, n22 = terms(p, x[0], x[1], x[2], x[3])
-            return ca.vertcat(x[2], x[3], b1 + n11 * u[0] + n12 * u[1] + d[0], b2 + n21 * u[0] + n22 * u[1] + d[1])
+            return ca.vertcat(x[2], x[3], b1 + g_plan * (n11 * u[0] + n12 * u[1]) + d[0],
+                              b2 + g_plan * (n21 * u[0] + n22 * u[1]) + d[1])
 
         x, u, d = ca.SX.sym("x", 4), ca.SX.sym("u", 2), ca.SX.sym("d", 2)
         hs = m.step

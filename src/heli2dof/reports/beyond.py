@@ -19,6 +19,13 @@ CONTROLLERS = ("proposed", "mpc", "pid", "lqr")
 REALISM_CASE = "case1_fair"
 REALISM_STEPS = ("zoh_1khz", "encoders", "velocity", "noise", "lag")
 REALISM_SEEDS = (0, 1)
+#: What was tried on case 1 as printed, where the MPC stays furthest from the bound: (label, overrides).
+CASE1_VARIANTS = (
+    ("as shipped (gain_margin 0.2)", {}),
+    ("no gain margin", {"mpc.gain_margin": 0.0}),
+    ("gain_margin 0.3", {"mpc.gain_margin": 0.3}),
+    ("horizon 2 s in steps of 0.05 s", {"mpc.horizon": 2.0, "mpc.step": 0.05}),
+)
 
 
 def _bound(out: Path, name: str) -> float | None:
@@ -59,9 +66,9 @@ HEAD = ["controller", "status", "worst violation (rad)", "IAE (pitch / yaw)", "f
 
 
 def run(out: Path, log=print, scenarios=SCENARIOS, base_overrides: dict | None = None,
-        realism_steps=REALISM_STEPS) -> dict:
-    """Every (scenario, controller) of the table and the MPC's realism ladder."""
-    res: dict = {"table": {}, "bounds": {}, "realism": []}
+        realism_steps=REALISM_STEPS, case1_variants=CASE1_VARIANTS) -> dict:
+    """Every (scenario, controller) of the table, the MPC variants on case 1, and the MPC's realism ladder."""
+    res: dict = {"table": {}, "bounds": {}, "realism": [], "variants": []}
     for name in scenarios:
         base = load(name)
         if base_overrides:
@@ -69,6 +76,10 @@ def run(out: Path, log=print, scenarios=SCENARIOS, base_overrides: dict | None =
         res["bounds"][name] = _bound(out, name)
         res["table"][name] = {c: _row(configure(base, c)) for c in CONTROLLERS}
         log(f"beyond: {name} done")
+    for label, keys in case1_variants:
+        sc = configure(load("case1"), "mpc")
+        sc = override(sc, {**(base_overrides or {}), **keys})
+        res["variants"].append({"label": label, "keys": keys, **_row(sc)})
     base = configure(load(REALISM_CASE), "mpc")
     if base_overrides:
         base = override(base, base_overrides)
@@ -147,6 +158,24 @@ def write_beyond(docs: Path, out: Path, log=print, **study) -> dict:
             L.append(f"| {c} | " + " | ".join(_cells(r)) + " |")
         L.append("")
     L += ["## The goals", ""] + _goals(res) + [""]
+    if res["variants"]:
+        from ..analysis.realism import set_arguments
+
+        bound = res["bounds"].get("case1")
+        L += ["## What was tried on case 1", "",
+              "The first MPC (no `gain_margin`) left case 1 with a worst violation of 0.34 rad, almost seven times the "
+              "bound. The observer's additive estimate removes offsets but not the error in the input gain (the true "
+              "rotors deliver 18 % less acceleration per volt under the default uncertainty), and under saturation the "
+              "plan then counts on authority the plant does not have. `gain_margin` (robust tightening: the plan "
+              "assumes that fraction less torque) was added after that result; its default 0.2 is the size of the "
+              "stated uncertainty rounded up, not a value fitted to this table. The variants below were each run "
+              "once, all shown:", "",
+              "| variant | `--set` | " + " | ".join(HEAD[1:]) + " | / bound |", "|" + "---|" * (len(HEAD) + 2)]
+        for v in res["variants"]:
+            ratio = "-" if bound is None or "worst_violation" not in v else f"{max(v['worst_violation']) / bound:.2f}"
+            L.append(f"| {v['label']} | `{set_arguments(v['keys']) or '(none)'}` | " + " | ".join(_cells(v))
+                     + f" | {ratio} |")
+        L.append("")
     L += ["## The MPC under rig realism", "",
           f"On {REALISM_CASE}, the steps of docs/REALISM.md (cumulative; the `noise` step and after with seeds "
           f"{', '.join(map(str, REALISM_SEEDS))}):", "",

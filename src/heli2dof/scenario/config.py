@@ -246,8 +246,10 @@ class MPC:
 
     ``rate`` Hz (a divisor of ``loop.rate``); prediction ``horizon`` s in nodes of ``step`` s;
     weights on the tracking error, the velocity error, the input (relative to the limit) and
-    the constraint's slack (L1 per node, L-infinity over the horizon); IPOPT's ``max_iter``
-    and ``tol``.
+    the constraint's slack (L1 per node, L-infinity over the horizon); ``gain_margin``: the
+    fraction of input authority the plan gives up (robust tightening; the default 0.2 is the
+    size of the default uncertainty's input-gain error, 18 %, rounded up: a stated bound,
+    not a fit); IPOPT's ``max_iter`` and ``tol``.
     """
 
     rate: float = 50.0
@@ -258,6 +260,7 @@ class MPC:
     w_input: float = 0.01
     w_slack: float = 1.0e4
     w_slack_max: float = 1.0e5
+    gain_margin: float = 0.2
     max_iter: int = 50
     tol: float = 1e-6
 
@@ -266,6 +269,8 @@ class MPC:
         for name in ("w_error", "w_rate", "w_input", "w_slack", "w_slack_max"):
             v = getattr(self, name)
             _check(math.isfinite(v) and v >= 0, name, f"must be finite and >= 0, got {v!r}")
+        _check(math.isfinite(self.gain_margin) and 0.0 <= self.gain_margin < 1.0, "gain_margin",
+               f"must be in [0, 1), got {self.gain_margin!r}")
         _check(self.horizon >= self.step - 1e-12, "horizon",
                f"must be at least one step ({self.step:g} s), got {self.horizon!r}")
         _check(isinstance(self.max_iter, int) and not isinstance(self.max_iter, bool) and self.max_iter >= 1,

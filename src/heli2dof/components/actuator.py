@@ -14,11 +14,10 @@ command, as if the motor had settled on it.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .._jit import inlined_kernel
+from .quantiser import quantise
 
 # Layout of the actuator parameter vector.
 A_T1, A_T2, A_DAC1, A_DAC2 = range(4)
@@ -33,24 +32,30 @@ def parameters(actuator) -> np.ndarray:
 @inlined_kernel
 def dac(su, step):
     """DAC quantisation of one channel (``step = 0``: none)."""
-    if step > 0.0:
-        return step * math.floor(su / step + 0.5)
-    return su
+    return quantise(su, step)
+
+
+@inlined_kernel
+def _lag(v, a, tc):
+    """One channel: the voltage driving the rotor and the lag state's rate (``tc = 0``: no lag)."""
+    if tc > 0.0:
+        return v, (a - v) / tc
+    return a, 0.0
 
 
 @inlined_kernel
 def lag_input(xp, a1, a2, ap, dxp):
-    """The voltages driving the plant and the lag states' rates; returns ``(v1, v2)``."""
-    if ap[A_T1] > 0.0:
-        v1 = xp[4]
-        dxp[4] = (a1 - v1) / ap[A_T1]
-    else:
-        v1 = a1
-        dxp[4] = 0.0
-    if ap[A_T2] > 0.0:
-        v2 = xp[5]
-        dxp[5] = (a2 - v2) / ap[A_T2]
-    else:
-        v2 = a2
-        dxp[5] = 0.0
+    """The voltages driving the plant and the lag states' rates ``dxp[4:6]``; returns ``(v1, v2)``."""
+    v1, dxp[4] = _lag(xp[4], a1, ap[A_T1])
+    v2, dxp[5] = _lag(xp[5], a2, ap[A_T2])
     return v1, v2
+
+
+def first_applied(scenario, u1: float, u2: float) -> tuple[float, float]:
+    """The voltage the actuator starts at: the first command, saturated and quantised (the lag
+    starts as if the motor had settled on it)."""
+    from ..model.plant import saturation
+
+    pl, ac = scenario.plant, scenario.actuator
+    return tuple(float(quantise(saturation(u, lo, hi), step))
+                 for u, lo, hi, step in zip((u1, u2), pl.u_min, pl.u_max, ac.dac_step))

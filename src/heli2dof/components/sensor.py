@@ -31,6 +31,7 @@ import math
 import numpy as np
 
 from .._jit import inlined_kernel
+from .quantiser import quantise
 
 # Layout of the sensor parameter vector.
 (SP_Q1, SP_Q2, SP_STD1, SP_STD2, SP_FILTER, SP_A11, SP_A12, SP_A21, SP_A22, SP_B1, SP_B2, SP_DELAY) = range(12)
@@ -73,7 +74,7 @@ def initial_state(sp: np.ndarray, xp0: np.ndarray) -> np.ndarray:
     """Sensor state at t = 0 (filters at ``[y_0, x2(0)]``, ring full of the first sample)."""
     delay = int(sp[SP_DELAY])
     ss = np.zeros(SS_RING + 4 * (delay + 1))
-    y = [_quantise(xp0[i], sp[SP_Q1 + i]) for i in range(2)]
+    y = [quantise(xp0[i], sp[SP_Q1 + i]) for i in range(2)]
     ss[SS_F:SS_F + 4] = [y[0], xp0[2], y[1], xp0[3]]
     ss[SS_RING:] = np.tile([y[0], y[1], xp0[2], xp0[3]], delay + 1)
     return ss
@@ -86,18 +87,11 @@ def noise_block(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 @inlined_kernel
-def _quantise(x, q):
-    if q > 0.0:
-        return q * math.floor(x / q + 0.5)
-    return x
-
-
-@inlined_kernel
 def sense(xp, sp, ss, noise, meas):
     """One sampling instant: writes ``meas = [y1, y2, y1_dot, y2_dot]`` seen by the controller
     and advances the sensor state ``ss``; ``xp`` the true plant state, ``noise`` 2 standard normals."""
-    y1 = _quantise(xp[0], sp[SP_Q1]) + sp[SP_STD1] * noise[0]
-    y2 = _quantise(xp[1], sp[SP_Q2]) + sp[SP_STD2] * noise[1]
+    y1 = quantise(xp[0], sp[SP_Q1]) + sp[SP_STD1] * noise[0]
+    y2 = quantise(xp[1], sp[SP_Q2]) + sp[SP_STD2] * noise[1]
     if sp[SP_FILTER] != 0.0:
         v1 = ss[SS_F + 1]
         v2 = ss[SS_F + 3]

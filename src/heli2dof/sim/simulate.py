@@ -29,7 +29,6 @@ from ..controllers.base import (
 )
 from ..controllers.base import ControllerSpec
 from ..controllers.registry import LAWS
-from ..model.plant import saturation
 from ..scenario.config import Scenario
 from .loop import (
     LOOP_SIGNALS, N_LOOP, N_PLANT_STATE, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2,
@@ -225,9 +224,7 @@ def _start(loop: Loop, xp: np.ndarray, ctx0: np.ndarray, row0: np.ndarray) -> np
     if any(tc > 0 for tc in sc.actuator.time_constant):
         sig = np.zeros(S_OWN + loop.n_sig)
         loop.spec.law(ctx0, loop.p, xc.copy(), np.zeros_like(xc), sig, loop.work)
-        for i, (lo, hi, step) in enumerate(zip(sc.plant.u_min, sc.plant.u_max, sc.actuator.dac_step)):
-            a = saturation(float(sig[(S_U1, S_U2)[i]]), lo, hi)
-            xp[4 + i] = step * math.floor(a / step + 0.5) if step > 0 else a
+        xp[4:6] = _actuator.first_applied(sc, float(sig[S_U1]), float(sig[S_U2]))
     return xc
 
 

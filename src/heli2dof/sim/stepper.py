@@ -10,13 +10,10 @@ built-in law driven from Python gives the compiled sampled run (tested).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..components import sensor as _sensor
 from ..controllers.base import EV_OK, N_CTX
-from ..model.plant import saturation
 from ..scenario.config import Scenario
 from .loop import N_LOOP, python_period, workspace_size
 
@@ -85,12 +82,10 @@ class Stepper:
 
     def start_actuator(self, u1: float, u2: float) -> None:
         """Start the actuator lag at the first applied command (as the compiled loop does)."""
-        sc = self.scenario
-        for i, (u, lo, hi, step, tc) in enumerate(zip((u1, u2), sc.plant.u_min, sc.plant.u_max, sc.actuator.dac_step,
-                                                      sc.actuator.time_constant)):
-            if tc > 0:
-                a = saturation(u, lo, hi)
-                self.xp[4 + i] = step * math.floor(a / step + 0.5) if step > 0 else a
+        from ..components.actuator import first_applied
+
+        if any(tc > 0 for tc in self.scenario.actuator.time_constant):
+            self.xp[4:6] = first_applied(self.scenario, u1, u2)
 
     def advance(self, u1: float, u2: float, signals=None) -> int:
         """Hold ``(u1, u2)`` over the current period, then measure at the next instant; the event code."""

@@ -1,7 +1,11 @@
-"""Command line: ``heli2dof list | run | reproduce`` (also ``python -m heli2dof``).
+"""Command line: ``heli2dof list | run | show | feasibility | compare | tune | reproduce``
+(also ``python -m heli2dof``).
 
 Exit status: 0 for every completed simulation whatever its status (the status is the
-result, in metrics.json); 2 for bad input, with the message on stderr.
+result, in metrics.json); 2 for bad input (including an output folder that cannot be used
+or is locked by another run, and a run above the resource limits), with the message on
+stderr; 130 after Ctrl-C, with one line saying what was kept; 1 for a system error
+(disk full, out of memory).
 """
 
 from __future__ import annotations
@@ -10,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import ScenarioError
+from .errors import ConfigError, InputError
 from .simulate import InfeasibleInitialCondition
 
 
@@ -28,22 +32,40 @@ def cmd_list(args) -> int:
     return 0
 
 
-def run_scenario(sc, out: Path, quiet: bool = False) -> tuple:
-    """Simulate one scenario with a progress bar and write its result files; returns (result, metrics)."""
-    from . import results, simulate
+def _folder(args, sc, sub: str = "") -> tuple[Path, str]:
+    """The output folder of a command and how it was given (for messages)."""
+    from .scenario import default_folder
+
+    if args.out is not None:
+        if args.out.strip() == "":
+            from .errors import OutputError
+
+            raise OutputError("--out '': expected a folder path")
+        return Path(args.out), "--out"
+    out = Path("results") / default_folder(args.scenario, sc)
+    return (out / sub if sub else out), "output folder"
+
+
+def run_scenario(sc, out: Path, quiet: bool = False, what: str = "output folder") -> tuple:
+    """Simulate one scenario with a progress bar and write its result files; returns (result, metrics).
+
+    The resource limits and the output folder are checked, and the folder locked, before the
+    simulation starts (:mod:`heli2dof.storage`).
+    """
+    from . import results, simulate, storage
+    from .limits import check_resources
     from .progress import ProgressBar
 
-    bar = ProgressBar(f"{sc.name}")
-    try:
-        res = simulate(sc, progress=bar)
-    finally:
-        bar.close()
-    m = results.write_run(res, out)
+    check_resources(sc)
+    with storage.OutputFolder(out, results.RUN_FILES, what=what):
+        bar = ProgressBar(f"{sc.name}")
+        try:
+            res = simulate(sc, progress=bar)
+        finally:
+            bar.close()
+        m = results.write_run(res, out)
     if not quiet:
-        ev = "" if res.event_time is None else f" at t = {res.event_time:.3f} s"
-        ax = f" ({res.violation_axis}, by {res.violation_amount:.3g} rad)" if res.violation_axis else ""
-        _print(f"{sc.name}: {res.status}{ev}{ax}; max |e| = {m['max_abs_error'][0]:.4g} / "
-               f"{m['max_abs_error'][1]:.4g} rad; wrote {out}")
+        _print(f"{sc.name}: {m['summary']}; status {res.status}; wrote {out}")
     return res, m
 
 
@@ -51,7 +73,18 @@ def cmd_run(args) -> int:
     from . import scenario
 
     sc = scenario.load(args.scenario, args.set or [])
-    run_scenario(sc, Path(args.out) if args.out else Path("results") / sc.name)
+    out, what = _folder(args, sc)
+    run_scenario(sc, out, what=what)
+    return 0
+
+
+def cmd_show(args) -> int:
+    from . import scenario
+    from .keydoc import show
+
+    sc = scenario.load(args.scenario, args.set or [])
+    source = args.scenario if not scenario.is_shipped_name(args.scenario) else f"the shipped {args.scenario}.toml"
+    sys.stdout.write(show(sc, source + (" with --set " + " --set ".join(args.set) if args.set else "")))
     return 0
 
 
@@ -66,17 +99,20 @@ def cmd_reproduce(args) -> int:
 def cmd_feasibility(args) -> int:
     import matplotlib.pyplot as plt
 
-    from . import plots, scenario
+    from . import scenario, storage
     from .feasibility import check
-    from .results import write_json
+    from .limits import check_feasibility_request, check_ocp_step
+    from .results import FEASIBILITY_FILES, write_feasibility
 
     sc = scenario.load(args.scenario, args.set or [])
-    out = Path(args.out) if args.out else Path("results") / sc.name / "feasibility"
-    out.mkdir(parents=True, exist_ok=True)
-    rep = check(sc, skip_optimal=args.skip_optimal, ocp_step=args.ocp_step)
-    j = rep.to_json()
-    write_json(j, out / "feasibility.json")
-    plt.close(plots.plot_feasibility(rep, out / "feasibility"))
+    out, what = _folder(args, sc, "feasibility")
+    check_feasibility_request(sc)
+    if not args.skip_optimal:
+        check_ocp_step(args.ocp_step, sc)
+    with storage.OutputFolder(out, FEASIBILITY_FILES, what=what):
+        rep = check(sc, skip_optimal=args.skip_optimal, ocp_step=args.ocp_step)
+        j, fig = write_feasibility(rep, out)
+        plt.close(fig)
     cert = j["certificate"]
     _print(f"{sc.name}: feasible = {j['feasible']} ({j['basis']})")
     _print(f"  feed-forward input leaves the saturation box on {len(j['feedforward_exceeds'])} interval(s)"
@@ -99,14 +135,17 @@ def cmd_compare(args) -> int:
 
     names = parse_names(args.controllers)
     sc = scenario.load(args.scenario, args.set or [])
-    compare(sc, names, Path(args.out) if args.out else Path("results") / sc.name / "compare", log=_print)
+    out, what = _folder(args, sc, "compare")
+    compare(sc, names, out, log=_print, what=what)
     return 0
 
 
 def cmd_tune(args) -> int:
     from .results import write_json
+    from .storage import check_output_file
     from .tuning import tune
 
+    path = check_output_file(args.out)
     r = tune(log=_print)
     out = {"pid": {"kp": list(r["pid"].kp), "ki": list(r["pid"].ki), "kd": list(r["pid"].kd),
                    "poles": r["pid_poles"], "cost": r["pid_cost"], "evaluations": r["pid_evaluations"],
@@ -114,8 +153,6 @@ def cmd_tune(args) -> int:
            "lqr": {"q_angle": r["lqr"].q_angle, "q_rate": r["lqr"].q_rate, "q_integral": r["lqr"].q_integral,
                    "r": r["lqr"].r, "bandwidth": r["lqr_bandwidth"], "cost": r["lqr_cost"],
                    "evaluations": r["lqr_evaluations"], "start_cost": r["start_lqr_cost"]}}
-    path = Path(args.out)
-    path.parent.mkdir(parents=True, exist_ok=True)
     write_json(out, path)
     _print(f"PID: kp = {out['pid']['kp']}, ki = {out['pid']['ki']}, kd = {out['pid']['kd']} (poles {r['pid_poles']})")
     _print(f"LQR: q = ({r['lqr'].q_angle}, {r['lqr'].q_rate}, {r['lqr'].q_integral}), r = {r['lqr'].r}")
@@ -128,6 +165,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="heli2dof",
         description="DO-based RBF-network control of a 2-DOF helicopter with input saturation and "
                     "output constraints over a prescribed time period (Zhao et al., IEEE TSMC 2025).")
+    from . import __version__
+
+    p.add_argument("--version", action="version", version=f"heli2dof {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("list", help="list the shipped scenarios")
     s.set_defaults(func=cmd_list)
@@ -136,15 +176,21 @@ def build_parser() -> argparse.ArgumentParser:
                        "e.g. --set plant.u_max=inf --set controller.do_input=applied")
     s = sub.add_parser("run", help="simulate one scenario and write its result files")
     s.add_argument("scenario", help="a shipped scenario name (see 'heli2dof list') or a path to a TOML file")
-    s.add_argument("--out", help="output folder (default results/<scenario>/)")
+    s.add_argument("--out", help="output folder (default results/<name>/ for a shipped scenario, "
+                                 "results/<file stem>/ for a file)")
     s.add_argument("--set", **setter)
     s.set_defaults(func=cmd_run)
+    s = sub.add_parser("show", help="print a scenario with every key's value, type and meaning (a valid TOML file)")
+    s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
+    s.add_argument("--set", **setter)
+    s.set_defaults(func=cmd_show)
     s = sub.add_parser("feasibility", help="can any admissible input meet the constraint? (controller-free)")
     s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
     s.add_argument("--out", help="output folder (default results/<scenario>/feasibility/)")
     s.add_argument("--set", **setter)
     s.add_argument("--skip-optimal", action="store_true", help="leave out the optimal-control bound (quick check)")
-    s.add_argument("--ocp-step", type=float, default=0.02, help="grid step of the optimal-control problem, s")
+    s.add_argument("--ocp-step", type=float, default=0.02,
+                   help="grid step of the optimal-control problem, s (> 0; at most 20000 intervals)")
     s.set_defaults(func=cmd_feasibility)
     from .controllers import CONTROLLERS
 
@@ -168,13 +214,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """Run one command; returns the exit status (0 done, 2 bad input, 130 interrupted, 1 system error)."""
+    from . import storage
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    storage.reset_outcomes()
     try:
         return args.func(args)
-    except (ScenarioError, InfeasibleInitialCondition) as exc:
+    except (InputError, ConfigError, InfeasibleInitialCondition) as exc:
         print(f"heli2dof: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"\nheli2dof: interrupted; {storage.interrupt_summary()}", file=sys.stderr)
+        return 130
+    except MemoryError:
+        print("heli2dof: error: out of memory (see README, Limits)", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+        print(f"heli2dof: error:{where} {exc.strerror or exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -61,14 +61,14 @@ def _flat(row: dict) -> dict:
 
 def write_csv(rows: list[dict], path: Path) -> None:
     """comparison.csv: one row per controller, per-axis metrics as ``<name>_pitch``, ``<name>_yaw``."""
+    from .storage import atomic_path
+
     flat = [_flat(r) for r in rows]
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", newline="") as fh:
+    with atomic_path(path, "w") as fh:
         w = csv.DictWriter(fh, fieldnames=list(flat[0]))
         w.writeheader()
         for r in flat:
             w.writerow({k: "" if v is None else (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-    tmp.replace(path)
 
 
 def markdown_table(rows: list[dict], keys=("iae", "max_abs_error_constrained", "settling_time", "error_total_variation",
@@ -95,7 +95,7 @@ def plot_overlay(rows: list[dict], path: Path | None = None, title: str = ""):
     A third row, (e) and (f), shows the errors after :data:`ZOOM_FROM` s on their own scale,
     where the start-up transient no longer hides the differences between controllers.
     """
-    from .plots import _plt, save
+    from .plots import _plt, legend, save
 
     plt = _plt()
     fig, axes3 = plt.subplots(3, 2, figsize=(11, 10))
@@ -129,18 +129,35 @@ def plot_overlay(rows: list[dict], path: Path | None = None, title: str = ""):
     for col in (0, 1):
         axes3[2, col].set_title(f"({'ef'[col]}) e1{col + 1} after t = {ZOOM_FROM:g} s", fontsize=9)
         axes3[2, col].grid(alpha=0.3)
-        axes3[2, col].legend(fontsize=7)
         axes3[2, col].set_xlabel("t (s)")
         axes3[2, col].set_ylabel(f"e1{col + 1} (rad)")
-    for r in rows:
-        if r["result"] is None:
-            axes[0, 0].plot([], [], " ", label=f"{r['controller']}: cannot start")
+    cannot = [r["controller"] for r in rows if r["result"] is None]
     names = ("(a) tracking response of Theta", "(b) tracking response of Psi", "(c) trajectory of e11",
              "(d) trajectory of e12")
     for ax, n in zip(axes.flat, names):
         ax.set_title(n, fontsize=9)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+    if ran:
+        end = max(float(r["result"].t[-1]) if r["result"].t.size else 0.0 for r in ran)
+        for ax in axes.flat:
+            if end > 0:
+                ax.set_xlim(0, end)
+        if end > ZOOM_FROM:
+            for ax in axes3[2]:
+                ax.set_xlim(ZOOM_FROM, end)
+        else:
+            for ax in axes3[2]:
+                ax.text(0.5, 0.5, f"the runs end before t = {ZOOM_FROM:g} s", ha="center", va="center",
+                        transform=ax.transAxes, fontsize=9, color="0.4")
+                ax.set_xlim(0, max(end, ZOOM_FROM))
+    else:
+        for ax in axes3.flat:
+            ax.text(0.5, 0.5, "no controller could start", ha="center", va="center", transform=ax.transAxes,
+                    fontsize=9, color="0.4")
+    for ax in axes3.flat:
+        legend(ax, fontsize=7)
+    if cannot:
+        title = (title + "\n" if title else "") + f"cannot start: {', '.join(cannot)} (initial error outside the bounds)"
     axes[0, 0].set_ylabel("Theta (rad)")
     axes[0, 1].set_ylabel("Psi (rad)")
     axes[1, 0].set_ylabel("e11 (rad)")
@@ -152,20 +169,42 @@ def plot_overlay(rows: list[dict], path: Path | None = None, title: str = ""):
     return fig
 
 
-def compare(sc: Scenario, names: list[str], out: Path, log=print) -> list[dict]:
-    """Run, tabulate and plot; returns the rows."""
+#: The files of ``heli2dof compare``, in the order they are written.
+COMPARE_FILES = ("tracking.png", "tracking.pdf", "comparison.md", "comparison.csv")
+
+
+def compare(sc: Scenario, names: list[str], out: Path, log=print, what: str = "output folder") -> list[dict]:
+    """Run, tabulate and plot; returns the rows.
+
+    The names are checked (known, no duplicates), the resource limits (all runs together)
+    and the output folder before the first run; the folder is locked throughout and the
+    files are written as one set (:mod:`heli2dof.storage`).
+    """
     import matplotlib.pyplot as plt
 
-    out.mkdir(parents=True, exist_ok=True)
-    rows = run_all(sc, names, log)
-    write_csv(rows, out / "comparison.csv")
-    md = [f"# Comparison on {sc.name}", "", f"Command: `heli2dof compare {sc.name} --controllers {','.join(names)}`", "",
-          markdown_table(rows), ""]
-    for r in rows:
-        if r["result"] is None:
-            md.append(f"- {r['controller']}: {r['message']}")
-    (out / "comparison.md").write_text("\n".join(md) + "\n")
-    plt.close(plot_overlay(rows, out / "tracking", title=f"{sc.name}: {', '.join(names)}"))
+    from . import storage
+    from .limits import check_resources
+    from .plots import save
+
+    names = parse_names(names) if isinstance(names, str) else parse_names(",".join(map(str, names)))
+    for name in names:
+        check_resources(configure(sc, name), runs=len(names), where=f"{name}")
+    out = Path(out)
+    with storage.OutputFolder(out, COMPARE_FILES, what=what) as folder:
+        rows = run_all(sc, names, log)
+        md = [f"# Comparison on {sc.name}", "",
+              f"Command: `heli2dof compare {sc.name} --controllers {','.join(names)}`", "", markdown_table(rows), ""]
+        for r in rows:
+            if r["result"] is None:
+                md.append(f"- {r['controller']}: {r['message']}")
+        fig = plot_overlay(rows, title=f"{sc.name}: {', '.join(names)}")
+        try:
+            with folder.writing():
+                save(fig, out / "tracking")
+                storage.write_text(out / "comparison.md", "\n".join(md) + "\n")
+                write_csv(rows, out / "comparison.csv")
+        finally:
+            plt.close(fig)
     log(f"wrote {out}")
     return rows
 
@@ -177,6 +216,9 @@ def parse_names(text: str) -> list[str]:
     names = [n.strip() for n in text.split(",") if n.strip()]
     if not names:
         raise ScenarioError("--controllers: give at least one name")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ScenarioError(f"--controllers: {', '.join(twice)} given more than once; each controller runs once")
     bad = [n for n in names if n not in CONTROLLERS]
     if bad:
         raise ScenarioError(f"--controllers: unknown controller(s) {', '.join(bad)}; expected {', '.join(CONTROLLERS)}")

@@ -11,6 +11,7 @@ Per-axis quantities are pairs ``(pitch, yaw)``.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, fields, make_dataclass
 
 import numpy as np
@@ -27,9 +28,71 @@ from .time_shift import N_CON_PARAMS
 Pair = tuple[float, float]
 
 
-def _check(ok: bool, key: str, message: str) -> None:
+def _check(ok: bool, key: str, message: str, related: dict | None = None) -> None:
     if not ok:
-        raise ConfigError(key, message)
+        raise ConfigError(key, message, related)
+
+
+_HINTS: dict[type, dict] = {}
+
+
+def _hints(cls) -> dict:
+    if cls not in _HINTS:
+        import typing
+
+        _HINTS[cls] = typing.get_type_hints(cls)
+    return _HINTS[cls]
+
+
+def _is_real(v) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+
+
+def _kind(v) -> str:
+    if isinstance(v, (tuple, list)):
+        return f"a {type(v).__name__} of length {len(v)}"
+    r = repr(v)
+    return f"{type(v).__name__} {r if len(r) <= 60 else r[:57] + '...'}"
+
+
+def _normalise(obj) -> None:
+    """Check every field of the frozen dataclass ``obj`` against its type, and normalise it.
+
+    Numbers of any numeric type (``numpy.int64``, ``numpy.float32``) become ``int``/``float``;
+    a pair given as one number or a list becomes a tuple of two floats; a section must be an
+    instance of its class. Anything else is a :class:`ConfigError` naming the field.
+    """
+    for name, hint in _hints(type(obj)).items():
+        v = getattr(obj, name)
+        if hint is float:
+            _check(_is_real(v), name, f"expected a number, got {_kind(v)}")
+            v = float(v)
+        elif hint is int:
+            ok = isinstance(v, numbers.Integral) and not isinstance(v, (bool, np.bool_))
+            _check(ok, name, f"expected an integer, got {_kind(v)}")
+            v = int(v)
+        elif hint is bool:
+            _check(isinstance(v, (bool, np.bool_)), name, f"expected true or false, got {_kind(v)}")
+            v = bool(v)
+        elif hint is str:
+            _check(isinstance(v, str), name, f"expected a string, got {_kind(v)}")
+            try:
+                v.encode("utf-8")
+            except UnicodeEncodeError:
+                _check(False, name, f"must be valid Unicode text (no lone surrogates), got {v!r:.60}")
+        elif hint == Pair:
+            if _is_real(v):
+                v = (float(v), float(v))
+            elif isinstance(v, np.ndarray):
+                v = tuple(v.tolist()) if v.ndim == 1 else v
+            _check(isinstance(v, (tuple, list)) and len(v) == 2 and all(_is_real(x) for x in v), name,
+                   f"expected a number or 2 numbers (pitch, yaw), got {_kind(v)}")
+            v = (float(v[0]), float(v[1]))
+        elif isinstance(hint, type):
+            art = "an" if hint.__name__[0] in "AEIOU" else "a"
+            _check(isinstance(v, hint), name, f"expected {art} {hint.__name__} (heli2dof.{hint.__name__}(...)), "
+                   f"got {_kind(v)}")
+        object.__setattr__(obj, name, v)
 
 
 def _positive(obj, *names: str) -> None:
@@ -46,7 +109,14 @@ def _finite(obj, *names: str) -> None:
         _check(all(math.isfinite(v) for v in values), name, f"must be finite, got {value!r}")
 
 
+def _order(obj) -> None:
+    """``T_y >= T_x``; blames T_y, or T_x when only T_x was changed (``related``)."""
+    _check(obj.T_y >= obj.T_x, "T_y", f"must be >= T_x ({obj.T_x:g}), got {obj.T_y:g}",
+           {"T_x": f"must be <= T_y ({obj.T_y:g}), got {obj.T_x:g}"})
+
+
 def _check_uncertainty(u) -> None:
+    _normalise(u)
     for f in fields(u):
         v = getattr(u, f.name)
         _check(math.isfinite(v) and v > -1.0, f.name, f"must be finite and > -1 (a relative deviation), got {v!r}")
@@ -73,6 +143,7 @@ class Plant:
     u_max: Pair = (24.0, 24.0)
 
     def __post_init__(self) -> None:
+        _normalise(self)
         for lo, hi in zip(self.u_min, self.u_max):
             _check(lo < 0.0 and not math.isnan(lo), "u_min", f"must be < 0 (-inf allowed), got {self.u_min!r}")
             _check(hi > 0.0 and not math.isnan(hi), "u_max", f"must be > 0 (inf allowed), got {self.u_max!r}")
@@ -90,6 +161,7 @@ class Disturbance:
     scale: float = 1.0
 
     def __post_init__(self) -> None:
+        _normalise(self)
         _finite(self, "scale")
 
 
@@ -104,9 +176,11 @@ class Reference:
     offset: float = 0.3
 
     def __post_init__(self) -> None:
+        _normalise(self)
         _finite(self, "T_x", "T_y", "amplitude", "offset")
         _positive(self, "steepness")
-        _check(self.T_y >= self.T_x, "T_y", f"must be >= T_x ({self.T_x}), got {self.T_y}")
+        _check(self.T_x >= 0.0, "T_x", f"must be >= 0, got {self.T_x}")
+        _order(self)
 
     def vector(self) -> np.ndarray:
         """The float64 vector :func:`heli2dof.reference.reference` reads (``REF_*`` order)."""
@@ -138,10 +212,11 @@ class Constraint:
     state_margin: float = 0.32
 
     def __post_init__(self) -> None:
+        _normalise(self)
         _finite(self, "T_x", "T_y", "Qf_b", "Qg_b", "frequency", "state_margin")
         _positive(self, "mu_1", "mu_2", "order", "Qf_a", "Qg_a")
         _check(self.T_x >= 0.0, "T_x", f"must be >= 0, got {self.T_x}")
-        _check(self.T_y >= self.T_x, "T_y", f"must be >= T_x ({self.T_x}), got {self.T_y}")
+        _order(self)
         for a, b, name in ((self.Qf_a, self.Qf_b, "Qf_b"), (self.Qg_a, self.Qg_b, "Qg_b")):
             _check(all(abs(bi) < ai for ai, bi in zip(a, b)), name,
                    f"|{name}| must be < {name[:2]}_a so the bound stays > 0, got {b!r} with {a!r}")
@@ -180,6 +255,7 @@ class Controller:
     atvblf_p: float = 1.0
 
     def __post_init__(self) -> None:
+        _normalise(self)
         _positive(self, "k1", "k2", "tau", "atvblf_beta")
         _check(self.do_input in DO_INPUT_CODES, "do_input",
                f"must be one of {sorted(DO_INPUT_CODES)}, got {self.do_input!r}")
@@ -203,6 +279,7 @@ class PID:
     kd: Pair = (24.7038, 33.1596)
 
     def __post_init__(self) -> None:
+        _normalise(self)
         _positive(self, "kp", "kd")
         _finite(self, "ki")
         _check(all(v >= 0 for v in self.ki), "ki", f"must be >= 0, got {self.ki!r}")
@@ -222,6 +299,7 @@ class LQR:
     theta0: float = 0.0
 
     def __post_init__(self) -> None:
+        _normalise(self)
         _positive(self, "q_angle", "q_rate", "q_integral", "r")
         _finite(self, "theta0")
 
@@ -234,6 +312,7 @@ class Observer:
     D_hat0: Pair = (0.0, 0.0)
 
     def __post_init__(self) -> None:
+        _normalise(self)
         _positive(self, "M_D")
         _finite(self, "D_hat0")
 
@@ -251,6 +330,7 @@ class Network:
     W0: float = 0.0
 
     def __post_init__(self) -> None:
+        _normalise(self)
         _check(isinstance(self.nodes, int) and self.nodes >= 2, "nodes", f"must be an integer >= 2, got {self.nodes!r}")
         _positive(self, "variance", "gain")
         _finite(self, "centre_min", "centre_max", "W0", "sigma")
@@ -271,7 +351,21 @@ class Initial:
     x2: Pair = (0.0, 0.0)
 
     def __post_init__(self) -> None:
+        _normalise(self)
         _finite(self, "x1", "x2")
+
+
+#: Longest ``name``; it names the results folder ``results/<name>/``.
+MAX_NAME_LENGTH = 100
+
+
+def _check_name(name: str) -> None:
+    """``name`` is a folder name: 1-100 characters, no path separator, no control character,
+    not starting with a dot (so ``results/<name>/`` stays inside ``results/``)."""
+    bad = [c for c in name if c in "/\\" or ord(c) < 32 or ord(c) == 127 or c in "\u2028\u2029"]
+    _check(0 < len(name) <= MAX_NAME_LENGTH and not name.startswith(".") and not bad and name.strip() == name,
+           "name", f"must be 1-{MAX_NAME_LENGTH} characters without '/', '\\', control characters, leading dot or "
+           f"surrounding spaces (it names the folder results/<name>/), got {name!r}")
 
 
 @dataclass(frozen=True)
@@ -298,10 +392,19 @@ class Scenario:
     lqr: LQR = LQR()
 
     def __post_init__(self) -> None:
+        _normalise(self)
+        _check_name(self.name)
         _positive(self, "duration", "dt")
-        _check(self.dt <= self.duration, "dt", f"must be <= duration ({self.duration}), got {self.dt}")
-        _check(isinstance(self.record_every, int) and self.record_every >= 1, "record_every",
-               f"must be an integer >= 1, got {self.record_every!r}")
+        _check(self.dt <= self.duration, "dt", f"must be <= duration ({self.duration:g}), got {self.dt:g}",
+               {"duration": f"must be >= dt ({self.dt:g}), got {self.duration:g}"})
+        _check(self.record_every >= 1, "record_every", f"must be an integer >= 1, got {self.record_every!r}")
+        _check(self.record_every * self.dt <= self.duration * (1 + 1e-9), "record_every",
+               f"record_every * dt = {self.record_every * self.dt:g} s must be <= duration ({self.duration:g} s), "
+               f"or nothing after t = 0 is recorded; got record_every = {self.record_every}, dt = {self.dt:g}",
+               {"dt": f"record_every * dt = {self.record_every * self.dt:g} s must be <= duration "
+                      f"({self.duration:g} s), or nothing after t = 0 is recorded; got dt = {self.dt:g}",
+                "duration": f"must be >= record_every * dt = {self.record_every * self.dt:g} s, or nothing after "
+                            f"t = 0 is recorded; got {self.duration:g}"})
 
     @property
     def n_steps(self) -> int:

@@ -29,16 +29,37 @@ def _feasibility(sc, out: Path, log):
     import matplotlib.pyplot as plt
 
     from .feasibility import check
-    from .plots import plot_feasibility
-    from .results import write_json
+    from .results import FEASIBILITY_FILES, write_feasibility
+    from .storage import OutputFolder
 
-    rep = check(sc)
-    j = rep.to_json()
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(j, out / "feasibility.json")
-    fig = plot_feasibility(rep, out / "feasibility")
+    with OutputFolder(out, FEASIBILITY_FILES, what="output folder"):
+        rep = check(sc)
+        j, fig = write_feasibility(rep, out)
     log(f"{sc.name}: feasible = {j['feasible']} ({j['basis']}); wrote {out}")
     return rep, j, fig, plt
+
+
+#: The files reproduce writes at the top of ``out``; the folder is marked incomplete until summary.md is written.
+TOP_FILES = ("fig2_time_shift.png", "fig2_time_shift.pdf", "summary.md")
+
+
+def check_request(out: Path, docs: Path | None, overrides=()) -> list:
+    """Before any work: every scenario loads with ``overrides`` and stays within the limits,
+    and ``out`` and ``docs`` are usable folders. Returns the loaded scenarios."""
+    from . import scenario
+    from .limits import check_feasibility_request, check_resources
+    from .storage import check_output_dir
+
+    scs = []
+    for name in CASES:
+        for variant in (name, f"{name}_applied", f"{name}_fair"):
+            sc = scenario.load(variant, overrides)
+            check_resources(sc)
+            check_feasibility_request(sc)
+            scs.append(sc)
+    if docs is not None:
+        check_output_dir(docs, "--docs")
+    return scs
 
 
 def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs: Path | None = Path("docs")) -> dict:
@@ -46,6 +67,15 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
 
     Returns the per-case study results. With ``docs=None`` no document is written.
     """
+    from .storage import OutputFolder, write_text
+
+    overrides = list(overrides)
+    check_request(out, docs, overrides)
+    with OutputFolder(out, TOP_FILES, what="--out") as folder, folder.writing():
+        return _reproduce(out, overrides, log, docs, write_text)
+
+
+def _reproduce(out: Path, overrides, log, docs, write_text) -> dict:
     import matplotlib.pyplot as plt
 
     from . import plots, scenario, study, variants
@@ -53,7 +83,6 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
     from .report import short_verdict, write_reproduction
     from .results import summary_table
 
-    out.mkdir(parents=True, exist_ok=True)
     fig_dir = docs / "figures" if docs is not None else None
     if fig_dir is not None:
         fig_dir.mkdir(parents=True, exist_ok=True)
@@ -118,7 +147,7 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
              "samples with the commanded input beyond a bound. A run that leaves the barrier's domain",
              "stops there: its metrics cover the simulated part only. See docs/REPRODUCTION.md for the study.",
              "", summary_table(rows)]
-    (out / "summary.md").write_text("\n".join(lines))
+    write_text(out / "summary.md", "\n".join(lines))
     log(f"summary: wrote {out}/summary.md")
     if docs is not None:
         write_reproduction(docs / "REPRODUCTION.md", fig_dir, cases, fig2)

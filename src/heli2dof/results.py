@@ -1,7 +1,8 @@
 """Result files of one run: trajectory.csv, metrics.json, scenario.toml, figure.png/.pdf.
 
-Files are written to a temporary name and renamed, so an interrupted write never leaves
-a truncated file under the final name. A run that stopped early (constraint violated,
+Files are written to a unique temporary name and renamed, so an interrupted write never leaves
+a truncated file under the final name; the folder is locked and marked while the set is
+written (:mod:`heli2dof.storage`). A run that stopped early (constraint violated,
 diverged) is written the same way, with the samples before the event; no NaN appears.
 """
 
@@ -9,63 +10,145 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
 from . import metrics as _metrics
 from . import scenario as _scenario
-from .simulate import SimulationResult
+from . import storage
+from .simulate import AXES, SimulationResult
 
 #: The leading columns of trajectory.csv, in this order; every other signal follows.
 LEADING_COLUMNS = ("t", "theta", "psi", "theta_d", "psi_d", "e11", "e12", "u1", "u2", "su1", "su2", "omega")
 
 
 def csv_columns(result: SimulationResult) -> list[str]:
-    """The columns of trajectory.csv: :data:`LEADING_COLUMNS`, then every other signal."""
-    rest = [c for c in result.columns if c not in LEADING_COLUMNS]
-    return [*LEADING_COLUMNS, *rest]
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    """The columns of trajectory.csv: those of :data:`LEADING_COLUMNS` the run recorded, then every other signal."""
+    have = list(result.columns)
+    lead = [c for c in LEADING_COLUMNS if c in have]
+    return [*lead, *(c for c in have if c not in lead)]
 
 
 def write_trajectory(result: SimulationResult, path: Path) -> None:
-    """trajectory.csv with a header row; refuses to write a non-finite value."""
+    """trajectory.csv with a header row, written atomically; refuses to write a non-finite value."""
     cols = csv_columns(result)
-    data = np.column_stack([result[c] for c in cols])
+    data = np.column_stack([result[c] for c in cols]) if cols else np.zeros((0, 0))
     if not np.all(np.isfinite(data)):
         raise ValueError("internal error: non-finite value in trajectory")
-    tmp = path.with_name(path.name + ".tmp")
-    np.savetxt(tmp, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
-    os.replace(tmp, path)
+    with storage.atomic_path(path, "w") as fh:
+        np.savetxt(fh, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
 
 
 def write_json(obj, path: Path) -> None:
     """JSON without NaN or Infinity (``allow_nan=False``), written atomically."""
-    _atomic_write(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
+    text = json.dumps(obj, indent=2, allow_nan=False) + "\n"
+    storage.write_text(path, text)
+
+
+#: The files of one run, in the order they are written; metrics.json last.
+RUN_FILES = ("trajectory.csv", "figure.png", "figure.pdf", "scenario.toml", "metrics.json")
+
+
+def _short(x: float) -> str:
+    """``4.2e7`` rather than ``4.2e+07``; ``76.3`` as is."""
+    s = f"{x:.2g}" if abs(x) >= 1e4 else f"{x:.3g}"
+    if "e" in s:
+        mant, exp = s.split("e")
+        s = f"{mant}e{int(exp)}"
+    return s
+
+
+def headline(result: SimulationResult, m: dict | None = None) -> str:
+    """One line that says what happened, beyond ``status``.
+
+    For example ``completed (50 s); max |e| 75.9 rad on pitch; command peaked at 4.1e7 V against a 24 V limit``
+    or ``stopped at t = 0.015 s of 50 s: yaw constraint violated by 0.00115 rad; ...``.
+    """
+    m = _metrics.compute(result) if m is None else m
+    sc = result.scenario
+    st = result.status
+    if st == "ok":
+        parts = [f"completed ({_short(result.end_time)} s)"]
+    elif st == "constraint_violated":
+        amount = "" if result.violation_amount is None else f" by {_short(result.violation_amount)} rad"
+        parts = [f"stopped at t = {result.event_time:.4g} s of {sc.duration:g} s: "
+                 f"{result.violation_axis} constraint violated{amount}"]
+    elif st == "diverged":
+        parts = [f"stopped at t = {result.event_time:.4g} s of {sc.duration:g} s: diverged (non-finite state)"]
+    else:
+        parts = [st]
+    e = m.get("max_abs_error")
+    if e and None not in e:
+        ax = 0 if e[0] >= e[1] else 1
+        parts.append(f"max |e| {_short(e[ax])} rad on {AXES[ax]}" + (" before it" if st != "ok" else ""))
+    steps = m.get("violation_steps") or 0
+    if st != "constraint_violated" and steps > 0 and m.get("first_violation_time") is not None:
+        parts.append(f"outside the constraint for {steps} steps from t = {m['first_violation_time']:.4g} s")
+    u, frac = m.get("max_abs_u"), m.get("saturation_fraction")
+    bounds = [max(abs(lo), abs(hi)) for lo, hi in zip(sc.plant.u_min, sc.plant.u_max)]
+    if u and None not in u:
+        wound = [i for i in (0, 1) if math.isfinite(bounds[i]) and u[i] > 10 * bounds[i]]
+        if wound:
+            i = max(wound, key=lambda j: u[j] / bounds[j])
+            parts.append(f"command peaked at {_short(u[i])} V against a {bounds[i]:g} V limit")
+        elif frac and max(frac) > 0:
+            parts.append(f"input saturated {100 * max(frac):.0f} % of the time")
+    return "; ".join(parts)
 
 
 def write_run(result: SimulationResult, out_dir: str | Path, figure: bool = True) -> dict:
-    """Write every result file of ``result`` into ``out_dir``; returns the metrics."""
+    """Write every result file of ``result`` into ``out_dir``; returns the metrics.
+
+    The folder is locked and marked ``.incomplete`` while the set is written (see
+    :mod:`heli2dof.storage`); the previous set in it is replaced as a whole.
+    """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    m = _metrics.compute(result)
-    write_trajectory(result, out / "trajectory.csv")
-    write_json(m, out / "metrics.json")
-    _atomic_write(out / "scenario.toml", _scenario.dumps(_scenario.to_dict(result.scenario)))
-    if figure:
-        from . import plots
+    with storage.OutputFolder(out, RUN_FILES, what="output folder") as folder:
+        m = _metrics.compute(result)
+        m["summary"] = headline(result, m)
+        toml = _scenario.dumps(_scenario.to_dict(result.scenario))
+        fig = None
+        if figure:
+            from . import plots
 
-        fig = plots.plot_run(result, out / "figure")
-        import matplotlib.pyplot as plt
+            fig = plots.plot_run(result, metrics=m)
+        try:
+            with folder.writing():
+                write_trajectory(result, out / "trajectory.csv")
+                if fig is not None:
+                    from . import plots
 
-        plt.close(fig)
+                    plots.save(fig, out / "figure")
+                storage.write_text(out / "scenario.toml", toml)
+                write_json(m, out / "metrics.json")
+        finally:
+            if fig is not None:
+                import matplotlib.pyplot as plt
+
+                plt.close(fig)
     return m
+
+
+#: The files of ``heli2dof feasibility``; feasibility.json last.
+FEASIBILITY_FILES = ("feasibility.png", "feasibility.pdf", "feasibility.json")
+
+
+def write_feasibility(report, out_dir: str | Path, extra: dict | None = None) -> tuple[dict, object]:
+    """feasibility.json and feasibility.png/.pdf of a feasibility report, as one locked set.
+
+    Returns ``(json, figure)``; the caller closes the figure. ``extra`` is merged into the JSON.
+    """
+    from . import plots
+
+    out = Path(out_dir)
+    with storage.OutputFolder(out, FEASIBILITY_FILES, what="output folder") as folder:
+        j = {**report.to_json(), **(extra or {})}
+        fig = plots.plot_feasibility(report)
+        with folder.writing():
+            plots.save(fig, out / "feasibility")
+            write_json(j, out / "feasibility.json")
+    return j, fig
 
 
 def fmt(v, digits: int = 4) -> str:

@@ -37,49 +37,151 @@ def shipped() -> dict[str, str]:
     return out
 
 
+#: Largest scenario file read, bytes (the shipped ones are about 2 kB).
+MAX_FILE_BYTES = 1_000_000
+
+
 def _read(name_or_path: str | Path) -> tuple[dict, str]:
+    if isinstance(name_or_path, bytes) or not isinstance(name_or_path, (str, Path)) and not hasattr(name_or_path, "__fspath__"):
+        raise ScenarioError(f"expected a scenario name or a path, got {type(name_or_path).__name__} {name_or_path!r:.60}")
+    text_arg = str(name_or_path)
+    if text_arg == "" or "\0" in text_arg:
+        raise ScenarioError(f"{text_arg!r}: expected a scenario name or a path to a TOML file")
     p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
-        if not p.is_file():
+    looks_like_path = p.suffix == ".toml" or "/" in text_arg or "\\" in text_arg or not isinstance(name_or_path, str)
+    if is_shipped_name(name_or_path):
+        entry = resources.files("heli2dof.scenarios").joinpath(f"{text_arg}.toml")
+        text, source = entry.read_text(encoding="utf-8"), f"{text_arg}.toml"
+    elif looks_like_path or p.exists():
+        if p.is_dir():
+            raise ScenarioError(f"{p}: is a folder, not a scenario file (give the TOML file, e.g. {p / 'scenario.toml'})")
+        if not p.exists():
             raise ScenarioError(f"{p}: no such scenario file")
-        text, source = p.read_text(), str(p)
+        if not p.is_file():
+            raise ScenarioError(f"{p}: not a regular file")
+        try:
+            size = p.stat().st_size
+            if size > MAX_FILE_BYTES:
+                raise ScenarioError(f"{p}: {size} bytes; a scenario file may have at most {MAX_FILE_BYTES} "
+                                    "(is it a scenario file?)")
+            raw = p.read_bytes()
+        except OSError as exc:
+            raise ScenarioError(f"{p}: cannot read: {exc.strerror or exc}") from None
+        if b"\0" in raw:
+            raise ScenarioError(f"{p}: a binary file, not a TOML scenario file")
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ScenarioError(f"{p}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
+                                "a scenario file is TOML in UTF-8") from None
+        source = str(p)
     else:
-        entry = resources.files("heli2dof.scenarios").joinpath(f"{name_or_path}.toml")
-        if not entry.is_file():
-            raise ScenarioError(f"unknown scenario {str(name_or_path)!r}: not a file, and not one of "
-                                f"{', '.join(shipped())}")
-        text, source = entry.read_text(), f"{name_or_path}.toml"
+        raise ScenarioError(f"unknown scenario {text_arg!r}: not a file, and not one of {', '.join(shipped())}")
     try:
-        return tomllib.loads(text), source
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: not valid TOML: nested too deeply") from None
+    return data, source
+
+
+def is_shipped_name(name_or_path) -> bool:
+    """Whether :func:`load` reads ``name_or_path`` as a shipped scenario (not as a file)."""
+    if not isinstance(name_or_path, str) or not name_or_path or "/" in name_or_path or "\\" in name_or_path \
+            or name_or_path.endswith(".toml") or "\0" in name_or_path:
+        return False
+    return resources.files("heli2dof.scenarios").joinpath(f"{name_or_path}.toml").is_file()
+
+
+def default_folder(name_or_path, scenario: Scenario) -> str:
+    """The folder name under ``results/`` a command writes by default.
+
+    A shipped scenario writes ``results/<name>/``; a scenario file writes
+    ``results/<file stem>/`` (``my.toml`` -> ``results/my/``), so that a copied file whose
+    ``name`` is ``case1`` never overwrites the results of the shipped ``case1``.
+    """
+    if is_shipped_name(name_or_path):
+        return scenario.name
+    stem = Path(name_or_path).stem
+    return stem if stem and stem not in (".", "..") else scenario.name
 
 
 def load(name_or_path: str | Path, overrides: Iterable[str] = ()) -> Scenario:
-    """Load a shipped scenario by name or a TOML file by path, then apply ``KEY=VALUE`` overrides."""
+    """Load a shipped scenario by name or a TOML file by path, then apply ``KEY=VALUE`` overrides.
+
+    A bare name (no ``/``, no ``.toml``) is a shipped scenario first, then a file of that name.
+    An error in a value given by an override names the override, not the file.
+    """
+    overrides = _override_list(overrides)
     data, source = _read(name_or_path)
     data = apply_overrides(data, overrides, source)
-    return from_dict(data, source)
+    return from_dict(data, source, overridden=_override_keys(overrides))
 
 
-def override(scenario: Scenario, overrides: Iterable[str] | dict) -> Scenario:
+def _override_list(overrides) -> list[str]:
+    if isinstance(overrides, str):
+        return [overrides]
+    if isinstance(overrides, (bytes, dict)) or not isinstance(overrides, Iterable):
+        raise ScenarioError(f"overrides: expected KEY=VALUE strings, got {type(overrides).__name__}")
+    out = list(overrides)
+    for o in out:
+        if not isinstance(o, str):
+            raise ScenarioError(f"overrides: expected KEY=VALUE strings, got {type(o).__name__} {o!r:.60}")
+    return out
+
+
+def _override_keys(overrides: Iterable[str]) -> dict[str, str]:
+    """Dotted key -> the override text that set it (the last one wins)."""
+    out = {}
+    for text in overrides:
+        key = text.partition("=")[0].strip()
+        out[key] = text
+    return out
+
+
+def override(scenario: Scenario, overrides: Iterable[str] | dict | str) -> Scenario:
     """A copy of ``scenario`` with ``KEY=VALUE`` strings (or a ``{key: value}`` dict) applied.
+
+    One string is one override (``override(sc, "duration=2")``).
 
     >>> override(load("case1"), {"plant.u_max": float("inf"), "duration": 5.0}).duration
     5.0
     """
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError(f"override() needs a Scenario first, got {type(scenario).__name__}")
     if isinstance(overrides, dict):
         data = to_dict(scenario)
         for key, value in overrides.items():
-            _check_known_path(key)
+            if not isinstance(key, str):
+                raise ScenarioError(f"override key {key!r}: expected a dotted key string such as 'plant.u_max'")
+            _check_known_path(key, "override")
             node = data
             *parents, last = key.split(".")
             for part in parents:
                 node = node[part]
-            node[last] = list(value) if isinstance(value, tuple) else value
+            node[last] = _plain(value)
+        keys = {k: f"{k}={value!r}" for k, value in overrides.items()}
+        where = "override"
     else:
+        overrides = _override_list(overrides)
         data = apply_overrides(to_dict(scenario), overrides)
-    return from_dict(data, f"override of {scenario.name}")
+        keys = _override_keys(overrides)
+        where = "--set"
+    return from_dict(data, f"override of {scenario.name}", overridden=keys, where=where)
+
+
+def _plain(value):
+    """numpy values and tuples as the plain Python values a scenario file would hold."""
+    import numpy as np
+
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    return value
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -88,10 +190,14 @@ def parse_override(text: str) -> tuple[str, Any]:
     key = key.strip()
     if not sep or not key:
         raise ScenarioError(f"--set {text!r}: expected KEY=VALUE, for example plant.u_max=inf")
+    if "\n" in raw or "\r" in raw:
+        raise ScenarioError(f"--set {key}: the value must be on one line")
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw.strip()  # a bare word is a string: controller.do_input=applied
+    except RecursionError:
+        raise ScenarioError(f"--set {key}: the value is nested too deeply") from None
     return key, value
 
 
@@ -113,14 +219,14 @@ def apply_overrides(data: dict, overrides: Iterable[str], source: str = "--set")
     return out
 
 
-def _check_known_path(key: str) -> None:
+def _check_known_path(key: str, where: str = "--set") -> None:
     cls: Any = Scenario
     for part in key.split("."):
         if not dataclasses.is_dataclass(cls):
-            raise ScenarioError(f"--set {key}: {part!r} is below a value, not a table")
+            raise ScenarioError(f"{where} {key}: {part!r} is below a value, not a table")
         hints = typing.get_type_hints(cls)
         if part not in hints:
-            raise ScenarioError(f"--set {key}: unknown key {part!r}; expected one of {', '.join(hints)}")
+            raise ScenarioError(f"{where} {key}: unknown key {part!r}; expected one of {', '.join(hints)}")
         cls = hints[part]
 
 
@@ -169,12 +275,39 @@ def _build(cls, data: dict, prefix: str):
         raise exc.under(prefix) from None
 
 
-def from_dict(data: dict, source: str = "<dict>") -> Scenario:
-    """Build and validate a :class:`Scenario` from nested dictionaries (missing keys take defaults)."""
+def from_dict(data: dict, source: str = "<dict>", overridden: dict | None = None, where: str = "--set") -> Scenario:
+    """Build and validate a :class:`Scenario` from nested dictionaries (missing keys take defaults).
+
+    ``overridden`` maps the dotted keys that overrides set to their text: an error in one of
+    them names the override (``--set controller.k1=-3: controller.k1: ...``) instead of
+    ``source``; a check between two keys blames the one that was overridden.
+    """
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{source}: expected a table of keys, got {type(data).__name__}")
     try:
         return _build(Scenario, data, "")
     except ConfigError as exc:
-        raise ScenarioError(f"{source}: {exc.key}: {exc.message}") from None
+        key, message = exc.key, exc.message
+        overridden = overridden or {}
+        if not _covered(key, overridden):
+            for other, msg in exc.related.items():
+                if _covered(other, overridden):
+                    key, message = other, msg
+                    break
+        by = _covered(key, overridden)
+        if by:
+            raise ScenarioError(f"{where} {by}: {key}: {message}") from None
+        raise ScenarioError(f"{source}: {key}: {message}") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: nested too deeply") from None
+
+
+def _covered(key: str, overridden: dict) -> str | None:
+    """The override that set ``key`` or a table above it, if any."""
+    for k, text in overridden.items():
+        if key == k or key.startswith(k + "."):
+            return text
+    return None
 
 
 def to_dict(scenario: Scenario) -> dict:
@@ -202,10 +335,26 @@ def _toml_value(v: Any) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+        return '"' + "".join(_toml_char(c) for c in v) + '"'
     if isinstance(v, list):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def _toml_char(c: str) -> str:
+    if c == "\\":
+        return "\\\\"
+    if c == '"':
+        return '\\"'
+    if ord(c) < 32 or ord(c) == 127:
+        return {"\n": "\\n", "\t": "\\t", "\r": "\\r"}.get(c, f"\\u{ord(c):04x}")
+    return c
+
+
+def _toml_key(k: str) -> str:
+    import re
+
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else _toml_value(k)
 
 
 def dumps(data: dict) -> str:
@@ -216,9 +365,9 @@ def dumps(data: dict) -> str:
         scalars = {k: v for k, v in d.items() if not isinstance(v, dict)}
         tables = {k: v for k, v in d.items() if isinstance(v, dict)}
         if path and (scalars or not tables):
-            lines.append(f"\n[{'.'.join(path)}]")
+            lines.append(f"\n[{'.'.join(_toml_key(p) for p in path)}]")
         for k, v in scalars.items():
-            lines.append(f"{k} = {_toml_value(v)}")
+            lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
         for k, v in tables.items():
             table(v, path + [k])
 
@@ -228,4 +377,6 @@ def dumps(data: dict) -> str:
 
 def save(scenario: Scenario, path: str | Path) -> None:
     """Write the fully resolved ``scenario`` as a TOML file that :func:`load` reads back as is."""
-    Path(path).write_text(dumps(to_dict(scenario)))
+    from .storage import write_text
+
+    write_text(Path(path), dumps(to_dict(scenario)))

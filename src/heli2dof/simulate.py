@@ -164,6 +164,9 @@ def simulate(scenario: Scenario, *, progress: Callable[[float, float], None] | N
     -------
     SimulationResult
     """
+    from .limits import check_simulation_request  # argument kinds and resource limits, before any work
+
+    scenario = check_simulation_request(scenario, progress=progress, chunk_seconds=chunk_seconds)
     args = scenario.kernel_arguments()
     y = initial_state(scenario, args)
     n_total = scenario.n_steps

@@ -226,7 +226,7 @@ def main(argv=None) -> int:
         print(f"heli2dof: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"\nheli2dof: interrupted; {storage.interrupt_summary()}", file=sys.stderr)
+        print(f"heli2dof: interrupted; {storage.interrupt_summary()}", file=sys.stderr)
         return 130
     except MemoryError:
         print("heli2dof: error: out of memory (see README, Limits)", file=sys.stderr)

@@ -48,7 +48,7 @@ def check_request(out: Path, docs: Path | None, overrides=()) -> list:
     and ``out`` and ``docs`` are usable folders. Returns the loaded scenarios."""
     from . import scenario
     from .limits import check_feasibility_request, check_resources
-    from .storage import check_output_dir
+    from .storage import check_creatable
 
     scs = []
     for name in CASES:
@@ -57,8 +57,9 @@ def check_request(out: Path, docs: Path | None, overrides=()) -> list:
             check_resources(sc)
             check_feasibility_request(sc)
             scs.append(sc)
+    check_creatable(out, "--out")
     if docs is not None:
-        check_output_dir(docs, "--docs")
+        check_creatable(docs, "--docs")
     return scs
 
 

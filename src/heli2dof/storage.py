@@ -103,13 +103,21 @@ def check_output_file(path: str | Path, what: str = "--out") -> Path:
     return path
 
 
-def check_output_dir(folder: str | Path, what: str = "--out") -> Path:
-    """A folder results can be written into: created if missing, checked writable."""
+def check_creatable(folder: str | Path, what: str = "--out") -> Path:
+    """Without creating anything: ``folder`` is a writable folder, or can be created as one."""
     folder = Path(folder)
     if str(folder) == "":
         raise OutputError(f"{what} '': expected a folder path")
-    _make_dir(folder, what)
-    _check_writable(folder, what)
+    p = folder
+    while not p.exists() and not p.is_symlink() and p != p.parent:
+        p = p.parent
+    if p == folder and not folder.is_dir():
+        raise OutputError(f"{what} {folder}: exists and is not a folder; give a folder path "
+                          "(an existing file is never replaced by a results folder)")
+    if not p.is_dir():
+        raise OutputError(f"{what} {folder}: {p} is a file, not a folder")
+    if not os.access(p, os.W_OK | os.X_OK):
+        raise OutputError(f"{what} {folder}: {p} is not writable")
     return folder
 
 
@@ -169,10 +177,21 @@ class OutputFolder:
             held._depth += 1
             return held
         self._created = _make_dir(self.folder, self.what)
+        try:  # interrupted or refused half-way: leave nothing behind
+            self._lock()
+            _check_writable(self.folder, self.what)
+        except BaseException:
+            self._release()
+            if self._created:
+                self._remove_if_created()
+            raise
+        _HELD[key] = self
+        return self
+
+    def _lock(self) -> None:
         try:
             fd = os.open(self.folder / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o666)
         except OSError as exc:
-            self._remove_if_created()
             raise OutputError(f"{self.what} {self.folder}: cannot write into the folder: "
                               f"{exc.strerror or exc}") from None
         try:
@@ -180,14 +199,12 @@ class OutputFolder:
         except OSError:
             holder = _read_holder(fd)
             os.close(fd)
+            self._created = False  # someone else's folder now
             raise OutputBusy(f"{self.what} {self.folder}: another heli2dof process{holder} is writing into this "
                              "folder; wait for it to finish or choose another --out") from None
+        self._fd = fd
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
-        self._fd = fd
-        _check_writable(self.folder, self.what)
-        _HELD[key] = self
-        return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
         if self._reused is not None:

@@ -54,25 +54,25 @@ def _read(name_or_path: str | Path) -> tuple[dict, str]:
         text, source = entry.read_text(encoding="utf-8"), f"{text_arg}.toml"
     elif looks_like_path or p.exists():
         if p.is_dir():
-            raise ScenarioError(f"{p}: is a folder, not a scenario file (give the TOML file, e.g. {p / 'scenario.toml'})")
+            raise ScenarioError(f"{_show(p)}: is a folder, not a scenario file (give the TOML file, e.g. {p / 'scenario.toml'})")
         if not p.exists():
-            raise ScenarioError(f"{p}: no such scenario file")
+            raise ScenarioError(f"{_show(p)}: no such scenario file")
         if not p.is_file():
-            raise ScenarioError(f"{p}: not a regular file")
+            raise ScenarioError(f"{_show(p)}: not a regular file")
         try:
             size = p.stat().st_size
             if size > MAX_FILE_BYTES:
-                raise ScenarioError(f"{p}: {size} bytes; a scenario file may have at most {MAX_FILE_BYTES} "
+                raise ScenarioError(f"{_show(p)}: {size} bytes; a scenario file may have at most {MAX_FILE_BYTES} "
                                     "(is it a scenario file?)")
             raw = p.read_bytes()
         except OSError as exc:
-            raise ScenarioError(f"{p}: cannot read: {exc.strerror or exc}") from None
+            raise ScenarioError(f"{_show(p)}: cannot read: {exc.strerror or exc}") from None
         if b"\0" in raw:
-            raise ScenarioError(f"{p}: a binary file, not a TOML scenario file")
+            raise ScenarioError(f"{_show(p)}: a binary file, not a TOML scenario file")
         try:
             text = raw.decode("utf-8")
         except UnicodeDecodeError as exc:
-            raise ScenarioError(f"{p}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
+            raise ScenarioError(f"{_show(p)}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
                                 "a scenario file is TOML in UTF-8") from None
         source = str(p)
     else:
@@ -80,9 +80,9 @@ def _read(name_or_path: str | Path) -> tuple[dict, str]:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+        raise ScenarioError(f"{_show(source)}: not valid TOML: {exc}") from None
     except RecursionError:
-        raise ScenarioError(f"{source}: not valid TOML: nested too deeply") from None
+        raise ScenarioError(f"{_show(source)}: not valid TOML: nested too deeply") from None
     return data, source
 
 
@@ -184,6 +184,12 @@ def _plain(value):
     return value
 
 
+def _show(text) -> str:
+    """``text`` as is if it is printable on one line, else its repr (keys, file names in messages)."""
+    text = str(text)
+    return text if text.isprintable() else repr(text)
+
+
 def parse_override(text: str) -> tuple[str, Any]:
     """``"plant.u_max=inf"`` -> ``("plant.u_max", inf)``; the value is parsed as TOML."""
     key, sep, raw = text.partition("=")
@@ -191,13 +197,13 @@ def parse_override(text: str) -> tuple[str, Any]:
     if not sep or not key:
         raise ScenarioError(f"--set {text!r}: expected KEY=VALUE, for example plant.u_max=inf")
     if "\n" in raw or "\r" in raw:
-        raise ScenarioError(f"--set {key}: the value must be on one line")
+        raise ScenarioError(f"--set {_show(key)}: the value must be on one line")
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw.strip()  # a bare word is a string: controller.do_input=applied
     except RecursionError:
-        raise ScenarioError(f"--set {key}: the value is nested too deeply") from None
+        raise ScenarioError(f"--set {_show(key)}: the value is nested too deeply") from None
     return key, value
 
 
@@ -214,7 +220,7 @@ def apply_overrides(data: dict, overrides: Iterable[str], source: str = "--set")
         for part in parts[:-1]:
             node = node.setdefault(part, {})
             if not isinstance(node, dict):
-                raise ScenarioError(f"--set {key}: {part} is not a table")
+                raise ScenarioError(f"--set {_show(key)}: {_show(part)} is not a table")
         node[parts[-1]] = value
     return out
 
@@ -223,10 +229,10 @@ def _check_known_path(key: str, where: str = "--set") -> None:
     cls: Any = Scenario
     for part in key.split("."):
         if not dataclasses.is_dataclass(cls):
-            raise ScenarioError(f"{where} {key}: {part!r} is below a value, not a table")
+            raise ScenarioError(f"{where} {_show(key)}: {part!r} is below a value, not a table")
         hints = typing.get_type_hints(cls)
         if part not in hints:
-            raise ScenarioError(f"{where} {key}: unknown key {part!r}; expected one of {', '.join(hints)}")
+            raise ScenarioError(f"{where} {_show(key)}: unknown key {part!r}; expected one of {', '.join(hints)}")
         cls = hints[part]
 
 
@@ -267,7 +273,7 @@ def _build(cls, data: dict, prefix: str):
     unknown = [k for k in data if k not in hints]
     if unknown:
         where = f"{prefix}." if prefix else ""
-        raise ConfigError(f"{where}{unknown[0]}", f"unknown key; expected one of {', '.join(hints)}")
+        raise ConfigError(f"{where}{_show(unknown[0])}", f"unknown key; expected one of {', '.join(hints)}")
     kwargs = {k: _coerce(v, hints[k], f"{prefix}.{k}" if prefix else k) for k, v in data.items()}
     try:
         return cls(**kwargs)
@@ -297,7 +303,7 @@ def from_dict(data: dict, source: str = "<dict>", overridden: dict | None = None
         by = _covered(key, overridden)
         if by:
             raise ScenarioError(f"{where} {by}: {key}: {message}") from None
-        raise ScenarioError(f"{source}: {key}: {message}") from None
+        raise ScenarioError(f"{_show(source)}: {key}: {message}") from None
     except RecursionError:
         raise ScenarioError(f"{source}: nested too deeply") from None
 

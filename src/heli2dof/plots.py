@@ -337,7 +337,7 @@ def plot_feasibility(report, path: str | Path | None = None):
         ax.set_title(f"({'ab'[col]}) {name}: reachable error, first "
                      f"{report.reach['horizon'] if report.reach else 0:g} s", fontsize=9)
         ax.set_ylabel("z1 (rad)")
-        ax.legend(fontsize=7, loc="lower left")
+        legend(ax, fontsize=7, loc="lower left")
 
         ax = axes[1, col]
         if opt is not None:
@@ -349,9 +349,10 @@ def plot_feasibility(report, path: str | Path | None = None):
             ax.plot(opt["t"], om * z, color="k", lw=1.0, label="omega z1 of the optimal input")
             ax.plot(opt["t"], qf[:, col], color=C_BOUND, lw=1.0, label="Q_f, -Q_g")
             ax.plot(opt["t"], -qg[:, col], color=C_BOUND, lw=1.0)
-            ax.set_title(f"({'cd'[col]}) best achievable: worst violation {max(opt['violation'], 0):.4f} rad "
-                         f"(margin {opt['violation']:+.4f})", fontsize=9)
-            ax.legend(fontsize=7)
+            v = opt["violation"]
+            ax.set_title(f"({'cd'[col]}) best achievable: " + (f"every input violates by at least {v:.4f} rad" if v > 0
+                         else f"met with {-v:.4f} rad to spare"), fontsize=9)
+            legend(ax, fontsize=7)
         else:
             ax.text(0.5, 0.5, "optimal control skipped" if report.optimal_skipped else "no active constraint",
                     ha="center", va="center", transform=ax.transAxes)
@@ -367,7 +368,7 @@ def plot_feasibility(report, path: str | Path | None = None):
         ax.set_title(f"({'ef'[col]}) feed-forward input for exact tracking, {name} channel", fontsize=9)
         ax.set_ylabel("u_ff (V)")
         ax.set_xlabel("t (s)")
-        ax.legend(fontsize=7)
+        legend(ax, fontsize=7)
     for ax in axes.flat:
         ax.grid(alpha=0.3)
     fig.suptitle(f"{sc.name}: feasible = {report.feasible} ({report.basis})", fontsize=11)

@@ -11,6 +11,8 @@ stderr; 130 after Ctrl-C, with one line saying what was kept; 1 for a system err
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 from pathlib import Path
 
@@ -228,6 +230,11 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"heli2dof: interrupted; {storage.interrupt_summary()}", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `heli2dof show case1 | head`: the reader left; say nothing more
+        with contextlib.suppress(OSError):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        return 141
     except MemoryError:
         print("heli2dof: error: out of memory (see README, Limits)", file=sys.stderr)
         return 1

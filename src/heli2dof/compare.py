@@ -27,6 +27,7 @@ ZOOM_FROM = 5.0
 def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
     """Simulate each controller; returns rows ``{controller, status, ..., result, metrics}``."""
     from .metrics import compute
+    from .results import headline
     from .simulate import InfeasibleInitialCondition, simulate
 
     rows = []
@@ -41,7 +42,7 @@ def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
             continue
         m = compute(r)
         rows.append({"controller": name, "status": r.status, "result": r, "metrics": m})
-        log(f"{sc.name} / {name}: {r.status}" + (f" at t = {r.event_time:.4g} s" if r.event_time is not None else ""))
+        log(f"{sc.name} / {name}: {headline(r, m)}; status {r.status}")
     return rows
 
 

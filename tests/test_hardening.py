@@ -110,6 +110,21 @@ def test_interrupted_before_anything_was_written_leaves_no_folder(tmp_path):
     assert not out.exists()
 
 
+def test_sigterm_is_handled_like_ctrl_c(tmp_path):
+    out = tmp_path / "t"
+    assert main(["run", "case1", *SHORT, "--out", str(out)]) == 0
+    a = _long_run(out)
+    try:
+        _wait_locked(out, a)
+        a.send_signal(signal.SIGTERM)
+        _, stderr = a.communicate(timeout=60)
+    finally:
+        a.kill()
+    assert a.returncode == 143
+    assert stderr.strip() == f"heli2dof: terminated; {out} unchanged (previous files kept)"
+    _complete(out)
+
+
 def test_temporary_names_are_unique_and_never_left_behind(tmp_path):
     p = tmp_path / "x.json"
     with storage.atomic_path(p) as a, storage.atomic_path(p) as b:

@@ -4,7 +4,7 @@
 Exit status: 0 for every completed simulation whatever its status (the status is the
 result, in metrics.json); 2 for bad input (including an output folder that cannot be used
 or is locked by another run, and a run above the resource limits), with the message on
-stderr; 130 after Ctrl-C, with one line saying what was kept; 1 for a system error
+stderr; 130 after Ctrl-C (143 after SIGTERM), with one line saying what was kept; 1 for a system error
 (disk full, out of memory).
 """
 
@@ -215,6 +215,29 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C (the folders are left as described), exit status 143."""
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def main(argv=None) -> int:
     """Run one command; returns the exit status (0 done, 2 bad input, 130 interrupted, 1 system error)."""
     from . import storage
@@ -223,13 +246,15 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     storage.reset_outcomes()
     try:
-        return args.func(args)
+        with _sigterm_as_interrupt():
+            return args.func(args)
     except (InputError, ConfigError, InfeasibleInitialCondition) as exc:
         print(f"heli2dof: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"heli2dof: interrupted; {storage.interrupt_summary()}", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        print(f"heli2dof: {'terminated' if isinstance(exc, Terminated) else 'interrupted'}; "
+              f"{storage.interrupt_summary()}", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
     except BrokenPipeError:  # `heli2dof show case1 | head`: the reader left; say nothing more
         with contextlib.suppress(OSError):
             devnull = os.open(os.devnull, os.O_WRONLY)

@@ -10,13 +10,19 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from heli2dof import load_scenario, scenario as scenario_mod
-from heli2dof.atvblf import atvblf_cross, atvblf_value, atvblf_virtual_control
-from heli2dof.closed_loop import Y_X2, Y_VARRHO, Y_W, evaluate
-from heli2dof.compare import run_all
-from heli2dof.controllers import CONTROLLERS, configure
-from heli2dof.linear import linearise, lqr_gain
-from heli2dof.plant import PAPER, plant_terms
-from heli2dof.simulate import initial_state, output_at
+from heli2dof.controllers.atvblf import atvblf_cross, atvblf_value, atvblf_virtual_control
+from heli2dof.controllers.backstepping import XC_ALPHA_M, XC_VARRHO, XC_W
+from heli2dof.sim.loop import N_PLANT_STATE
+from heli2dof.sim.simulate import evaluate
+
+Y_X2 = 2
+Y_VARRHO = N_PLANT_STATE + XC_VARRHO  # also the PID/LQR integrators
+Y_W = N_PLANT_STATE + XC_W
+from heli2dof.analysis.compare import run_all
+from heli2dof.controllers.registry import CONTROLLERS, configure
+from heli2dof.controllers.linear import linearise, lqr_gain
+from heli2dof.model.plant import PAPER, plant_terms
+from heli2dof.sim.simulate import initial_state, output_at
 
 bounds = st.floats(0.02, 1.0)
 
@@ -77,10 +83,10 @@ def test_atvblf_control_law_cancels_its_cross_term():
     sc = load_scenario("case2", IDEAL + ["controller.barrier=atvblf", "initial.x1=[0.3, -0.5]"])
     t = 12.0
     y = _state_near_reference(sc, t, 0)
-    ev, dy, out = evaluate(t, y, *sc.kernel_arguments())
+    ev, dy, out = evaluate(sc, t, y)
     assert ev == 0
     o = output_at(sc, t, y)
-    from heli2dof.approximators import rbf_basis
+    from heli2dof.controllers.approximators import rbf_basis
 
     x_in = np.array([o[k] for k in ("theta", "psi", "theta_dot", "psi_dot", "theta_d", "psi_d",
                                       "theta_d_dot", "psi_d_dot")])
@@ -91,12 +97,12 @@ def test_atvblf_control_law_cancels_its_cross_term():
     for i, ax in enumerate((1, 2)):
         c = atvblf_cross(o[f"e1{ax}"], o[f"Qg{ax}"], o[f"Qf{ax}"], 1.0)
         assert o[f"xi{ax}"] == pytest.approx(c)
-        expect = -c - o[f"Dhat{ax}"] + dy[6 + i] - sc.controller.k2[i] * o[f"e2{ax}"] - wh[i] / md[i]
+        expect = -c - o[f"Dhat{ax}"] + dy[N_PLANT_STATE + XC_ALPHA_M + i] - sc.controller.k2[i] * o[f"e2{ax}"] - wh[i] / md[i]
         assert dy[Y_X2 + i] == pytest.approx(expect, rel=1e-9, abs=1e-9)
 
 
 def test_fuzzy_basis_is_normalised_rbf():
-    from heli2dof.approximators import fuzzy_basis, rbf_basis
+    from heli2dof.controllers.approximators import fuzzy_basis, rbf_basis
 
     rng = np.random.default_rng(3)
     c = load_scenario("case1").network.centres()
@@ -115,7 +121,7 @@ def test_pid_gives_the_designed_error_dynamics_on_the_ideal_plant():
     sc = load_scenario("case1_fair", IDEAL + ["controller.law=pid"])
     t = 20.0
     y = _state_near_reference(sc, t, 1)
-    ev, dy, _ = evaluate(t, y, *sc.kernel_arguments())
+    ev, dy, _ = evaluate(sc, t, y)
     o = output_at(sc, t, y)
     # gravity is fed forward; the rest of the drift B (damping, Coriolis) stays in the loop
     p = sc.plant.nominal
@@ -136,7 +142,7 @@ def test_integrators_hold_while_saturated():
     t = 10.0
     y = _state_near_reference(sc, t, 2)
     y[2] += 3.0
-    ev, dy, out = evaluate(t, y, *sc.kernel_arguments())
+    ev, dy, out = evaluate(sc, t, y)
     o = output_at(sc, t, y)
     assert abs(o["u1"]) > 1 or abs(o["u2"]) > 1
     assert dy[Y_VARRHO] == 0.0 and dy[Y_VARRHO + 1] == 0.0
@@ -205,7 +211,7 @@ def test_barrier_free_controllers_keep_running_and_count_violations():
 
 
 def test_shipped_tuned_gains_are_a_local_minimum():
-    from heli2dof.tuning import MAX_BANDWIDTH, is_local_minimum, lqr_bandwidth, pid_gains, with_lqr, with_pid
+    from heli2dof.analysis.tuning import MAX_BANDWIDTH, is_local_minimum, lqr_bandwidth, pid_gains, with_lqr, with_pid
 
     train = load_scenario("train")
     w = [math.sqrt(k / 3.0) for k in train.pid.kp]
@@ -220,7 +226,7 @@ def test_shipped_tuned_gains_are_a_local_minimum():
 
 @pytest.mark.slow
 def test_tuning_procedure_reproduces_the_shipped_gains():
-    from heli2dof.tuning import tune
+    from heli2dof.analysis.tuning import tune
 
     r = tune(log=lambda s: None)
     sc = load_scenario("case1")
@@ -231,7 +237,7 @@ def test_tuning_procedure_reproduces_the_shipped_gains():
 
 
 def test_better_rule():
-    from heli2dof.comparison_report import better
+    from heli2dof.reports.comparison import better
 
     assert better([1.0, 1.0], [2.0, 2.0]) == "both"
     assert better([1.0, 1.0], [1.02, 1.02]) == "neither"  # within 5 %
@@ -259,7 +265,7 @@ def test_compare_command_writes_table_and_figure(tmp_path, capsys):
 
 
 def test_comparison_document_short(tmp_path):
-    from heli2dof.comparison_report import write_comparison
+    from heli2dof.reports.comparison import write_comparison
 
     res = write_comparison(tmp_path / "docs", tmp_path / "out", log=lambda s: None, overrides=["duration=1"])
     doc = (tmp_path / "docs" / "COMPARISON.md").read_text()

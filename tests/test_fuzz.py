@@ -22,8 +22,8 @@ import heli2dof
 from heli2dof import keydoc, limits, storage
 from heli2dof.cli import main
 from heli2dof.errors import ConfigError, InputError
-from heli2dof.scenario import _toml_value, to_dict
-from heli2dof.simulate import InfeasibleInitialCondition
+from heli2dof.scenario.files import _toml_value, to_dict
+from heli2dof.sim.simulate import InfeasibleInitialCondition
 
 EXAMPLES = int(os.environ.get("HELI2DOF_FUZZ_EXAMPLES", "12"))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None,

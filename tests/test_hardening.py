@@ -144,7 +144,7 @@ def test_temporary_names_are_unique_and_never_left_behind(tmp_path):
 def test_ctrl_c_while_writing_marks_the_folder_and_a_rerun_replaces_the_whole_set(tmp_path, capsys, monkeypatch):
     out = tmp_path / "r"
     assert main(["run", "case1", *SHORT, "--out", str(out)]) == 0
-    from heli2dof import plots
+    from heli2dof.reports import plots
 
     def interrupted(*a, **k):
         raise KeyboardInterrupt
@@ -166,7 +166,7 @@ def test_ctrl_c_while_writing_marks_the_folder_and_a_rerun_replaces_the_whole_se
 
 KILL_MID_WRITE = """
 import os, signal, sys
-from heli2dof import results
+from heli2dof.sim import results
 from heli2dof.cli import main
 
 real = results.write_json
@@ -202,12 +202,12 @@ def test_sigkill_while_writing_leaves_no_file_that_parses_but_is_wrong(tmp_path)
     ["run", "case1", *SHORT], ["compare", "case1", "--controllers", "pid", *SHORT],
     ["feasibility", "case1", "--skip-optimal", *SHORT], ["reproduce", *SHORT, "--no-docs"]])
 def test_out_an_existing_file_is_refused_before_any_work(tmp_path, capsys, monkeypatch, cmd):
-    sim_module = sys.modules["heli2dof.simulate"]
+    sim_module = sys.modules["heli2dof.sim.simulate"]
 
     def no(*a, **k):
         raise AssertionError("simulated before checking the output path")
 
-    monkeypatch.setattr(sim_module, "integrate", no)
+    monkeypatch.setattr(sim_module, "compose", no)
     f = tmp_path / "afile"
     f.write_text("mine")
     assert main([*cmd, "--out", str(f)]) == 2
@@ -218,9 +218,9 @@ def test_out_an_existing_file_is_refused_before_any_work(tmp_path, capsys, monke
 
 
 def test_tune_out_checked_before_tuning(tmp_path, capsys, monkeypatch):
-    import heli2dof.tuning
+    import heli2dof.analysis.tuning
 
-    monkeypatch.setattr(heli2dof.tuning, "tune", lambda **k: (_ for _ in ()).throw(AssertionError("tuned")))
+    monkeypatch.setattr(heli2dof.analysis.tuning, "tune", lambda **k: (_ for _ in ()).throw(AssertionError("tuned")))
     assert main(["tune", "--out", str(tmp_path)]) == 2
     assert "is a folder; expected a file name" in capsys.readouterr().err
     (tmp_path / "f").write_text("")
@@ -349,7 +349,7 @@ def test_status_line_and_title_say_what_happened_case3(tmp_path, capsys):
     assert m["status"] == "ok"  # the status stays the run's ending
     assert m["summary"].startswith("completed (50 s); max |e| 75.9 rad on pitch; command peaked at 4.1e7 V")
     assert line.startswith(f"case3: {m['summary']}; status ok; wrote {out}")
-    from heli2dof import plots
+    from heli2dof.reports import plots
 
     r = heli2dof.simulate(heli2dof.load_scenario("case3"))
     fig = plots.plot_run(r)
@@ -366,7 +366,7 @@ def test_status_line_and_title_say_what_happened_case3(tmp_path, capsys):
 
 
 def test_figure_of_a_15_ms_run_spans_15_ms_and_shows_saturation(tmp_path):
-    from heli2dof import plots
+    from heli2dof.reports import plots
 
     r = heli2dof.simulate(heli2dof.load_scenario("case2"))
     assert r.status == "constraint_violated" and r.event_time < 0.02
@@ -383,7 +383,7 @@ def test_figure_of_a_15_ms_run_spans_15_ms_and_shows_saturation(tmp_path):
 
 
 def test_legends_list_only_what_is_visible():
-    from heli2dof import plots
+    from heli2dof.reports import plots
 
     plt = plots._plt()
     fig, ax = plt.subplots()
@@ -416,7 +416,8 @@ class _Partial:
 
 
 def test_writers_and_figures_tolerate_absent_signals(tmp_path):
-    from heli2dof import plots, results
+    from heli2dof.reports import plots
+    from heli2dof.sim import results
 
     r = heli2dof.simulate(heli2dof.load_scenario("case1", ["duration=0.05", "controller.law=pid"]))
     p = _Partial(r, ["Dhat1", "Dhat2", "xi1", "xi2", "omega", "W_norm", "Qf1", "EF1"])
@@ -456,7 +457,7 @@ def test_python_api_entry_points():
 
 def test_write_run_from_python_locks_and_marks(tmp_path):
     r = heli2dof.simulate(heli2dof.load_scenario("case1", ["duration=0.05"]))
-    with storage.OutputFolder(tmp_path / "w", heli2dof.results.RUN_FILES):
+    with storage.OutputFolder(tmp_path / "w", heli2dof.sim.results.RUN_FILES):
         # another process would be refused; in this process the holder writes through its own lock
         heli2dof.write_run(r, tmp_path / "w", figure=False)
     assert _files(tmp_path / "w") == {"trajectory.csv", "metrics.json", "scenario.toml", storage.LOCK_NAME}
@@ -519,7 +520,7 @@ def test_interrupt_summary_wording():
 
 
 def test_headline_wording_for_each_ending():
-    from heli2dof.results import _short
+    from heli2dof.sim.results import _short
 
     assert (_short(4.1e7), _short(75.86), _short(0.00115), _short(1300.0)) == ("4.1e7", "75.9", "0.00115", "1.3e3")
     assert math.isfinite(float(_short(12345.0)))

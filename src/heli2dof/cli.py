@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from .errors import ConfigError, InputError
-from .simulate import InfeasibleInitialCondition
+from .sim.simulate import InfeasibleInitialCondition
 
 
 def _print(msg: str = "") -> None:
@@ -25,7 +25,7 @@ def _print(msg: str = "") -> None:
 
 
 def cmd_list(args) -> int:
-    from .scenario import shipped
+    from .scenario.files import shipped
 
     items = shipped()
     width = max(len(n) for n in items)
@@ -36,7 +36,7 @@ def cmd_list(args) -> int:
 
 def _folder(args, sc, sub: str = "") -> tuple[Path, str]:
     """The output folder of a command and how it was given (for messages)."""
-    from .scenario import default_folder
+    from .scenario.files import default_folder
 
     if args.out is not None:
         if args.out.strip() == "":
@@ -54,7 +54,9 @@ def run_scenario(sc, out: Path, quiet: bool = False, what: str = "output folder"
     The resource limits and the output folder are checked, and the folder locked, before the
     simulation starts (:mod:`heli2dof.storage`).
     """
-    from . import results, simulate, storage
+    from . import storage
+    from .sim import results
+    from .sim.simulate import simulate
     from .limits import check_resources
     from .progress import ProgressBar
 
@@ -72,7 +74,7 @@ def run_scenario(sc, out: Path, quiet: bool = False, what: str = "output folder"
 
 
 def cmd_run(args) -> int:
-    from . import scenario
+    from .scenario import files as scenario
 
     sc = scenario.load(args.scenario, args.set or [])
     out, what = _folder(args, sc)
@@ -81,7 +83,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_show(args) -> int:
-    from . import scenario
+    from .scenario import files as scenario
     from .keydoc import show
 
     sc = scenario.load(args.scenario, args.set or [])
@@ -91,7 +93,7 @@ def cmd_show(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from .reproduce import reproduce
+    from .reports.reproduce import reproduce
 
     reproduce(Path(args.out), overrides=args.set or [], log=_print,
               docs=None if args.no_docs else Path(args.docs))
@@ -101,10 +103,11 @@ def cmd_reproduce(args) -> int:
 def cmd_feasibility(args) -> int:
     import matplotlib.pyplot as plt
 
-    from . import scenario, storage
-    from .feasibility import check
+    from . import storage
+    from .analysis.feasibility import check
     from .limits import check_feasibility_request, check_ocp_step
-    from .results import FEASIBILITY_FILES, write_feasibility
+    from .scenario import files as scenario
+    from .sim.results import FEASIBILITY_FILES, write_feasibility
 
     sc = scenario.load(args.scenario, args.set or [])
     out, what = _folder(args, sc, "feasibility")
@@ -132,8 +135,8 @@ def cmd_feasibility(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from . import scenario
-    from .compare import compare, parse_names
+    from .scenario import files as scenario
+    from .analysis.compare import compare, parse_names
 
     names = parse_names(args.controllers)
     sc = scenario.load(args.scenario, args.set or [])
@@ -143,9 +146,9 @@ def cmd_compare(args) -> int:
 
 
 def cmd_tune(args) -> int:
-    from .results import write_json
+    from .analysis.tuning import tune
+    from .sim.results import write_json
     from .storage import check_output_file
-    from .tuning import tune
 
     path = check_output_file(args.out)
     r = tune(log=_print)
@@ -194,7 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--ocp-step", type=float, default=0.02,
                    help="grid step of the optimal-control problem, s (> 0; at most 20000 intervals)")
     s.set_defaults(func=cmd_feasibility)
-    from .controllers import CONTROLLERS
+    from .controllers.registry import CONTROLLERS
 
     s = sub.add_parser("compare", help="several controllers on one scenario: table and overlay figures")
     s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")

@@ -75,6 +75,19 @@ MEANINGS: dict[str, str] = {
     "lqr.q_integral": "LQR: weight on the integrated errors (> 0)",
     "lqr.r": "LQR: weight on the input (> 0)",
     "lqr.theta0": "LQR: pitch angle of the linearisation point, rad",
+    "seed": "seed of every random draw of a run (sensor noise); integer >= 0",
+    "plant.preset": "parameter set that missing [plant.nominal] keys take: paper or quanser_2dof_helicopter",
+    "loop.mode": "continuous (controller in the RK4 loop, the paper) or sampled (controller at loop.rate, "
+                 "command held between samples)",
+    "loop.rate": "controller rate of the sampled loop, Hz (> 0; 1/rate a whole multiple of dt)",
+    "sensor.counts_per_rev": "sampled loop: encoder counts per revolution per axis (integers; 0: no quantisation)",
+    "sensor.noise_std": "sampled loop: Gaussian noise on the measured angles, rad (>= 0)",
+    "sensor.velocity": "sampled loop: exact rates, or filter (second-order filtered derivative of the angles)",
+    "sensor.velocity_cutoff": "sampled loop: cutoff of the velocity filter, Hz (> 0)",
+    "sensor.velocity_damping": "sampled loop: damping of the velocity filter (> 0)",
+    "sensor.delay": "sampled loop: whole samples between measuring and acting (integer >= 0)",
+    "actuator.time_constant": "first-order lag of the voltage per axis, s (>= 0; 0: none)",
+    "actuator.dac_step": "DAC quantisation step of the voltage, V (>= 0; 0: none)",
     **{f"plant.nominal.{k}": f"nominal model (what the controller knows): {v}" for k, v in _PLANT.items()},
     **{f"plant.uncertainty.{k}": f"true plant = nominal * (1 + this): relative deviation of {k} (> -1)"
        for k in _PLANT},
@@ -92,13 +105,16 @@ def type_name(hint) -> str:
     if hint is str:
         return "string"
     if typing.get_origin(hint) is tuple:
+        args = typing.get_args(hint)
+        if args and all(a is int for a in args):
+            return "[pitch, yaw] integers"
         return "[pitch, yaw] (or one number for both)"
     return getattr(hint, "__name__", str(hint))
 
 
 def keys(cls=None, prefix: str = "") -> list[tuple[str, str]]:
     """``(dotted key, type name)`` of every leaf key of :class:`~heli2dof.config.Scenario`, in file order."""
-    from .config import Scenario
+    from .scenario.config import Scenario
 
     cls = Scenario if cls is None else cls
     out = []
@@ -116,7 +132,7 @@ def show(scenario, source: str) -> str:
 
     The output is itself a valid scenario file (``heli2dof show case1 > my.toml``).
     """
-    from .scenario import _toml_key, _toml_value, to_dict
+    from .scenario.files import _toml_key, _toml_value, to_dict
 
     types = dict(keys())
     lines = [f"# {scenario.name}, from {source}: every key, with its type and meaning.",

@@ -26,16 +26,23 @@ MAX_NODES = 4096
 REFERENCE_NODES = 32
 
 
-def _n_signals() -> int:
-    from .closed_loop import N_OUT
+def _n_signals(scenario=None) -> int:
+    """Recorded columns of one run: the loop's, the controller's own, t and the four state bounds."""
+    from .controllers.registry import LAWS
+    from .sim.loop import N_LOOP
 
-    return int(N_OUT) + 5  # plus t and the four derived state bounds
+    if scenario is not None and scenario.controller.law in LAWS:
+        own = len(LAWS[scenario.controller.law].signals)
+    else:
+        own = max(len(spec.signals) for spec in LAWS.values())
+    return int(N_LOOP) + own + 5
 
 
 def check_resources(scenario, runs: int = 1, where: str = "") -> None:
     """Refuse a scenario whose run would exceed the limits (``runs`` runs held at once)."""
     pre = f"{where}: " if where else ""
     n = scenario.network.nodes
+    n_sig = _n_signals(scenario)
     if n > MAX_NODES:
         raise ResourceLimitError(f"{pre}network.nodes: {n} exceeds the limit of {MAX_NODES} nodes "
                                  "(README, Limits)")
@@ -49,13 +56,13 @@ def check_resources(scenario, runs: int = 1, where: str = "") -> None:
             + (f" of {REFERENCE_NODES} nodes" if n > REFERENCE_NODES else "")
             + " (README, Limits); shorten duration or enlarge dt")
     samples = steps // scenario.record_every + 1
-    values = samples * _n_signals() * runs
+    values = samples * n_sig * runs
     if values > MAX_RECORDED_VALUES:
         raise ResourceLimitError(
-            f"{pre}record_every: {samples:.3g} recorded samples x {_n_signals()} signals"
+            f"{pre}record_every: {samples:.3g} recorded samples x {n_sig} signals"
             + (f" x {runs} runs" if runs > 1 else "")
             + f" = {values:.3g} values exceed the limit of {MAX_RECORDED_VALUES:.0e} in memory (README, Limits); "
-            f"raise record_every to at least {math.ceil(steps * _n_signals() * runs / MAX_RECORDED_VALUES)} "
+            f"raise record_every to at least {math.ceil(steps * n_sig * runs / MAX_RECORDED_VALUES)} "
             "or shorten duration")
 
 
@@ -65,10 +72,10 @@ def check_simulation_request(scenario, progress: Callable | None = None, chunk_s
     A shipped scenario name or a TOML path is loaded (``simulate("case1")``); anything else
     that is not a :class:`~heli2dof.config.Scenario` is a :class:`RequestError`.
     """
-    from .config import Scenario
+    from .scenario.config import Scenario
 
     if isinstance(scenario, (str, os.PathLike)):
-        from .scenario import load
+        from .scenario.files import load
 
         scenario = load(scenario)
     if not isinstance(scenario, Scenario):

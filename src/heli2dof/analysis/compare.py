@@ -1,0 +1,226 @@
+"""``heli2dof compare``: several controllers on one scenario, one table, overlay figures.
+
+Each controller of :mod:`heli2dof.controllers` is a configuration of the same closed
+loop, run on the same scenario. A controller that cannot start (ATVBLF with an initial
+error outside its bounds) is a row with status ``infeasible_initial_condition``, not an
+error. Writes ``comparison.csv``, ``comparison.md``, and ``tracking.png/.pdf`` laid out
+like Fig. 6 and 7 ((a) Theta, (b) Psi with x_d, (c) e11, (d) e12).
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+from ..scenario.config import Scenario
+from ..controllers.registry import CONTROLLERS, configure
+
+#: Per-axis metrics written as <name>_pitch, <name>_yaw; then scalars.
+PAIR_METRICS = ("worst_violation", "iae", "iae_steady", "ise", "itae", "rmse", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
+                "settling_time", "saturation_fraction", "control_energy", "total_variation_u", "error_total_variation",
+                "max_abs_u")
+SCALAR_METRICS = ("violation_steps",)
+#: Start of the zoomed error panels of the overlay figure, s.
+ZOOM_FROM = 5.0
+
+
+def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
+    """Simulate each controller; returns rows ``{controller, status, ..., result, metrics}``."""
+    from .metrics import compute
+    from ..sim.results import headline
+    from ..sim.simulate import InfeasibleInitialCondition, simulate
+
+    rows = []
+    for name in names:
+        v = configure(sc, name)
+        try:
+            r = simulate(v)
+        except InfeasibleInitialCondition as exc:
+            rows.append({"controller": name, "status": "infeasible_initial_condition", "message": str(exc),
+                         "result": None, "metrics": None})
+            log(f"{sc.name} / {name}: cannot start: {exc}")
+            continue
+        m = compute(r)
+        rows.append({"controller": name, "status": r.status, "result": r, "metrics": m})
+        log(f"{sc.name} / {name}: {headline(r, m)}; status {r.status}")
+    return rows
+
+
+def _flat(row: dict) -> dict:
+    m = row["metrics"]
+    out = {"controller": row["controller"], "status": row["status"],
+           "first_violation_time": None if m is None else m["first_violation_time"],
+           "violation_axis": None if m is None else m["violation_axis"]}
+    for k in SCALAR_METRICS:
+        out[k] = None if m is None else m[k]
+    for k in PAIR_METRICS:
+        v = None if m is None else m[k]
+        out[f"{k}_pitch"] = None if v is None else v[0]
+        out[f"{k}_yaw"] = None if v is None else v[1]
+    return out
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    """comparison.csv: one row per controller, per-axis metrics as ``<name>_pitch``, ``<name>_yaw``."""
+    from ..storage import atomic_path
+
+    flat = [_flat(r) for r in rows]
+    with atomic_path(path, "w") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(flat[0]))
+        w.writeheader()
+        for r in flat:
+            w.writerow({k: "" if v is None else (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+
+
+def markdown_table(rows: list[dict], keys=("iae", "max_abs_error_constrained", "settling_time", "error_total_variation",
+                                           "total_variation_u", "saturation_fraction")) -> str:
+    """A Markdown table of the rows with the metrics ``keys`` (per axis as ``pitch / yaw``)."""
+    from ..sim.results import fmt
+
+    def f(v):
+        return fmt(v, 3)
+
+    head = ["controller", "status", "first violation (s)", "violation steps", *[f"{k} (pitch / yaw)" for k in keys]]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        m = r["metrics"]
+        cells = [r["controller"], r["status"], f(None if m is None else m["first_violation_time"]),
+                 f(None if m is None else m["violation_steps"]), *[f(None if m is None else m[k]) for k in keys]]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_overlay(rows: list[dict], path: Path | None = None, title: str = ""):
+    """Fig. 6/7 layout: (a) Theta, (b) Psi with x_d; (c) e11, (d) e12; one line per controller.
+
+    A third row, (e) and (f), shows the errors after :data:`ZOOM_FROM` s on their own scale,
+    where the start-up transient no longer hides the differences between controllers.
+    """
+    from ..reports.plots import _plt, legend, save
+
+    plt = _plt()
+    fig, axes3 = plt.subplots(3, 2, figsize=(11, 10))
+    axes = axes3[:2]
+    styles = ["-", "--", "-.", ":"]
+    ran = [r for r in rows if r["result"] is not None]
+    if ran:
+        ref = ran[0]["result"]
+        for col, (x, xd) in enumerate((("theta", "theta_d"), ("psi", "psi_d"))):
+            axes[0, col].plot(ref.t, ref[xd], color="k", lw=0.9, ls="--", label="x_d")
+    for i, r in enumerate(ran):
+        res = r["result"]
+        ls = styles[i % len(styles)]
+        for col, (x, e) in enumerate((("theta", "e11"), ("psi", "e12"))):
+            axes[0, col].plot(res.t, res[x], ls=ls, lw=1.1, label=r["controller"])
+            axes[1, col].plot(res.t, res[e], ls=ls, lw=1.1, label=r["controller"])
+    if ran:
+        sc = ran[0]["result"].scenario
+        c = sc.constraint
+        t = ran[0]["result"].t
+        win = (t >= c.T_x) & (t < c.T_y)
+        for col in (0, 1):
+            if win.any():
+                axes[1, col].plot(t[win], ran[0]["result"][f"Qf{col + 1}"][win], color="tab:red", lw=0.8, label="Q_f, -Q_g")
+                axes[1, col].plot(t[win], -ran[0]["result"][f"Qg{col + 1}"][win], color="tab:red", lw=0.8)
+    for i, r in enumerate(ran):
+        res = r["result"]
+        late = res.t >= ZOOM_FROM
+        for col, e in enumerate(("e11", "e12")):
+            axes3[2, col].plot(res.t[late], res[e][late], ls=styles[i % len(styles)], lw=1.0, label=r["controller"])
+    for col in (0, 1):
+        axes3[2, col].set_title(f"({'ef'[col]}) e1{col + 1} after t = {ZOOM_FROM:g} s", fontsize=9)
+        axes3[2, col].grid(alpha=0.3)
+        axes3[2, col].set_xlabel("t (s)")
+        axes3[2, col].set_ylabel(f"e1{col + 1} (rad)")
+    cannot = [r["controller"] for r in rows if r["result"] is None]
+    names = ("(a) tracking response of Theta", "(b) tracking response of Psi", "(c) trajectory of e11",
+             "(d) trajectory of e12")
+    for ax, n in zip(axes.flat, names):
+        ax.set_title(n, fontsize=9)
+        ax.grid(alpha=0.3)
+    if ran:
+        end = max(float(r["result"].t[-1]) if r["result"].t.size else 0.0 for r in ran)
+        for ax in axes.flat:
+            if end > 0:
+                ax.set_xlim(0, end)
+        if end > ZOOM_FROM:
+            for ax in axes3[2]:
+                ax.set_xlim(ZOOM_FROM, end)
+        else:
+            for ax in axes3[2]:
+                ax.text(0.5, 0.5, f"the runs end before t = {ZOOM_FROM:g} s", ha="center", va="center",
+                        transform=ax.transAxes, fontsize=9, color="0.4")
+                ax.set_xlim(0, max(end, ZOOM_FROM))
+    else:
+        for ax in axes3.flat:
+            ax.text(0.5, 0.5, "no controller could start", ha="center", va="center", transform=ax.transAxes,
+                    fontsize=9, color="0.4")
+    for ax in axes3.flat:
+        legend(ax, fontsize=7)
+    if cannot:
+        title = (title + "\n" if title else "") + f"cannot start: {', '.join(cannot)} (initial error outside the bounds)"
+    axes[0, 0].set_ylabel("Theta (rad)")
+    axes[0, 1].set_ylabel("Psi (rad)")
+    axes[1, 0].set_ylabel("e11 (rad)")
+    axes[1, 1].set_ylabel("e12 (rad)")
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    if path is not None:
+        save(fig, path)
+    return fig
+
+
+#: The files of ``heli2dof compare``, in the order they are written.
+COMPARE_FILES = ("tracking.png", "tracking.pdf", "comparison.md", "comparison.csv")
+
+
+def compare(sc: Scenario, names: list[str], out: Path, log=print, what: str = "output folder") -> list[dict]:
+    """Run, tabulate and plot; returns the rows.
+
+    The names are checked (known, no duplicates), the resource limits (all runs together)
+    and the output folder before the first run; the folder is locked throughout and the
+    files are written as one set (:mod:`heli2dof.storage`).
+    """
+    import matplotlib.pyplot as plt
+
+    from .. import storage
+    from ..limits import check_resources
+    from ..reports.plots import save
+
+    names = parse_names(names) if isinstance(names, str) else parse_names(",".join(map(str, names)))
+    for name in names:
+        check_resources(configure(sc, name), runs=len(names), where=f"{name}")
+    out = Path(out)
+    with storage.OutputFolder(out, COMPARE_FILES, what=what) as folder:
+        rows = run_all(sc, names, log)
+        md = [f"# Comparison on {sc.name}", "",
+              f"Command: `heli2dof compare {sc.name} --controllers {','.join(names)}`", "", markdown_table(rows), ""]
+        for r in rows:
+            if r["result"] is None:
+                md.append(f"- {r['controller']}: {r['message']}")
+        fig = plot_overlay(rows, title=f"{sc.name}: {', '.join(names)}")
+        try:
+            with folder.writing():
+                save(fig, out / "tracking")
+                storage.write_text(out / "comparison.md", "\n".join(md) + "\n")
+                write_csv(rows, out / "comparison.csv")
+        finally:
+            plt.close(fig)
+    log(f"wrote {out}")
+    return rows
+
+
+def parse_names(text: str) -> list[str]:
+    """``"proposed,pid"`` -> ``["proposed", "pid"]``; unknown names are a ScenarioError."""
+    from ..errors import ScenarioError
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise ScenarioError("--controllers: give at least one name")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ScenarioError(f"--controllers: {', '.join(twice)} given more than once; each controller runs once")
+    bad = [n for n in names if n not in CONTROLLERS]
+    if bad:
+        raise ScenarioError(f"--controllers: unknown controller(s) {', '.join(bad)}; expected {', '.join(CONTROLLERS)}")
+    return names

@@ -1,0 +1,207 @@
+"""``heli2dof reproduce``: the paper's experiments and the studies, in one run.
+
+Writes into ``out`` (default ``results/``): ``fig2_time_shift.png/.pdf`` (Fig. 2); one
+folder per case as printed (``case1/`` ... with the files of ``heli2dof run`` and a
+``feasibility/`` folder with the files of ``heli2dof feasibility``); the variants
+``case1_applied/``, ``case1_fair/`` ...; the second rig's ``quanser_case1_fair/``; and
+``summary.md`` with one metrics row per run. Into ``docs`` (default ``docs/``):
+``REPRODUCTION.md``, ``COMPARISON.md`` (Fig. 6 and 7, ablations, PID and LQR; its runs go
+to ``out/compare_*``) and ``REALISM.md`` (the rig-realism study; ``out/realism/``), with
+the figures they show (``docs/figures/``), regenerated from these runs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+CASES = ("case1", "case2", "case3")
+DOC_DPI = 70
+
+
+def _save_doc_figure(fig, path: Path) -> Path:
+    from .plots import save
+
+    save(fig, path, formats=("png",), dpi=DOC_DPI)
+    return path.with_suffix(".png")
+
+
+def _feasibility(sc, out: Path, log):
+    import matplotlib.pyplot as plt
+
+    from ..analysis.feasibility import check
+    from ..sim.results import FEASIBILITY_FILES, write_feasibility
+    from ..storage import OutputFolder
+
+    with OutputFolder(out, FEASIBILITY_FILES, what="output folder"):
+        rep = check(sc)
+        j, fig = write_feasibility(rep, out)
+    log(f"{sc.name}: feasible = {j['feasible']} ({j['basis']}); wrote {out}")
+    return rep, j, fig, plt
+
+
+#: The files reproduce writes at the top of ``out``; the folder is marked incomplete until summary.md is written.
+TOP_FILES = ("fig2_time_shift.png", "fig2_time_shift.pdf", "summary.md")
+
+
+def check_request(out: Path, docs: Path | None, overrides=()) -> list:
+    """Before any work: every scenario loads with ``overrides`` and stays within the limits,
+    and ``out`` and ``docs`` are usable folders. Returns the loaded scenarios."""
+    from ..limits import check_feasibility_request, check_resources
+    from ..scenario import files as scenario
+    from ..storage import check_creatable
+
+    scs = []
+    for variant in (*(v for name in CASES for v in (name, f"{name}_applied", f"{name}_fair")), "quanser_case1_fair"):
+        sc = scenario.load(variant, overrides)
+        check_resources(sc)
+        check_feasibility_request(sc)
+        scs.append(sc)
+    check_creatable(out, "--out")
+    if docs is not None:
+        check_creatable(docs, "--docs")
+    return scs
+
+
+def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs: Path | None = Path("docs")) -> dict:
+    """Run Fig. 2, cases 1-3 as printed, their causes, feasibility and variants; write the docs.
+
+    Returns the per-case study results. With ``docs=None`` no document is written.
+    """
+    from ..storage import OutputFolder, write_text
+
+    overrides = list(overrides)
+    check_request(out, docs, overrides)
+    with OutputFolder(out, TOP_FILES, what="--out") as folder, folder.writing():
+        return _reproduce(out, overrides, log, docs, write_text)
+
+
+def _reproduce(out: Path, overrides, log, docs, write_text) -> dict:
+    import matplotlib.pyplot as plt
+
+    from . import plots
+
+    from ..scenario import files as scenario
+
+    from ..analysis import study
+
+    from ..scenario import variants
+    from ..cli import run_scenario
+    from .reproduction import short_verdict, write_reproduction
+    from ..sim.results import summary_table
+
+    fig_dir = docs / "figures" if docs is not None else None
+    if fig_dir is not None:
+        fig_dir.mkdir(parents=True, exist_ok=True)
+    fig = plots.plot_time_shift(out / "fig2_time_shift")
+    fig2 = _save_doc_figure(fig, fig_dir / "fig2_time_shift") if fig_dir else None
+    plt.close(fig)
+    log(f"fig2: wrote {out}/fig2_time_shift.png")
+
+    cases, rows = [], []
+    for name in CASES:
+        sc = scenario.load(name, overrides)
+        r, m = run_scenario(sc, out / name)
+        rows.append(m)
+        c = {"name": name, "literal_claims": study.claims(r)}
+        if fig_dir:
+            f = plots.plot_run(r)
+            c["fig_literal"] = _save_doc_figure(f, fig_dir / f"{name}_literal")
+            plt.close(f)
+        log(f"{name}: numerics (smaller steps, adaptive solver) ...")
+        c["numerics"] = study.numerics(sc)
+        c["controller"] = study.controller_table(sc)
+        rep, j, f, _ = _feasibility(sc, out / name / "feasibility", log)
+        if j["feasible"] is False and j["certificate"] is None:
+            # the verdict rests on the optimal-control bound alone: check it does not depend on the grid
+            from ..analysis.feasibility import best_achievable
+
+            half = best_achievable(sc, step=rep.optimal["step"] / 2)
+            j = {**j, "half_step_check": {"step": half["step"], "violation": half["violation"],
+                                           "violation_fine": half["violation_fine"]}}
+            log(f"{name}: optimal-control bound at step {half['step']:g} s: {half['violation']:.5g} rad")
+        c["feasibility"] = j
+        if fig_dir:
+            c["fig_feasibility"] = _save_doc_figure(f, fig_dir / f"{name}_feasibility")
+        plt.close(f)
+
+        fair_rule, changes = variants.fair_variant(sc)
+        applied = scenario.load(f"{name}_applied", overrides)
+        fair = scenario.load(f"{name}_fair", overrides)
+        if not overrides and fair != fair_rule:
+            raise RuntimeError(f"the shipped {name}_fair.toml differs from what the rules in variants.py give; "
+                               "regenerate it")
+        c["fair_changes"] = changes
+        ra, ma = run_scenario(applied, out / applied.name)
+        rf, mf = run_scenario(fair, out / fair.name)
+        rows += [ma, mf]
+        c["applied_claims"], c["fair_claims"] = study.claims(ra), study.claims(rf)
+        _, jf, f, _ = _feasibility(fair, out / fair.name / "feasibility", log)
+        plt.close(f)
+        c["fair_feasibility"] = jf
+        if fig_dir:
+            f = plots.plot_run(rf)
+            c["fig_fair"] = _save_doc_figure(f, fig_dir / f"{name}_fair")
+            plt.close(f)
+        c.update(_conclusions(c))
+        c["short"] = short_verdict(c)
+        cases.append(c)
+
+    # The second rig: case 1 on the Quanser 2-DOF Helicopter, by the rules of variants.quanser_fair.
+    quanser = scenario.load("quanser_case1_fair", overrides)
+    if not overrides and quanser != variants.quanser_fair(scenario.load("case1"))[0]:
+        raise RuntimeError("the shipped quanser_case1_fair.toml differs from what variants.quanser_fair gives; "
+                           "regenerate it")
+    _, mq = run_scenario(quanser, out / quanser.name)
+    rows.append(mq)
+
+    lines = ["# heli2dof reproduce: summary", "",
+             "Each row comes from `heli2dof run <scenario>` on the shipped scenario"
+             + (f" with `--set {' --set '.join(overrides)}`" if overrides else "") + ".",
+             "Errors are the tracking errors z1 = x1 - x_d (rad); 'saturated share' is the fraction of",
+             "samples with the commanded input beyond a bound. A run that leaves the barrier's domain",
+             "stops there: its metrics cover the simulated part only. See docs/REPRODUCTION.md for the study.",
+             "", summary_table(rows)]
+    write_text(out / "summary.md", "\n".join(lines))
+    log(f"summary: wrote {out}/summary.md")
+    if docs is not None:
+        write_reproduction(docs / "REPRODUCTION.md", fig_dir, cases, fig2)
+        log(f"study: wrote {docs}/REPRODUCTION.md")
+        from .comparison import write_comparison
+
+        write_comparison(docs, out, log=log, overrides=overrides)
+        if not overrides:  # the realism study runs the shipped fair variants as they are
+            from .realism import write_realism
+
+            write_realism(docs, out / "realism", log=log)
+    return {c["name"]: c for c in cases}
+
+
+def _conclusions(c: dict) -> dict:
+    """Which causes the numbers point to, and the sentence that says so."""
+    from ..analysis import study
+
+    numerics_ok, _ = study.numerics_verdict(c["numerics"])
+    tab = {(r["do_input"], r["saturation"]): r for r in c["controller"]}
+    cs, aps = tab[("commanded", True)], tab[("applied", True)]
+    cu, au = tab[("commanded", False)], tab[("applied", False)]
+    score = lambda r: sum(r["claims"][k]["verdict"] == "holds" for k in ("C1", "C2", "C3"))  # noqa: E731
+    observer_cause = score(aps) > score(cs)
+    windup = max(cs["max_abs_u"]) > 10 * max(aps["max_abs_u"])
+    text = (f"With the commanded input under saturation, max |D_hat| = {max(cs['max_abs_Dhat']):.3g} and max |u| = "
+            f"{max(cs['max_abs_u']):.3g} V; with the applied input, {max(aps['max_abs_Dhat']):.3g} and "
+            f"{max(aps['max_abs_u']):.3g} V. Without saturation the two inputs give the same run (S(u) = u): "
+            f"{cu['status']}, max |e| = {max(cu['max_abs_error']):.3g} rad, last 5 s {max(cu['final_max_abs_error']):.3g} "
+            f"rad, with commands up to {max(cu['max_abs_u']):.3g} V. ")
+    if observer_cause:
+        text += ("**The observer as printed is a cause**: feeding it S(u) makes "
+                 f"{score(aps) - score(cs)} more of C1-C3 hold under the same saturation.")
+    elif windup:
+        text += ("The observer as printed winds up (the command grows far past the bound), but feeding it S(u) "
+                 "does not make more of C1-C3 hold here: another cause remains.")
+    else:
+        text += "The observer input is not what decides this case."
+    if au["status"] == "ok" and aps["status"] != "ok":
+        text += " Without saturation the method meets the constraint; with +-24 V it does not: see Physics."
+    return {"numerics_excluded": numerics_ok, "observer_is_cause": observer_cause, "controller_conclusion": text,
+            "windup": windup, "windup_event": (cs["event_time"], aps["event_time"])}

@@ -1,0 +1,186 @@
+"""Result files of one run: trajectory.csv, metrics.json, scenario.toml, figure.png/.pdf.
+
+Files are written to a unique temporary name and renamed, so an interrupted write never leaves
+a truncated file under the final name; the folder is locked and marked while the set is
+written (:mod:`heli2dof.storage`). A run that stopped early (constraint violated,
+diverged) is written the same way, with the samples before the event; no NaN appears.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .. import storage
+from ..analysis import metrics as _metrics
+from ..scenario import files as _scenario
+from .simulate import AXES, SimulationResult
+
+#: The leading columns of trajectory.csv, in this order; every other signal follows.
+LEADING_COLUMNS = ("t", "theta", "psi", "theta_d", "psi_d", "e11", "e12", "u1", "u2", "su1", "su2", "omega")
+
+
+def csv_columns(result: SimulationResult) -> list[str]:
+    """The columns of trajectory.csv: those of :data:`LEADING_COLUMNS` the run recorded, then every other signal."""
+    have = list(result.columns)
+    lead = [c for c in LEADING_COLUMNS if c in have]
+    return [*lead, *(c for c in have if c not in lead)]
+
+
+def atomic_text(path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically (unique temporary file, then rename)."""
+    storage.write_text(Path(path), text)
+
+
+def write_trajectory(result: SimulationResult, path: Path) -> None:
+    """trajectory.csv with a header row, written atomically; refuses to write a non-finite value."""
+    cols = csv_columns(result)
+    data = np.column_stack([result[c] for c in cols]) if cols else np.zeros((0, 0))
+    if not np.all(np.isfinite(data)):
+        raise ValueError("internal error: non-finite value in trajectory")
+    with storage.atomic_path(path, "w") as fh:
+        np.savetxt(fh, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
+
+
+def write_json(obj, path: Path) -> None:
+    """JSON without NaN or Infinity (``allow_nan=False``), written atomically."""
+    text = json.dumps(obj, indent=2, allow_nan=False) + "\n"
+    storage.write_text(path, text)
+
+
+#: The files of one run, in the order they are written; metrics.json last.
+RUN_FILES = ("trajectory.csv", "figure.png", "figure.pdf", "scenario.toml", "metrics.json")
+
+
+def _short(x: float) -> str:
+    """``4.2e7`` rather than ``4.2e+07``; ``76.3`` as is."""
+    s = f"{x:.2g}" if abs(x) >= 1e4 else f"{x:.3g}"
+    if "e" in s:
+        mant, exp = s.split("e")
+        s = f"{mant}e{int(exp)}"
+    return s
+
+
+def headline(result: SimulationResult, m: dict | None = None) -> str:
+    """One line that says what happened, beyond ``status``.
+
+    For example ``completed (50 s); max |e| 75.9 rad on pitch; command peaked at 4.1e7 V against a 24 V limit``
+    or ``stopped at t = 0.015 s of 50 s: yaw constraint violated by 0.00115 rad; ...``.
+    """
+    m = _metrics.compute(result) if m is None else m
+    sc = result.scenario
+    st = result.status
+    if st == "ok":
+        parts = [f"completed ({_short(result.end_time)} s)"]
+    elif st == "constraint_violated":
+        amount = "" if result.violation_amount is None else f" by {_short(result.violation_amount)} rad"
+        parts = [f"stopped at t = {result.event_time:.4g} s of {sc.duration:g} s: "
+                 f"{result.violation_axis} constraint violated{amount}"]
+    elif st == "diverged":
+        parts = [f"stopped at t = {result.event_time:.4g} s of {sc.duration:g} s: diverged (non-finite state)"]
+    else:
+        parts = [st]
+    e = m.get("max_abs_error")
+    if e and None not in e:
+        ax = 0 if e[0] >= e[1] else 1
+        parts.append(f"max |e| {_short(e[ax])} rad on {AXES[ax]}" + (" before it" if st != "ok" else ""))
+    steps = m.get("violation_steps") or 0
+    if st != "constraint_violated" and steps > 0 and m.get("first_violation_time") is not None:
+        parts.append(f"outside the constraint for {steps} steps from t = {m['first_violation_time']:.4g} s")
+    u, frac = m.get("max_abs_u"), m.get("saturation_fraction")
+    bounds = [max(abs(lo), abs(hi)) for lo, hi in zip(sc.plant.u_min, sc.plant.u_max)]
+    if u and None not in u:
+        wound = [i for i in (0, 1) if math.isfinite(bounds[i]) and u[i] > 10 * bounds[i]]
+        if wound:
+            i = max(wound, key=lambda j: u[j] / bounds[j])
+            parts.append(f"command peaked at {_short(u[i])} V against a {bounds[i]:g} V limit")
+        elif frac and max(frac) > 0:
+            parts.append(f"input saturated {100 * max(frac):.0f} % of the time")
+    return "; ".join(parts)
+
+
+def write_run(result: SimulationResult, out_dir: str | Path, figure: bool = True) -> dict:
+    """Write every result file of ``result`` into ``out_dir``; returns the metrics.
+
+    The folder is locked and marked ``.incomplete`` while the set is written (see
+    :mod:`heli2dof.storage`); the previous set in it is replaced as a whole.
+    """
+    out = Path(out_dir)
+    with storage.OutputFolder(out, RUN_FILES, what="output folder") as folder:
+        m = _metrics.compute(result)
+        m["summary"] = headline(result, m)
+        toml = _scenario.dumps(_scenario.to_dict(result.scenario))
+        fig = None
+        if figure:
+            from ..reports import plots
+
+            fig = plots.plot_run(result, metrics=m)
+        try:
+            with folder.writing():
+                write_trajectory(result, out / "trajectory.csv")
+                if fig is not None:
+                    from ..reports import plots
+
+                    plots.save(fig, out / "figure")
+                storage.write_text(out / "scenario.toml", toml)
+                write_json(m, out / "metrics.json")
+        finally:
+            if fig is not None:
+                import matplotlib.pyplot as plt
+
+                plt.close(fig)
+    return m
+
+
+#: The files of ``heli2dof feasibility``; feasibility.json last.
+FEASIBILITY_FILES = ("feasibility.png", "feasibility.pdf", "feasibility.json")
+
+
+def write_feasibility(report, out_dir: str | Path, extra: dict | None = None) -> tuple[dict, object]:
+    """feasibility.json and feasibility.png/.pdf of a feasibility report, as one locked set.
+
+    Returns ``(json, figure)``; the caller closes the figure. ``extra`` is merged into the JSON.
+    """
+    from ..reports import plots
+
+    out = Path(out_dir)
+    with storage.OutputFolder(out, FEASIBILITY_FILES, what="output folder") as folder:
+        j = {**report.to_json(), **(extra or {})}
+        fig = plots.plot_feasibility(report)
+        with folder.writing():
+            plots.save(fig, out / "feasibility")
+            write_json(j, out / "feasibility.json")
+    return j, fig
+
+
+def fmt(v, digits: int = 4) -> str:
+    """A value for a Markdown table: ``-`` for None, ``a / b`` for per-axis pairs."""
+    if v is None:
+        return "-"
+    if isinstance(v, (list, tuple)):
+        return " / ".join(fmt(x, digits) for x in v)
+    if isinstance(v, float):
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return f"{v:.{digits}g}"
+    return str(v)
+
+
+SUMMARY_COLUMNS = (
+    ("scenario", "scenario"), ("status", "status"), ("first_violation_time", "first violation (s)"),
+    ("violation_axis", "axis"), ("max_abs_error", "max abs e (pitch / yaw, rad)"),
+    ("max_abs_error_constrained", "max abs e in [T_x, T_y)"), ("rmse", "RMSE"),
+    ("final_max_abs_error", "max abs e, last 5 s"), ("saturation_fraction", "saturated share"),
+    ("max_abs_u", "max abs u (V)"),
+)
+
+
+def summary_table(rows: list[dict]) -> str:
+    """A Markdown table with one metrics row per run."""
+    head = "| " + " | ".join(h for _, h in SUMMARY_COLUMNS) + " |"
+    sep = "|" + "|".join("---" for _ in SUMMARY_COLUMNS) + "|"
+    body = ["| " + " | ".join(fmt(r.get(k)) for k, _ in SUMMARY_COLUMNS) + " |" for r in rows]
+    return "\n".join([head, sep, *body]) + "\n"

@@ -48,15 +48,16 @@ def _folder(args, sc, sub: str = "") -> tuple[Path, str]:
     return (out / sub if sub else out), "output folder"
 
 
-def run_scenario(sc, out: Path, quiet: bool = False, what: str = "output folder") -> tuple:
+def run_scenario(sc, out: Path, quiet: bool = False, what: str = "output folder", controller=None) -> tuple:
     """Simulate one scenario with a progress bar and write its result files; returns (result, metrics).
 
+    ``controller``: ``(factory, label)`` of a Python controller (``--controller``), or None.
     The resource limits and the output folder are checked, and the folder locked, before the
     simulation starts (:mod:`heli2dof.storage`).
     """
     from . import storage
     from .sim import results
-    from .sim.simulate import simulate
+    from .sim.simulate import simulate, simulate_python
     from .limits import check_resources
     from .progress import ProgressBar
 
@@ -64,7 +65,10 @@ def run_scenario(sc, out: Path, quiet: bool = False, what: str = "output folder"
     with storage.OutputFolder(out, results.RUN_FILES, what=what):
         bar = ProgressBar(f"{sc.name}")
         try:
-            res = simulate(sc, progress=bar)
+            if controller is None:
+                res = simulate(sc, progress=bar)
+            else:
+                res = simulate_python(sc, controller[0], progress=bar, name=controller[1])
         finally:
             bar.close()
         m = results.write_run(res, out)
@@ -77,8 +81,17 @@ def cmd_run(args) -> int:
     from .scenario import files as scenario
 
     sc = scenario.load(args.scenario, args.set or [])
+    controller = None
+    if args.controller:
+        from .controllers.user import load_controller
+
+        factory, label = load_controller(args.controller)
+        controller = (factory, label)
+        if sc.loop.mode == "continuous":
+            _print(f"{sc.name}: {label} is a Python controller: running the sampled loop at {sc.loop.rate:g} Hz "
+                   "(the scenario's loop.mode is continuous)")
     out, what = _folder(args, sc)
-    run_scenario(sc, out, what=what)
+    run_scenario(sc, out, what=what, controller=controller)
     return 0
 
 
@@ -184,6 +197,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="output folder (default results/<name>/ for a shipped scenario, "
                                  "results/<file stem>/ for a file)")
     s.add_argument("--set", **setter)
+    s.add_argument("--controller", metavar="PATH.py:NAME",
+                   help="your own Python controller (a class or factory called with the scenario; "
+                        "also package.module:NAME), run in the sampled loop at loop.rate")
     s.set_defaults(func=cmd_run)
     s = sub.add_parser("show", help="print a scenario with every key's value, type and meaning (a valid TOML file)")
     s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
@@ -202,7 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("compare", help="several controllers on one scenario: table and overlay figures")
     s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
     s.add_argument("--controllers", required=True,
-                   help="comma-separated, from: " + ", ".join(CONTROLLERS))
+                   help="comma-separated, from: " + ", ".join(CONTROLLERS) + ", or PATH.py:NAME of your own")
     s.add_argument("--out", help="output folder (default results/<scenario>/compare/)")
     s.add_argument("--set", **setter)
     s.set_defaults(func=cmd_compare)

@@ -32,9 +32,15 @@ def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
 
     rows = []
     for name in names:
-        v = configure(sc, name)
         try:
-            r = simulate(v)
+            if is_user_controller(name):
+                from ..controllers.user import load_controller
+                from ..sim.simulate import simulate_python
+
+                factory, label = load_controller(name)
+                r = simulate_python(sc, factory, name=label)
+            else:
+                r = simulate(configure(sc, name))
         except InfeasibleInitialCondition as exc:
             rows.append({"controller": name, "status": "infeasible_initial_condition", "message": str(exc),
                          "result": None, "metrics": None})
@@ -189,7 +195,7 @@ def compare(sc: Scenario, names: list[str], out: Path, log=print, what: str = "o
 
     names = parse_names(names) if isinstance(names, str) else parse_names(",".join(map(str, names)))
     for name in names:
-        check_resources(configure(sc, name), runs=len(names), where=f"{name}")
+        check_resources(sc if is_user_controller(name) else configure(sc, name), runs=len(names), where=f"{name}")
     out = Path(out)
     with storage.OutputFolder(out, COMPARE_FILES, what=what) as folder:
         rows = run_all(sc, names, log)
@@ -210,8 +216,14 @@ def compare(sc: Scenario, names: list[str], out: Path, log=print, what: str = "o
     return rows
 
 
+def is_user_controller(name: str) -> bool:
+    """``PATH.py:NAME`` or ``package.module:NAME``: a Python controller, not a built-in name."""
+    return ":" in name
+
+
 def parse_names(text: str) -> list[str]:
-    """``"proposed,pid"`` -> ``["proposed", "pid"]``; unknown names are a ScenarioError."""
+    """``"proposed,pid,my.py:Mine"`` -> the names; unknown built-in names are a ScenarioError, and
+    every Python controller is loaded once here so that a bad one fails before any run."""
     from ..errors import ScenarioError
 
     names = [n.strip() for n in text.split(",") if n.strip()]
@@ -220,7 +232,12 @@ def parse_names(text: str) -> list[str]:
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
         raise ScenarioError(f"--controllers: {', '.join(twice)} given more than once; each controller runs once")
-    bad = [n for n in names if n not in CONTROLLERS]
+    for n in names:
+        if is_user_controller(n):
+            from ..controllers.user import load_controller
+
+            load_controller(n)
+    bad = [n for n in names if n not in CONTROLLERS and not is_user_controller(n)]
     if bad:
         raise ScenarioError(f"--controllers: unknown controller(s) {', '.join(bad)}; expected {', '.join(CONTROLLERS)}")
     return names

@@ -81,6 +81,10 @@ def headline(result: SimulationResult, m: dict | None = None) -> str:
                  f"{result.violation_axis} constraint violated{amount}"]
     elif st == "diverged":
         parts = [f"stopped at t = {result.event_time:.4g} s of {sc.duration:g} s: diverged (non-finite state)"]
+    elif st == "controller_error":
+        when = "" if result.event_time is None else f"at t = {result.event_time:.4g} s of {sc.duration:g} s"
+        msg = getattr(result, "message", None)
+        parts = [f"stopped {when}: controller error" + (f" ({msg})" if msg else "")]
     else:
         parts = [st]
     e = m.get("max_abs_error")

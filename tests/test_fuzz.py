@@ -22,6 +22,7 @@ import heli2dof
 from heli2dof import keydoc, limits, storage
 from heli2dof.cli import main
 from heli2dof.errors import ConfigError, InputError
+from heli2dof.scenario import config as _config
 from heli2dof.scenario.files import _toml_value, to_dict
 from heli2dof.sim.simulate import InfeasibleInitialCondition
 
@@ -123,7 +124,8 @@ def test_fuzz_scenario_files(changes, raw, tmp_path, capsys, small_limits):
 
 
 SECTIONS = [heli2dof.Scenario, heli2dof.Initial, heli2dof.Plant, heli2dof.Controller, heli2dof.Network,
-            heli2dof.Observer, heli2dof.Reference, heli2dof.Constraint, heli2dof.Disturbance, heli2dof.PlantUncertainty]
+            heli2dof.Observer, heli2dof.Reference, heli2dof.Constraint, heli2dof.Disturbance, heli2dof.PlantUncertainty,
+            _config.Loop, _config.Sensor, _config.Actuator, _config.PID, _config.LQR]
 py_values = st.one_of(plausible, plausible, leaf, st.none(), st.lists(leaf, max_size=3), st.tuples(leaf, leaf), st.tuples(leaf, leaf, leaf),
                       st.builds(np.int64, st.integers(-5, 50)), st.builds(np.float32, st.floats(-10, 10)),
                       st.builds(lambda a: np.array(a, dtype=float), st.lists(st.floats(-1, 1), max_size=3)),

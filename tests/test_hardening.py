@@ -448,6 +448,11 @@ def test_python_api_entry_points():
     sc = Scenario(record_every=np.int64(5), duration=np.float32(1.0))
     assert type(sc.record_every) is int and sc.record_every == 5 and type(sc.duration) is float
     assert Network(nodes=np.int64(40)).nodes == 40
+    from heli2dof.scenario.config import Sensor
+
+    with pytest.raises(heli2dof.ConfigError, match="counts_per_rev: expected an integer or 2 integers"):
+        Sensor(counts_per_rev=1.0)  # found by the fuzz test: was a TypeError
+    assert Sensor(counts_per_rev=np.int64(4096)).counts_per_rev == (4096, 4096)
     with pytest.raises(heli2dof.ConfigError, match="record_every: expected an integer"):
         Scenario(record_every=5.5)
     with pytest.raises(heli2dof.ScenarioError, match="expected KEY=VALUE strings"):

@@ -88,6 +88,17 @@ def _normalise(obj) -> None:
             _check(isinstance(v, (tuple, list)) and len(v) == 2 and all(_is_real(x) for x in v), name,
                    f"expected a number or 2 numbers (pitch, yaw), got {_kind(v)}")
             v = (float(v[0]), float(v[1]))
+        elif hint == tuple[int, int]:
+            def _int(x):
+                return isinstance(x, numbers.Integral) and not isinstance(x, (bool, np.bool_))
+
+            if _int(v):
+                v = (int(v), int(v))
+            elif isinstance(v, np.ndarray):
+                v = tuple(v.tolist()) if v.ndim == 1 else v
+            _check(isinstance(v, (tuple, list)) and len(v) == 2 and all(_int(x) for x in v), name,
+                   f"expected an integer or 2 integers (pitch, yaw), got {_kind(v)}")
+            v = (int(v[0]), int(v[1]))
         elif is_dataclass(hint):
             art = "an" if hint.__name__[0] in "AEIOU" else "a"
             _check(isinstance(v, hint), name, f"expected {art} {hint.__name__} (heli2dof.{hint.__name__}(...)), "

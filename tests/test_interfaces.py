@@ -297,6 +297,6 @@ def test_lqr_uses_the_python_control_linearisation():
     sc = load_scenario("case1")
     p = sc.plant.nominal.vector()
     A, B = linearise(p, 0.1)
-    lin = control.linearize(plant_nlsys(sc, "nominal"), [0.1, 0, 0, 0], equilibrium_input(p, 0.1))
+    lin = control.linearize(plant_nlsys(sc, "nominal"), [0.1, 0, 0, 0], equilibrium_input(p, 0.1), eps=1e-8)
     np.testing.assert_array_equal(A, lin.A)
     np.testing.assert_array_equal(B, lin.B)

@@ -12,8 +12,10 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-from ..scenario.config import Scenario
+import numpy as np
+
 from ..controllers.registry import CONTROLLERS, configure
+from ..scenario.config import Scenario
 
 #: Per-axis metrics written as <name>_pitch, <name>_yaw; then scalars.
 PAIR_METRICS = ("worst_violation", "iae", "iae_steady", "ise", "itae", "rmse", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
@@ -24,8 +26,20 @@ SCALAR_METRICS = ("violation_steps",)
 ZOOM_FROM = 5.0
 
 
+def early_iae(r, window: float | None = None) -> list[float]:
+    """IAE per axis over ``[0, window]`` s (default :data:`heli2dof.analysis.rules.EARLY_WINDOW`)."""
+    from .rules import EARLY_WINDOW
+
+    w = r.t <= (EARLY_WINDOW if window is None else window)
+    t = r.t[w]
+    return [float(np.trapezoid(np.abs(r[e][w]), t)) if t.size > 1 else 0.0 for e in ("e11", "e12")]
+
+
 def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
-    """Simulate each controller; returns rows ``{controller, status, ..., result, metrics}``."""
+    """Simulate each controller; returns rows ``{controller, status, ..., result, metrics}``.
+
+    The metrics are those of :func:`heli2dof.analysis.metrics.compute` plus ``iae_early`` (:func:`early_iae`).
+    """
     from .metrics import compute
     from ..sim.results import headline
     from ..sim.simulate import InfeasibleInitialCondition, simulate
@@ -47,6 +61,7 @@ def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
             log(f"{sc.name} / {name}: cannot start: {exc}")
             continue
         m = compute(r)
+        m["iae_early"] = early_iae(r)
         rows.append({"controller": name, "status": r.status, "result": r, "metrics": m})
         log(f"{sc.name} / {name}: {headline(r, m)}; status {r.status}")
     return rows

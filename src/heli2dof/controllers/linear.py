@@ -76,7 +76,8 @@ def linearise(p_nom: np.ndarray, theta0: float = 0.0) -> tuple[np.ndarray, np.nd
 
     nominal = PlantParameters(*[float(v) for v in p_nom])
     sys = plant_nlsys(Scenario(plant=Plant(nominal=nominal, uncertainty=PlantUncertainty())), "nominal")
-    lin = control.linearize(sys, [theta0, 0.0, 0.0, 0.0], equilibrium_input(p_nom, theta0))
+    # control.linearize takes forward differences: a step of 1e-8 keeps their error near 1e-8
+    lin = control.linearize(sys, [theta0, 0.0, 0.0, 0.0], equilibrium_input(p_nom, theta0), eps=1e-8)
     return np.asarray(lin.A), np.asarray(lin.B)
 
 

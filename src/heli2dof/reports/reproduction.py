@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 
-from ..analysis import study
+from ..analysis import rules, study
 from ..sim.results import fmt
 
 PAPER_CLAIMS = {
@@ -44,11 +44,14 @@ def _evidence(c: dict) -> list[str]:
 
 def _numerics_text(name: str, n: dict) -> tuple[list[str], bool]:
     rows = n["rk4"]
-    lines = ["| RK4 dt (s) | status | event time (s) | axis | max abs e (rad) | Theta, Psi at t = 5 s (rad) |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| RK4 dt (s) | status | event time (s) | axis | max abs e (rad) | sampled at t (s) | Theta, Psi there (rad) |",
+             "|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['dt']:g} | {r['status']} | {_f(r['event_time'], 6)} | {_f(r['axis'])} | "
-                     f"{_f(r['max_abs_error'])} | {_f(r['state_at_5s'], 6)} |")
+                     f"{_f(r['max_abs_error'])} | {_f(r['state_time'], 6)} | {_f(r['state_at_5s'], 6)} |")
+    lines.append("")
+    lines.append("Theta, Psi are taken at t = 5 s, or at the last sample before the stop when the run ends earlier "
+                 "(the column 'sampled at t' says which).")
     a = n["adaptive"]
     lines.append("")
     if a["status"] == "budget_exhausted":
@@ -89,23 +92,25 @@ def _feasibility_text(j: dict) -> list[str]:
              f"the +-24 V box on " + (", ".join(f"[{a:.3f}, {b:.3f}] s" for a, b in j["feedforward_exceeds"])
                                       or "no interval") + "."]
     if cert is not None:
-        lines.append(f"- Certificate (proof under the stated assumptions): **every admissible input violates the "
+        lines.append(f"- Certificate (proof under the stated assumptions, for the scenario's true plant, i.e. with its uncertainty): **every admissible input violates the "
                      f"{cert['axis']} constraint by t = {cert['earliest_violation_time']:.4f} s**.")
     else:
         lines.append(f"- Certificate: none found (the reachable sets, verified for {_f(j['certificate_horizon'])} s, "
                      "do not lie outside the constraint; this proves nothing either way).")
-    if j["best_achievable_margin"] is not None:
+    if j["best_achievable_signed_violation"] is not None:
         oc = j["optimal_control"]
-        m = j["best_achievable_margin"]
+        m = j["best_achievable_signed_violation"]
+        fine = j["best_achievable_signed_violation_fine_grid"]
         lines.append(f"- Best achievable with full preview (CasADi/IPOPT, step {oc['step']:g} s, horizon "
-                     f"{oc['horizon']:.4g} s, {oc['solver_status']}): worst "
-                     + (f"violation **{m:.4g} rad**" if m > 0 else f"margin **{-m:.4g} rad** (no violation)")
-                     + f" on the grid ({j['best_achievable_violation_fine_grid']:+.4g} replayed on a 20x finer grid), "
-                       f"tightest at t = {oc['worst_time']:.2f} s ({oc['worst_axis']}).")
+                     f"{oc['horizon']:.4g} s, {oc['solver_status']}): worst signed violation (> 0: outside the "
+                     f"constraint) **{m:+.4g} rad** on the grid, {_f(fine, 4) if fine is None else f'{fine:+.4g}'} "
+                     "replayed on a 20x finer grid"
+                     + (" (an input exists that keeps this margin)" if m < 0 else "")
+                     + f"; tightest at t = {oc['worst_time']:.2f} s ({oc['worst_axis']}).")
     if j.get("half_step_check"):
         h = j["half_step_check"]
-        lines.append(f"- The same problem on a grid twice as fine (step {h['step']:g} s): worst violation "
-                     f"{h['violation']:.4g} rad ({h['violation_fine']:+.4g} replayed 20x finer): the bound does not "
+        lines.append(f"- The same problem on a grid twice as fine (step {h['step']:g} s): worst signed violation "
+                     f"{h['violation']:+.4g} rad ({h['violation_fine']:+.4g} replayed 20x finer): the bound does not "
                      "come from the grid.")
     lines.append(f"- Verdict: feasible = **{j['feasible']}** ({j['basis']}).")
     return lines
@@ -127,10 +132,12 @@ def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str) 
         rows += [(f"{c['name']} as printed", c["literal_claims"]), (f"{c['name']}_applied", c["applied_claims"]),
                  (f"{c['name']}_fair", c["fair_claims"])]
     L += _claims_table(rows)
-    L += ["", "How a verdict is decided (the same rule for every run, `heli2dof/study.py`):", ""]
-    L += [f"- {k}: {v}." for k, v in study.RULES.items()]
-    L += ["", "\"undecided\" means that the run stopped before the claim could be judged; \"n/a\" that the claim "
-          "does not apply (case 3 has no transition).", "",
+    L += ["", "How a verdict is decided (the same rule for every run, stated once in `heli2dof/rules.py`, every "
+          "branch and threshold held by `tests/test_rules.py`):", ""]
+    L += [f"- {k}: {v}." for k, v in rules.CLAIM_RULES.items()]
+    L += ["", f"When the rules were fixed: {rules.FIXED['C1-C5']}.", "",
+          "\"undecided\" means that the run stopped before the claim could be judged; \"n/a\" that the claim "
+          "does not apply (case 3 has no constrained period and no transition).", "",
           "## In short", ""]
     L += [f"- **{c['name']}**: {c['short']}" for c in cases]
     L += ["", "## Readings of the text and choices the paper leaves open", "",
@@ -179,6 +186,19 @@ def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str) 
               "`heli2dof/variants.py`; each rule is decided by a controller-free check, never by the controller's "
               "result:", ""]
         L += [f"- {ch}" for ch in c["fair_changes"]]
+        n3 = c.get("rule3_nominal")
+        if n3 is not None:
+            if n3["certificate"] is not None:
+                L.append(f"- Rule 3 on the nominal plant (no uncertainty): the certificate holds there too (violation "
+                         f"by t = {n3['certificate']['earliest_violation_time']:.4f} s).")
+            else:
+                sv = n3["signed_violation"]
+                L.append("- Rule 3 on the nominal plant (no uncertainty): no certificate is found; the optimal-control "
+                         "bound gives a worst signed violation of "
+                         + ("-" if sv is None else f"**{sv:+.4g} rad**")
+                         + (" (> 0: no admissible input found that meets the constraint; numerical evidence, not proof)"
+                            if sv is not None and sv > 0 else "")
+                         + f" (`{n3['command']}`).")
         L += ["", f"Feasibility of `{name}_fair`, checked first (`heli2dof feasibility {name}_fair`):", ""]
         L += _feasibility_text(c["fair_feasibility"])
         L += ["", f"`heli2dof run {name}_applied`:", ""]

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, fields, is_dataclass, make_dataclass
 import numpy as np
 
 from ..components.sensor import VELOCITY_MODES
-from ..controllers.approximators import diagonal_centres
+from ..controllers.approximators import INPUT_DIM, diagonal_centres
 from ..controllers.backstepping import BARRIER_CODES, BASIS_CODES
 from ..controllers.observer import DO_INPUT_CODES
 from ..errors import ConfigError
@@ -253,8 +253,11 @@ class Controller:
 
     ``law = "backstepping"`` is the paper's design; with ``basis = "rbf"``,
     ``barrier = "time_shift"`` and both ``observer`` and ``network`` on it is the proposed
-    controller. ``basis = "fuzzy"`` gives the FLS comparison, ``barrier = "atvblf"`` the
-    ATVBLF comparison (``atvblf_beta``, ``atvblf_p``: its constants), ``barrier = "none"``
+    controller. ``basis = "fls"`` gives the FLS comparison (a Wang grid fuzzy logic system
+    with ``network.nodes = m^8`` rules, m membership functions per input on
+    ``[centre_min, centre_max]``), ``barrier = "atvblf"`` the
+    ATVBLF comparison (``atvblf_beta``, ``atvblf_p``: its constants; ``atvblf_wide`` > 0 widens
+    its bounds by ``atvblf_wide (1 - omega(t))`` outside the constrained period), ``barrier = "none"``
     plain backstepping on z1; ``observer = false`` / ``network = false`` drop D_hat /
     W^T H from the law. ``law = "pid"`` / ``"lqr"`` use the sections ``[pid]`` / ``[lqr]``.
     """
@@ -270,12 +273,15 @@ class Controller:
     network: bool = True
     atvblf_beta: float = 0.01
     atvblf_p: float = 1.0
+    atvblf_wide: float = 0.0
 
     def __post_init__(self) -> None:
         _normalise(self)
         from ..controllers.registry import LAWS
 
         _positive(self, "k1", "k2", "tau", "atvblf_beta")
+        _check(math.isfinite(self.atvblf_wide) and self.atvblf_wide >= 0.0, "atvblf_wide",
+               f"must be finite and >= 0, got {self.atvblf_wide!r}")
         _check(self.do_input in DO_INPUT_CODES, "do_input",
                f"must be one of {sorted(DO_INPUT_CODES)}, got {self.do_input!r}")
         for name, codes in (("law", LAWS), ("basis", BASIS_CODES), ("barrier", BARRIER_CODES)):
@@ -321,6 +327,39 @@ class LQR:
         _normalise(self)
         _positive(self, "q_angle", "q_rate", "q_integral", "r")
         _finite(self, "theta0")
+
+
+@dataclass(frozen=True)
+class MPC:
+    """The preview controller ``controller.law = "mpc"`` (:mod:`heli2dof.controllers.mpc`).
+
+    ``rate`` Hz (a divisor of ``loop.rate``); prediction ``horizon`` s in nodes of ``step`` s;
+    weights on the tracking error, the velocity error, the input (relative to the limit) and
+    the constraint's slack (L1 per node, L-infinity over the horizon); IPOPT's ``max_iter``
+    and ``tol``.
+    """
+
+    rate: float = 50.0
+    horizon: float = 1.2
+    step: float = 0.04
+    w_error: float = 1000.0
+    w_rate: float = 1.0
+    w_input: float = 0.01
+    w_slack: float = 1.0e4
+    w_slack_max: float = 1.0e5
+    max_iter: int = 50
+    tol: float = 1e-6
+
+    def __post_init__(self) -> None:
+        _normalise(self)
+        _positive(self, "rate", "horizon", "step", "tol")
+        for name in ("w_error", "w_rate", "w_input", "w_slack", "w_slack_max"):
+            v = getattr(self, name)
+            _check(math.isfinite(v) and v >= 0, name, f"must be finite and >= 0, got {v!r}")
+        _check(self.horizon >= self.step - 1e-12, "horizon",
+               f"must be at least one step ({self.step:g} s), got {self.horizon!r}")
+        _check(isinstance(self.max_iter, int) and not isinstance(self.max_iter, bool) and self.max_iter >= 1,
+               "max_iter", f"must be an integer >= 1, got {self.max_iter!r}")
 
 
 @dataclass(frozen=True)
@@ -483,6 +522,7 @@ class Scenario:
     network: Network = Network()
     pid: PID = PID()
     lqr: LQR = LQR()
+    mpc: MPC = MPC()
     loop: Loop = Loop()
     sensor: Sensor = Sensor()
     actuator: Actuator = Actuator()
@@ -501,6 +541,15 @@ class Scenario:
                       f"({self.duration:g} s), or nothing after t = 0 is recorded; got dt = {self.dt:g}",
                 "duration": f"must be >= record_every * dt = {self.record_every * self.dt:g} s, or nothing after "
                             f"t = 0 is recorded; got {self.duration:g}"})
+        if self.controller.law == "mpc":
+            ratio = self.loop.rate / self.mpc.rate
+            _check(abs(ratio - round(ratio)) <= 1e-9 * ratio and round(ratio) >= 1, "mpc.rate",
+                   f"must divide loop.rate ({self.loop.rate:g} Hz), got {self.mpc.rate:g} Hz")
+        if self.controller.basis == "fls":
+            m = self.fls_per_input
+            _check(m ** INPUT_DIM == self.network.nodes, "network.nodes",
+                   f"must be m^{INPUT_DIM} (m membership functions per input, m >= 2) for controller.basis = "
+                   f"\"fls\", e.g. 256 for m = 2; got {self.network.nodes}")
         _check(isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0, "seed",
                f"must be an integer >= 0, got {self.seed!r}")
         if self.loop.mode == "sampled":
@@ -515,6 +564,11 @@ class Scenario:
         else:
             _check(self.sensor.ideal, "sensor",
                    "a sensor model (quantisation, noise, filtered velocity, delay) needs loop.mode = \"sampled\"")
+
+    @property
+    def fls_per_input(self) -> int:
+        """Membership functions per input of the FLS: ``round(nodes^(1/8))`` (at least 2)."""
+        return max(2, int(round(self.network.nodes ** (1.0 / INPUT_DIM))))
 
     @property
     def n_steps(self) -> int:

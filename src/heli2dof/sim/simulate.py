@@ -78,6 +78,10 @@ class SimulationResult:
         For ``controller_error``: what the controller did.
     controller : str or None
         The Python controller that ran (``PATH.py:NAME``), None for a built-in law.
+    controller_times : tuple of float
+        Seconds per solve of a controller that times its work (the MPC).
+    controller_fallbacks : int
+        Solves that did not converge, where the previous solution shifted was applied.
     """
 
     scenario: Scenario
@@ -92,6 +96,8 @@ class SimulationResult:
     worst_violation: tuple = (0.0, 0.0)
     message: str | None = None
     controller: str | None = None
+    controller_times: tuple = ()
+    controller_fallbacks: int = 0
 
     def __getitem__(self, name: str) -> np.ndarray:
         """A signal by name (``"t"``, ``"theta"``, ``"e11"``, ``"u1"``, ..., ``"EF1"``, ``"EG2"``)."""
@@ -187,7 +193,12 @@ def _infeasible(loop: Loop, ev: int, row: np.ndarray, x1) -> InfeasibleInitialCo
     qf, qg = row[(O_QF1, O_QF2)[axis]], row[(O_QG1, O_QG2)[axis]]
     om = row[O_OMEGA]
     if loop.scenario.controller.barrier == "atvblf":
-        where = f"the ATVBLF bounds are active from t = 0: z1 must lie in (-Q_g(0), Q_f(0)) = ({-qg:.6g}, {qf:.6g})"
+        widen = loop.scenario.controller.atvblf_wide * (1.0 - om)
+        if widen > 0:
+            where = (f"the wide ATVBLF bounds are active from t = 0: z1 must lie in (-(Q_g(0) + wide (1 - omega(0))), "
+                     f"Q_f(0) + wide (1 - omega(0))) = ({-qg - widen:.6g}, {qf + widen:.6g})")
+        else:
+            where = f"the ATVBLF bounds are active from t = 0: z1 must lie in (-Q_g(0), Q_f(0)) = ({-qg:.6g}, {qf:.6g})"
     else:
         where = (f"omega(0) z1 = {om * z:.6g} must lie in (-Q_g(0), Q_f(0)) = ({-qg:.6g}, {qf:.6g}); "
                  "change initial.x1, constraint.T_x or the bounds")
@@ -259,6 +270,10 @@ def simulate(scenario: Scenario, *, controller=None, progress: Callable[[float, 
     scenario = check_simulation_request(scenario, progress=progress, chunk_seconds=chunk_seconds)
     if controller is not None:
         return simulate_python(scenario, controller, progress=progress, chunk_seconds=chunk_seconds)
+    spec = LAWS[scenario.controller.law] if isinstance(scenario, Scenario) else None
+    if spec is not None and spec.python is not None:  # a law that is not compiled (the MPC)
+        return simulate_python(scenario, spec.python, progress=progress, chunk_seconds=chunk_seconds,
+                               name=scenario.controller.law)
     loop = compose(scenario)
     sc = scenario
     n_total = sc.n_steps
@@ -371,9 +386,16 @@ def simulate_python(scenario: Scenario, controller, *, progress=None, chunk_seco
     if progress is not None:
         progress(min(st.t, sc.duration), sc.duration)
     all_names = (*st.loop.names[:N_LOOP], *names)
-    return finish(sc, st.rec, st.acc, st.event, st.step_index, 0.0, _time.perf_counter() - start, all_names,
-                  status=status, message=message, stopped=not (st.k >= st.n_periods and st.event == EV_OK),
-                  controller=label)
+    r = finish(sc, st.rec, st.acc, st.event, st.step_index, 0.0, _time.perf_counter() - start, all_names,
+               status=status, message=message, stopped=not (st.k >= st.n_periods and st.event == EV_OK),
+               controller=label)
+    times = getattr(obj, "solve_times", None)  # a controller that times its own work (the MPC)
+    if times:
+        from dataclasses import replace
+
+        r = replace(r, controller_times=tuple(float(x) for x in times),
+                    controller_fallbacks=int(getattr(obj, "fallbacks", 0)))
+    return r
 
 
 def _signals(signals_of, t: float, names: tuple | None = None) -> dict:

@@ -180,10 +180,12 @@ class OutputFolder:
         try:  # interrupted or refused half-way: leave nothing behind
             self._lock()
             _check_writable(self.folder, self.what)
-        except BaseException:
+        except BaseException as exc:
             self._release()
             if self._created:
                 self._remove_if_created()
+            elif not isinstance(exc, OutputError):  # interrupted while taking the lock: nothing changed
+                _OUTCOMES.append(("unchanged", str(self.folder)))
             raise
         _HELD[key] = self
         return self

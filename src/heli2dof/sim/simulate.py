@@ -262,6 +262,9 @@ def simulate(scenario: Scenario, *, controller=None, progress: Callable[[float, 
     -------
     SimulationResult
     """
+    from ..limits import check_simulation_request  # argument kinds and resource limits, before any work
+
+    scenario = check_simulation_request(scenario, progress=progress, chunk_seconds=chunk_seconds)
     if controller is not None:
         return simulate_python(scenario, controller, progress=progress, chunk_seconds=chunk_seconds)
     spec = LAWS[scenario.controller.law] if isinstance(scenario, Scenario) else None

@@ -165,19 +165,20 @@ def test_lqr_gain_stabilises_the_linearised_model():
 def test_registry_covers_the_issue():
     assert set(CONTROLLERS) == {"proposed", "fls", "atvblf", "atvblf_p2", "atvblf_wide", "atvblf_wide_p2",
                                 "no_observer", "no_network", "no_barrier", "commanded", "applied", "pid", "lqr",
-                                "pid_trained", "lqr_trained"}
+                                "pid_trained", "lqr_trained", "mpc"}
     sc = load_scenario("case1")
     assert configure(sc, "proposed") == sc
     assert configure(sc, "no_observer").controller.observer is False
     with pytest.raises(Exception, match="unknown controller"):
-        configure(sc, "mpc")
+        configure(sc, "nonexistent")
 
 
 @pytest.mark.parametrize("name", sorted(scenario_mod.shipped()))
 def test_every_controller_on_every_shipped_scenario(name):
     sc = load_scenario(name, ["duration=0.3"])
-    rows = run_all(sc, list(CONTROLLERS), log=lambda s: None)
-    assert [r["controller"] for r in rows] == list(CONTROLLERS)
+    names = [c for c in CONTROLLERS if c != "mpc"]  # the MPC builds an NLP per run: tests/test_mpc.py
+    rows = run_all(sc, names, log=lambda s: None)
+    assert [r["controller"] for r in rows] == names
     for r in rows:
         assert r["status"] in ("ok", "constraint_violated", "diverged", "infeasible_initial_condition")
         if r["result"] is not None:
@@ -246,7 +247,7 @@ def test_compare_command_writes_table_and_figure(tmp_path, capsys):
                 "settling_time_yaw", "saturation_fraction_pitch", "control_energy_yaw", "total_variation_u_pitch"):
         assert col in rows[0]
     assert (out / "tracking.png").stat().st_size > 0 and "| pid |" in (out / "comparison.md").read_text()
-    assert main(["compare", "case1", "--controllers", "proposed,mpc"]) == 2
+    assert main(["compare", "case1", "--controllers", "proposed,nonexistent"]) == 2
     assert "unknown controller" in capsys.readouterr().err
 
 
@@ -259,7 +260,7 @@ def test_comparison_document_short(tmp_path):
     assert all(v in ("confirmed", "refuted", "undecided", "untestable", "see the grid") for _, v, _ in res["fig6"] + res["fig7"])
     for k in ("C1-C5", "INERT", "FIG7", "BASELINE"):
         assert k in doc or k == "C1-C5"
-    assert "heli2dof/rules.py" in doc
+    assert "heli2dof/analysis/rules.py" in doc
     import re
 
     for ref in re.findall(r"\]\((figures/[^)]+)\)", doc):

@@ -132,7 +132,7 @@ def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str) 
         rows += [(f"{c['name']} as printed", c["literal_claims"]), (f"{c['name']}_applied", c["applied_claims"]),
                  (f"{c['name']}_fair", c["fair_claims"])]
     L += _claims_table(rows)
-    L += ["", "How a verdict is decided (the same rule for every run, stated once in `heli2dof/rules.py`, every "
+    L += ["", "How a verdict is decided (the same rule for every run, stated once in `heli2dof/analysis/rules.py`, every "
           "branch and threshold held by `tests/test_rules.py`):", ""]
     L += [f"- {k}: {v}." for k, v in rules.CLAIM_RULES.items()]
     L += ["", f"When the rules were fixed: {rules.FIXED['C1-C5']}.", "",
@@ -183,7 +183,7 @@ def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str) 
         L += ["", f"![{name} feasibility]({rel(c['fig_feasibility'])})", "",
               "### Variants", "",
               f"`{name}_applied` changes only the observer input. `{name}_fair` applies the rules of "
-              "`heli2dof/variants.py`; each rule is decided by a controller-free check, never by the controller's "
+              "`heli2dof/scenario/variants.py`; each rule is decided by a controller-free check, never by the controller's "
               "result:", ""]
         L += [f"- {ch}" for ch in c["fair_changes"]]
         n3 = c.get("rule3_nominal")

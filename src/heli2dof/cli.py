@@ -123,6 +123,31 @@ def cmd_tune(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import execute, parse_spec
+
+    spec = parse_spec(args.spec)
+    out = Path(args.out) if args.out else Path("results") / "sweeps" / Path(args.spec).stem
+    try:
+        summary = execute(spec, out, backend=args.backend, workers=args.workers, scheduler=args.scheduler,
+                          keep_trajectories=args.keep_trajectories, max_runs=args.max_runs,
+                          chunk_rows=args.chunk_rows)
+    except KeyboardInterrupt:
+        print(f"heli2dof: interrupted; the finished runs are stored in {out}: run the same command to resume",
+              file=sys.stderr)
+        return 130
+    _print(summary.line(spec))
+    return 0
+
+
+def cmd_sweep_report(args) -> int:
+    from .sweep_report import report
+
+    path = report(Path(args.dir), Path(args.out) if args.out else None)
+    _print(f"sweep-report: wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="heli2dof",
@@ -158,6 +183,22 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("tune", help="rerun the PID/LQR tuning procedure on the training scenario")
     s.add_argument("--out", default="results/tuning.json", help="where to write the tuned gains")
     s.set_defaults(func=cmd_tune)
+    s = sub.add_parser("sweep", help="Monte Carlo / grid sweep of a spec (TOML) on all cores or a Dask cluster")
+    s.add_argument("spec", help="sweep specification (TOML; see sweeps/*.toml)")
+    s.add_argument("--out", help="output folder (default results/sweeps/<spec>/); rerun into it to resume")
+    s.add_argument("--backend", choices=("local", "dask"), default="local",
+                   help="local: processes on this machine (default); dask: a dask.distributed cluster")
+    s.add_argument("--scheduler", help="Dask scheduler address (default: a LocalCluster on this machine)")
+    s.add_argument("--workers", type=int, help="worker processes (default: all cores)")
+    s.add_argument("--keep-trajectories", type=int, default=0, metavar="K",
+                   help="also write the result files of the first K runs to DIR/trajectories/")
+    s.add_argument("--max-runs", type=int, help="stop after this many new runs (resume later)")
+    s.add_argument("--chunk-rows", type=int, default=256, help="rows per Parquet chunk file (default 256)")
+    s.set_defaults(func=cmd_sweep)
+    s = sub.add_parser("sweep-report", help="summary.md and figures of a sweep folder")
+    s.add_argument("dir", help="a folder written by 'heli2dof sweep'")
+    s.add_argument("--out", help="where to write the report (default: DIR)")
+    s.set_defaults(func=cmd_sweep_report)
     s = sub.add_parser("reproduce", help="run the paper's experiments and the reproduction study: results/, docs/REPRODUCTION.md")
     s.add_argument("--out", default="results", help="output folder (default results/)")
     s.add_argument("--set", **{**setter, "help": "override applied to every case (e.g. duration=10)"})

@@ -1,0 +1,890 @@
+"""Monte Carlo and grid sweeps: one command, on all cores or on a Dask cluster.
+
+A **sweep specification** (TOML) names a scenario, controllers and the keys to vary::
+
+    scenario = "case1_fair"              # a shipped name or a path (relative to the spec file)
+    controllers = ["proposed", "pid"]    # names of heli2dof.controllers.CONTROLLERS
+    samples = 20                         # random draws per grid point (default 1 without random keys)
+    seed = 1
+
+    [set]                                # fixed overrides, dotted keys
+    duration = 20.0
+
+    [scale]                              # optional named grid axes that scale random draws
+    relative_error = [0.0, 0.1, 0.3]
+
+    [vary]                               # dotted scenario key -> distribution
+    "plant.uncertainty.T_pp" = { uniform = [-1.0, 1.0], scale = "relative_error" }
+    "disturbance.scale" = { normal = [1.0, 0.2] }
+    "initial.x1" = { uniform = [[0.2, -0.9], [0.4, -0.7]] }   # per axis [pitch, yaw]
+    "controller.k1" = { grid = [10.0, 15.0, 20.0] }
+    "controller.do_input" = { list = ["commanded", "applied"] }
+
+``grid`` values (and every ``[scale]`` axis) form a product of G points; ``uniform``,
+``normal`` and ``list`` (one of the values, each equally likely) are random keys, drawn
+``samples`` times at every point. A draw with ``scale = NAME`` is multiplied by that axis'
+value at the point. Every controller runs every (point, sample): G x samples x controllers
+runs, numbered ``run = (point * samples + sample) * n_controllers + controller``.
+
+**Determinism.** The draws of key K for sample s come from
+``numpy.random.Generator(PCG64(SeedSequence(seed, spawn_key=(s, crc32(K)))))``: they depend
+on the seed, the sample index and the key's name only, never on the number of workers,
+the backend or the order of completion. The same draws are used at every grid point and
+for every controller (common random numbers: differences between points and controllers
+are not blurred by different draws). The simulation itself is deterministic, so a sweep's
+table is identical (all columns but ``wall_time``) whatever runs it.
+
+**Store** (``DIR``): ``spec.toml`` (the spec as given), ``spec.json`` (resolved: defaults,
+the flattened keys, the base scenario), ``manifest.json``, and the rows as Parquet chunk files
+``runs/part-*.parquet`` written atomically (unique temporary name, then ``os.replace``) as
+runs finish; a completed sweep also has ``runs.parquet`` with every row, sorted by ``run``.
+:func:`load_table` reads either. **Resume**: running the same spec into the same DIR runs
+only the runs no chunk holds; a DIR of another spec (or of another base scenario) is refused.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import os
+import socket
+import sys
+import time
+import tomllib
+import uuid
+import zlib
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+import numpy as np
+
+from .errors import ScenarioError
+
+FORMAT = "heli2dof-sweep/1"
+DISTRIBUTIONS = ("uniform", "normal", "grid", "list")
+RANDOM = ("uniform", "normal", "list")
+TOP_KEYS = ("scenario", "controllers", "samples", "seed", "description", "set", "vary", "scale")
+AXES = ("pitch", "yaw")
+#: Per-axis metrics stored as ``<name>_pitch``, ``<name>_yaw``.
+PAIR_METRICS = ("iae", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
+                "saturation_fraction", "control_energy")
+CLAIMS = ("C1", "C2", "C3")
+
+
+class SweepError(ScenarioError):
+    """Invalid sweep input (spec, output folder, backend): names the file and the key."""
+
+
+# ------------------------------------------------------------------------------------ spec
+@dataclasses.dataclass(frozen=True)
+class Dist:
+    """One varied key: ``kind`` in :data:`DISTRIBUTIONS`, its ``args`` and an optional ``scale`` axis."""
+
+    key: str
+    kind: str
+    args: tuple
+    scale: str | None = None
+
+    @property
+    def random(self) -> bool:
+        return self.kind in RANDOM
+
+    def draw(self, seed: int, sample: int, factor: float = 1.0):
+        """The value for ``sample`` (random kinds only), times ``factor``."""
+        rng = np.random.Generator(np.random.PCG64(
+            np.random.SeedSequence(seed, spawn_key=(sample, zlib.crc32(self.key.encode())))))
+        if self.kind == "list":
+            return self.args[int(rng.integers(len(self.args)))]
+        a, b = (np.asarray(v, dtype=float) for v in self.args)
+        if self.kind == "uniform":
+            v = a + (b - a) * rng.random(a.shape)
+        else:
+            v = a + b * rng.standard_normal(a.shape)
+        v = v * factor + 0.0  # no -0.0 at a zero scale
+        return float(v) if v.ndim == 0 else [float(x) for x in v]
+
+
+@dataclasses.dataclass(frozen=True)
+class Spec:
+    """A validated sweep specification (see the module docstring)."""
+
+    path: str
+    text: str
+    scenario: str
+    controllers: tuple[str, ...]
+    samples: int
+    seed: int
+    description: str
+    set: dict
+    scale: dict          # name -> tuple of values
+    vary: tuple[Dist, ...]
+    base_scenario: dict  # the resolved scenario after [set] (to_dict form)
+    param_columns: tuple  # (column name, source, index or None, arrow type)
+
+    @property
+    def grid_axes(self) -> list[tuple[str, tuple]]:
+        """``(name, values)`` of every grid dimension: the [scale] axes, then the grid keys."""
+        axes = [(name, vals) for name, vals in self.scale.items()]
+        axes += [(d.key, d.args) for d in self.vary if d.kind == "grid"]
+        return axes
+
+    @property
+    def n_points(self) -> int:
+        return int(np.prod([len(v) for _, v in self.grid_axes])) if self.grid_axes else 1
+
+    @property
+    def n_runs(self) -> int:
+        return self.n_points * self.samples * len(self.controllers)
+
+    def split(self, run: int) -> tuple[int, int, int]:
+        """``run`` -> ``(point, sample, controller index)``."""
+        nc = len(self.controllers)
+        return run // (self.samples * nc), (run // nc) % self.samples, run % nc
+
+    def point_values(self, point: int) -> dict:
+        """The grid axis values at ``point`` (C order: the last axis varies fastest)."""
+        axes = self.grid_axes
+        if not axes:
+            return {}
+        idx = np.unravel_index(point, [len(v) for _, v in axes])
+        return {name: vals[int(i)] for (name, vals), i in zip(axes, idx)}
+
+    def parameters(self, point: int, sample: int) -> tuple[dict, dict]:
+        """``(scale values, scenario overrides)`` of one (point, sample); depends on nothing else."""
+        pv = self.point_values(point)
+        scales = {k: pv[k] for k in self.scale}
+        over = {}
+        for d in self.vary:
+            if d.kind == "grid":
+                over[d.key] = pv[d.key]
+            else:
+                over[d.key] = d.draw(self.seed, sample, float(scales[d.scale]) if d.scale else 1.0)
+        return scales, over
+
+    def to_json(self) -> dict:
+        """The resolved spec (what the manifest's hash covers)."""
+        return {"format": FORMAT, "scenario": self.scenario, "controllers": list(self.controllers),
+                "samples": self.samples, "seed": self.seed, "description": self.description,
+                "set": self.set, "scale": {k: list(v) for k, v in self.scale.items()},
+                "vary": [{"key": d.key, d.kind: list(d.args), **({"scale": d.scale} if d.scale else {})}
+                         for d in self.vary],
+                "base_scenario": self.base_scenario}
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(json.dumps(self.to_json(), sort_keys=True, allow_nan=True).encode()).hexdigest()
+
+    def run_command(self, controller: str, overrides: dict) -> str:
+        """The ``heli2dof run`` command that reproduces one run of this sweep."""
+        import shlex
+
+        from .controllers import CONTROLLERS
+
+        sets = [*self.set.items(), *CONTROLLERS[controller][0].items(), *overrides.items()]
+        parts = ["heli2dof", "run", shlex.quote(self.scenario)]
+        for k, v in sets:
+            parts += ["--set", shlex.quote(f"{k}={toml_value(v)}")]
+        return " ".join(parts)
+
+
+def toml_value(v) -> str:
+    """A value as TOML text that parses back to exactly ``v`` (floats by ``repr``)."""
+    if isinstance(v, (np.floating, np.integer)):
+        v = v.item()
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} as TOML")
+
+
+def _flatten(d: dict, prefix: str = "", leaf: Callable[[dict], bool] = lambda d: False) -> dict:
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}.{k}" if prefix else k
+        if isinstance(v, dict) and not leaf(v):
+            out.update(_flatten(v, key, leaf))
+        else:
+            out[key] = v
+    return out
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _numeric_shape(v) -> int | None:
+    """0 for a number, n for a list of n numbers, None otherwise."""
+    if _is_number(v):
+        return 0
+    if isinstance(v, list) and v and all(_is_number(x) for x in v):
+        return len(v)
+    return None
+
+
+def parse_spec(path: str | Path, text: str | None = None) -> Spec:
+    """Read and validate a sweep specification; raises :class:`SweepError` naming file and key."""
+    from . import scenario as scn
+    from .controllers import CONTROLLERS
+
+    path = Path(path)
+    src = str(path)
+
+    def fail(key: str, msg: str):
+        raise SweepError(f"{src}: {key}: {msg}" if key else f"{src}: {msg}")
+
+    if text is None:
+        if not path.is_file():
+            raise SweepError(f"{src}: no such sweep specification")
+        text = path.read_text()
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SweepError(f"{src}: not valid TOML: {exc}") from None
+    for k in data:
+        if k not in TOP_KEYS:
+            fail(k, f"unknown key; expected one of {', '.join(TOP_KEYS)}")
+    # scenario
+    name = data.get("scenario")
+    if not isinstance(name, str) or not name:
+        fail("scenario", "required: a shipped scenario name (see 'heli2dof list') or a path to a TOML file")
+    if name.endswith(".toml") or "/" in name:
+        p = Path(name)
+        name = str((path.parent / p).resolve()) if not p.is_absolute() else str(p)
+    # controllers
+    ctrls = data.get("controllers", ["proposed"])
+    if isinstance(ctrls, str):
+        ctrls = [ctrls]
+    if not isinstance(ctrls, list) or not ctrls or not all(isinstance(c, str) for c in ctrls):
+        fail("controllers", f"expected a non-empty list of names from {', '.join(CONTROLLERS)}")
+    for c in ctrls:
+        if ".py:" in c:
+            fail("controllers", f"{c!r}: user controllers (PATH.py:NAME) are not supported by this version")
+        if c not in CONTROLLERS:
+            fail("controllers", f"unknown controller {c!r}; expected one of {', '.join(CONTROLLERS)}")
+    if len(set(ctrls)) != len(ctrls):
+        fail("controllers", f"each controller may appear once, got {ctrls}")
+    seed = data.get("seed", 0)
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        fail("seed", f"expected an integer >= 0, got {seed!r}")
+    desc = data.get("description", "")
+    if not isinstance(desc, str):
+        fail("description", f"expected a string, got {desc!r}")
+    # [set]
+    sets = data.get("set", {})
+    if not isinstance(sets, dict):
+        fail("set", "expected a table of dotted scenario keys")
+    sets = _flatten(sets)
+    try:
+        base = scn.load(name)
+    except ScenarioError as exc:
+        fail("scenario", str(exc))
+    try:
+        base = scn.override(base, dict(sets)) if sets else base
+    except (ScenarioError, KeyError, TypeError) as exc:
+        fail("set", str(exc))
+    # [scale]
+    scale = data.get("scale", {})
+    if not isinstance(scale, dict):
+        fail("scale", "expected a table NAME = [values]")
+    scales = {}
+    for k, v in scale.items():
+        if isinstance(v, dict) or "." in k:
+            fail(f"scale.{k}", "a scale axis is a plain name (no dots) with a list of numbers")
+        if not (isinstance(v, list) and v and all(_is_number(x) for x in v)):
+            fail(f"scale.{k}", f"expected a non-empty list of numbers, got {v!r}")
+        scales[k] = tuple(float(x) for x in v)
+    # [vary]
+    vary = data.get("vary", {})
+    if not isinstance(vary, dict):
+        fail("vary", "expected a table of dotted scenario keys")
+    is_dist = lambda d: any(k in DISTRIBUTIONS or k == "scale" for k in d)  # noqa: E731
+    flat = _flatten(vary, leaf=is_dist)
+    dists = []
+    for key, d in flat.items():
+        where = f"vary.{key}"
+        if key in sets:
+            fail(where, "is also fixed in [set]; give it in one place")
+        if not isinstance(d, dict):
+            fail(where, "expected a distribution { uniform = [lo, hi] }, { normal = [mean, std] }, "
+                        "{ grid = [...] } or { list = [...] }")
+        kinds = [k for k in d if k in DISTRIBUTIONS]
+        extra = [k for k in d if k not in DISTRIBUTIONS and k != "scale"]
+        if extra:
+            fail(where, f"unknown entry {extra[0]!r}; expected one of {', '.join(DISTRIBUTIONS)} and optionally scale")
+        if len(kinds) != 1:
+            fail(where, f"expected exactly one of {', '.join(DISTRIBUTIONS)}, got {kinds or 'none'}")
+        kind, args = kinds[0], d[kinds[0]]
+        sc_name = d.get("scale")
+        if sc_name is not None:
+            if kind not in ("uniform", "normal"):
+                fail(f"{where}.scale", "only uniform and normal draws can be scaled")
+            if sc_name not in scales:
+                fail(f"{where}.scale", f"no axis {sc_name!r} in [scale]" +
+                     (f"; have {', '.join(scales)}" if scales else ""))
+        if kind in ("uniform", "normal"):
+            names = ("lo", "hi") if kind == "uniform" else ("mean", "std")
+            if not (isinstance(args, list) and len(args) == 2):
+                fail(where, f"{kind} expects [{names[0]}, {names[1]}], got {args!r}")
+            s0, s1 = _numeric_shape(args[0]), _numeric_shape(args[1])
+            if s0 is None or s1 is None or s0 != s1:
+                fail(where, f"{kind} expects [{names[0]}, {names[1]}] as two numbers or two lists of numbers "
+                            f"of the same length (per axis [pitch, yaw]), got {args!r}")
+            a, b = np.atleast_1d(np.asarray(args[0], float)), np.atleast_1d(np.asarray(args[1], float))
+            if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+                fail(where, f"{kind} parameters must be finite, got {args!r}")
+            if kind == "uniform" and np.any(a > b):
+                fail(where, f"lo > hi in uniform = {args!r}")
+            if kind == "normal" and np.any(b < 0):
+                fail(where, f"negative std in normal = {args!r}")
+            args = tuple(args)
+        else:
+            if not (isinstance(args, list) and args):
+                fail(where, f"{kind} expects a non-empty list of values, got {args!r}")
+            types = {("number" if _is_number(v) else "pair" if _numeric_shape(v) == 2 else type(v).__name__)
+                     for v in args}
+            if len(types) != 1 or types & {"dict", "list"}:
+                fail(where, f"{kind} values must all be numbers, all pairs [pitch, yaw], all strings or all "
+                            f"booleans, got {args!r}")
+            args = tuple(args)
+        dists.append(Dist(key, kind, args, sc_name))
+    # the values must be valid scenario values: try the extremes
+    for d in dists:
+        if d.kind in ("grid", "list"):
+            trial = list(d.args)
+        elif d.kind == "uniform":
+            f = scales[d.scale] if d.scale else (1.0,)
+            trial = [_scaled(v, s) for v in d.args for s in (min(f), max(f))]
+        else:
+            trial = [_scaled(d.args[0], s) for s in (scales[d.scale] if d.scale else (1.0,))]
+        for v in trial:
+            try:
+                scn.override(base, {d.key: v})
+            except (ScenarioError, KeyError, TypeError) as exc:
+                msg = str(exc).replace("override of ", "").replace("--set ", "")
+                fail(f"vary.{d.key}", f"{toml_value(v)} is not a valid value: {msg}")
+    has_random = any(d.random for d in dists)
+    samples = data.get("samples", None if has_random else 1)
+    if samples is None:
+        fail("samples", "required when [vary] has random keys (uniform, normal, list)")
+    if not isinstance(samples, int) or isinstance(samples, bool) or samples < 1:
+        fail("samples", f"expected an integer >= 1, got {samples!r}")
+    # table columns of the parameters
+    cols = []
+    for k, vals in scales.items():
+        cols.append((k, "scale", None, "float"))
+    for d in dists:
+        proto = d.args[0] if d.kind in ("grid", "list") else d.args[0]
+        shape = _numeric_shape(proto)
+        if shape == 0:
+            cols.append((d.key, d.key, None, "float"))
+        elif shape is not None:
+            names = AXES if shape == 2 else [str(i) for i in range(shape)]
+            cols += [(f"{d.key}_{a}", d.key, i, "float") for i, a in enumerate(names)]
+        elif isinstance(proto, bool):
+            cols.append((d.key, d.key, None, "bool"))
+        else:
+            cols.append((d.key, d.key, None, "string"))
+    return Spec(path=src, text=text, scenario=name, controllers=tuple(ctrls), samples=samples, seed=seed,
+                description=desc, set=sets, scale=scales, vary=tuple(dists),
+                base_scenario=scn.to_dict(base), param_columns=tuple(cols))
+
+
+def _scaled(v, s):
+    return [float(x) * s for x in v] if isinstance(v, list) else float(v) * s
+
+
+# ---------------------------------------------------------------------------- one run
+class _Context:
+    """What a worker needs, built once per process: the spec and the configured base scenarios."""
+
+    def __init__(self, payload: dict):
+        from . import scenario as scn
+        from .controllers import configure
+
+        self.spec = parse_spec(payload["path"], payload["text"])
+        base = scn.from_dict(self.spec.base_scenario, self.spec.path)
+        self.bases = {c: configure(base, c) for c in self.spec.controllers}
+        self.out = payload.get("out")
+        self.keep = payload.get("keep", 0)
+
+
+_CONTEXTS: dict[str, _Context] = {}
+
+
+def _context(payload: dict) -> _Context:
+    key = payload["sha"]
+    if key not in _CONTEXTS:
+        _CONTEXTS.clear()
+        _CONTEXTS[key] = _Context(payload)
+    return _CONTEXTS[key]
+
+
+def _worst_violation(res, m: dict) -> float:
+    """How far ``omega z1`` left ``(-Q_g, Q_f)`` at worst, rad (0 if never)."""
+    if m.get("worst_violation") is not None:
+        return float(m["worst_violation"])
+    w = 0.0
+    if res.t.size:
+        w = max(0.0, -float(min(res["margin1"].min(), res["margin2"].min())))
+    if res.violation_amount is not None:
+        w = max(w, float(res.violation_amount))
+    return w
+
+
+def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0) -> dict:
+    """Simulate run ``run`` of ``spec`` on the configured scenario ``base``; returns its table row."""
+    from . import metrics, study
+    from .scenario import override
+    from .simulate import InfeasibleInitialCondition, simulate
+
+    point, sample, ci = spec.split(run)
+    scales, over = spec.parameters(point, sample)
+    row: dict[str, Any] = {"run": run, "point": point, "sample": sample, "controller": spec.controllers[ci]}
+    for col, src, idx, _ in spec.param_columns:
+        v = scales[col] if src == "scale" else over[src]
+        row[col] = v[idx] if idx is not None else v
+    t0 = time.perf_counter()
+    try:
+        sc = override(base, over) if over else base
+        res = simulate(sc)
+    except (ScenarioError, InfeasibleInitialCondition) as exc:
+        row["status"] = "invalid_parameters" if isinstance(exc, ScenarioError) else "infeasible_initial_condition"
+        row["message"] = str(exc)
+        row["wall_time"] = time.perf_counter() - t0
+        return row
+    m = metrics.compute(res)
+    cl = study.claims(res)
+    row.update(status=res.status, end_time=m["end_time"], first_violation_time=m["first_violation_time"],
+               worst_violation=_worst_violation(res, m), violation_steps=m["violation_steps"])
+    for name in PAIR_METRICS:
+        v = m[name]
+        for i, a in enumerate(AXES):
+            row[f"{name}_{a}"] = None if v is None else v[i]
+    for c in CLAIMS:
+        row[c] = cl[c]["verdict"]
+    if out is not None and run < keep:
+        from .results import write_run
+
+        write_run(res, Path(out) / "trajectories" / f"run-{run:07d}", figure=False)
+    row["wall_time"] = time.perf_counter() - t0
+    return row
+
+
+def _worker_init(payload: dict) -> None:
+    """Process-pool initializer: import heli2dof, build the context, load the compiled kernels."""
+    ctx = _context(payload)
+    from . import simulate
+    from .scenario import override
+
+    for sc in ctx.bases.values():  # a one-step run loads every kernel from numba's cache
+        try:
+            simulate(override(sc, {"duration": sc.dt}))
+        except Exception:  # noqa: BLE001 - a warm-up only; the real run reports its own errors
+            pass
+
+
+def _task(payload: dict, run: int) -> dict:
+    ctx = _context(payload)
+    return run_one(ctx.spec, ctx.bases[ctx.spec.controllers[ctx.spec.split(run)[2]]], run, ctx.out, ctx.keep)
+
+
+def _local_task(run: int) -> dict:
+    (ctx,) = _CONTEXTS.values()
+    return run_one(ctx.spec, ctx.bases[ctx.spec.controllers[ctx.spec.split(run)[2]]], run, ctx.out, ctx.keep)
+
+
+# ------------------------------------------------------------------------------ store
+def schema(spec: Spec):
+    """The Arrow schema of the table of ``spec``."""
+    import pyarrow as pa
+
+    types = {"float": pa.float64(), "bool": pa.bool_(), "string": pa.string()}
+    fields = [pa.field("run", pa.int64()), pa.field("point", pa.int64()), pa.field("sample", pa.int64()),
+              pa.field("controller", pa.string())]
+    fields += [pa.field(c, types[t]) for c, _, _, t in spec.param_columns]
+    fields += [pa.field("status", pa.string()), pa.field("end_time", pa.float64()),
+               pa.field("first_violation_time", pa.float64()), pa.field("worst_violation", pa.float64())]
+    fields += [pa.field(f"{m}_{a}", pa.float64()) for m in PAIR_METRICS for a in AXES]
+    fields += [pa.field("violation_steps", pa.int64())]
+    fields += [pa.field(c, pa.string()) for c in CLAIMS]
+    fields += [pa.field("message", pa.string()), pa.field("wall_time", pa.float64())]
+    return pa.schema(fields)
+
+
+def _write_parquet(rows: list[dict], sch, path: Path) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pylist(rows, schema=sch)
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
+    pq.write_table(table, tmp)
+    with open(tmp, "rb") as fh:
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _parts(out: Path) -> list[Path]:
+    d = out / "runs"
+    return sorted(d.glob("part-*.parquet")) if d.is_dir() else []
+
+
+def load_table(out: str | Path, dedupe: bool = True):
+    """Every row of the sweep in ``out`` as a ``pyarrow.Table`` sorted by ``run``.
+
+    Reads ``runs.parquet`` and the chunk files; with ``dedupe`` a run held twice (possible
+    only if a process died between writing ``runs.parquet`` and removing the chunks) is kept once.
+    """
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+
+    out = Path(out)
+    files = ([out / "runs.parquet"] if (out / "runs.parquet").is_file() else []) + _parts(out)
+    if not files:
+        return None
+    tables = [pq.read_table(f) for f in files]
+    t = pa.concat_tables(tables, promote_options="default") if len(tables) > 1 else tables[0]
+    t = t.take(pc.sort_indices(t, [("run", "ascending")]))
+    if dedupe and t.num_rows:
+        runs = t.column("run").to_numpy()
+        keep = np.ones(runs.size, bool)
+        keep[1:] = runs[1:] != runs[:-1]
+        if not keep.all():
+            t = t.filter(pa.array(keep))
+    return t
+
+
+def done_runs(out: Path) -> set[int]:
+    """Run indices already stored in ``out``."""
+    t = load_table(out)
+    return set() if t is None else set(t.column("run").to_pylist())
+
+
+def _check_folder(spec: Spec, out: Path) -> dict | None:
+    """The existing manifest if ``out`` is a folder of this spec, None if new; refuses otherwise."""
+    man = out / "manifest.json"
+    if man.is_file():
+        try:
+            m = json.loads(man.read_text())
+        except json.JSONDecodeError:
+            raise SweepError(f"{out}: manifest.json is not valid JSON; not a sweep folder heli2dof can resume") from None
+        if m.get("spec_sha256") != spec.sha256:
+            raise SweepError(
+                f"{out}: made from a different spec ({m.get('spec_file')}, sha256 {str(m.get('spec_sha256'))[:12]}) "
+                f"than {spec.path} (sha256 {spec.sha256[:12]}): its rows would not belong to this sweep; "
+                "use another --out, or delete the folder to start over")
+        return m
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise SweepError(f"{out}: exists and is not a sweep folder (no manifest.json); use another --out")
+    return None
+
+
+class _Lock:
+    """``DIR/.lock`` holding the writer's pid; a lock of a dead process is taken over."""
+
+    def __init__(self, out: Path):
+        self.path = out / ".lock"
+        me = f"{socket.gethostname()} {os.getpid()}"
+        for _ in range(3):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                try:
+                    host, pid = self.path.read_text().split()
+                    alive = host != socket.gethostname() or _alive(int(pid))
+                except (OSError, ValueError):
+                    alive = False
+                if alive:
+                    raise SweepError(f"{out}: another sweep (pid {pid} on {host}) is writing this folder") from None
+                self.path.unlink(missing_ok=True)
+                continue
+            os.write(fd, me.encode())
+            os.close(fd)
+            return
+        raise SweepError(f"{out}: could not take the folder lock {self.path}")
+
+    def release(self) -> None:
+        self.path.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _write_json(obj, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
+    tmp.write_text(json.dumps(obj, indent=2, allow_nan=False) + "\n")
+    os.replace(tmp, path)
+
+
+# ----------------------------------------------------------------------------- runners
+class SweepProgress:
+    """``done / total`` runs with rate and ETA on stderr, drawn only when it is a terminal."""
+
+    def __init__(self, total: int, label: str = "sweep", stream=None, width: int = 30):
+        self.total, self.label, self.width = total, label, width
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.start = time.perf_counter()
+        self.last = 0.0
+        self.drawn = False
+
+    def __call__(self, done: int, force: bool = False) -> None:
+        now = time.perf_counter()
+        if not self.enabled or (not force and now - self.last < 0.2):
+            return
+        self.last = now
+        el = now - self.start
+        frac = done / self.total if self.total else 1.0
+        eta = f"ETA {el / done * (self.total - done):.0f} s" if done else "ETA -"
+        n = int(round(frac * self.width))
+        self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (self.width - n)}] {100 * frac:3.0f}% "
+                          f"{done}/{self.total} runs, {el:.0f} s, {eta}   ")
+        self.stream.flush()
+        self.drawn = True
+
+    def close(self) -> None:
+        if self.drawn:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def default_workers() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _local_runner(payload: dict, todo: list[int], workers: int) -> Iterable[dict]:
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    if workers == 1:  # same code path as a worker, in this process
+        _worker_init(payload)
+        for run in todo:
+            yield _local_task(run)
+        return
+    ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                             initializer=_worker_init, initargs=(payload,))
+    try:
+        it = iter(todo)
+        pending = set()
+        window = 8 * workers
+        for run in itertools.islice(it, window):
+            pending.add(ex.submit(_local_task, run))
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in finished:
+                yield f.result()
+                nxt = next(it, None)
+                if nxt is not None:
+                    pending.add(ex.submit(_local_task, nxt))
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+
+
+def connect_dask(scheduler: str | None, workers: int, timeout: float = 5.0):
+    """A ``distributed.Client``: to ``scheduler``, or to a new LocalCluster of ``workers`` processes.
+
+    Returns ``(client, cluster or None)``; an unreachable scheduler is a :class:`SweepError`.
+    """
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout=f"{timeout}s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SweepError(f"--scheduler {scheduler}: cannot reach the Dask scheduler within {timeout:g} s "
+                             f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
+        return client, None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                           scheduler_port=0, silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def _dask_runner(client, payload: dict, todo: list[int]) -> Iterable[dict]:
+    from distributed import as_completed
+
+    nworkers = max(1, len(client.scheduler_info().get("workers", {})))
+    window = 8 * nworkers
+    it = iter(todo)
+    futures = [client.submit(_task, payload, run, pure=False) for run in itertools.islice(it, window)]
+    ac = as_completed(futures)
+    try:
+        for f in ac:
+            row = f.result()
+            f.release()
+            yield row
+            nxt = next(it, None)
+            if nxt is not None:
+                ac.add(client.submit(_task, payload, nxt, pure=False))
+    finally:
+        for f in futures:
+            f.cancel()
+
+
+@dataclasses.dataclass
+class SweepSummary:
+    """What :func:`execute` did."""
+
+    out: Path
+    total: int
+    already: int
+    ran: int
+    complete: bool
+    wall_s: float
+    statuses: dict
+
+    def line(self, spec: Spec) -> str:
+        st = ", ".join(f"{k} {v}" for k, v in sorted(self.statuses.items()))
+        state = "complete" if self.complete else f"incomplete ({self.already + self.ran}/{self.total})"
+        return (f"sweep {Path(spec.path).name}: {self.total} runs, {self.ran} run now, {self.already} already "
+                f"stored, {self.wall_s:.1f} s; {st}; {state}; wrote {self.out}")
+
+
+def execute(spec: Spec, out: str | Path, backend: str = "local", workers: int | None = None,
+            scheduler: str | None = None, keep_trajectories: int = 0, max_runs: int | None = None,
+            chunk_rows: int = 256, flush_seconds: float = 5.0, progress: bool = True,
+            connect_timeout: float = 5.0) -> SweepSummary:
+    """Run every run of ``spec`` not yet stored in ``out``; see the module docstring.
+
+    ``max_runs`` stops after that many new runs (an interruption on purpose, for tests).
+    Rows are written as chunk files of at most ``chunk_rows`` rows, at least every
+    ``flush_seconds`` while runs finish. Raises :class:`SweepError` before writing anything
+    for a folder of another spec or an unreachable scheduler.
+    """
+    out = Path(out)
+    if backend not in ("local", "dask"):
+        raise SweepError(f"--backend {backend!r}: expected local or dask")
+    if scheduler and backend != "dask":
+        raise SweepError("--scheduler needs --backend dask")
+    if workers is not None and workers < 1:
+        raise SweepError(f"--workers {workers}: expected an integer >= 1")
+    workers = workers or default_workers()
+    manifest = _check_folder(spec, out)
+    client = cluster = None
+    if backend == "dask":
+        client, cluster = connect_dask(scheduler, workers, connect_timeout)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        lock = _Lock(out)
+        try:
+            return _execute(spec, out, manifest, backend, workers, client, keep_trajectories, max_runs,
+                            chunk_rows, flush_seconds, progress)
+        finally:
+            lock.release()
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _execute(spec, out, manifest, backend, workers, client, keep, max_runs, chunk_rows, flush_seconds, progress):
+    from . import __version__
+
+    for tmp in list(out.glob(".*.tmp")) + list((out / "runs").glob(".*.tmp") if (out / "runs").is_dir() else []):
+        tmp.unlink(missing_ok=True)  # a write interrupted before its os.replace
+    if manifest is None:
+        (out / "spec.toml").write_text(spec.text)
+        _write_json(spec.to_json(), out / "spec.json")
+        manifest = {"format": FORMAT, "spec_file": spec.path, "spec_sha256": spec.sha256,
+                    "heli2dof_version": __version__, "n_runs": spec.n_runs, "grid_points": spec.n_points,
+                    "samples": spec.samples, "controllers": list(spec.controllers),
+                    "columns": schema(spec).names, "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                    "state": "running", "runs_done": 0, "sessions": []}
+        _write_json(manifest, out / "manifest.json")
+    (out / "runs").mkdir(exist_ok=True)
+    done = done_runs(out)
+    todo = [r for r in range(spec.n_runs) if r not in done]
+    if max_runs is not None:
+        todo = todo[:max_runs]
+    sch = schema(spec)
+    payload = {"path": spec.path, "text": spec.text, "sha": spec.sha256, "out": str(out.resolve()), "keep": keep}
+    bar = SweepProgress(len(todo), f"sweep {Path(spec.path).stem}") if progress else None
+    buf: list[dict] = []
+    statuses: dict[str, int] = {}
+    n_new = 0
+    last_flush = time.perf_counter()
+    t0 = time.perf_counter()
+
+    def flush():
+        nonlocal buf, last_flush
+        if buf:
+            buf.sort(key=lambda r: r["run"])
+            _write_parquet(buf, sch, out / "runs" / f"part-{buf[0]['run']:07d}-{uuid.uuid4().hex[:8]}.parquet")
+            buf = []
+        last_flush = time.perf_counter()
+
+    session = {"backend": backend, "workers": workers if backend == "local" else
+               len(client.scheduler_info().get("workers", {})), "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+    try:
+        if todo:
+            rows = (_local_runner(payload, todo, workers) if backend == "local" else _dask_runner(client, payload, todo))
+            for row in rows:
+                buf.append(row)
+                n_new += 1
+                statuses[row["status"]] = statuses.get(row["status"], 0) + 1
+                if len(buf) >= chunk_rows or time.perf_counter() - last_flush >= flush_seconds:
+                    flush()
+                if bar:
+                    bar(n_new)
+    finally:
+        flush()
+        if bar:
+            bar(n_new, force=True)
+            bar.close()
+        wall = time.perf_counter() - t0
+        n_done = len(done) + n_new
+        complete = n_done == spec.n_runs
+        session.update(runs=n_new, wall_s=round(wall, 3))
+        manifest = {**manifest, "state": "complete" if complete else "running", "runs_done": n_done,
+                    "updated": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                    "sessions": [*manifest.get("sessions", []), session]}
+        if complete:
+            table = load_table(out)
+            import pyarrow.parquet as pq
+
+            tmp = out / f".runs.parquet.{uuid.uuid4().hex}.tmp"
+            pq.write_table(table, tmp)
+            os.replace(tmp, out / "runs.parquet")
+            for p in _parts(out):
+                p.unlink()
+            sts = table.column("status").to_pylist()
+            manifest["statuses"] = {s: sts.count(s) for s in sorted(set(sts))}
+        _write_json(manifest, out / "manifest.json")
+    if complete:
+        statuses = manifest["statuses"]
+    return SweepSummary(out=out, total=spec.n_runs, already=len(done), ran=n_new, complete=complete,
+                        wall_s=wall, statuses=statuses)
+
+
+def rows_equal(a, b, ignore: Iterable[str] = ("wall_time",)) -> bool:
+    """Do two sweep tables hold the same rows (all columns but ``ignore``)?"""
+    cols = [c for c in a.column_names if c not in set(ignore)]
+    return a.column_names == b.column_names and a.select(cols).equals(b.select(cols))
+
+
+__all__ = ["Spec", "Dist", "SweepError", "parse_spec", "execute", "load_table", "run_one", "schema",
+           "SweepSummary", "rows_equal", "toml_value", "connect_dask"]

@@ -131,7 +131,7 @@ def cmd_sweep(args) -> int:
     try:
         summary = execute(spec, out, backend=args.backend, workers=args.workers, scheduler=args.scheduler,
                           keep_trajectories=args.keep_trajectories, max_runs=args.max_runs,
-                          chunk_rows=args.chunk_rows)
+                          chunk_rows=args.chunk_rows, connect_timeout=args.connect_timeout)
     except KeyboardInterrupt:
         print(f"heli2dof: interrupted; the finished runs are stored in {out}: run the same command to resume",
               file=sys.stderr)
@@ -190,6 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="local: processes on this machine (default); dask: a dask.distributed cluster")
     s.add_argument("--scheduler", help="Dask scheduler address (default: a LocalCluster on this machine)")
     s.add_argument("--workers", type=int, help="worker processes (default: all cores)")
+    s.add_argument("--connect-timeout", type=float, default=5.0, help="seconds to wait for --scheduler (default 5)")
     s.add_argument("--keep-trajectories", type=int, default=0, metavar="K",
                    help="also write the result files of the first K runs to DIR/trajectories/")
     s.add_argument("--max-runs", type=int, help="stop after this many new runs (resume later)")

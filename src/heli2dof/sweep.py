@@ -179,15 +179,21 @@ class Spec:
 
     def run_command(self, controller: str, overrides: dict) -> str:
         """The ``heli2dof run`` command that reproduces one run of this sweep."""
-        import shlex
+        return run_command(self.scenario, self.set, controller, overrides)
 
-        from .controllers import CONTROLLERS
 
-        sets = [*self.set.items(), *CONTROLLERS[controller][0].items(), *overrides.items()]
-        parts = ["heli2dof", "run", shlex.quote(self.scenario)]
-        for k, v in sets:
-            parts += ["--set", shlex.quote(f"{k}={toml_value(v)}")]
-        return " ".join(parts)
+def run_command(scenario: str, sets: dict, controller: str, overrides: dict) -> str:
+    """``heli2dof run SCENARIO --set ...``: the [set] keys, the controller's keys, then the drawn values
+    (the order in which a sweep applies them)."""
+    import shlex
+
+    from .controllers import CONTROLLERS
+
+    items = [*sets.items(), *CONTROLLERS[controller][0].items(), *overrides.items()]
+    parts = ["heli2dof", "run", shlex.quote(scenario)]
+    for k, v in items:
+        parts += ["--set", shlex.quote(f"{k}={toml_value(v)}")]
+    return " ".join(parts)
 
 
 def toml_value(v) -> str:
@@ -424,7 +430,7 @@ _CONTEXTS: dict[str, _Context] = {}
 
 
 def _context(payload: dict) -> _Context:
-    key = payload["sha"]
+    key = f"{payload['sha']} {payload.get('out')} {payload.get('keep', 0)}"
     if key not in _CONTEXTS:
         _CONTEXTS.clear()
         _CONTEXTS[key] = _Context(payload)
@@ -785,7 +791,10 @@ def execute(spec: Spec, out: str | Path, backend: str = "local", workers: int | 
     manifest = _check_folder(spec, out)
     client = cluster = None
     if backend == "dask":
-        client, cluster = connect_dask(scheduler, workers, connect_timeout)
+        try:
+            client, cluster = connect_dask(scheduler, workers, connect_timeout)
+        except SweepError as exc:
+            raise SweepError(f"{spec.path}: {exc}") from None
     try:
         out.mkdir(parents=True, exist_ok=True)
         lock = _Lock(out)
@@ -886,5 +895,5 @@ def rows_equal(a, b, ignore: Iterable[str] = ("wall_time",)) -> bool:
     return a.column_names == b.column_names and a.select(cols).equals(b.select(cols))
 
 
-__all__ = ["Spec", "Dist", "SweepError", "parse_spec", "execute", "load_table", "run_one", "schema",
+__all__ = ["run_command", "Spec", "Dist", "SweepError", "parse_spec", "execute", "load_table", "run_one", "schema",
            "SweepSummary", "rows_equal", "toml_value", "connect_dask"]

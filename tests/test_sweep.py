@@ -1,0 +1,242 @@
+"""Sweeps: spec validation, determinism across workers and backends, resume, report."""
+
+from __future__ import annotations
+
+import json
+import os
+import shlex
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from heli2dof import cli
+from heli2dof.sweep import execute, load_table, parse_spec, rows_equal
+
+ROOT = Path(__file__).resolve().parents[1]
+
+SPEC = """\
+scenario = "case3_fair"
+controllers = ["proposed", "pid"]
+samples = 3
+seed = 7
+
+[set]
+duration = 0.2
+
+[scale]
+err = [0.0, 0.3]
+
+[vary]
+plant.uncertainty.T_pp = { uniform = [-1.0, 1.0], scale = "err" }
+"plant.uncertainty.L_ff" = { normal = [0.0, 0.1], scale = "err" }
+"initial.x1" = { uniform = [[0.3, 0.05], [0.4, 0.1]] }
+"disturbance.scale" = { list = [0.5, 1.0, 1.5] }
+"""
+
+
+@pytest.fixture
+def spec_file(tmp_path):
+    p = tmp_path / "spec.toml"
+    p.write_text(SPEC)
+    return p
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The uninterrupted sweep of SPEC, in this process (workers = 1)."""
+    d = tmp_path_factory.mktemp("ref")
+    p = d / "spec.toml"
+    p.write_text(SPEC)
+    s = execute(parse_spec(p), d / "out", workers=1, progress=False)
+    assert s.complete and s.ran == 12
+    return load_table(d / "out")
+
+
+def test_expansion_and_parameters_depend_on_seed_and_index_only(spec_file):
+    spec = parse_spec(spec_file)
+    assert (spec.n_points, spec.samples, len(spec.controllers), spec.n_runs) == (2, 3, 2, 12)
+    assert [spec.split(r) for r in (0, 1, 2, 11)] == [(0, 0, 0), (0, 0, 1), (0, 1, 0), (1, 2, 1)]
+    a = spec.parameters(1, 2)
+    assert spec.parameters(1, 2) == a  # no hidden state
+    # the same draw at every grid point, scaled by the axis: common random numbers
+    _, p0 = spec.parameters(0, 2)
+    _, p1 = a
+    assert p0["plant.uncertainty.T_pp"] == 0.0 and p1["plant.uncertainty.T_pp"] != 0.0
+    assert p0["initial.x1"] == p1["initial.x1"]
+    # another seed gives other draws
+    other = parse_spec(spec_file, SPEC.replace("seed = 7", "seed = 8"))
+    assert other.parameters(1, 2) != a
+
+
+def test_identical_across_worker_counts_and_backends(tmp_path, spec_file, reference):
+    spec = parse_spec(spec_file)
+    execute(spec, tmp_path / "w2", workers=2, progress=False)
+    execute(spec, tmp_path / "dask", backend="dask", workers=2, progress=False)
+    t2, td = load_table(tmp_path / "w2"), load_table(tmp_path / "dask")
+    assert t2.num_rows == td.num_rows == 12
+    assert rows_equal(reference, t2) and rows_equal(reference, td)
+    assert not rows_equal(reference, t2, ignore=())  # wall_time is the one column that differs
+
+
+def test_resume_after_stop_runs_only_the_missing(tmp_path, spec_file, reference):
+    spec = parse_spec(spec_file)
+    out = tmp_path / "out"
+    s1 = execute(spec, out, workers=1, max_runs=5, chunk_rows=2, progress=False)
+    assert (s1.ran, s1.complete) == (5, False)
+    assert json.loads((out / "manifest.json").read_text())["state"] == "running"
+    assert load_table(out).column("run").to_pylist() == [0, 1, 2, 3, 4]
+    s2 = execute(spec, out, workers=2, progress=False)
+    assert (s2.already, s2.ran, s2.complete) == (5, 7, True)
+    raw = load_table(out, dedupe=False)
+    assert raw.num_rows == 12 and sorted(raw.column("run").to_pylist()) == list(range(12))  # none lost or doubled
+    assert rows_equal(reference, raw)
+    s3 = execute(spec, out, workers=1, progress=False)
+    assert s3.ran == 0
+    assert not list(out.rglob("*.tmp"))
+
+
+def test_resume_after_sigkill(tmp_path):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC.replace("samples = 3", "samples = 60").replace("duration = 0.2", "duration = 0.5"))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "heli2dof", "sweep", str(spec), "--out", str(out), "--workers", "2",
+           "--chunk-rows", "2"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(list((out / "runs").glob("part-*.parquet"))) < 3:
+        time.sleep(0.005)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = load_table(out)
+    assert before is not None and 0 < before.num_rows < 240, "the sweep was not interrupted mid-way"
+    assert (out / ".lock").exists()  # left by the killed process; taken over as stale
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert f"{240 - before.num_rows} run now, {before.num_rows} already stored" in r.stdout
+    raw = load_table(out, dedupe=False)
+    assert sorted(raw.column("run").to_pylist()) == list(range(240))
+    full = tmp_path / "full"
+    execute(parse_spec(spec), full, workers=2, progress=False)
+    assert rows_equal(load_table(full), raw)
+
+
+BAD = [
+    ("unknown vary key", 'plant.uncertanity.T_pp = { uniform = [0, 1] }', "vary.plant.uncertanity.T_pp"),
+    ("wrong shape", '"disturbance.scale" = { uniform = [0, 1, 2] }', "vary.disturbance.scale"),
+    ("pair of mismatched shapes", '"initial.x1" = { uniform = [0.1, [0.2, 0.3]] }', "vary.initial.x1"),
+    ("lo > hi", '"disturbance.scale" = { uniform = [2.0, 1.0] }', "lo > hi"),
+    ("negative std", '"disturbance.scale" = { normal = [1.0, -0.1] }', "negative std"),
+    ("two distributions", '"disturbance.scale" = { uniform = [0, 1], grid = [1] }', "vary.disturbance.scale"),
+    ("invalid value", '"plant.uncertainty.T_pp" = { uniform = [-2.0, 0.0] }', "vary.plant.uncertainty.T_pp"),
+    ("unknown scale axis", '"disturbance.scale" = { uniform = [0, 1], scale = "nope" }', "vary.disturbance.scale.scale"),
+    ("empty grid", '"disturbance.scale" = { grid = [] }', "vary.disturbance.scale"),
+]
+
+
+@pytest.mark.parametrize("case,line,needle", BAD, ids=[b[0] for b in BAD])
+def test_bad_spec_exits_2_naming_file_and_key(tmp_path, capsys, case, line, needle):
+    spec = tmp_path / "bad.toml"
+    spec.write_text(f'scenario = "case3_fair"\nsamples = 2\n[vary]\n{line}\n')
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(spec), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert str(spec) in err and needle in err and "Traceback" not in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("text,needle", [
+    ('scenario = "case3_fair"\nsamples = 0\n[vary]\n"disturbance.scale" = { uniform = [0, 1] }\n', "samples"),
+    ('scenario = "case3_fair"\n[vary]\n"disturbance.scale" = { uniform = [0, 1] }\n', "samples"),
+    ('scenario = "nope"\n', "scenario"),
+    ('scenario = "case3_fair"\ncontrollers = ["proposed", "magic"]\n', "controllers"),
+    ('scenario = "case3_fair"\nsamplez = 3\n', "samplez"),
+    ('scenario = "case3_fair"\n[set]\nduration = -1.0\n', "set"),
+])
+def test_bad_spec_top_level(tmp_path, capsys, text, needle):
+    spec = tmp_path / "bad.toml"
+    spec.write_text(text)
+    assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert str(spec) in err and needle in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_unreachable_scheduler_and_foreign_folder(tmp_path, capsys, spec_file):
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    assert cli.main(["sweep", str(spec_file), "--out", str(out), "--backend", "dask",
+                     "--scheduler", "tcp://127.0.0.1:1", "--connect-timeout", "1"]) == 2
+    assert time.monotonic() - t0 < 20
+    err = capsys.readouterr().err
+    assert str(spec_file) in err and "--scheduler tcp://127.0.0.1:1" in err and "Traceback" not in err
+    assert not out.exists()
+    # a folder of another spec is refused, and left as it was
+    other = tmp_path / "other.toml"
+    other.write_text(SPEC.replace("samples = 3", "samples = 1"))
+    assert cli.main(["sweep", str(other), "--out", str(out), "--workers", "1"]) == 0
+    before = sorted(p.name for p in out.rglob("*"))
+    assert cli.main(["sweep", str(spec_file), "--out", str(out), "--workers", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "different spec" in err and str(out) in err
+    assert sorted(p.name for p in out.rglob("*")) == before
+    # a non-empty folder that is no sweep is refused too
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "x").write_text("x")
+    assert cli.main(["sweep", str(spec_file), "--out", str(tmp_path / "junk")]) == 2
+
+
+def test_report_and_worst_command_reproduces_the_row(tmp_path, spec_file, reference, capsys):
+    from heli2dof.sweep_report import summarise, wilson
+
+    out = tmp_path / "out"
+    execute(parse_spec(spec_file), out, workers=1, keep_trajectories=2, progress=False)
+    assert sorted(p.name for p in (out / "trajectories").iterdir()) == ["run-0000000", "run-0000001"]
+    assert cli.main(["sweep-report", str(out)]) == 0
+    text = (out / "summary.md").read_text()
+    for part in ("## Overall", "## Against `err`", "## Against `initial.x1_pitch`", "## Error distributions",
+                 "## Worst run per controller", "heli2dof run case3_fair --set"):
+        assert part in text
+    assert (out / "figures" / "error_cdf.png").stat().st_size > 1000
+    s = summarise(out)
+    assert s["overall"]["proposed"]["C1"]["n"] == 6
+    table = load_table(out).to_pylist()
+    for c, w in s["worst"].items():
+        row = table[w["row"]]
+        args = shlex.split(w["command"])
+        assert args[:2] == ["heli2dof", "run"]
+        run_dir = tmp_path / f"worst_{c}"
+        assert cli.main(args[1:] + ["--out", str(run_dir)]) == 0
+        m = json.loads((run_dir / "metrics.json").read_text())
+        assert m["status"] == row["status"]
+        for name in ("iae", "final_max_abs_error", "control_energy"):
+            assert m[name] == [row[f"{name}_pitch"], row[f"{name}_yaw"]]
+    lo, hi = wilson(5, 10)
+    assert lo < 0.5 < hi and wilson(0, 10)[0] == 0.0 and wilson(10, 10)[1] == 1.0
+    from scipy.stats import binomtest
+
+    ref = binomtest(81, 263).proportion_ci(method="wilson")
+    assert np.allclose(wilson(81, 263), (ref.low, ref.high), atol=1e-9)
+
+
+def test_shipped_specs_parse():
+    specs = sorted((ROOT / "sweeps").glob("*.toml"))
+    assert len(specs) >= 2
+    for p in specs:
+        s = parse_spec(p)
+        assert s.n_runs >= 1
+
+
+def test_sweep_table_columns(reference):
+    cols = reference.column_names
+    for c in ("point", "sample", "controller", "err", "plant.uncertainty.T_pp", "initial.x1_pitch",
+              "initial.x1_yaw", "disturbance.scale", "status", "end_time", "first_violation_time",
+              "worst_violation", "iae_pitch", "iae_yaw", "max_abs_error_constrained_pitch",
+              "final_max_abs_error_yaw", "saturation_fraction_pitch", "control_energy_yaw", "C1", "C2", "C3",
+              "wall_time"):
+        assert c in cols
+    assert np.all(np.asarray(reference.column("end_time").to_pylist()) > 0)

@@ -240,3 +240,20 @@ def test_sweep_table_columns(reference):
               "wall_time"):
         assert c in cols
     assert np.all(np.asarray(reference.column("end_time").to_pylist()) > 0)
+
+
+def test_shipped_robustness_specs_are_what_reproduce_runs():
+    from heli2dof.robustness import STUDIES, spec_text
+
+    for name, samples in STUDIES:
+        assert (ROOT / "sweeps" / f"robustness_{name}.toml").read_text() == spec_text(name, samples)
+
+
+def test_robustness_document_on_a_tiny_study(tmp_path):
+    from heli2dof.robustness import write_robustness
+
+    path = write_robustness(tmp_path / "docs", tmp_path / "out", log=lambda s: None, overrides=["duration=0.2"],
+                            studies=(("case3_fair", 1),), workers=1)
+    text = path.read_text()
+    assert "## case3_fair" in text and "| 50 % | lqr | 1 |" in text and "heli2dof run case3_fair" in text
+    assert (tmp_path / "docs" / "figures" / "robustness_case3_fair_claims.png").is_file()

@@ -126,6 +126,9 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
         from .comparison_report import write_comparison
 
         write_comparison(docs, out, log=log, overrides=overrides)
+        from .robustness import write_robustness
+
+        write_robustness(docs, out, log=log, overrides=overrides)
     return {c["name"]: c for c in cases}
 
 

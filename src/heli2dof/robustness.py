@@ -1,0 +1,197 @@
+"""The robustness study of ``heli2dof reproduce``: docs/ROBUSTNESS.md.
+
+For the proposed controller on the fair variants, and PID and LQR on the same scenarios,
+the share of runs that meet C1-C3 (:func:`heli2dof.study.claims`) as the relative error of
+the plant parameters grows. At level r every uncertain parameter (all of the plant's but g)
+is drawn independently, uniformly in [-r, r], replacing the scenario's fixed perturbation;
+the disturbance amplitude (``disturbance.scale``, uniform in [0.5, 1.5]) and the initial
+angles (uniform within +-0.05 rad of the scenario's) are drawn too. The same draws (scaled
+by r) serve every level and controller. Each study is one sweep (:mod:`heli2dof.sweep`), its
+spec written beside its results, so every number here comes from a command anyone can rerun.
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import fields
+from pathlib import Path
+from typing import Callable
+
+LEVELS = (0.0, 0.1, 0.2, 0.3, 0.5)
+STUDIES = (("case1_fair", 40), ("case3_fair", 40))
+CONTROLLERS = ("proposed", "pid", "lqr")
+SEED = 2025
+INITIAL_SPREAD = 0.05
+DISTURBANCE = (0.5, 1.5)
+DOC_DPI = 70
+
+
+def _params() -> list[str]:
+    from .plant import PlantParameters
+
+    return [f.name for f in fields(PlantParameters) if f.name != "g_v"]
+
+
+def _has_key(sc, key: str) -> bool:
+    from .scenario import to_dict
+
+    node = to_dict(sc)
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    return True
+
+
+def spec_text(scenario: str, samples: int, extra_set: dict | None = None, seed: int = SEED) -> str:
+    """The sweep specification of one study (also shipped as sweeps/robustness_<scenario>.toml)."""
+    from . import scenario as scn
+    from .sweep import toml_value
+
+    sc = scn.load(scenario)
+    x1 = sc.initial.x1
+    lines = [
+        f"# Robustness study of docs/ROBUSTNESS.md on {scenario} (written by heli2dof.robustness.spec_text).",
+        "# At level relative_error = r each plant parameter but g is drawn uniformly in [-r, r] (replacing the",
+        "# scenario's fixed perturbation); disturbance amplitude and initial angles are drawn too.",
+        f'description = "Robustness of the proposed controller, PID and LQR on {scenario} against relative '
+        'parameter errors, disturbance amplitude and initial state"',
+        f'scenario = "{scenario}"',
+        f"controllers = {toml_value(list(CONTROLLERS))}",
+        f"samples = {samples}",
+        f"seed = {seed}",
+        "",
+        "[set]",
+    ]
+    for k, v in (extra_set or {}).items():
+        lines.append(f'"{k}" = {toml_value(v)}')
+    lines += ["", "[scale]", f"relative_error = {toml_value(list(LEVELS))}", "", "[vary]"]
+    for p in _params():
+        lines.append(f'"plant.uncertainty.{p}" = {{ uniform = [-1.0, 1.0], scale = "relative_error" }}')
+    lines.append(f'"disturbance.scale" = {{ uniform = {toml_value(list(DISTURBANCE))} }}')
+    if _has_key(sc, "disturbance.phase"):
+        lines.append('"disturbance.phase" = { uniform = [0.0, 6.283185307179586] }')
+    lo = [round(v - INITIAL_SPREAD, 10) for v in x1]
+    hi = [round(v + INITIAL_SPREAD, 10) for v in x1]
+    lines.append(f'"initial.x1" = {{ uniform = [{toml_value(lo)}, {toml_value(hi)}] }}')
+    return "\n".join(lines) + "\n"
+
+
+def _save_fig(src: Path, dst: Path) -> Path:
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(src, dst)
+    return dst
+
+
+def run_study(name: str, text: str, out: Path, log: Callable[[str], None], workers: int | None = None) -> dict:
+    """Run one study's sweep afresh into ``out/<name>/`` and return its summary."""
+    from .sweep import execute, parse_spec
+    from .sweep_report import report, summarise
+
+    spec_path = out / f"{name}.toml"
+    spec_path.parent.mkdir(parents=True, exist_ok=True)
+    spec_path.write_text(text)
+    folder = out / name
+    if (folder / "manifest.json").is_file():
+        shutil.rmtree(folder)  # results of an earlier build: rerun, do not resume
+    spec = parse_spec(spec_path)
+    log(f"robustness {name}: {spec.n_runs} runs ...")
+    s = execute(spec, folder, workers=workers)
+    log(s.line(spec))
+    report(folder)
+    return {"name": name, "spec": spec, "spec_path": spec_path, "folder": folder, "summary": summarise(folder),
+            "wall_s": s.wall_s}
+
+
+def _level_table(st: dict) -> list[str]:
+    from .sweep_report import fmt_share
+
+    entry = next(e for e in st["summary"]["by_key"] if e["column"] == "relative_error")
+    lines = ["| relative error | controller | runs | C1 holds | C2 holds | C3 holds | C1-C3 all hold |",
+             "|---|---|---|---|---|---|---|"]
+    for r in entry["rows"]:
+        lines.append(f"| {100 * float(r['bin']):.0f} % | {r['controller']} | {r['n']} | {fmt_share(r['C1'])} "
+                     f"| {fmt_share(r['C2'])} | {fmt_share(r['C3'])} | {fmt_share(r['all'])} |")
+    return lines
+
+
+def _headline(st: dict) -> str:
+    entry = next(e for e in st["summary"]["by_key"] if e["column"] == "relative_error")
+    rows = {(float(r["bin"]), r["controller"]): r for r in entry["rows"]}
+    parts = []
+    for c in CONTROLLERS:
+        a, b = rows[(LEVELS[0], c)]["all"], rows[(LEVELS[-1], c)]["all"]
+        parts.append(f"{c} {a['k']}/{a['n']} at {100 * LEVELS[0]:.0f} % and {b['k']}/{b['n']} at "
+                     f"{100 * LEVELS[-1]:.0f} %")
+    return "C1-C3 all hold in: " + "; ".join(parts) + "."
+
+
+def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, overrides=(),
+                     studies=STUDIES, workers: int | None = None) -> Path:
+    """Run the studies into ``out/robustness/`` and write ``docs/ROBUSTNESS.md`` (figures in docs/figures/)."""
+    from . import scenario as scn
+    from .study import RULES
+
+    extra = dict(scn.parse_override(o) for o in overrides)
+    base_dir = Path(out) / "robustness"
+    fig_dir = Path(docs) / "figures"
+    results = []
+    for name, samples in studies:
+        results.append(run_study(name, spec_text(name, samples, extra), base_dir, log, workers))
+    first = scn.load(studies[0][0])
+    sampled = _has_key(first, "loop.mode")
+    if sampled:
+        name, samples = studies[0]
+        results.append(run_study(f"{name}_sampled", spec_text(name, samples, {**extra, "loop.mode": "sampled"}),
+                                 base_dir, log, workers))
+    lines = ["# Robustness: the claims under random plant errors, disturbances and initial states", "",
+             "Generated by `heli2dof reproduce` (heli2dof/robustness.py); every number below comes from a sweep",
+             "whose spec and results are in `results/robustness/`, rerun with",
+             "`heli2dof sweep results/robustness/<study>.toml --out DIR` and reported with `heli2dof sweep-report DIR`.",
+             "", "## Design", "",
+             "- **Controllers**: the proposed controller as configured in the fair variants, and PID and LQR "
+             "(tuned once, `heli2dof tune`) on the same scenarios.",
+             f"- **Relative parameter error** r in {', '.join(f'{100 * v:.0f} %' for v in LEVELS)}: every plant "
+             f"parameter but g ({', '.join(_params())}) is drawn independently, uniformly in [-r, r], and the true "
+             "plant is the nominal one times (1 + draw). This replaces the scenario's fixed perturbation (at r = 0 "
+             "the plant is the nominal model).",
+             f"- **Disturbance**: its amplitude `disturbance.scale` uniform in [{DISTURBANCE[0]:g}, {DISTURBANCE[1]:g}]"
+             + ("; its phase `disturbance.phase` uniform in [0, 2 pi)." if _has_key(first, "disturbance.phase") else
+                ". The scenario has no disturbance-phase key in this version, so the phase is not varied."),
+             f"- **Initial state**: both angles uniform within +-{INITIAL_SPREAD:g} rad of the scenario's `initial.x1`.",
+             "- **Sampling**: the same draws (scaled by r) are used at every level and for every controller, so the "
+             "levels and the controllers are compared on the same perturbations. Seed "
+             f"{SEED}; a run's draws depend only on the seed and its sample index.",
+             "- **Shares** are of runs in which the claim holds by the rules of docs/REPRODUCTION.md (repeated at "
+             "the end); `undecided` counts as not holding. Brackets: 95 % Wilson score intervals.", ""]
+    for st in results:
+        s = st["summary"]
+        name = st["name"]
+        figs = {"claims": _save_fig(st["folder"] / "figures" / "claims_vs_relative_error.png",
+                                    fig_dir / f"robustness_{name}_claims.png"),
+                "cdf": _save_fig(st["folder"] / "figures" / "error_cdf.png", fig_dir / f"robustness_{name}_cdf.png")}
+        n = st["spec"]
+        lines += [f"## {name}", "",
+                  f"{n.n_points} levels x {n.samples} samples x {len(n.controllers)} controllers = {n.n_runs} runs "
+                  f"of {n.base_scenario['duration']:g} s ({st['wall_s']:.0f} s wall time on this machine). "
+                  + _headline(st), ""]
+        lines += _level_table(st) + [""]
+        lines += [f"![claims against the relative parameter error](figures/{figs['claims'].name})", "",
+                  f"![error distributions](figures/{figs['cdf'].name})", "",
+                  "Worst run per controller (C1 failing first, then the worst violation, then the final error):", ""]
+        for c, w in s["worst"].items():
+            cl = ", ".join(f"{k} {v}" for k, v in w["claims"].items())
+            lines += [f"- **{c}**: {w['status']}; {cl}; worst violation {w['worst_violation']:.3g} rad, "
+                      f"max |e1| over the last 5 s {w['final_max_abs_error']:.3g} rad:", "", "  ```sh",
+                      f"  {w['command']}", "  ```", ""]
+    if not sampled:
+        lines += ["## Rig realism (sampled mode)", "",
+                  "The scenarios of this version have no `loop.mode` key (the sampled loop with sensor and actuator "
+                  "models is not available yet), so this section has no study. When it exists, the same study runs "
+                  "with `loop.mode = \"sampled\"` and appears here.", ""]
+    lines += ["## Claim rules", ""] + [f"- **{k}**: {RULES[k]}" for k in ("C1", "C2", "C3")] + [""]
+    path = Path(docs) / "ROBUSTNESS.md"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines))
+    log(f"robustness: wrote {path}")
+    return path

@@ -43,6 +43,34 @@ def _has_key(sc, key: str) -> bool:
     return True
 
 
+def initial_box(sc, spread: float = INITIAL_SPREAD) -> tuple[list[float], list[float]]:
+    """``initial.x1`` +- ``spread`` per axis, shrunk (by 0.8 per try) where the barrier refuses the corner.
+
+    Where the bounds are active at t = 0 (``T_x = 0``), a start near them is refused
+    (:class:`~heli2dof.InfeasibleInitialCondition`); the box keeps every draw startable, so a
+    failure is the controller's, not the draw's.
+    """
+    from .scenario import override
+    from .simulate import InfeasibleInitialCondition, simulate
+
+    x1 = list(sc.initial.x1)
+    probe = override(sc, {"duration": sc.dt})
+    lo, hi = [], []
+    for axis in range(2):
+        for sign, target in ((-1.0, lo), (1.0, hi)):
+            s = spread
+            for _ in range(40):
+                x = list(x1)
+                x[axis] = x1[axis] + sign * s
+                try:
+                    simulate(override(probe, {"initial.x1": x}))
+                    break
+                except InfeasibleInitialCondition:
+                    s *= 0.8
+            target.append(round(x1[axis] + sign * s, 6))
+    return lo, hi
+
+
 def spec_text(scenario: str, samples: int, extra_set: dict | None = None, seed: int = SEED) -> str:
     """The sweep specification of one study (also shipped as sweeps/robustness_<scenario>.toml)."""
     from . import scenario as scn
@@ -71,8 +99,7 @@ def spec_text(scenario: str, samples: int, extra_set: dict | None = None, seed: 
     lines.append(f'"disturbance.scale" = {{ uniform = {toml_value(list(DISTURBANCE))} }}')
     if _has_key(sc, "disturbance.phase"):
         lines.append('"disturbance.phase" = { uniform = [0.0, 6.283185307179586] }')
-    lo = [round(v - INITIAL_SPREAD, 10) for v in x1]
-    hi = [round(v + INITIAL_SPREAD, 10) for v in x1]
+    lo, hi = initial_box(sc)
     lines.append(f'"initial.x1" = {{ uniform = [{toml_value(lo)}, {toml_value(hi)}] }}')
     return "\n".join(lines) + "\n"
 
@@ -158,7 +185,9 @@ def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, 
              f"- **Disturbance**: its amplitude `disturbance.scale` uniform in [{DISTURBANCE[0]:g}, {DISTURBANCE[1]:g}]"
              + ("; its phase `disturbance.phase` uniform in [0, 2 pi)." if _has_key(first, "disturbance.phase") else
                 ". The scenario has no disturbance-phase key in this version, so the phase is not varied."),
-             f"- **Initial state**: both angles uniform within +-{INITIAL_SPREAD:g} rad of the scenario's `initial.x1`.",
+             f"- **Initial state**: both angles uniform within +-{INITIAL_SPREAD:g} rad of the scenario's `initial.x1`, "
+             "narrowed on a side where the barrier, active at t = 0 (T_x = 0, case 3), would refuse the start "
+             "(`robustness.initial_box`; the boxes are in the specs).",
              "- **Sampling**: the same draws (scaled by r) are used at every level and for every controller, so the "
              "levels and the controllers are compared on the same perturbations. Seed "
              f"{SEED}; a run's draws depend only on the seed and its sample index.",

@@ -68,7 +68,9 @@ def load(out: str | Path) -> tuple[dict, dict, dict]:
         if pa.types.is_floating(c.type):
             cols[name] = c.to_numpy(zero_copy_only=False).astype(float)
         elif pa.types.is_integer(c.type):
-            cols[name] = np.asarray(c.to_pylist(), dtype=np.int64)
+            v = c.to_pylist()
+            cols[name] = (np.asarray(v, dtype=np.int64) if None not in v
+                          else np.asarray([np.nan if x is None else x for x in v], dtype=float))
         else:
             cols[name] = np.asarray(c.to_pylist(), dtype=object)
     return spec, man, cols

@@ -117,7 +117,7 @@ def test_resume_after_sigkill(tmp_path):
     assert (out / ".lock").exists()  # left by the killed process; taken over as stale
     r = subprocess.run(cmd, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert f"{240 - before.num_rows} run now, {before.num_rows} already stored" in r.stdout
+    assert f"{240 - before.num_rows} new, {before.num_rows} already stored" in r.stdout
     raw = load_table(out, dedupe=False)
     assert sorted(raw.column("run").to_pylist()) == list(range(240))
     full = tmp_path / "full"

@@ -124,6 +124,8 @@ def cmd_tune(args) -> int:
 
 
 def cmd_sweep(args) -> int:
+    from concurrent.futures import BrokenExecutor
+
     from .sweep import execute, parse_spec
 
     spec = parse_spec(args.spec)
@@ -136,6 +138,10 @@ def cmd_sweep(args) -> int:
         print(f"heli2dof: interrupted; the finished runs are stored in {out}: run the same command to resume",
               file=sys.stderr)
         return 130
+    except BrokenExecutor as exc:
+        print(f"heli2dof: error: a worker process died ({exc}); the finished runs are stored in {out}: "
+              "run the same command to resume", file=sys.stderr)
+        return 1
     _print(summary.line(spec))
     return 0
 

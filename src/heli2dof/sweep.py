@@ -465,13 +465,14 @@ def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0) -
     try:
         sc = override(base, over) if over else base
         res = simulate(sc)
-    except (ScenarioError, InfeasibleInitialCondition) as exc:
-        row["status"] = "invalid_parameters" if isinstance(exc, ScenarioError) else "infeasible_initial_condition"
-        row["message"] = str(exc)
+        m = metrics.compute(res)
+        cl = study.claims(res)
+    except Exception as exc:  # noqa: BLE001 - one bad run is a row, not the end of the sweep
+        row["status"] = ("invalid_parameters" if isinstance(exc, ScenarioError) else
+                         "infeasible_initial_condition" if isinstance(exc, InfeasibleInitialCondition) else "error")
+        row["message"] = str(exc) if row["status"] != "error" else f"{type(exc).__name__}: {exc}"
         row["wall_time"] = time.perf_counter() - t0
         return row
-    m = metrics.compute(res)
-    cl = study.claims(res)
     row.update(status=res.status, end_time=m["end_time"], first_violation_time=m["first_violation_time"],
                worst_violation=_worst_violation(res, m), violation_steps=m["violation_steps"])
     for name in PAIR_METRICS:
@@ -765,7 +766,7 @@ class SweepSummary:
     def line(self, spec: Spec) -> str:
         st = ", ".join(f"{k} {v}" for k, v in sorted(self.statuses.items()))
         state = "complete" if self.complete else f"incomplete ({self.already + self.ran}/{self.total})"
-        return (f"sweep {Path(spec.path).name}: {self.total} runs, {self.ran} run now, {self.already} already "
+        return (f"sweep {Path(spec.path).name}: {self.total} runs, {self.ran} new, {self.already} already "
                 f"stored, {self.wall_s:.1f} s; {st}; {state}; wrote {self.out}")
 
 
@@ -785,8 +786,10 @@ def execute(spec: Spec, out: str | Path, backend: str = "local", workers: int | 
         raise SweepError(f"--backend {backend!r}: expected local or dask")
     if scheduler and backend != "dask":
         raise SweepError("--scheduler needs --backend dask")
-    if workers is not None and workers < 1:
-        raise SweepError(f"--workers {workers}: expected an integer >= 1")
+    for name, v, least in (("--workers", workers, 1), ("--chunk-rows", chunk_rows, 1), ("--max-runs", max_runs, 0),
+                           ("--keep-trajectories", keep_trajectories, 0)):
+        if v is not None and v < least:
+            raise SweepError(f"{spec.path}: {name} {v}: expected an integer >= {least}")
     workers = workers or default_workers()
     manifest = _check_folder(spec, out)
     client = cluster = None

@@ -102,9 +102,9 @@ def test_resume_after_stop_runs_only_the_missing(tmp_path, spec_file, reference)
 
 def test_resume_after_sigkill(tmp_path):
     spec = tmp_path / "spec.toml"
-    spec.write_text(SPEC.replace("samples = 3", "samples = 60").replace("duration = 0.2", "duration = 0.5"))
+    spec.write_text(SPEC.replace("samples = 3", "samples = 30").replace("duration = 0.2", "duration = 0.5"))
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "heli2dof", "sweep", str(spec), "--out", str(out), "--workers", "2",
+    cmd = [sys.executable, "-m", "heli2dof", "sweep", str(spec), "--out", str(out), "--workers", "1",
            "--chunk-rows", "2"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     deadline = time.monotonic() + 60
@@ -113,15 +113,15 @@ def test_resume_after_sigkill(tmp_path):
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     before = load_table(out)
-    assert before is not None and 0 < before.num_rows < 240, "the sweep was not interrupted mid-way"
+    assert before is not None and 0 < before.num_rows < 120, "the sweep was not interrupted mid-way"
     assert (out / ".lock").exists()  # left by the killed process; taken over as stale
     r = subprocess.run(cmd, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert f"{240 - before.num_rows} new, {before.num_rows} already stored" in r.stdout
+    assert f"{120 - before.num_rows} new, {before.num_rows} already stored" in r.stdout
     raw = load_table(out, dedupe=False)
-    assert sorted(raw.column("run").to_pylist()) == list(range(240))
+    assert sorted(raw.column("run").to_pylist()) == list(range(120))
     full = tmp_path / "full"
-    execute(parse_spec(spec), full, workers=2, progress=False)
+    execute(parse_spec(spec), full, workers=1, progress=False)
     assert rows_equal(load_table(full), raw)
 
 

@@ -208,6 +208,8 @@ def plot_cdfs(s: dict, path: Path) -> Path:
         pos = v[np.isfinite(v)]
         if pos.size and (pos > 0).all() and pos.max() / pos.min() > 100:
             ax.set_xscale("log")
+        elif pos.size and (pos >= 0).all() and (pos > 0).any():
+            ax.set_xscale("symlog", linthresh=max(float(pos[pos > 0].min()), 1e-6))
         ax.set_xlabel(title)
         ax.set_ylabel("share of runs")
         ax.grid(alpha=0.3)

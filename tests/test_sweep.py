@@ -257,3 +257,16 @@ def test_robustness_document_on_a_tiny_study(tmp_path):
     text = path.read_text()
     assert "## case3_fair" in text and "| 50 % | lqr | 1 |" in text and "heli2dof run case3_fair" in text
     assert (tmp_path / "docs" / "figures" / "robustness_case3_fair_claims.png").is_file()
+
+
+def test_readme_sweep_commands_parse():
+    import re
+
+    readme = (ROOT / "README.md").read_text()
+    block = re.search(r"```sh\nheli2dof sweep (.*?)```", readme, re.S).group(0)
+    cmds = [ln.split("#")[0].split() for ln in block.splitlines()[1:-1] if ln.startswith("heli2dof ")]
+    assert {c[1] for c in cmds} == {"sweep", "sweep-report"}
+    for c in cmds:
+        with pytest.raises(SystemExit) as exc:
+            cli.build_parser().parse_args([*c[1:], "--help"])
+        assert exc.value.code == 0

@@ -202,7 +202,7 @@ def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, 
         n = st["spec"]
         lines += [f"## {name}", "",
                   f"{n.n_points} levels x {n.samples} samples x {len(n.controllers)} controllers = {n.n_runs} runs "
-                  f"of {n.base_scenario['duration']:g} s ({st['wall_s']:.0f} s wall time on this machine). "
+                  f"of {n.base_scenario['duration']:g} s. "
                   + _headline(st), ""]
         lines += _level_table(st) + [""]
         lines += [f"![claims against the relative parameter error](figures/{figs['claims'].name})", "",

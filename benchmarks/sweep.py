@@ -10,6 +10,7 @@ Run: ``python benchmarks/sweep.py [--runs 1000] [--backend local|dask] [--worker
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import tempfile
 import time
@@ -33,9 +34,17 @@ def main() -> None:
         sc = spec.base_scenario
         assert sc["duration"] == 50.0 and sc["dt"] == 1e-3 and sc["controller"]["do_input"] == "applied"
         workers = a.workers or default_workers()
+        import resource
+
+        def cpu():
+            return sum(getattr(resource.getrusage(w), f) for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
+                       for f in ("ru_utime", "ru_stime"))
+
+        c0 = cpu()
         t0 = time.perf_counter()
         s = execute(spec, Path(tmp) / "out", backend=a.backend, workers=workers, progress=False)
         wall = time.perf_counter() - t0
+        cpu_s = cpu() - c0
         from heli2dof.sweep import load_table
 
         t = load_table(Path(tmp) / "out")
@@ -44,6 +53,8 @@ def main() -> None:
     print(f"backend: {a.backend}, workers: {workers}; statuses: {s.statuses}")
     print(f"per-run wall time inside a worker (simulate + metrics + claims): mean {per_run:.4f} s "
           f"({sc['duration'] / per_run:.0f}x real time per worker)")
+    print(f"cpu_s (all processes, reaped workers included): {cpu_s:.1f}; simulated seconds per CPU second: "
+          f"{simulated / cpu_s:.0f}; load average at the end: {os.getloadavg()[0]:.2f}")
     print(f"runs: {s.total}")
     print(f"wall_s: {wall:.2f}")
     print(f"sweep_realtime_factor: {simulated / wall:.1f}")

@@ -77,7 +77,6 @@ def spec_text(scenario: str, samples: int, extra_set: dict | None = None, seed: 
     from .sweep import toml_value
 
     sc = scn.load(scenario)
-    x1 = sc.initial.x1
     lines = [
         f"# Robustness study of docs/ROBUSTNESS.md on {scenario} (written by heli2dof.robustness.spec_text).",
         "# At level relative_error = r each plant parameter but g is drawn uniformly in [-r, r] (replacing the",

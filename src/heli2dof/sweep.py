@@ -393,7 +393,9 @@ def parse_spec(path: str | Path, text: str | None = None) -> Spec:
     for d in dists:
         proto = d.args[0] if d.kind in ("grid", "list") else d.args[0]
         shape = _numeric_shape(proto)
-        if shape == 0:
+        if shape == 0 and d.kind in ("grid", "list") and all(isinstance(v, int) for v in d.args):
+            cols.append((d.key, d.key, None, "int"))  # an integer key (record_every) stays an integer
+        elif shape == 0:
             cols.append((d.key, d.key, None, "float"))
         elif shape is not None:
             names = AXES if shape == 2 else [str(i) for i in range(shape)]
@@ -517,7 +519,7 @@ def schema(spec: Spec):
     """The Arrow schema of the table of ``spec``."""
     import pyarrow as pa
 
-    types = {"float": pa.float64(), "bool": pa.bool_(), "string": pa.string()}
+    types = {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(), "string": pa.string()}
     fields = [pa.field("run", pa.int64()), pa.field("point", pa.int64()), pa.field("sample", pa.int64()),
               pa.field("controller", pa.string())]
     fields += [pa.field(c, types[t]) for c, _, _, t in spec.param_columns]

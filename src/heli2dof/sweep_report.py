@@ -96,6 +96,9 @@ def run_overrides(spec: dict, cols: dict, i: int) -> dict:
         if k in cols:
             v = cols[k][i]
             over[k] = v.item() if isinstance(v, np.generic) else v
+            if isinstance(over[k], float) and all(isinstance(x, int) and not isinstance(x, bool)
+                                                  for x in d.get("grid", d.get("list", [0.5]))):
+                over[k] = int(over[k])
         else:
             over[k] = [float(cols[f"{k}_{a}"][i]) for a in AXES]
     return over

@@ -270,3 +270,28 @@ def test_readme_sweep_commands_parse():
         with pytest.raises(SystemExit) as exc:
             cli.build_parser().parse_args([*c[1:], "--help"])
         assert exc.value.code == 0
+
+
+def test_lost_worker_is_replaced(tmp_path, reference):
+    psutil = pytest.importorskip("psutil")
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC.replace("samples = 3", "samples = 30").replace("duration = 0.2", "duration = 0.5"))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "heli2dof", "sweep", str(spec), "--out", str(out), "--workers",
+                             "2", "--chunk-rows", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(list((out / "runs").glob("part-*.parquet"))) < 2:
+        time.sleep(0.005)
+    workers = [c for c in psutil.Process(proc.pid).children()
+               if "spawn_main" in " ".join(c.cmdline()) and "resource_tracker" not in " ".join(c.cmdline())]
+    assert workers
+    workers[0].kill()
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 0, stderr
+    assert "120 runs, 120 new" in stdout and "complete" in stdout
+    assert "restarting the pool" in stderr
+    t = load_table(out, dedupe=False)
+    assert sorted(t.column("run").to_pylist()) == list(range(120))
+    full = tmp_path / "full"
+    execute(parse_spec(spec), full, workers=1, progress=False)
+    assert rows_equal(load_table(full), t)

@@ -683,32 +683,57 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+#: How often the local backend replaces a pool whose worker process died before it gives up.
+POOL_RESTARTS = 3
+
+
 def _local_runner(payload: dict, todo: list[int], workers: int) -> Iterable[dict]:
+    """Rows of ``todo`` as they finish, from a pool of ``workers`` spawned processes (or this one).
+
+    A worker that dies (killed, out of memory) breaks the pool: the runs it had not returned
+    are resubmitted to a new pool, up to :data:`POOL_RESTARTS` times.
+    """
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
 
     if workers == 1:  # same code path as a worker, in this process
         _worker_init(payload)
         for run in todo:
             yield _local_task(run)
         return
-    ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                             initializer=_worker_init, initargs=(payload,))
-    try:
-        it = iter(todo)
-        pending = set()
-        window = 8 * workers
-        for run in itertools.islice(it, window):
-            pending.add(ex.submit(_local_task, run))
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for f in finished:
-                yield f.result()
-                nxt = next(it, None)
-                if nxt is not None:
-                    pending.add(ex.submit(_local_task, nxt))
-    finally:
-        ex.shutdown(wait=True, cancel_futures=True)
+    finished_runs: set[int] = set()
+    restarts = 0
+    while True:
+        remaining = [r for r in todo if r not in finished_runs]
+        if not remaining:
+            return
+        ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                 initializer=_worker_init, initargs=(payload,))
+        try:
+            it = iter(remaining)
+            pending = {}
+            for run in itertools.islice(it, 8 * workers):
+                pending[ex.submit(_local_task, run)] = run
+            while pending:
+                finished, _ = wait(set(pending), return_when=FIRST_COMPLETED)
+                for f in finished:
+                    run = pending.pop(f)
+                    row = f.result()
+                    finished_runs.add(run)
+                    yield row
+                    nxt = next(it, None)
+                    if nxt is not None:
+                        pending[ex.submit(_local_task, nxt)] = nxt
+            return
+        except BrokenProcessPool:
+            restarts += 1
+            if restarts > POOL_RESTARTS:
+                raise
+            print(f"heli2dof: a worker process died; restarting the pool ({restarts}/{POOL_RESTARTS})",
+                  file=sys.stderr, flush=True)
+        finally:
+            ex.shutdown(wait=True, cancel_futures=True)
 
 
 def connect_dask(scheduler: str | None, workers: int, timeout: float = 5.0):

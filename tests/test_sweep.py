@@ -295,3 +295,31 @@ def test_lost_worker_is_replaced(tmp_path, reference):
     full = tmp_path / "full"
     execute(parse_spec(spec), full, workers=1, progress=False)
     assert rows_equal(load_table(full), t)
+
+
+def test_folder_lock_and_progress_bar(tmp_path, spec_file):
+    import io
+    import socket
+
+    from heli2dof.sweep import SweepError, SweepProgress
+
+    out = tmp_path / "out"
+    spec = parse_spec(spec_file)
+    execute(spec, out, workers=1, max_runs=1, progress=False)
+    (out / ".lock").write_text(f"{socket.gethostname()} {os.getpid()}")  # a live writer
+    with pytest.raises(SweepError, match="another sweep"):
+        execute(spec, out, workers=1, progress=False)
+    (out / ".lock").unlink()
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    s = Tty()
+    bar = SweepProgress(10, stream=s)
+    bar(4, force=True)
+    bar.close()
+    assert "4/10 runs" in s.getvalue() and "ETA" in s.getvalue() and s.getvalue().endswith("\n")
+    quiet = io.StringIO()
+    SweepProgress(10, stream=quiet)(4, force=True)
+    assert quiet.getvalue() == ""

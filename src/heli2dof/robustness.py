@@ -50,8 +50,7 @@ def initial_box(sc, spread: float = INITIAL_SPREAD) -> tuple[list[float], list[f
     (:class:`~heli2dof.InfeasibleInitialCondition`); the box keeps every draw startable, so a
     failure is the controller's, not the draw's.
     """
-    from .scenario import override
-    from .simulate import InfeasibleInitialCondition, simulate
+    from . import InfeasibleInitialCondition, override, simulate
 
     x1 = list(sc.initial.x1)
     probe = override(sc, {"duration": sc.dt})
@@ -73,10 +72,10 @@ def initial_box(sc, spread: float = INITIAL_SPREAD) -> tuple[list[float], list[f
 
 def spec_text(scenario: str, samples: int, extra_set: dict | None = None, seed: int = SEED) -> str:
     """The sweep specification of one study (also shipped as sweeps/robustness_<scenario>.toml)."""
-    from . import scenario as scn
+    from . import load_scenario
     from .sweep import toml_value
 
-    sc = scn.load(scenario)
+    sc = load_scenario(scenario)
     lines = [
         f"# Robustness study of docs/ROBUSTNESS.md on {scenario} (written by heli2dof.robustness.spec_text).",
         "# At level relative_error = r each plant parameter but g is drawn uniformly in [-r, r] (replacing the",
@@ -186,16 +185,17 @@ def _overlap(st: dict) -> str:
 def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, overrides=(),
                      studies=STUDIES, workers: int | None = None, fresh: bool = True) -> Path:
     """Run the studies into ``out/robustness/`` and write ``docs/ROBUSTNESS.md`` (figures in docs/figures/)."""
-    from . import scenario as scn
+    from . import load_scenario
+    from .scenario import parse_override
     from .study import RULES
 
-    extra = dict(scn.parse_override(o) for o in overrides)
+    extra = dict(parse_override(o) for o in overrides)
     base_dir = Path(out) / "robustness"
     fig_dir = Path(docs) / "figures"
     results = []
     for name, samples in studies:
         results.append(run_study(name, spec_text(name, samples, extra), base_dir, log, workers, fresh))
-    first = scn.load(studies[0][0])
+    first = load_scenario(studies[0][0])
     sampled = _has_key(first, "loop.mode")
     if sampled:
         name, samples = studies[0]

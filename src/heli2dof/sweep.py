@@ -123,6 +123,7 @@ class Spec:
     vary: tuple[Dist, ...]
     base_scenario: dict  # the resolved scenario after [set] (to_dict form)
     param_columns: tuple  # (column name, source, index or None, arrow type)
+    base: Any = dataclasses.field(default=None, compare=False, repr=False)  # that Scenario
 
     @property
     def grid_axes(self) -> list[tuple[str, tuple]]:
@@ -241,8 +242,9 @@ def _numeric_shape(v) -> int | None:
 
 def parse_spec(path: str | Path, text: str | None = None) -> Spec:
     """Read and validate a sweep specification; raises :class:`SweepError` naming file and key."""
-    from . import scenario as scn
+    from . import load_scenario, override
     from .controllers import CONTROLLERS
+    from .scenario import to_dict
 
     path = Path(path)
     src = str(path)
@@ -293,11 +295,11 @@ def parse_spec(path: str | Path, text: str | None = None) -> Spec:
         fail("set", "expected a table of dotted scenario keys")
     sets = _flatten(sets)
     try:
-        base = scn.load(name)
+        base = load_scenario(name)
     except ScenarioError as exc:
         fail("scenario", str(exc))
     try:
-        base = scn.override(base, dict(sets)) if sets else base
+        base = override(base, dict(sets)) if sets else base
     except (ScenarioError, KeyError, TypeError) as exc:
         fail("set", str(exc))
     # [scale]
@@ -376,7 +378,7 @@ def parse_spec(path: str | Path, text: str | None = None) -> Spec:
             trial = [_scaled(d.args[0], s) for s in (scales[d.scale] if d.scale else (1.0,))]
         for v in trial:
             try:
-                scn.override(base, {d.key: v})
+                override(base, {d.key: v})
             except (ScenarioError, KeyError, TypeError) as exc:
                 msg = str(exc).replace("override of ", "").replace("--set ", "")
                 fail(f"vary.{d.key}", f"{toml_value(v)} is not a valid value: {msg}")
@@ -406,7 +408,7 @@ def parse_spec(path: str | Path, text: str | None = None) -> Spec:
             cols.append((d.key, d.key, None, "string"))
     return Spec(path=src, text=text, scenario=name, controllers=tuple(ctrls), samples=samples, seed=seed,
                 description=desc, set=sets, scale=scales, vary=tuple(dists),
-                base_scenario=scn.to_dict(base), param_columns=tuple(cols))
+                base_scenario=to_dict(base), param_columns=tuple(cols), base=base)
 
 
 def _scaled(v, s):
@@ -418,12 +420,10 @@ class _Context:
     """What a worker needs, built once per process: the spec and the configured base scenarios."""
 
     def __init__(self, payload: dict):
-        from . import scenario as scn
         from .controllers import configure
 
         self.spec = parse_spec(payload["path"], payload["text"])
-        base = scn.from_dict(self.spec.base_scenario, self.spec.path)
-        self.bases = {c: configure(base, c) for c in self.spec.controllers}
+        self.bases = {c: configure(self.spec.base, c) for c in self.spec.controllers}
         self.out = payload.get("out")
         self.keep = payload.get("keep", 0)
 
@@ -454,8 +454,7 @@ def _worst_violation(res, m: dict) -> float:
 def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0) -> dict:
     """Simulate run ``run`` of ``spec`` on the configured scenario ``base``; returns its table row."""
     from . import metrics, study
-    from .scenario import override
-    from .simulate import InfeasibleInitialCondition, simulate
+    from . import InfeasibleInitialCondition, override, simulate
 
     point, sample, ci = spec.split(run)
     scales, over = spec.parameters(point, sample)
@@ -494,8 +493,7 @@ def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0) -
 def _worker_init(payload: dict) -> None:
     """Process-pool initializer: import heli2dof, build the context, load the compiled kernels."""
     ctx = _context(payload)
-    from . import simulate
-    from .scenario import override
+    from . import override, simulate
 
     for sc in ctx.bases.values():  # a one-step run loads every kernel from numba's cache
         try:

@@ -124,7 +124,7 @@ def run_study(name: str, text: str, out: Path, log: Callable[[str], None], worke
     log(f"robustness {name}: {spec.n_runs} runs ...")
     s = execute(spec, folder, workers=workers)
     log(s.line(spec))
-    report(folder)
+    report(folder, figures_for=("relative_error", "disturbance.scale"))
     return {"name": name, "spec": spec, "spec_path": spec_path, "folder": folder, "summary": summarise(folder),
             "wall_s": s.wall_s}
 

@@ -16,6 +16,7 @@ import math
 import os
 import uuid
 from pathlib import Path
+from typing import Iterable
 
 import numpy as np
 
@@ -255,15 +256,21 @@ def _slug(text: str) -> str:
     return "".join(ch if ch.isalnum() else "_" for ch in text)
 
 
-def report(sweep_dir: str | Path, out: str | Path | None = None) -> Path:
-    """Write ``summary.md`` and ``figures/*.png`` for the sweep in ``sweep_dir``; returns summary.md."""
+def report(sweep_dir: str | Path, out: str | Path | None = None, figures_for: Iterable[str] | None = None) -> Path:
+    """Write ``summary.md`` and ``figures/*.png`` for the sweep in ``sweep_dir``; returns summary.md.
+
+    ``figures_for`` limits the claims-against-key figures to those columns (default: every varied key;
+    the tables cover every key regardless).
+    """
     sweep_dir = Path(sweep_dir)
     out = Path(out) if out is not None else sweep_dir
     s = summarise(sweep_dir)
     fig_dir = out / "figures"
     cdf = plot_cdfs(s, fig_dir / "error_cdf.png")
-    key_figs = [plot_key(s, e, fig_dir / f"claims_vs_{_slug(e['column'])}.png") for e in s["by_key"]]
-    text = render(s, {"cdf": cdf.relative_to(out), "keys": [p.relative_to(out) for p in key_figs]})
+    wanted = None if figures_for is None else set(figures_for)
+    key_figs = [plot_key(s, e, fig_dir / f"claims_vs_{_slug(e['column'])}.png").relative_to(out)
+                if wanted is None or e["column"] in wanted else None for e in s["by_key"]]
+    text = render(s, {"cdf": cdf.relative_to(out), "keys": key_figs})
     path = out / "summary.md"
     tmp = path.with_name(f".summary.md.{uuid.uuid4().hex}.tmp")
     tmp.write_text(text)
@@ -319,7 +326,9 @@ def render(s: dict, figs: dict) -> str:
               "interval. The same random draws are used at every grid point and for every controller.", ""]
     lines += ["## Overall", ""] + overall_table(s) + [""]
     for e, fig in zip(s["by_key"], figs["keys"]):
-        lines += [f"## Against `{e['column']}`", "", *key_table(e), "", f"![claims against {e['column']}]({fig})", ""]
+        lines += [f"## Against `{e['column']}`", "", *key_table(e), ""]
+        if fig is not None:
+            lines += [f"![claims against {e['column']}]({fig})", ""]
     lines += ["## Error distributions", "", f"![error CDFs]({figs['cdf']})", ""]
     lines += ["## Worst run per controller", "",
               "Ranked by: C1 not holding, then the worst violation of the constraint, then the largest error "

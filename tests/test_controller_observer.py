@@ -10,9 +10,15 @@ import numpy as np
 import pytest
 
 from heli2dof import Scenario
-from heli2dof.closed_loop import Y_W, Y_X2, Y_VARRHO, evaluate
-from heli2dof.config import Disturbance, Plant, PlantUncertainty
-from heli2dof.simulate import initial_state, output_at
+from heli2dof.controllers.backstepping import XC_ALPHA_M, XC_VARRHO, XC_W
+from heli2dof.sim.loop import N_PLANT_STATE
+from heli2dof.sim.simulate import evaluate
+
+Y_X2 = 2
+Y_VARRHO = N_PLANT_STATE + XC_VARRHO  # also the PID/LQR integrators
+Y_W = N_PLANT_STATE + XC_W
+from heli2dof.scenario.config import Disturbance, Plant, PlantUncertainty
+from heli2dof.sim.simulate import initial_state, output_at
 
 IDEAL = Scenario(  # true plant = nominal, no disturbance, no saturation, case-2 style window
     plant=Plant(uncertainty=PlantUncertainty(), u_min=(-np.inf, -np.inf), u_max=(np.inf, np.inf)),
@@ -34,8 +40,7 @@ def _point(scenario, t, seed):
 
 def _along(scenario, t, y, h):
     """(out(t-h), out(t), out(t+h), dy) with y moved along the exact derivative."""
-    args = scenario.kernel_arguments()
-    ev, dy, out = evaluate(t, y, *args)
+    ev, dy, out = evaluate(scenario, t, y)
     assert ev == 0
     o_m = output_at(scenario, t - h, y - h * dy)
     o_p = output_at(scenario, t + h, y + h * dy)
@@ -49,7 +54,7 @@ def test_e1_dynamics_after_virtual_control(t, seed):
     y = _point(sc, t, seed)
     h = 1e-6
     o_m, o, o_p, _ = _along(sc, t, y, h)
-    from heli2dof.barrier import barrier_partials
+    from heli2dof.model.barrier import barrier_partials
     for ax, k1 in zip((1, 2), sc.controller.k1):
         xi_dot = (o_p[f"xi{ax}"] - o_m[f"xi{ax}"]) / (2 * h)
         z = o[f"e1{ax}"]
@@ -70,7 +75,7 @@ def test_control_law_cancels_cross_term(t, seed):
     h = 1e-6
     o_m, o, o_p, dy = _along(sc, t, y, h)
     md = np.array(sc.observer.M_D)
-    from heli2dof.approximators import rbf_basis
+    from heli2dof.controllers.approximators import rbf_basis
     x_in = np.array([o[k] for k in ("theta", "psi", "theta_dot", "psi_dot", "theta_d", "psi_d",
                                       "theta_d_dot", "psi_d_dot")])
     hv = np.empty(sc.network.nodes)
@@ -82,7 +87,7 @@ def test_control_law_cancels_cross_term(t, seed):
         e1_dot = (o_p[f"xi{ax}"] - o_m[f"xi{ax}"]) / (2 * h)
         alpha_dot = (o_p[f"alpha{ax}"] - o_m[f"alpha{ax}"]) / (2 * h)
         e2_dot = dy[Y_X2 + i] - alpha_dot
-        alpha_m_dot = dy[6 + i]
+        alpha_m_dot = dy[N_PLANT_STATE + XC_ALPHA_M + i]
         v1 += e1 * e1_dot + e2 * e2_dot
         v2 += (-sc.controller.k1[i] * e1 ** 2 - sc.controller.k2[i] * e2 ** 2
                + e2 * (alpha_m_dot - alpha_dot) - e2 * (o[f"Dhat{ax}"] + wh[i] / md[i]))
@@ -100,13 +105,12 @@ def test_observer_estimate_dynamics(mode):
     t = 4.0
     y = _point(sc, t, 7)
     y[2:4] += [3.0, -2.0]  # fast enough that u saturates
-    args = sc.kernel_arguments()
-    ev, dy, out = evaluate(t, y, *args)
+    ev, dy, out = evaluate(sc, t, y)
     assert ev == 0
     o = dict(zip(output_at(sc, t, y), out))
     assert abs(o["u1"]) > 24 or abs(o["u2"]) > 24, "the check must cover saturation"
-    from heli2dof.plant import plant_terms
-    from heli2dof.approximators import rbf_basis
+    from heli2dof.model.plant import plant_terms
+    from heli2dof.controllers.approximators import rbf_basis
     b1, b2, n11, n12, n21, n22 = plant_terms(sc.plant.nominal.vector(), *y[:4])
     uo = (o["u1"], o["u2"]) if mode == "commanded" else (o["su1"], o["su2"])
     d_obs = np.array([dy[2] - b1 - n11 * uo[0] - n12 * uo[1], dy[3] - b2 - n21 * uo[0] - n22 * uo[1]])
@@ -125,10 +129,10 @@ def test_observer_estimate_dynamics(mode):
 def test_weight_update_matches_law_46():
     sc = Scenario()
     y = _point(sc, 5.0, 3)
-    ev, dy, out = evaluate(5.0, y, *sc.kernel_arguments())
+    ev, dy, out = evaluate(sc, 5.0, y)
     assert ev == 0
     o = dict(zip(output_at(sc, 5.0, y), out))
-    from heli2dof.approximators import rbf_basis
+    from heli2dof.controllers.approximators import rbf_basis
     x_in = np.array([o[k] for k in ("theta", "psi", "theta_dot", "psi_dot", "theta_d", "psi_d",
                                       "theta_d_dot", "psi_d_dot")])
     hv = np.empty(sc.network.nodes)

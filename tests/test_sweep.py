@@ -203,7 +203,7 @@ def test_report_and_worst_command_reproduces_the_row(tmp_path, spec_file, refere
         assert part in text
     assert (out / "figures" / "error_cdf.png").stat().st_size > 1000
     s = summarise(out)
-    assert s["overall"]["proposed"]["C1"]["n"] == 6
+    assert s["overall"]["proposed"]["statuses_n"] == 6 and s["overall"]["proposed"]["C2"]["n"] == 6
     table = load_table(out).to_pylist()
     for c, w in s["worst"].items():
         row = table[w["row"]]
@@ -247,6 +247,10 @@ def test_shipped_robustness_specs_are_what_reproduce_runs():
 
     for name, samples in STUDIES:
         assert (ROOT / "sweeps" / f"robustness_{name}.toml").read_text() == spec_text(name, samples)
+    from heli2dof.robustness import rig_overrides
+
+    name, samples = STUDIES[0]
+    assert (ROOT / "sweeps" / f"robustness_{name}_rig.toml").read_text() == spec_text(name, samples, rig_overrides())
 
 
 def test_robustness_document_on_a_tiny_study(tmp_path):

@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from .errors import ScenarioError
-from .simulate import InfeasibleInitialCondition
+from .sim.simulate import InfeasibleInitialCondition
 
 
 def _print(msg: str = "") -> None:
@@ -19,7 +19,7 @@ def _print(msg: str = "") -> None:
 
 
 def cmd_list(args) -> int:
-    from .scenario import shipped
+    from .scenario.files import shipped
 
     items = shipped()
     width = max(len(n) for n in items)
@@ -28,35 +28,52 @@ def cmd_list(args) -> int:
     return 0
 
 
-def run_scenario(sc, out: Path, quiet: bool = False) -> tuple:
-    """Simulate one scenario with a progress bar and write its result files; returns (result, metrics)."""
-    from . import results, simulate
+def run_scenario(sc, out: Path, quiet: bool = False, controller=None) -> tuple:
+    """Simulate one scenario with a progress bar and write its result files; returns (result, metrics).
+
+    ``controller``: ``(factory, label)`` of a Python controller (``--controller``), or None.
+    """
+    from .sim import results
+    from .sim.simulate import simulate, simulate_python
     from .progress import ProgressBar
 
     bar = ProgressBar(f"{sc.name}")
     try:
-        res = simulate(sc, progress=bar)
+        if controller is None:
+            res = simulate(sc, progress=bar)
+        else:
+            res = simulate_python(sc, controller[0], progress=bar, name=controller[1])
     finally:
         bar.close()
     m = results.write_run(res, out)
     if not quiet:
         ev = "" if res.event_time is None else f" at t = {res.event_time:.3f} s"
         ax = f" ({res.violation_axis}, by {res.violation_amount:.3g} rad)" if res.violation_axis else ""
-        _print(f"{sc.name}: {res.status}{ev}{ax}; max |e| = {m['max_abs_error'][0]:.4g} / "
+        why = f" ({res.message})" if res.message else ""
+        _print(f"{sc.name}: {res.status}{ev}{ax}{why}; max |e| = {m['max_abs_error'][0]:.4g} / "
                f"{m['max_abs_error'][1]:.4g} rad; wrote {out}")
     return res, m
 
 
 def cmd_run(args) -> int:
-    from . import scenario
+    from .scenario import files as scenario
 
     sc = scenario.load(args.scenario, args.set or [])
-    run_scenario(sc, Path(args.out) if args.out else Path("results") / sc.name)
+    controller = None
+    if args.controller:
+        from .controllers.user import load_controller
+
+        factory, label = load_controller(args.controller)
+        controller = (factory, label)
+        if sc.loop.mode == "continuous":
+            _print(f"{sc.name}: {label} is a Python controller: running the sampled loop at {sc.loop.rate:g} Hz "
+                   "(the scenario's loop.mode is continuous)")
+    run_scenario(sc, Path(args.out) if args.out else Path("results") / sc.name, controller=controller)
     return 0
 
 
 def cmd_reproduce(args) -> int:
-    from .reproduce import reproduce
+    from .reports.reproduce import reproduce
 
     reproduce(Path(args.out), overrides=args.set or [], log=_print,
               docs=None if args.no_docs else Path(args.docs))
@@ -66,9 +83,11 @@ def cmd_reproduce(args) -> int:
 def cmd_feasibility(args) -> int:
     import matplotlib.pyplot as plt
 
-    from . import plots, scenario
-    from .feasibility import check
-    from .results import write_json
+    from .reports import plots
+
+    from .scenario import files as scenario
+    from .analysis.feasibility import check
+    from .sim.results import write_json
 
     sc = scenario.load(args.scenario, args.set or [])
     out = Path(args.out) if args.out else Path("results") / sc.name / "feasibility"
@@ -84,18 +103,20 @@ def cmd_feasibility(args) -> int:
     _print("  certificate: " + ("none found" if cert is None else
                                 f"every admissible input violates the {cert['axis']} constraint by t = "
                                 f"{cert['earliest_violation_time']:.4f} s"))
-    if j["best_achievable_margin"] is not None:
+    if j["best_achievable_signed_violation"] is not None:
         oc = j["optimal_control"]
-        _print(f"  best achievable worst violation: {j['best_achievable_violation']:.4g} rad (margin "
-               f"{j['best_achievable_margin']:+.4g}; fine grid {j['best_achievable_violation_fine_grid']:+.4g}; "
+        sv, fine = j["best_achievable_signed_violation"], j["best_achievable_signed_violation_fine_grid"]
+        _print(f"  best achievable worst violation: {j['best_achievable_violation']:.4g} rad (signed violation, "
+               f"> 0 outside the constraint: {sv:+.4g} on the grid, "
+               + ("-" if fine is None else f"{fine:+.4g}") + " replayed 20x finer; "
                f"worst at t = {oc['worst_time']:.2f} s, {oc['worst_axis']}; IPOPT {oc['solver_status']})")
     _print(f"  wrote {out}")
     return 0
 
 
 def cmd_compare(args) -> int:
-    from . import scenario
-    from .compare import compare, parse_names
+    from .scenario import files as scenario
+    from .analysis.compare import compare, parse_names
 
     names = parse_names(args.controllers)
     sc = scenario.load(args.scenario, args.set or [])
@@ -104,8 +125,8 @@ def cmd_compare(args) -> int:
 
 
 def cmd_tune(args) -> int:
-    from .results import write_json
-    from .tuning import tune
+    from .sim.results import write_json
+    from .analysis.tuning import tune
 
     r = tune(log=_print)
     out = {"pid": {"kp": list(r["pid"].kp), "ki": list(r["pid"].ki), "kd": list(r["pid"].kd),
@@ -169,6 +190,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("scenario", help="a shipped scenario name (see 'heli2dof list') or a path to a TOML file")
     s.add_argument("--out", help="output folder (default results/<scenario>/)")
     s.add_argument("--set", **setter)
+    s.add_argument("--controller", metavar="PATH.py:NAME",
+                   help="your own Python controller (a class or factory called with the scenario; "
+                        "also package.module:NAME), run in the sampled loop at loop.rate")
     s.set_defaults(func=cmd_run)
     s = sub.add_parser("feasibility", help="can any admissible input meet the constraint? (controller-free)")
     s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
@@ -177,12 +201,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--skip-optimal", action="store_true", help="leave out the optimal-control bound (quick check)")
     s.add_argument("--ocp-step", type=float, default=0.02, help="grid step of the optimal-control problem, s")
     s.set_defaults(func=cmd_feasibility)
-    from .controllers import CONTROLLERS
+    from .controllers.registry import CONTROLLERS
 
     s = sub.add_parser("compare", help="several controllers on one scenario: table and overlay figures")
     s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
     s.add_argument("--controllers", required=True,
-                   help="comma-separated, from: " + ", ".join(CONTROLLERS))
+                   help="comma-separated, from: " + ", ".join(CONTROLLERS) + ", or PATH.py:NAME of your own")
     s.add_argument("--out", help="output folder (default results/<scenario>/compare/)")
     s.add_argument("--set", **setter)
     s.set_defaults(func=cmd_compare)

@@ -124,6 +124,10 @@ class Spec:
     base_scenario: dict  # the resolved scenario after [set] (to_dict form)
     param_columns: tuple  # (column name, source, index or None, arrow type)
     base: Any = dataclasses.field(default=None, compare=False, repr=False)  # that Scenario
+    #: controller -> the scenario keys it changes (from heli2dof.controllers.registry.configure on the base)
+    controller_keys: dict = dataclasses.field(default_factory=dict)
+    #: whether each sample sets the scenario's ``seed`` (sensor noise) to its own value
+    noise_seed: bool = False
 
     @property
     def grid_axes(self) -> list[tuple[str, tuple]]:
@@ -163,6 +167,9 @@ class Spec:
                 over[d.key] = pv[d.key]
             else:
                 over[d.key] = d.draw(self.seed, sample, float(scales[d.scale]) if d.scale else 1.0)
+        if self.noise_seed:  # the sample's own noise realisation, the same at every point and controller
+            over["seed"] = int(np.random.SeedSequence(self.seed, spawn_key=(sample, zlib.crc32(b"seed")))
+                               .generate_state(1)[0] >> 1)
         return scales, over
 
     def to_json(self) -> dict:
@@ -172,7 +179,8 @@ class Spec:
                 "set": self.set, "scale": {k: list(v) for k, v in self.scale.items()},
                 "vary": [{"key": d.key, d.kind: list(d.args), **({"scale": d.scale} if d.scale else {})}
                          for d in self.vary],
-                "base_scenario": self.base_scenario}
+                "base_scenario": self.base_scenario, "controller_keys": self.controller_keys,
+                "noise_seed": self.noise_seed}
 
     @property
     def sha256(self) -> str:
@@ -180,17 +188,15 @@ class Spec:
 
     def run_command(self, controller: str, overrides: dict) -> str:
         """The ``heli2dof run`` command that reproduces one run of this sweep."""
-        return run_command(self.scenario, self.set, controller, overrides)
+        return run_command(self.scenario, self.set, self.controller_keys[controller], overrides)
 
 
-def run_command(scenario: str, sets: dict, controller: str, overrides: dict) -> str:
-    """``heli2dof run SCENARIO --set ...``: the [set] keys, the controller's keys, then the drawn values
-    (the order in which a sweep applies them)."""
+def run_command(scenario: str, sets: dict, controller_keys: dict, overrides: dict) -> str:
+    """``heli2dof run SCENARIO --set ...``: the [set] keys, the keys the controller changes (as
+    :func:`controller_keys` gives them), then the drawn values (the order in which a sweep applies them)."""
     import shlex
 
-    from .controllers import CONTROLLERS
-
-    items = [*sets.items(), *CONTROLLERS[controller][0].items(), *overrides.items()]
+    items = [*sets.items(), *controller_keys.items(), *overrides.items()]
     parts = ["heli2dof", "run", shlex.quote(scenario)]
     for k, v in items:
         parts += ["--set", shlex.quote(f"{k}={toml_value(v)}")]
@@ -243,7 +249,7 @@ def _numeric_shape(v) -> int | None:
 def parse_spec(path: str | Path, text: str | None = None) -> Spec:
     """Read and validate a sweep specification; raises :class:`SweepError` naming file and key."""
     from . import load_scenario, override
-    from .controllers import CONTROLLERS
+    from .controllers.registry import CONTROLLERS, configure
     from .scenario import to_dict
 
     path = Path(path)
@@ -406,7 +412,18 @@ def parse_spec(path: str | Path, text: str | None = None) -> Spec:
             cols.append((d.key, d.key, None, "bool"))
         else:
             cols.append((d.key, d.key, None, "string"))
-    return Spec(path=src, text=text, scenario=name, controllers=tuple(ctrls), samples=samples, seed=seed,
+    ckeys = {}
+    flat_base = _flatten(to_dict(base))
+    for c in ctrls:
+        try:
+            flat_c = _flatten(to_dict(configure(base, c)))
+        except (ScenarioError, ValueError) as exc:
+            fail("controllers", f"{c}: {exc}")
+        ckeys[c] = {k: v for k, v in flat_c.items() if flat_base.get(k) != v}
+    noise_seed = "seed" in flat_base and "seed" not in sets and all(d.key != "seed" for d in dists)
+    if noise_seed:
+        cols.append(("seed", "seed", None, "int"))
+    return Spec(path=src, text=text, scenario=name, controller_keys=ckeys, noise_seed=noise_seed, controllers=tuple(ctrls), samples=samples, seed=seed,
                 description=desc, set=sets, scale=scales, vary=tuple(dists),
                 base_scenario=to_dict(base), param_columns=tuple(cols), base=base)
 
@@ -420,7 +437,7 @@ class _Context:
     """What a worker needs, built once per process: the spec and the configured base scenarios."""
 
     def __init__(self, payload: dict):
-        from .controllers import configure
+        from .controllers.registry import configure
 
         self.spec = parse_spec(payload["path"], payload["text"])
         self.bases = {c: configure(self.spec.base, c) for c in self.spec.controllers}
@@ -442,7 +459,8 @@ def _context(payload: dict) -> _Context:
 def _worst_violation(res, m: dict) -> float:
     """How far ``omega z1`` left ``(-Q_g, Q_f)`` at worst, rad (0 if never)."""
     if m.get("worst_violation") is not None:
-        return float(m["worst_violation"])
+        w = m["worst_violation"]
+        return float(max(w)) if isinstance(w, (list, tuple)) else float(w)
     w = 0.0
     if res.t.size:
         w = max(0.0, -float(min(res["margin1"].min(), res["margin2"].min())))
@@ -453,8 +471,8 @@ def _worst_violation(res, m: dict) -> float:
 
 def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0) -> dict:
     """Simulate run ``run`` of ``spec`` on the configured scenario ``base``; returns its table row."""
-    from . import metrics, study
     from . import InfeasibleInitialCondition, override, simulate
+    from .analysis import metrics, study
 
     point, sample, ci = spec.split(run)
     scales, over = spec.parameters(point, sample)
@@ -483,7 +501,7 @@ def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0) -
     for c in CLAIMS:
         row[c] = cl[c]["verdict"]
     if out is not None and run < keep:
-        from .results import write_run
+        from . import write_run
 
         write_run(res, Path(out) / "trajectories" / f"run-{run:07d}", figure=False)
     row["wall_time"] = time.perf_counter() - t0

@@ -47,7 +47,7 @@ def share(mask: np.ndarray) -> dict:
 
 def fmt_share(s: dict) -> str:
     if not s["n"]:
-        return "-"
+        return "n/a"
     return f"{100 * s['p']:.0f} % [{100 * s['lo']:.0f}, {100 * s['hi']:.0f}]"
 
 
@@ -92,7 +92,8 @@ def varied_columns(spec: dict, cols: dict) -> list[tuple[str, str, str]]:
 def run_overrides(spec: dict, cols: dict, i: int) -> dict:
     """The drawn/grid values of row ``i`` as scenario overrides (pairs from their two columns)."""
     over = {}
-    for d in spec["vary"]:
+    vary = list(spec["vary"]) + ([{"key": "seed", "grid": [0]}] if spec.get("noise_seed") else [])
+    for d in vary:
         k = d["key"]
         if k in cols:
             v = cols[k][i]
@@ -143,11 +144,17 @@ def severity(cols: dict, i: int) -> tuple:
 
 
 def _holds(cols: dict, claim: str, mask: np.ndarray) -> np.ndarray:
-    return cols[claim][mask] == "holds"
+    """Holds or not, over the runs of ``mask`` to which the claim applies (verdict not ``n/a``)."""
+    v = cols[claim][mask]
+    return v[v != "n/a"] == "holds"
 
 
 def _all_hold(cols: dict, mask: np.ndarray) -> np.ndarray:
-    return np.logical_and.reduce([cols[c][mask] == "holds" for c in CLAIMS])
+    """Every claim of C1-C3 that applies holds (runs where none applies are left out)."""
+    v = np.column_stack([cols[c][mask] for c in CLAIMS])
+    applies = v != "n/a"
+    ok = np.all((v == "holds") | ~applies, axis=1)
+    return ok[applies.any(axis=1)]
 
 
 def summarise(out: str | Path) -> dict:
@@ -160,6 +167,7 @@ def summarise(out: str | Path) -> dict:
     for c in ctrls:
         m = cols["controller"] == c
         res["overall"][c] = {**{k: share(_holds(cols, k, m)) for k in CLAIMS}, "all": share(_all_hold(cols, m)),
+                             "statuses_n": int(m.sum()),
                              "statuses": {s: int(((cols["status"] == s) & m).sum())
                                           for s in sorted(set(cols["status"][m].tolist()))}}
         idx = np.flatnonzero(m)
@@ -171,7 +179,7 @@ def summarise(out: str | Path) -> dict:
                            "worst_violation": float(cols["worst_violation"][worst]),
                            "final_max_abs_error": float(_max_axes(cols, "final_max_abs_error")[worst]),
                            "overrides": over,
-                           "command": run_command(spec["scenario"], spec["set"], c, over)}
+                           "command": run_command(spec["scenario"], spec["set"], spec["controller_keys"][c], over)}
     for col, key, kind in varied_columns(spec, cols):
         entry = {"column": col, "key": key, "kind": kind, "rows": []}
         for label, bm in _bins(cols[col], kind):
@@ -279,12 +287,12 @@ def report(sweep_dir: str | Path, out: str | Path | None = None, figures_for: It
 
 
 def overall_table(s: dict) -> list[str]:
-    lines = ["| controller | runs | C1 holds (meets the constraint) | C2 holds | C3 holds | C1-C3 all hold | statuses |",
+    lines = ["| controller | runs | C1 holds (meets the constraint) | C2 holds | C3 holds | C1-C3 (that apply) all hold | statuses |",
              "|---|---|---|---|---|---|---|"]
     for c in s["controllers"]:
         o = s["overall"][c]
         st = ", ".join(f"{k} {v}" for k, v in o["statuses"].items())
-        lines.append(f"| {c} | {o['C1']['n']} | {fmt_share(o['C1'])} | {fmt_share(o['C2'])} | {fmt_share(o['C3'])} "
+        lines.append(f"| {c} | {o['statuses_n']} | {fmt_share(o['C1'])} | {fmt_share(o['C2'])} | {fmt_share(o['C3'])} "
                      f"| {fmt_share(o['all'])} | {st} |")
     return lines
 
@@ -300,7 +308,7 @@ def key_table(entry: dict) -> list[str]:
 
 def render(s: dict, figs: dict) -> str:
     spec, man = s["spec"], s["manifest"]
-    from .study import RULES
+    from .analysis.study import RULES
 
     lines = [f"# Sweep report: {Path(man['spec_file']).name}", ""]
     if spec.get("description"):
@@ -321,9 +329,11 @@ def render(s: dict, figs: dict) -> str:
             kind = next(k for k in ("uniform", "normal", "grid", "list") if k in d)
             lines.append(f"- `{d['key']}`: {kind} {d[kind]}" + (f", times `{d['scale']}`" if d.get("scale") else ""))
         lines.append("")
-    lines += ["Shares are of runs in which the claim holds (rules of `heli2dof.study.claims`, below); "
-              "`undecided` and runs that could not start count as not holding. Brackets: 95 % Wilson score "
-              "interval. The same random draws are used at every grid point and for every controller.", ""]
+    lines += ["Shares are of runs in which the claim holds (rules of `heli2dof.analysis.study.claims`, below), "
+              "among the runs to which it applies (a verdict `n/a`, such as C1 without a constrained period, is "
+              "left out; `n/a` in a cell: it applies to none). `undecided` and runs that could not start count as "
+              "not holding. Brackets: 95 % Wilson score interval. The same random draws are used at every grid "
+              "point and for every controller.", ""]
     lines += ["## Overall", ""] + overall_table(s) + [""]
     for e, fig in zip(s["by_key"], figs["keys"]):
         lines += [f"## Against `{e['column']}`", "", *key_table(e), ""]

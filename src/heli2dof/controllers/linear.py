@@ -1,0 +1,164 @@
+"""The controllers rig owners already use: per-axis PID and LQR with integral action.
+
+Both act on the same measured state and saturated actuators as the proposed controller.
+Each has its own state, one integrator per axis (``xc[0:2]``, the integral of the tracking
+error ``z1 = x1 - x_d``, recorded as ``z_int1``, ``z_int2``), with conditional-integration
+anti-windup: the integrators hold while any input is saturated. In the sampled loop the
+integrators advance by forward Euler at the control period.
+
+* **PID** (:func:`pid_control`): per axis, a desired acceleration
+  ``v = x_d'' - Kp z1 - Ki int(z1) - Kd (x2 - x_d')``, mapped to voltages through the
+  nominal input matrix with gravity feed-forward: ``u = N(x)^-1 (v - G(x))``,
+  ``G = [-m g l cos(Theta) / J_p, 0]``. The per-axis loops are decoupled by ``N^-1``.
+* **LQR** (:func:`lqr_control`): ``u = u_ff - K [z1, x2 - x_d', int(z1)]`` with
+  ``u_ff = N(x_d)^-1 (x_d'' - B(x_d, x_d'))`` (the nominal model's exact-tracking input)
+  and ``K`` from ``control.lqr`` on the nominal model linearised about
+  ``Theta = theta0`` at rest (:func:`lqr_gain`).
+
+The gains are tuned by :mod:`heli2dof.tuning`, not by hand.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .._jit import kernel
+from ..model.plant import GV, LA, MV, TPP, plant_terms, saturation, solve2
+from .base import (
+    C_PSI, C_PSI_DOT, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2, C_XD_DDOT1,
+    C_XD_DDOT2, C_XD_DOT1, C_XD_DOT2, EV_OK, LAW_SIGNATURE, S_OWN, S_U1, S_U2, ControllerSpec,
+)
+
+#: Names of the recorded signals of both laws (sig[S_OWN:]).
+SIGNALS = ("z_int1", "z_int2")
+#: Start of the nominal plant vector in p (after the 12 gains).
+P_PLANT = 12
+
+
+@kernel
+def pid_control(p_nom, th, n11, n12, n21, n22, z1, z2, dz1, dz2, i1, i2, xd_ddot1, xd_ddot2, gains):
+    """PID voltages; ``gains = [kp1, kp2, ki1, ki2, kd1, kd2, ...]``.
+
+    ``n11 ... n22`` is the nominal input matrix N at the measured state (the caller has it).
+    """
+    v1 = xd_ddot1 - gains[0] * z1 - gains[2] * i1 - gains[4] * dz1
+    v2 = xd_ddot2 - gains[1] * z2 - gains[3] * i2 - gains[5] * dz2
+    ml2 = p_nom[MV] * p_nom[LA] * p_nom[LA]
+    g1 = -p_nom[MV] * p_nom[GV] * p_nom[LA] * np.cos(th) / (p_nom[TPP] + ml2)
+    return solve2(n11, n12, n21, n22, v1 - g1, v2)
+
+
+@kernel
+def lqr_control(p_nom, xd1, xd2, xd_dot1, xd_dot2, xd_ddot1, xd_ddot2, z1, z2, dz1, dz2, i1, i2, gains):
+    """LQR voltages; ``gains`` holds K (2 x 6, row-major) in its first 12 entries.
+
+    Written out rather than looped over a tuple of the six errors: indexing a tuple by a
+    loop variable is slow in numba.
+    """
+    b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, xd1, xd2, xd_dot1, xd_dot2)
+    uf1, uf2 = solve2(n11, n12, n21, n22, xd_ddot1 - b1, xd_ddot2 - b2)
+    k = gains
+    u1 = uf1 - (k[0] * z1 + k[1] * z2 + k[2] * dz1 + k[3] * dz2 + k[4] * i1 + k[5] * i2)
+    u2 = uf2 - (k[6] * z1 + k[7] * z2 + k[8] * dz1 + k[9] * dz2 + k[10] * i1 + k[11] * i2)
+    return u1, u2
+
+
+def linearise(p_nom: np.ndarray, theta0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of x' = f(x, u) = [x2, B(x) + N(x) u] about ``Theta = theta0`` at rest, with the
+    input ``u0`` that holds it there, by ``control.linearize`` of the plant as a python-control
+    system (:func:`heli2dof.interop.control.plant_nlsys`)."""
+    import control
+
+    from ..interop.control import equilibrium_input, plant_nlsys
+    from ..model.plant import PlantParameters
+    from ..scenario.config import Plant, PlantUncertainty, Scenario
+
+    nominal = PlantParameters(*[float(v) for v in p_nom])
+    sys = plant_nlsys(Scenario(plant=Plant(nominal=nominal, uncertainty=PlantUncertainty())), "nominal")
+    # control.linearize takes forward differences: a step of 1e-8 keeps their error near 1e-8
+    lin = control.linearize(sys, [theta0, 0.0, 0.0, 0.0], equilibrium_input(p_nom, theta0), eps=1e-8)
+    return np.asarray(lin.A), np.asarray(lin.B)
+
+
+def lqr_gain(p_nom: np.ndarray, q_angle: float, q_rate: float, q_integral: float, r: float,
+             theta0: float = 0.0) -> np.ndarray:
+    """K (2 x 6) of LQR with integral action: states ``[z1, x2 - x_d', int z1]``, ``control.lqr``."""
+    import control
+
+    A, B = linearise(p_nom, theta0)
+    Aa = np.zeros((6, 6))
+    Aa[:4, :4] = A
+    Aa[4:, :2] = np.eye(2)  # d/dt int z1 = z1
+    Ba = np.vstack([B, np.zeros((2, 2))])
+    Q = np.diag([q_angle, q_angle, q_rate, q_rate, q_integral, q_integral])
+    K, _, _ = control.lqr(Aa, Ba, Q, r * np.eye(2))
+    return np.asarray(K)
+
+
+@kernel
+def _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig):
+    """Conditional integration: the integrators hold while either input is saturated."""
+    su1 = saturation(u1, ctx[C_UMIN1], ctx[C_UMAX1])
+    su2 = saturation(u2, ctx[C_UMIN2], ctx[C_UMAX2])
+    hold = su1 != u1 or su2 != u2
+    dxc[0] = 0.0 if hold else z1
+    dxc[1] = 0.0 if hold else z2
+    sig[S_U1] = u1
+    sig[S_U2] = u2
+    sig[S_OWN] = xc[0]
+    sig[S_OWN + 1] = xc[1]
+
+
+@njit(LAW_SIGNATURE, cache=True, error_model="numpy")
+def pid_law(ctx, p, xc, dxc, sig, work):
+    """The PID law of this module as a controller component; ``p = [gains (12), nominal plant]``."""
+    th = ctx[C_THETA]
+    z1 = th - ctx[C_XD1]
+    z2 = ctx[C_PSI] - ctx[C_XD2]
+    dz1 = ctx[C_THETA_DOT] - ctx[C_XD_DOT1]
+    dz2 = ctx[C_PSI_DOT] - ctx[C_XD_DOT2]
+    p_nom = p[P_PLANT:]
+    _, _, n11, n12, n21, n22 = plant_terms(p_nom, th, ctx[C_PSI], ctx[C_THETA_DOT], ctx[C_PSI_DOT])
+    u1, u2 = pid_control(p_nom, th, n11, n12, n21, n22, z1, z2, dz1, dz2, xc[0], xc[1],
+                         ctx[C_XD_DDOT1], ctx[C_XD_DDOT2], p)
+    _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig)
+    return EV_OK
+
+
+@njit(LAW_SIGNATURE, cache=True, error_model="numpy")
+def lqr_law(ctx, p, xc, dxc, sig, work):
+    """The LQR law of this module as a controller component; ``p = [K (12), nominal plant]``."""
+    z1 = ctx[C_THETA] - ctx[C_XD1]
+    z2 = ctx[C_PSI] - ctx[C_XD2]
+    dz1 = ctx[C_THETA_DOT] - ctx[C_XD_DOT1]
+    dz2 = ctx[C_PSI_DOT] - ctx[C_XD_DOT2]
+    u1, u2 = lqr_control(p[P_PLANT:], ctx[C_XD1], ctx[C_XD2], ctx[C_XD_DOT1], ctx[C_XD_DOT2], ctx[C_XD_DDOT1],
+                         ctx[C_XD_DDOT2], z1, z2, dz1, dz2, xc[0], xc[1], p)
+    _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig)
+    return EV_OK
+
+
+def pid_parameters(sc) -> np.ndarray:
+    gains = np.zeros(P_PLANT)
+    gains[:6] = [*sc.pid.kp, *sc.pid.ki, *sc.pid.kd]
+    return np.concatenate([gains, sc.plant.nominal.vector()])
+
+
+def lqr_parameters(sc) -> np.ndarray:
+    q = sc.lqr
+    p_nom = sc.plant.nominal.vector()
+    return np.concatenate([lqr_gain(p_nom, q.q_angle, q.q_rate, q.q_integral, q.r, q.theta0).ravel(), p_nom])
+
+
+def _integrators(sc, ctx0, p) -> np.ndarray:
+    return np.zeros(2)
+
+
+def _spec(name, law, parameters) -> ControllerSpec:
+    return ControllerSpec(name=name, law=law, signals=SIGNALS, parameters=parameters, n_states=lambda sc: 2,
+                          initial_state=_integrators, work_size=lambda sc: 1, barrier=lambda sc: False)
+
+
+PID_SPEC = _spec("pid", pid_law, pid_parameters)
+LQR_SPEC = _spec("lqr", lqr_law, lqr_parameters)

@@ -1,0 +1,482 @@
+"""The simulator: one entry point, :func:`simulate`.
+
+It composes the components of a scenario (plant with actuator, sensor, the controller
+named by ``controller.law`` in :data:`heli2dof.controllers.registry.LAWS`), runs the
+compiled loop of :mod:`heli2dof.sim.loop` in the mode ``loop.mode`` in chunks (so that a
+progress callback can report between them), and returns a :class:`SimulationResult`.
+
+* An initial state outside the controller's barrier domain is refused before the run
+  (:class:`InfeasibleInitialCondition`, naming axis, value and bounds).
+* Leaving the domain stops the run with status ``constraint_violated`` (time, axis and
+  amount kept on the result); a non-finite value stops it with ``diverged``. The signals
+  recorded before the event are kept, and they contain no NaN.
+* A run is a pure function of its scenario: the sensor noise is drawn from ``seed``.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..components import actuator as _actuator
+from ..components import sensor as _sensor
+from ..controllers.base import (
+    EV_CONTROLLER_ERROR, EV_DIVERGED, EV_OK, EV_VIOLATED_PITCH, EV_VIOLATED_YAW, N_CTX, S_OWN, S_U1, S_U2,
+)
+from ..controllers.base import ControllerSpec
+from ..controllers.registry import LAWS
+from ..model.plant import saturation
+from ..scenario.config import Scenario
+from .loop import (
+    LOOP_SIGNALS, N_LOOP, N_PLANT_STATE, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2,
+    evaluate_continuous, integrate_continuous, integrate_sampled, observe, workspace_size,
+)
+
+AXES = ("pitch", "yaw")
+STATUSES = ("ok", "constraint_violated", "diverged", "controller_error")
+_STATUS = {EV_OK: "ok", EV_VIOLATED_PITCH: "constraint_violated", EV_VIOLATED_YAW: "constraint_violated",
+           EV_DIVERGED: "diverged", EV_CONTROLLER_ERROR: "controller_error"}
+
+
+class InfeasibleInitialCondition(ValueError):
+    """The initial tracking error lies outside the controller's barrier domain at t = 0."""
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Recorded signals of one run and how it ended.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The configuration that produced it.
+    t : numpy.ndarray
+        Sample times, s.
+    signals : numpy.ndarray
+        Shape ``(n_samples, len(names))``, columns named by :attr:`names`.
+    status : str
+        ``"ok"``, ``"constraint_violated"``, ``"diverged"`` or ``"controller_error"`` (a Python
+        controller raised or returned an invalid command; :attr:`message` says what).
+    event_time : float or None
+        Time of the violation or divergence.
+    violation_axis : str or None
+        ``"pitch"`` or ``"yaw"`` for a violation.
+    violation_amount : float or None
+        By how much the controller's barrier domain was left, rad.
+    wall_time : float
+        Seconds spent integrating.
+    names : tuple of str
+        The loop's signals (:data:`heli2dof.sim.loop.LOOP_SIGNALS`), then the controller's own.
+    worst_violation : tuple of float
+        Per axis, the largest amount by which ``omega z1`` left ``(-Q_g, Q_f)`` at any
+        plant step (0 if never).
+    message : str or None
+        For ``controller_error``: what the controller did.
+    controller : str or None
+        The Python controller that ran (``PATH.py:NAME``), None for a built-in law.
+    """
+
+    scenario: Scenario
+    t: np.ndarray
+    signals: np.ndarray
+    status: str
+    event_time: float | None = None
+    violation_axis: str | None = None
+    violation_amount: float | None = None
+    wall_time: float = 0.0
+    names: tuple = LOOP_SIGNALS
+    worst_violation: tuple = (0.0, 0.0)
+    message: str | None = None
+    controller: str | None = None
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """A signal by name (``"t"``, ``"theta"``, ``"e11"``, ``"u1"``, ..., ``"EF1"``, ``"EG2"``)."""
+        if name == "t":
+            return self.t
+        if name in ("EF1", "EF2"):
+            return self[f"Qf{name[-1]}"] + self.scenario.constraint.state_margin
+        if name in ("EG1", "EG2"):
+            return -self[f"Qg{name[-1]}"] - self.scenario.constraint.state_margin
+        try:
+            return self.signals[:, self.names.index(name)]
+        except ValueError:
+            raise KeyError(f"no signal {name!r}; known: {', '.join(self.columns)}") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.columns
+
+    @property
+    def end_time(self) -> float:
+        """Time of the last recorded sample."""
+        return float(self.t[-1]) if self.t.size else 0.0
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        return ("t", *self.names, "EF1", "EF2", "EG1", "EG2")
+
+    def to_dict(self) -> dict[str, np.ndarray]:
+        """Every signal as a name -> array mapping (the columns of :meth:`to_frame`)."""
+        return {name: self[name] for name in self.columns}
+
+    def to_frame(self):
+        """The signals as a pandas DataFrame (pandas is optional; import it yourself)."""
+        try:
+            import pandas as pd
+        except ImportError as exc:  # pragma: no cover - depends on the environment
+            raise ImportError("to_frame() needs pandas; use to_dict() without it") from exc
+        return pd.DataFrame(self.to_dict())
+
+    def plot(self, path=None, **kwargs):
+        """Figure laid out like Fig. 3-5 of the paper; see :func:`heli2dof.reports.plots.plot_run`."""
+        from ..reports.plots import plot_run
+
+        return plot_run(self, path=path, **kwargs)
+
+
+@dataclass(frozen=True)
+class Loop:
+    """The composed loop of one scenario: every array the compiled kernels read."""
+
+    scenario: Scenario
+    spec: ControllerSpec
+    p: np.ndarray
+    work: np.ndarray
+    plant_true: np.ndarray
+    env: np.ndarray
+    ap: np.ndarray
+    ref: np.ndarray
+    con: np.ndarray
+    sp: np.ndarray
+    names: tuple = field(default=())
+
+    @property
+    def n_sig(self) -> int:
+        return len(self.spec.signals)
+
+    def context(self, t: float, xp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(ctx, row)`` at ``(t, xp)`` with the true state as the measurement."""
+        ctx = np.zeros(N_CTX)
+        row = np.zeros(N_LOOP + self.n_sig)
+        observe(float(t), np.ascontiguousarray(xp[:N_PLANT_STATE], dtype=np.float64), self.ref, self.con, self.env,
+                row, ctx)
+        return ctx, row
+
+
+def compose(scenario: Scenario) -> Loop:
+    """The components of ``scenario`` as the arrays of the compiled loop."""
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"expected a heli2dof.Scenario (see heli2dof.load_scenario), got {type(scenario).__name__}")
+    sc = scenario
+    spec = LAWS[sc.controller.law]
+    pl = sc.plant
+    env = np.array([*pl.u_min, *pl.u_max, sc.disturbance.scale], dtype=np.float64)
+    h = 1.0 / sc.loop.rate if sc.loop.mode == "sampled" else sc.dt
+    return Loop(scenario=sc, spec=spec, p=np.ascontiguousarray(spec.parameters(sc), dtype=np.float64),
+                work=np.zeros(max(1, spec.work_size(sc))), plant_true=pl.true.vector(), env=env,
+                ap=_actuator.parameters(sc.actuator), ref=sc.reference.vector(), con=sc.constraint.vector(),
+                sp=_sensor.parameters(sc.sensor, h), names=(*LOOP_SIGNALS, *spec.signals))
+
+
+def _infeasible(loop: Loop, ev: int, row: np.ndarray, x1) -> InfeasibleInitialCondition:
+    axis = ev - EV_VIOLATED_PITCH
+    z = row[(O_E11, O_E12)[axis]]
+    qf, qg = row[(O_QF1, O_QF2)[axis]], row[(O_QG1, O_QG2)[axis]]
+    om = row[O_OMEGA]
+    if loop.scenario.controller.barrier == "atvblf":
+        widen = loop.scenario.controller.atvblf_wide * (1.0 - om)
+        if widen > 0:
+            where = (f"the wide ATVBLF bounds are active from t = 0: z1 must lie in (-(Q_g(0) + wide (1 - omega(0))), "
+                     f"Q_f(0) + wide (1 - omega(0))) = ({-qg - widen:.6g}, {qf + widen:.6g})")
+        else:
+            where = f"the ATVBLF bounds are active from t = 0: z1 must lie in (-Q_g(0), Q_f(0)) = ({-qg:.6g}, {qf:.6g})"
+    else:
+        where = (f"omega(0) z1 = {om * z:.6g} must lie in (-Q_g(0), Q_f(0)) = ({-qg:.6g}, {qf:.6g}); "
+                 "change initial.x1, constraint.T_x or the bounds")
+    return InfeasibleInitialCondition(
+        f"initial {AXES[axis]} error z1 = {z:.6g} rad (x1 = {x1[axis]:.6g}) is outside the barrier's domain: {where}")
+
+
+def _initial_plant(sc: Scenario) -> np.ndarray:
+    xp = np.zeros(N_PLANT_STATE)
+    xp[0:2] = sc.initial.x1
+    xp[2:4] = sc.initial.x2
+    return xp
+
+
+def _start(loop: Loop, xp: np.ndarray, ctx0: np.ndarray, row0: np.ndarray) -> np.ndarray:
+    """The controller's initial state, and the actuator lag started at the first applied command."""
+    sc = loop.scenario
+    try:
+        xc = np.ascontiguousarray(loop.spec.initial_state(sc, ctx0, loop.p), dtype=np.float64)
+    except ValueError as exc:
+        if len(exc.args) == 2 and exc.args[0] in (EV_VIOLATED_PITCH, EV_VIOLATED_YAW):
+            raise _infeasible(loop, exc.args[0], row0, sc.initial.x1) from None
+        raise
+    if any(tc > 0 for tc in sc.actuator.time_constant):
+        sig = np.zeros(S_OWN + loop.n_sig)
+        loop.spec.law(ctx0, loop.p, xc.copy(), np.zeros_like(xc), sig, loop.work)
+        for i, (lo, hi, step) in enumerate(zip(sc.plant.u_min, sc.plant.u_max, sc.actuator.dac_step)):
+            a = saturation(float(sig[(S_U1, S_U2)[i]]), lo, hi)
+            xp[4 + i] = step * math.floor(a / step + 0.5) if step > 0 else a
+    return xc
+
+
+def initial_state(scenario: Scenario, loop: Loop | None = None) -> np.ndarray:
+    """The continuous loop's state at t = 0, ``y = [xp, xc]`` (plant with actuator, controller).
+
+    Raises :class:`InfeasibleInitialCondition` when the initial error is outside the
+    controller's barrier domain.
+    """
+    loop = compose(scenario) if loop is None else loop
+    xp = _initial_plant(scenario)
+    ctx0, row0 = loop.context(0.0, xp)
+    xc = _start(loop, xp, ctx0, row0)
+    return np.concatenate([xp, xc])
+
+
+def simulate(scenario: Scenario, *, controller=None, progress: Callable[[float, float], None] | None = None,
+             chunk_seconds: float = 1.0) -> SimulationResult:
+    """Simulate the closed loop of ``scenario``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Complete configuration; ``loop.mode`` selects the continuous or the sampled loop.
+    controller : callable or object, optional
+        A Python controller (:mod:`heli2dof.controllers.user`): a class or factory called
+        with the scenario, or an object with ``step``. It replaces ``controller.law`` and runs
+        in the sampled loop at ``loop.rate`` (a continuous scenario is switched to sampled).
+    progress : callable, optional
+        Called as ``progress(t, duration)`` after each chunk of simulated time.
+    chunk_seconds : float
+        Simulated time per compiled call between progress reports.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    if controller is not None:
+        return simulate_python(scenario, controller, progress=progress, chunk_seconds=chunk_seconds)
+    loop = compose(scenario)
+    sc = scenario
+    n_total = sc.n_steps
+    k = sc.record_every
+    dt = sc.dt
+    rec = np.zeros((n_total // k + 1, N_LOOP + loop.n_sig))
+    acc = np.zeros(2)
+    xp = _initial_plant(sc)
+    ctx0, row0 = loop.context(0.0, xp)
+    start = _time.perf_counter()
+    if sc.loop.mode == "continuous":
+        y = np.concatenate([xp, _start(loop, xp, ctx0, row0)])
+        chunk = max(1, int(round(chunk_seconds / dt)))
+        i = 0
+        while True:
+            stop = min(i + chunk, n_total)
+            event, step, amount = integrate_continuous(loop.spec.law, y, i, stop, n_total, dt, k, rec, acc,
+                                                       loop.plant_true, loop.env, loop.ap, loop.ref, loop.con,
+                                                       loop.p, loop.work, loop.n_sig)
+            if progress is not None:
+                progress(min(step, n_total) * dt, sc.duration)
+            if event != EV_OK or stop == n_total:
+                break
+            i = stop
+    else:
+        sub = sc.substeps
+        n_periods = n_total // sub
+        rng = np.random.default_rng(sc.seed)
+        ss = _sensor.initial_state(loop.sp, xp)
+        chunk = max(1, int(round(chunk_seconds * sc.loop.rate)))
+        noise = _sensor.noise_block(rng, min(chunk, n_periods) or 1)
+        meas = np.zeros(4)
+        _sensor.sense(xp, loop.sp, ss.copy(), noise[0], meas)  # what the controller sees at t = 0
+        ctx0[1:5] = meas
+        xc = _start(loop, xp, ctx0, row0)
+        hold = np.zeros(6 + loop.n_sig)
+        ctx = np.zeros(N_CTX)
+        sig = np.zeros(S_OWN + loop.n_sig)
+        ws = np.zeros(workspace_size(rec.shape[1]))
+        kk = 0
+        while True:
+            stop = min(kk + chunk, n_periods)
+            event, step, amount = integrate_sampled(loop.spec.law, xp, xc, kk, stop, n_periods, sub, dt, k, rec, acc,
+                                                    loop.plant_true, loop.env, loop.ap, loop.ref, loop.con, loop.p,
+                                                    loop.work, loop.sp, ss, noise, hold, ctx, sig, ws)
+            if progress is not None:
+                progress(min(step, n_total) * dt, sc.duration)
+            if event != EV_OK or stop == n_periods:
+                break
+            kk = stop
+            noise = _sensor.noise_block(rng, min(chunk, n_periods - kk))
+    return finish(sc, rec, acc, int(event), int(step), amount, _time.perf_counter() - start, loop.names)
+
+
+def as_sampled(scenario: Scenario) -> Scenario:
+    """The scenario in the sampled loop (unchanged if it is already)."""
+    if scenario.loop.mode == "sampled":
+        return scenario
+    from ..scenario.files import override
+
+    return override(scenario, {"loop.mode": "sampled"})
+
+
+def simulate_python(scenario: Scenario, controller, *, progress=None, chunk_seconds: float = 1.0,
+                    name: str | None = None) -> SimulationResult:
+    """:func:`simulate` with a Python controller (see there); ``name`` labels it in the result."""
+    from ..controllers.user import ControllerError, Observation, command, instantiate
+    from .loop import N_LOOP
+    from .stepper import Stepper
+
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"expected a heli2dof.Scenario (see heli2dof.load_scenario), got {type(scenario).__name__}")
+    sc = as_sampled(scenario)
+    label = name or getattr(controller, "__name__", type(controller).__name__)
+    obj = controller if callable(getattr(controller, "step", None)) and not isinstance(controller, type) \
+        else instantiate(controller, sc, label)
+    signals_of = getattr(obj, "signals", None)
+    start = _time.perf_counter()
+    stepper = Stepper(sc, n_sig=0)  # measures at t = 0; rebuilt below if the controller has signals
+    preview = _previewer(stepper)
+    obs = Observation(stepper.ctx, preview)
+    message, names = None, ()
+    try:
+        if callable(getattr(obj, "reset", None)):
+            obj.reset(obs)
+        u1, u2 = command(obj.step(obs), 0.0)
+        extra = _signals(signals_of, 0.0)
+        names = tuple(extra)
+        if names:
+            stepper = Stepper(sc, n_sig=len(names))  # the same measurement at t = 0
+        stepper.start_actuator(u1, u2)
+        every = max(1, int(round(chunk_seconds * sc.loop.rate)))
+        while True:
+            ev = stepper.advance(u1, u2, list(extra.values()))
+            if stepper.k % every == 0 and progress is not None:
+                progress(stepper.t, sc.duration)
+            if stepper.done:
+                break
+            obs = Observation(stepper.ctx, preview)
+            u1, u2 = command(obj.step(obs), obs.t)
+            extra = _signals(signals_of, obs.t, names)
+        status = None
+    except ControllerError as exc:
+        message, status = str(exc), "controller_error"
+    except Exception as exc:  # the user's code raised: the run stops there, the samples before it are kept
+        message, status = f"{type(exc).__name__} at t = {obs.t:.6g} s: {exc}", "controller_error"
+    st = stepper
+    if status == "controller_error":
+        st.event, st.step_index = EV_CONTROLLER_ERROR, st.k * st.sub
+    if progress is not None:
+        progress(min(st.t, sc.duration), sc.duration)
+    all_names = (*st.loop.names[:N_LOOP], *names)
+    return finish(sc, st.rec, st.acc, st.event, st.step_index, 0.0, _time.perf_counter() - start, all_names,
+                  status=status, message=message, stopped=not (st.k >= st.n_periods and st.event == EV_OK),
+                  controller=label)
+
+
+def _signals(signals_of, t: float, names: tuple | None = None) -> dict:
+    from ..controllers.user import ControllerError
+
+    if signals_of is None:
+        return {}
+    try:
+        out = dict(signals_of())
+        out = {str(k): float(v) for k, v in out.items()}
+    except Exception as exc:
+        raise ControllerError(f"signals() at t = {t:.6g} s: {type(exc).__name__}: {exc}") from None
+    if names is not None and tuple(out) != names:
+        raise ControllerError(f"signals() at t = {t:.6g} s returned keys {list(out)}, expected {list(names)}")
+    if not all(math.isfinite(v) for v in out.values()):
+        raise ControllerError(f"signals() at t = {t:.6g} s returned a non-finite value: {out}")
+    return out
+
+
+def _previewer(stepper):
+    """``preview(t, obs)``: an Observation at a future ``t`` with the present measurement."""
+    from ..controllers.user import Observation
+
+    loop = stepper.loop
+
+    def preview(t: float, obs):
+        ctx, _ = loop.context(t, stepper.xp)
+        ctx[1:3] = obs.y
+        ctx[3:5] = obs.y_dot
+        return Observation(ctx, preview)
+
+    return preview
+
+
+def finish(sc: Scenario, rec: np.ndarray, acc: np.ndarray, event: int, step: int, amount: float, wall: float,
+           names: tuple, status: str | None = None, message: str | None = None, stopped: bool | None = None,
+           controller: str | None = None) -> SimulationResult:
+    """The result of a run from the kernels' record: the rows before an event, never a non-finite one."""
+    k = sc.record_every
+    n_total = sc.n_steps
+    if stopped is None:
+        stopped = event != EV_OK
+    if not stopped:
+        n_rows = n_total // k + 1
+    else:
+        n_rows = (step - 1) // k + 1 if step > 0 else 0
+    signals = rec[:n_rows].copy()
+    bad = ~np.all(np.isfinite(signals), axis=1)
+    if bad.any():  # defensive: the kernels stop before a non-finite row; never let one through
+        n_rows = int(np.argmax(bad))
+        signals = signals[:n_rows]
+        event, step, stopped = EV_DIVERGED, n_rows * k, True
+    t = np.arange(n_rows) * (k * sc.dt)
+    status = status or _STATUS[event]
+    violated = status == "constraint_violated"
+    return SimulationResult(
+        scenario=sc, t=t, signals=signals, status=status,
+        event_time=step * sc.dt if stopped else None,
+        violation_axis=AXES[event - EV_VIOLATED_PITCH] if violated else None,
+        violation_amount=float(amount) if violated else None,
+        wall_time=wall, names=tuple(names),
+        worst_violation=(float(acc[0]), float(acc[1])) if np.all(np.isfinite(acc)) else (0.0, 0.0),
+        message=message, controller=controller,
+    )
+
+
+def evaluate(scenario_or_loop, t: float, y: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+    """``(event, dy, row)`` of the continuous loop at ``(t, y)``; ``row`` over the loop's ``names``."""
+    loop = scenario_or_loop if isinstance(scenario_or_loop, Loop) else compose(scenario_or_loop)
+    y = np.ascontiguousarray(y, dtype=np.float64)
+    dy = np.zeros_like(y)
+    row = np.zeros(N_LOOP + loop.n_sig)
+    sig = np.zeros(S_OWN + loop.n_sig)
+    ctx = np.zeros(N_CTX)
+    ev = evaluate_continuous(loop.spec.law, float(t), y, loop.plant_true, loop.env, loop.ap, loop.ref, loop.con,
+                             loop.p, loop.work, sig, dy, row, ctx)
+    return int(ev), dy, row
+
+
+def closed_loop_rhs(scenario: Scenario):
+    """``f(t, y)`` of the continuous loop for use with ``scipy.integrate.solve_ivp``.
+
+    Raises ``FloatingPointError`` where the state leaves the controller's barrier domain.
+    """
+    loop = compose(scenario)
+
+    def f(t, y):
+        ev, dy, _ = evaluate(loop, t, y)
+        if ev != EV_OK:
+            raise FloatingPointError(f"closed loop left the barrier's domain at t = {t}")
+        return dy
+
+    return f
+
+
+def output_at(scenario: Scenario, t: float, y: np.ndarray) -> dict[str, float]:
+    """The recorded signals at one point ``(t, y)`` of the continuous loop, by name."""
+    loop = compose(scenario)
+    _, _, row = evaluate(loop, t, y)
+    return dict(zip(loop.names, row.tolist()))
+
+
+__all__ = ["simulate", "SimulationResult", "InfeasibleInitialCondition", "initial_state", "compose", "evaluate",
+           "closed_loop_rhs", "output_at"]

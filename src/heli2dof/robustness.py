@@ -162,7 +162,7 @@ def _headline(st: dict) -> str:
         a, b = rows[(LEVELS[0], c)]["all"], rows[(LEVELS[-1], c)]["all"]
         parts.append(f"{c} {a['k']}/{a['n']} at {100 * LEVELS[0]:.0f} % and {b['k']}/{b['n']} at "
                      f"{100 * LEVELS[-1]:.0f} %")
-    return "C1-C3 all hold in: " + "; ".join(parts) + "."
+    return "C1-C3 (those that apply) all hold in: " + "; ".join(parts) + "."
 
 
 def _paired(st: dict) -> str:
@@ -235,7 +235,9 @@ def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, 
              "levels and the controllers are compared on the same perturbations. Seed "
              f"{SEED}; a run's draws depend only on the seed and its sample index.",
              "- **Shares** are of runs in which the claim holds by the rules of docs/REPRODUCTION.md (repeated at "
-             "the end); `undecided` counts as not holding. Brackets: 95 % Wilson score intervals.", ""]
+             "the end), among the runs to which it applies: `n/a` (C1 of case 3, which has no constrained period) "
+             "is left out, and \"C1-C3 all hold\" means all of those that apply. `undecided` counts as not "
+             "holding. Brackets: 95 % Wilson score intervals.", ""]
     for st in results:
         s = st["summary"]
         name = st["name"]

@@ -179,6 +179,9 @@ def _reproduce(out: Path, overrides, log, docs, write_text) -> dict:
             from .beyond import write_beyond
 
             write_beyond(docs, out, log=log)
+        from .robustness import write_robustness
+
+        write_robustness(docs, out, log=log, overrides=overrides)
     return {c["name"]: c for c in cases}
 
 

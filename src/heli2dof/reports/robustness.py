@@ -1,0 +1,280 @@
+"""The robustness study of ``heli2dof reproduce``: docs/ROBUSTNESS.md.
+
+For the proposed controller on the fair variants, and PID and LQR on the same scenarios,
+the share of runs that meet C1-C3 (:func:`heli2dof.study.claims`) as the relative error of
+the plant parameters grows. At level r every uncertain parameter (all of the plant's but g)
+is drawn independently, uniformly in [-r, r], replacing the scenario's fixed perturbation;
+the disturbance amplitude (``disturbance.scale``, uniform in [0.5, 1.5]) and the initial
+angles (uniform within +-0.05 rad of the scenario's) are drawn too. The same draws (scaled
+by r) serve every level and controller. Each study is one sweep (:mod:`heli2dof.analysis.sweep`), its
+spec written beside its results, so every number here comes from a command anyone can rerun.
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import fields
+from pathlib import Path
+from typing import Callable
+
+LEVELS = (0.0, 0.1, 0.2, 0.3, 0.5)
+STUDIES = (("case1_fair", 40), ("case3_fair", 40))
+CONTROLLERS = ("proposed", "pid", "lqr")
+SEED = 2025
+INITIAL_SPREAD = 0.05
+DISTURBANCE = (0.5, 1.5)
+DOC_DPI = 70
+
+
+#: The step of the realism ladder (:data:`heli2dof.analysis.realism.LADDER`) the rig study runs at.
+RIG_STEP = "noise"
+
+
+def rig_overrides() -> dict | None:
+    """The sampled loop and sensor of the rig (the realism ladder up to :data:`RIG_STEP`), if available."""
+    try:
+        from ..analysis.realism import ladder_overrides
+    except ImportError:  # pragma: no cover - a build without the sampled loop
+        return None
+    return ladder_overrides(RIG_STEP)
+
+
+def _params() -> list[str]:
+    from .. import PlantParameters
+
+    return [f.name for f in fields(PlantParameters) if f.name != "g_v"]
+
+
+def _has_key(sc, key: str) -> bool:
+    from ..scenario import to_dict
+
+    node = to_dict(sc)
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    return True
+
+
+def initial_box(sc, spread: float = INITIAL_SPREAD) -> tuple[list[float], list[float]]:
+    """``initial.x1`` +- ``spread`` per axis, shrunk (by 0.8 per try) where the barrier refuses the corner.
+
+    Where the bounds are active at t = 0 (``T_x = 0``), a start near them is refused
+    (:class:`~heli2dof.InfeasibleInitialCondition`); the box keeps every draw startable, so a
+    failure is the controller's, not the draw's.
+    """
+    from .. import InfeasibleInitialCondition, override, simulate
+
+    x1 = list(sc.initial.x1)
+    probe = override(sc, {"duration": sc.dt})
+    lo, hi = [], []
+    for axis in range(2):
+        for sign, target in ((-1.0, lo), (1.0, hi)):
+            s = spread
+            for _ in range(40):
+                x = list(x1)
+                x[axis] = x1[axis] + sign * s
+                try:
+                    simulate(override(probe, {"initial.x1": x}))
+                    break
+                except InfeasibleInitialCondition:
+                    s *= 0.8
+            target.append(round(x1[axis] + sign * s, 6))
+    return lo, hi
+
+
+def spec_text(scenario: str, samples: int, extra_set: dict | None = None, seed: int = SEED) -> str:
+    """The sweep specification of one study (also shipped as sweeps/robustness_<scenario>.toml)."""
+    from .. import load_scenario
+    from ..analysis.sweep import toml_value
+
+    sc = load_scenario(scenario)
+    lines = [
+        f"# Robustness study of docs/ROBUSTNESS.md on {scenario} (written by heli2dof.reports.robustness.spec_text).",
+        "# At level relative_error = r each plant parameter but g is drawn uniformly in [-r, r] (replacing the",
+        "# scenario's fixed perturbation); disturbance amplitude and initial angles are drawn too.",
+        f'description = "Robustness of the proposed controller, PID and LQR on {scenario} against relative '
+        'parameter errors, disturbance amplitude and initial state"',
+        f'scenario = "{scenario}"',
+        f"controllers = {toml_value(list(CONTROLLERS))}",
+        f"samples = {samples}",
+        f"seed = {seed}",
+        "",
+        "[set]",
+    ]
+    for k, v in (extra_set or {}).items():
+        lines.append(f'"{k}" = {toml_value(v)}')
+    lines += ["", "[scale]", f"relative_error = {toml_value(list(LEVELS))}", "", "[vary]"]
+    for p in _params():
+        lines.append(f'"plant.uncertainty.{p}" = {{ uniform = [-1.0, 1.0], scale = "relative_error" }}')
+    lines.append(f'"disturbance.scale" = {{ uniform = {toml_value(list(DISTURBANCE))} }}')
+    if _has_key(sc, "disturbance.phase"):
+        lines.append('"disturbance.phase" = { uniform = [0.0, 6.283185307179586] }')
+    lo, hi = initial_box(sc)
+    lines.append(f'"initial.x1" = {{ uniform = [{toml_value(lo)}, {toml_value(hi)}] }}')
+    return "\n".join(lines) + "\n"
+
+
+def _save_fig(src: Path, dst: Path) -> Path:
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(src, dst)
+    return dst
+
+
+def run_study(name: str, text: str, out: Path, log: Callable[[str], None], workers: int | None = None,
+              fresh: bool = True) -> dict:
+    """Run one study's sweep into ``out/<name>/`` (afresh, or resuming with ``fresh=False``); its summary."""
+    from ..analysis.sweep import execute, parse_spec
+    from .sweep_report import report, summarise
+
+    spec_path = out / f"{name}.toml"
+    spec_path.parent.mkdir(parents=True, exist_ok=True)
+    spec_path.write_text(text)
+    folder = out / name
+    if fresh and (folder / "manifest.json").is_file():
+        shutil.rmtree(folder)  # results of an earlier build: rerun, do not resume
+    spec = parse_spec(spec_path)
+    log(f"robustness {name}: {spec.n_runs} runs ...")
+    s = execute(spec, folder, workers=workers)
+    log(s.line(spec))
+    report(folder, figures_for=("relative_error", "disturbance.scale"))
+    return {"name": name, "spec": spec, "spec_path": spec_path, "folder": folder, "summary": summarise(folder),
+            "wall_s": s.wall_s}
+
+
+def _level_table(st: dict) -> list[str]:
+    from .sweep_report import fmt_share
+
+    entry = next(e for e in st["summary"]["by_key"] if e["column"] == "relative_error")
+    lines = ["| relative error | controller | runs | C1 holds | C2 holds | C3 holds | C1-C3 all hold |",
+             "|---|---|---|---|---|---|---|"]
+    for r in entry["rows"]:
+        lines.append(f"| {100 * float(r['bin']):.0f} % | {r['controller']} | {r['n']} | {fmt_share(r['C1'])} "
+                     f"| {fmt_share(r['C2'])} | {fmt_share(r['C3'])} | {fmt_share(r['all'])} |")
+    return lines
+
+
+def _headline(st: dict) -> str:
+    entry = next(e for e in st["summary"]["by_key"] if e["column"] == "relative_error")
+    rows = {(float(r["bin"]), r["controller"]): r for r in entry["rows"]}
+    parts = []
+    for c in CONTROLLERS:
+        a, b = rows[(LEVELS[0], c)]["all"], rows[(LEVELS[-1], c)]["all"]
+        parts.append(f"{c} {a['k']}/{a['n']} at {100 * LEVELS[0]:.0f} % and {b['k']}/{b['n']} at "
+                     f"{100 * LEVELS[-1]:.0f} %")
+    return "C1-C3 (those that apply) all hold in: " + "; ".join(parts) + "."
+
+
+def _paired(st: dict) -> str:
+    """Paired comparison on the same draws: where one controller meets C1-C3 and the other does not."""
+    import numpy as np
+
+    cols = st["summary"]["cols"]
+    ok = np.logical_and.reduce([(cols[c] == "holds") | (cols[c] == "n/a") for c in ("C1", "C2", "C3")])
+    key = {}
+    for i in range(cols["run"].size):
+        key[(int(cols["point"][i]), int(cols["sample"][i]), cols["controller"][i])] = bool(ok[i])
+    pairs = sorted({(p, s) for p, s, _ in key})
+    parts = []
+    for other in CONTROLLERS[1:]:
+        a = sum(key[(p, s, "proposed")] and not key[(p, s, other)] for p, s in pairs)
+        b = sum(key[(p, s, other)] and not key[(p, s, "proposed")] for p, s in pairs)
+        parts.append(f"against {other}, the proposed controller meets C1-C3 where {other} does not in {a} of the "
+                     f"{len(pairs)} draws, and {other} where the proposed does not in {b}")
+    return "Paired on the same draws (all levels): " + "; ".join(parts) + "."
+
+
+def _overlap(st: dict) -> str:
+    entry = next(e for e in st["summary"]["by_key"] if e["column"] == "relative_error")
+    rows = {(float(r["bin"]), r["controller"]): r["all"] for r in entry["rows"]}
+    apart = [f"{100 * lv:.0f} % ({o})" for lv in LEVELS for o in CONTROLLERS[1:]
+             if rows[(lv, "proposed")]["hi"] < rows[(lv, o)]["lo"] or rows[(lv, o)]["hi"] < rows[(lv, "proposed")]["lo"]]
+    if not apart:
+        return ("At no level do the 95 % intervals of the proposed controller and of PID or LQR separate "
+                "(C1-C3 all hold).")
+    return "The 95 % intervals (C1-C3 all hold) separate at: " + ", ".join(apart) + "."
+
+
+def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, overrides=(),
+                     studies=STUDIES, workers: int | None = None, fresh: bool = True) -> Path:
+    """Run the studies into ``out/robustness/`` and write ``docs/ROBUSTNESS.md`` (figures in docs/figures/)."""
+    from .. import load_scenario
+    from ..scenario import parse_override
+    from ..analysis.study import RULES
+
+    extra = dict(parse_override(o) for o in overrides)
+    base_dir = Path(out) / "robustness"
+    fig_dir = Path(docs) / "figures"
+    results = []
+    for name, samples in studies:
+        results.append(run_study(name, spec_text(name, samples, extra), base_dir, log, workers, fresh))
+    first = load_scenario(studies[0][0])
+    rig = rig_overrides() if _has_key(first, "loop.mode") else None
+    if rig is not None:
+        name, samples = studies[0]
+        results.append(run_study(f"{name}_rig", spec_text(name, samples, {**extra, **rig}),
+                                 base_dir, log, workers, fresh))
+    lines = ["# Robustness: the claims under random plant errors, disturbances and initial states", "",
+             "Generated by `heli2dof reproduce` (heli2dof/reports/robustness.py); every number below comes from a sweep",
+             "whose spec and results are in `results/robustness/`, rerun with",
+             "`heli2dof sweep results/robustness/<study>.toml --out DIR` and reported with `heli2dof sweep-report DIR`.",
+             "", "## Design", "",
+             "- **Controllers**: the proposed controller as configured in the fair variants, and PID and LQR as "
+             "`heli2dof compare` configures them (`heli2dof.controllers.registry`) on the same scenarios.",
+             f"- **Relative parameter error** r in {', '.join(f'{100 * v:.0f} %' for v in LEVELS)}: every plant "
+             f"parameter but g ({', '.join(_params())}) is drawn independently, uniformly in [-r, r], and the true "
+             "plant is the nominal one times (1 + draw). This replaces the scenario's fixed perturbation (at r = 0 "
+             "the plant is the nominal model).",
+             f"- **Disturbance**: its amplitude `disturbance.scale` uniform in [{DISTURBANCE[0]:g}, {DISTURBANCE[1]:g}]"
+             + ("; its phase `disturbance.phase` uniform in [0, 2 pi)." if _has_key(first, "disturbance.phase") else
+                ". The scenario has no disturbance-phase key in this version, so the phase is not varied."),
+             f"- **Initial state**: both angles uniform within +-{INITIAL_SPREAD:g} rad of the scenario's `initial.x1`, "
+             "narrowed on a side where the barrier, active at t = 0 (T_x = 0, case 3), would refuse the start "
+             "(`robustness.initial_box`; the boxes are in the specs).",
+             "- **Sampling**: the same draws (scaled by r) are used at every level and for every controller, so the "
+             "levels and the controllers are compared on the same perturbations. Seed "
+             f"{SEED}; a run's draws depend only on the seed and its sample index.",
+             "- **Shares** are of runs in which the claim holds by the rules of docs/REPRODUCTION.md (repeated at "
+             "the end), among the runs to which it applies: `n/a` (C1 of case 3, which has no constrained period) "
+             "is left out, and \"C1-C3 all hold\" means all of those that apply. `undecided` counts as not "
+             "holding. Brackets: 95 % Wilson score intervals.", ""]
+    for st in results:
+        s = st["summary"]
+        name = st["name"]
+        figs = {"claims": _save_fig(st["folder"] / "figures" / "claims_vs_relative_error.png",
+                                    fig_dir / f"robustness_{name}_claims.png"),
+                "cdf": _save_fig(st["folder"] / "figures" / "error_cdf.png", fig_dir / f"robustness_{name}_cdf.png")}
+        n = st["spec"]
+        if name.endswith("_rig"):
+            lines += [f"## {name}: the same study on the rig's sampled loop", "",
+                      f"The first study again, with the realism of `heli2dof.analysis.realism` up to its step "
+                      f"`{RIG_STEP}` (docs/REALISM.md): " + ", ".join(f"`{k} = {v}`" for k, v in rig.items())
+                      + ". Each sample has its own noise realisation (`seed`, drawn from the sweep's seed and the "
+                      "sample index), the same for every level and controller.", ""]
+        else:
+            lines += [f"## {name}", ""]
+        lines += [
+                  f"{n.n_points} levels x {n.samples} samples x {len(n.controllers)} controllers = {n.n_runs} runs "
+                  f"of {n.base_scenario['duration']:g} s. "
+                  + _headline(st) + " " + _overlap(st) + " " + _paired(st), ""]
+        lines += _level_table(st) + [""]
+        lines += [f"![claims against the relative parameter error](figures/{figs['claims'].name})", "",
+                  f"![error distributions](figures/{figs['cdf'].name})", "",
+                  "Worst run per controller (C1 failing first, then the worst violation, then the final error). "
+                  "A barrier controller stops where it leaves the barrier's domain, so its worst violation is the "
+                  "overshoot of that one step; PID and LQR run on, and theirs is the largest excursion:", ""]
+        for c, w in s["worst"].items():
+            cl = ", ".join(f"{k} {v}" for k, v in w["claims"].items())
+            lines += [f"- **{c}**: {w['status']}; {cl}; worst violation {w['worst_violation']:.3g} rad, "
+                      f"max |e1| over the last 5 s {w['final_max_abs_error']:.3g} rad:", "", "  ```sh",
+                      f"  {w['command']}", "  ```", ""]
+    if rig is None:
+        lines += ["## Rig realism (sampled mode)", "",
+                  "The scenarios of this version have no `loop.mode` key (the sampled loop with sensor and actuator "
+                  "models is not available), so this section has no study.", ""]
+    lines += ["## Claim rules", ""] + [f"- **{k}**: {RULES[k]}" for k in ("C1", "C2", "C3")] + [""]
+    path = Path(docs) / "ROBUSTNESS.md"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines))
+    log(f"robustness: wrote {path}")
+    return path

@@ -31,6 +31,8 @@ reproduce: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/closed_loop.py
+	$(PY) benchmarks/python_controller.py
+	$(PY) benchmarks/sweep.py
 
 clean:
 	rm -rf results .cache .pytest_cache .hypothesis build src/*.egg-info

@@ -68,6 +68,7 @@ MEANINGS: dict[str, str] = {
     "mpc.w_input": "MPC: weight on the input, relative to the limit (>= 0)",
     "mpc.w_slack": "MPC: weight on the constraint slack, L1 per node (>= 0)",
     "mpc.w_slack_max": "MPC: weight on the constraint slack, L-infinity over the horizon (>= 0)",
+    "mpc.gain_margin": "MPC: fraction of input authority the plan gives up (robust tightening, in [0, 1))",
     "mpc.max_iter": "MPC: IPOPT iteration limit per solve (integer >= 1)",
     "mpc.tol": "MPC: IPOPT tolerance (> 0)",
     "observer.M_D": "observer gain M_D = diag(M_D) of (25)-(26) (> 0)",

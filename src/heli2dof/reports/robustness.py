@@ -66,7 +66,7 @@ def initial_box(sc, spread: float = INITIAL_SPREAD) -> tuple[list[float], list[f
     from .. import InfeasibleInitialCondition, override, simulate
 
     x1 = list(sc.initial.x1)
-    probe = override(sc, {"duration": sc.dt})
+    probe = override(sc, {"duration": sc.dt * sc.substeps, "record_every": 1})  # one period: just the start
     lo, hi = [], []
     for axis in range(2):
         for sign, target in ((-1.0, lo), (1.0, hi)):

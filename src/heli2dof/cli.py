@@ -114,6 +114,34 @@ def cmd_feasibility(args) -> int:
     return 0
 
 
+def cmd_theory(args) -> int:
+    from .analysis.theory import analyse, table
+    from .scenario import files as scenario
+    from .sim.results import write_json
+
+    sc = scenario.load(args.scenario, args.set or [])
+    j = analyse(sc, run=not args.no_run)  # TheoryError (a ScenarioError) for another law: exit 2
+    out = Path(args.out) if args.out else Path("results") / sc.name / "theory"
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(j, out / "theory.json")
+    fc = j["free_constants"]
+    _print(f"{sc.name}: conditions (57) of Theorem 1, with Upsilon = {fc['Upsilon']:.4g} (sup ||H|| of this network) "
+           f"and Xi = {fc['Xi']:.4g}, chosen to make them as easy as possible")
+    for line in table(j):
+        _print("  " + line)
+    _print(f"  guaranteed (Theorem 1 applies): {j['guaranteed']}")
+    b = j["bounds"]
+    if b is not None:
+        for k, s in b["sets"].items():
+            _print(f"  set {k}: radius {s['radius']:.4g}, measured max {s['measured_max']:.4g} "
+                   f"({'inside' if s['inside'] else 'OUTSIDE'}" + ("; unbounded at the event" if s.get("unbounded_at_event") else "")
+                   + ")")
+    for n in j["notes"]:
+        _print(f"  note: {n}")
+    _print(f"  wrote {out}")
+    return 0
+
+
 def cmd_compare(args) -> int:
     from .scenario import files as scenario
     from .analysis.compare import compare, parse_names
@@ -170,6 +198,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--skip-optimal", action="store_true", help="leave out the optimal-control bound (quick check)")
     s.add_argument("--ocp-step", type=float, default=0.02, help="grid step of the optimal-control problem, s")
     s.set_defaults(func=cmd_feasibility)
+    s = sub.add_parser("theory", help="what Theorem 1 guarantees: the conditions (57) and the sets (58)-(62)")
+    s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
+    s.add_argument("--out", help="output folder (default results/<scenario>/theory/)")
+    s.add_argument("--set", **setter)
+    s.add_argument("--no-run", action="store_true", help="conditions only: do not simulate to compare the sets")
+    s.set_defaults(func=cmd_theory)
     from .controllers.registry import CONTROLLERS
 
     s = sub.add_parser("compare", help="several controllers on one scenario: table and overlay figures")

@@ -132,3 +132,13 @@ def test_window_certificate_sound_on_case1():
 
 def test_window_certificate_silent_where_feasible():
     assert not window_certificate(load_scenario("case1_fair"), 29.5, 30.8)["certified"]
+
+
+def test_certified_violation_below_the_window_optimum():
+    # sound means: never more than the smallest violation an admissible trajectory achieves on the window
+    from heli2dof.analysis.convexity import window_optimum
+
+    sc = load_scenario("case1")
+    assert window_certificate(sc, 29.9, 30.4, widen=0.009)["certified"]
+    opt = window_optimum(sc, 29.9, 30.4, step=0.01)
+    assert opt["solver_status"] == "solved" and opt["violation"] > 0.009

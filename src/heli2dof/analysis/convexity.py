@@ -231,8 +231,9 @@ def window_certificate(sc, t_a: float, t_b: float, h: float = 2e-3, disturbance_
                     "empty": {"axis": AXES[ax], "t": float(t[c]), "gap": float(gap[c, ax]),
                               "lower": float(new_lo[c, ax]), "upper": float(new_hi[c, ax]),
                               "cells_empty": int((gap > 0).sum())},
-                    "velocity_box_global": list(vbox), "grid_step": h}
+                    "velocity_box_global": list(vbox), "grid_step": h, **_extra(xdd_lo, xdd_hi, glo, ghi, lo, up)}
         vel_lo, vel_hi = new_lo, new_hi
+    extra = _extra(xdd_lo, xdd_hi, glo, ghi, lo, up)
     axes = {}
     for ax in (0, 1):
         marg, triple, side = _convexity_test(t, lo[:, ax], up[:, ax], glo[:, ax], ghi[:, ax], h, stride)
@@ -244,7 +245,15 @@ def window_certificate(sc, t_a: float, t_b: float, h: float = 2e-3, disturbance_
     certified = any(a["margin"] > 0 for a in axes.values())
     return {"window": [t_a, t_b], "certified": certified, "disturbance": disturbance_model, "widen": widen,
             "reason": "convexity test" if certified else None, "axes": axes,
-            "history": history, "velocity_box_global": list(vbox), "grid_step": h}
+            "history": history, "velocity_box_global": list(vbox), "grid_step": h, **extra}
+
+
+def _extra(xdd_lo, xdd_hi, glo, ghi, lo, up) -> dict:
+    """Scale of the problem on the window: the reference's largest acceleration, the smallest
+    half-range of the plant's acceleration bound (what the inputs can change, at most), the narrowest tube."""
+    return {"xdd_max": [float(max(np.abs(xdd_lo[:, a]).max(), np.abs(xdd_hi[:, a]).max())) for a in (0, 1)],
+            "authority": [float(0.5 * (ghi[:, a] - glo[:, a]).max()) for a in (0, 1)],
+            "tube_width_min": float((up - lo).min())}
 
 
 def _without_disturbance(sc):
@@ -268,3 +277,95 @@ def largest_certified_violation(sc, t_a: float, t_b: float, tol: float = 1e-3, *
         else:
             hi = mid
     return lo
+
+
+def window_optimum(sc, t_a: float, t_b: float, step: float = 0.01) -> dict:
+    """The numerical counterpart of :func:`window_certificate` (evidence, not proof).
+
+    Minimises the worst signed violation ``s`` of ``-Q_g < omega z < Q_f`` on the grid of
+    ``[t_a, t_b]`` over admissible piecewise-constant inputs *and* over the state at ``t_a``
+    (positions anywhere in the tube, rates in the invariant box): the smallest violation any
+    trajectory that reaches the window inside the tube can achieve (CasADi + IPOPT, RK4).
+    A certificate with ``widen = delta`` can be sound only if this optimum is ``> delta``.
+    """
+    import casadi as ca
+
+    from ..analysis.feasibility import _reference_arrays as ref_arrays
+
+    try:
+        ca.GlobalOptions.setNumpyMode(-1)  # numpy functions on casadi symbols, silently (as feasibility does)
+    except AttributeError:  # pragma: no cover - older casadi
+        pass
+
+    n = max(1, int(round((t_b - t_a) / step)))
+    t = t_a + step * np.arange(n + 1)
+    p = sc.plant.true.vector()
+    from ..model.plant import plant_terms
+
+    terms = plant_terms.py_func
+
+    def f(x, u, d):
+        b1, b2, n11, n12, n21, n22 = terms(p, x[0], x[1], x[2], x[3])
+        return ca.vertcat(x[2], x[3], b1 + n11 * u[0] + n12 * u[1] + d[0], b2 + n21 * u[0] + n22 * u[1] + d[1])
+
+    x, u, d = ca.SX.sym("x", 4), ca.SX.sym("u", 2), ca.SX.sym("d", 6)
+    k1 = f(x, u, d[0:2])
+    k2 = f(x + step / 2 * k1, u, d[2:4])
+    k3 = f(x + step / 2 * k2, u, d[2:4])
+    k4 = f(x + step * k3, u, d[4:6])
+    rk4 = ca.Function("rk4", [x, u, d], [x + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+    D = np.column_stack([[*disturbance(tk, sc.disturbance.scale), *disturbance(tk + step / 2, sc.disturbance.scale),
+                          *disturbance(tk + step, sc.disturbance.scale)] for tk in t[:-1]])
+    xd = ref_arrays(sc, t)
+    om, qf, qg = _constraint_arrays(sc, t)
+    vbox = invariant_velocity_box(sc)
+    opti = ca.Opti()
+    X = opti.variable(4, n + 1)
+    U = opti.variable(2, n)
+    s = opti.variable()
+    opti.subject_to(X[:, 1:] == rk4.map(n)(X[:, :n], U, D))
+    for i in (0, 1):
+        opti.subject_to(opti.bounded(sc.plant.u_min[i], U[i, :], sc.plant.u_max[i]))
+        opti.subject_to(opti.bounded(-vbox[i], X[2 + i, 0], vbox[i]))
+        th = (X[i, :] - xd[:, i].reshape(1, -1)) * om.reshape(1, -1)
+        opti.subject_to(th - qf[:, i].reshape(1, -1) <= s)
+        opti.subject_to(-qg[:, i].reshape(1, -1) - th <= s)
+    opti.subject_to(s <= 0.5)
+    opti.minimize(s)
+    opti.set_initial(X, xd[:, :4].T)
+    opti.set_initial(s, 0.1)
+    opti.solver("ipopt", {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 3000,
+                          "ipopt.tol": 1e-9})
+    try:
+        sol = opti.solve()
+        status = "solved"
+    except RuntimeError:
+        sol = opti.debug
+        status = str(opti.stats().get("return_status", "failed"))
+    return {"window": [t_a, t_b], "step": step, "violation": float(sol.value(s)), "solver_status": status}
+
+
+#: Half-width of the window around each transition time (fixed, not searched per case).
+HALF_WINDOW = 1.0
+
+
+def transition_certificates(sc, tol: float = 1e-3) -> list[dict]:
+    """The certificate on ``[T - 1, T + 1]`` for each transition ``T`` in {T_x, T_y} with the whole
+    window inside ``(0, duration)``, with the largest violation it proves and the window's
+    optimum (:func:`window_optimum`) beside it; for the scenario's true plant, as the
+    reachability certificate."""
+    c = sc.constraint
+    out = []
+    for name, T in (("T_x", c.T_x), ("T_y", c.T_y)):
+        if not (HALF_WINDOW < T < sc.duration - HALF_WINDOW) or (name == "T_y" and c.T_y <= c.T_x):
+            continue
+        t_a, t_b = T - HALF_WINDOW, T + HALF_WINDOW
+        r = window_certificate(sc, t_a, t_b)
+        proved = largest_certified_violation(sc, t_a, t_b, tol=tol) if r["certified"] else None
+        out.append({"transition": name, "window": [t_a, t_b], "certified": r["certified"],
+                    "proved_violation": proved, "reason": r.get("reason"),
+                    "axes": r.get("axes"), "empty": r.get("empty"), "grid_step": r.get("grid_step"),
+                    "velocity_box_global": r["velocity_box_global"], "xdd_max": r["xdd_max"],
+                    "authority": r["authority"], "tube_width_min": r["tube_width_min"],
+                    "window_optimum": window_optimum(sc, t_a, t_b)})
+    return out

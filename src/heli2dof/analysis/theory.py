@@ -257,3 +257,12 @@ def table(j: dict) -> list[str]:
         f = c["formula"].split(" (derived")[0]
         lines.append(f"{c['name']:<10} {f:<42} {c['required']:>12.5g} {c['actual']:>10.5g}  {c['holds']}")
     return lines
+
+
+def case_report(sc, res, fair, res_fair) -> dict:
+    """For ``heli2dof reproduce``: Theorem 1 on a case as printed and on its fair variant (with
+    their runs), and the window certificates around the case's transitions."""
+    from .convexity import transition_certificates
+
+    return {"literal": analyse(sc, res), "fair": analyse(fair, res_fair),
+            "windows": transition_certificates(sc)}

@@ -54,7 +54,7 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
 
     from ..scenario import files as scenario
 
-    from ..analysis import study
+    from ..analysis import study, theory
 
     from ..scenario import variants
     from ..cli import run_scenario
@@ -112,6 +112,7 @@ def reproduce(out: Path, overrides=(), log: Callable[[str], None] = print, docs:
         _, jf, f, _ = _feasibility(fair, out / fair.name / "feasibility", log)
         plt.close(f)
         c["fair_feasibility"] = jf
+        c["theory"] = theory.case_report(sc, r, fair, rf)  # Theorem 1 (57)-(62) and the window certificates
         if fig_dir:
             f = plots.plot_run(rf)
             c["fig_fair"] = _save_doc_figure(f, fig_dir / f"{name}_fair")

@@ -206,7 +206,147 @@ def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str) 
         L += ["", f"`heli2dof run {name}_fair`:", ""]
         L += _evidence(c["fair_claims"])
         L += ["", f"![{name} fair]({rel(c['fig_fair'])})", ""]
+    if all("theory" in c for c in cases):
+        L += theory_section(cases)
     path.write_text("\n".join(L) + "\n")
+
+
+def _cond_cell(c: dict) -> str:
+    return f"{c['actual']:.4g} vs {c['required']:.4g}: " + ("holds" if c["holds"] else "**fails**")
+
+
+def theory_section(cases: list[dict]) -> list[str]:
+    """The section "What Theorem 1 guarantees" and the window certificates (issue 11, parts 1-2)."""
+    runs = []
+    for c in cases:
+        runs += [(f"{c['name']} as printed", c["theory"]["literal"]), (f"{c['name']}_fair", c["theory"]["fair"])]
+    fc = runs[0][1]["free_constants"]
+    L = ["## What Theorem 1 guarantees", "",
+         f"`heli2dof theory <scenario>` (`heli2dof.analysis.theory`). Theorem 1 states that under the gain "
+         "conditions (57) the closed-loop signals are semiglobally uniformly ultimately bounded and the errors enter "
+         "the sets (58)-(62) of radius sqrt(N), N = 2 (V3(0) + C/a). The conditions are derived here from the proof "
+         "(47)-(56), not copied; the readings adopted where the print is garbled:", "",
+         "- (a) e1: lambda_min(k1) > 0.",
+         "- (b) e2: lambda_min(k2) > (1/tau + 1)/2, reading \"1/tau + I\" of (54)/(57) as (1/tau) I + I; from "
+         "-e2'k2e2 in (47) and the Young bounds (50), (51).",
+         "- (c) W~: sigma_W > 1/Xi, from (53) and (31).",
+         "- (d) D~: lambda_min(M_D) > (1 + Xi Upsilon^2)/2, from (30) (read as the bound on D~'D', the printed "
+         "D~'D~' being a typo), (31) and (32), with ||H(X)|| <= Upsilon.",
+         "- (e) rho: 1/tau > 1. V3 contains rho'rho' = -|rho|^2/tau + rho'Y (41); with (50), (52) this leaves "
+         "-(1/(2 tau) - 1/2)|rho|^2. The print's factor (e2' - rho) in (49) and its last condition "
+         "lambda_min[(1/tau + I)/2] > 0 (true for every tau > 0) follow from neither sign; the reading adopted is "
+         "(e2 + rho)'.",
+         "",
+         "The free constants are chosen to make (57) as easy to meet as possible: Upsilon is the smallest bound on "
+         f"||H(X)|| over R^8 for the paper's network (32 collinear centres, iota^2 = 16): **Upsilon = {fc['Upsilon']:.4g}** "
+         f"(Upsilon^2 = {fc['Upsilon_squared']:.4g}; the crude bound sqrt(32) = 5.657). (c) and (d) together need "
+         f"Xi in (1/sigma_W, (2 lambda_min(M_D) - 1)/Upsilon^2), non-empty iff lambda_min(M_D) > (1 + Upsilon^2/sigma_W)/2 "
+         f"= {fc['M_D_needed_for_any_Xi']:.4g}; within it Xi = {fc['Xi']:.4g} maximises the decay rate a of (55). "
+         "W* = 0 (any fixed W* satisfies (19)), so W~ = W_hat.", "",
+         "| run | (a) k1 > 0 | (b) k2 > (1/tau + 1)/2 | (c) sigma_W > 1/Xi | (d) M_D > (1 + Xi Upsilon^2)/2 | "
+         "(e) 1/tau > 1 | guaranteed | (57) with the paper's Xi = 1 |", "|---|---|---|---|---|---|---|---|"]
+    for name, j in runs:
+        cs = j["conditions"]
+        pj = j["conditions_with_paper_xi"]
+        pf = [c["name"] for c in pj["conditions"] if not c["holds"]]
+        L.append(f"| {name} | " + " | ".join(_cond_cell(c) for c in cs) + f" | **{j['guaranteed']}** | "
+                 + ("all hold" if not pf else "fails: " + ", ".join(f"{c['name']} ({c['actual']:.4g} vs "
+                                                                      f"{c['required']:.4g})" for c in pj["conditions"]
+                                                                      if not c["holds"])) + " |")
+    ok = [n for n, j in runs if j["guaranteed"]]
+    not_ok = [f"{n} ({', '.join(c['name'] for c in j['conditions'] if not c['holds'])})" for n, j in runs
+              if not j["guaranteed"]]
+    paper_fail = [c for c in runs[0][1]["conditions_with_paper_xi"]["conditions"]
+                  if all(not next(d for d in j["conditions_with_paper_xi"]["conditions"] if d["name"] == c["name"])["holds"]
+                         for _, j in runs)]
+    L += ["", "Each cell: the scenario's value vs the value it must exceed. (57) depends on the gains only. It holds for "
+          + (", ".join(ok) or "no run") + "; it fails for " + (", ".join(not_ok) or "no run")
+          + ": for those Theorem 1 promises nothing, in particular not the constraint. With the paper's own Xi = 1, "
+          + ("; ".join(f"{c['name']} fails in every run (it needs {c['required']:.4g})" for c in paper_fail)
+             if paper_fail else "no condition fails in every run")
+          + ": the paper's own constants do not meet its theorem's conditions.", ""]
+    for name, j in runs:
+        b = j["bounds"]
+        if b is None:
+            continue
+        sets = b["sets"]
+        L.append(f"- **{name}** (guaranteed): a = {b['a']:.4g}, with the constants sampled along the run "
+                 f"(D_bar = {b['D_bar_run']:.4g}, Y_bar = {b['Y_bar_run']:.4g}, under-estimates of the theorem's) "
+                 f"C = {b['C']:.4g}, V3(0) = {b['V3_0']:.4g}: radius sqrt(N) = {sets['e1']['radius']:.4g} for e1, e2, "
+                 f"D~, {sets['W']['radius']:.4g} for W~; measured max ||e1|| = {sets['e1']['measured_max']:.3g}, "
+                 f"||e2|| = {sets['e2']['measured_max']:.3g}, ||D~|| = {sets['D']['measured_max']:.3g}, "
+                 f"||W~|| = {sets['W']['measured_max']:.3g}; run {b['run_status']}"
+                 + (f" at t = {b['run_event_time']:.4g} s" if b["run_event_time"] is not None else "") + ".")
+        extra = [n for n in j["notes"] if n.startswith("the proof is written")]
+        L += [f"  {n}." for n in extra]
+    contra = [(c, c["theory"]["literal"]) for c in cases if c["theory"]["literal"]["bounds"] is not None
+              and c["theory"]["literal"]["bounds"]["run_status"] != "ok"]
+    if contra:
+        parts = []
+        for c, j in contra:
+            cert = c["feasibility"]["certificate"]
+            parts.append(f"{c['name']} as printed meets (57), yet its run ends {j['bounds']['run_status']} at t = "
+                         f"{j['bounds']['run_event_time']:.4g} s"
+                         + (f", and the reachability certificate proves that every admissible input violates its "
+                            f"constraint by t = {cert['earliest_violation_time']:.4g} s" if cert else ""))
+        L += ["", "; ".join(parts) + ". The theorem's conclusion (a bounded e1 = xi, hence the constraint) cannot hold "
+              "there, so a premise fails: the boundedness the proof asserts and never establishes, ||D'|| <= D_bar with "
+              "D = N delta(u) + ... (21) and ||Y|| <= Y_bar 'on a compact set', both taken for granted along a "
+              "trajectory that the saturation makes impossible.", ""]
+    L += ["Where (57) holds and the run stays bounded, compare the radii with the measured errors above: the theorem "
+          "is a boundedness statement, not a performance bound.", ""]
+    # window certificates
+    L += ["## A sound certificate at the transitions (case 1 and the others)", "",
+          "`heli2dof.analysis.convexity.window_certificate`. The reachability certificate starts from t = 0 and is "
+          "useless after half a second. This one argues by contradiction over a window [T - 1, T + 1] around each "
+          "transition T: *suppose* -Q_g < omega z < Q_f holds there on both axes. Then (i) the rates lie in a box "
+          "that damping makes invariant from rest; (ii) interval arithmetic over (6)-(7) on every 2 ms cell, over "
+          "the positions the tube allows, those rates, the saturation box and the scenario's d(t), bounds z'' = "
+          "x'' - x_d''; (iii) Taylor's formula between any two grid times inside the tube bounds z' tighter, which "
+          "tightens (ii), iterated; (iv) a Green's-function (convexity) test on every triple t0 < tm < t1. An empty "
+          "velocity bound or a failed test contradicts the supposition. With the tube widened by delta, a "
+          "contradiction proves that *every* admissible input violates the constraint by more than delta; the "
+          "largest such delta is found by bisection. Beside it, the window's optimum (numerical): the smallest worst "
+          "violation over admissible inputs *and* every start in the tube at T - 1.", "",
+          "| case | transition | window (s) | certified | proved: every admissible input violates by more than | "
+          "window optimum (evidence) |", "|---|---|---|---|---|---|"]
+    for c in cases:
+        for w in c["theory"]["windows"]:
+            pv = w["proved_violation"]
+            L.append(f"| {c['name']} | {w['transition']} | [{w['window'][0]:g}, {w['window'][1]:g}] | "
+                     f"{'**yes**' if w['certified'] else 'no'} | " + ("-" if pv is None else f"**{pv:.4g} rad**")
+                     + f" | {w['window_optimum']['violation']:+.4g} rad ({w['window_optimum']['solver_status']}) |")
+    c1 = next((c for c in cases if c["name"] == "case1"), None)
+    if c1 is not None:
+        ws = {w["transition"]: w for w in c1["theory"]["windows"]}
+        ty, tx = ws.get("T_y"), ws.get("T_x")
+        if ty is not None and ty["certified"]:
+            L += ["", f"**Case 1 is now infeasible by proof**, not only by the optimal-control bound: every admissible "
+                  f"input, for the scenario's true plant and d(t), leaves -Q_g < omega z < Q_f by more than "
+                  f"{ty['proved_violation']:.4g} rad somewhere in [{ty['window'][0]:g}, {ty['window'][1]:g}] s (the "
+                  f"optimal-control bound over the whole run is {c1['feasibility']['best_achievable_violation']:.3g} "
+                  f"rad, at t = {c1['feasibility']['optimal_control']['worst_time']:.4g} s; over this window alone "
+                  f"{ty['window_optimum']['violation']:.4g} rad). The physics: in the window the reference "
+                  f"accelerates at up to {ty['xdd_max'][0]:.3g} / {ty['xdd_max'][1]:.3g} rad/s^2 (pitch / yaw) while "
+                  f"the input box moves the plant's acceleration over a half-range of at most "
+                  f"{ty['authority'][0]:.3g} / {ty['authority'][1]:.3g} rad/s^2, and the tube, at least "
+                  f"{ty['tube_width_min']:.3g} rad wide, bounds how far ahead of the reference the plant may start."]
+        if tx is not None and not tx["certified"]:
+            m = tx["axes"]
+            L += ["", f"At T_x no certificate of this kind can exist for this window (numerical evidence): the window "
+                  f"optimum is "
+                  f"{tx['window_optimum']['violation']:+.4g} rad (< 0: from a suitable state in the tube an input "
+                  "keeps the constraint over the whole window), and the convexity test's best margins are "
+                  + ", ".join(f"{k} {v['margin']:+.3g} rad" for k, v in m.items()) + " (> 0 would certify)."]
+    L += ["", "Assumptions: the scenario's true plant is exact, the applied input lies in the saturation box, the "
+          "disturbance is the scenario's d(t) (the optimal-control bound's assumption; with any disturbance bounded "
+          "by its amplitude, as the reachability certificate assumes, "
+          "`window_certificate(..., disturbance_model=\"bounded\")`). The known functions of time (x_d and its "
+          "derivatives, omega, Q_f, Q_g, d) are enclosed on each cell from a 10 times finer grid widened by a "
+          "curvature term: the one step that is not interval arithmetic. Tests: `tests/test_convexity.py` (closed "
+          "forms of steps (iii) and (iv), the invariant box, random and tracking admissible inputs all violating "
+          "by more than the proved amount, the proved amount below the window optimum).", ""]
+    return L
 
 
 def short_verdict(c: dict) -> str:

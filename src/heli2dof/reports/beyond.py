@@ -77,6 +77,9 @@ def run(out: Path, log=print, scenarios=SCENARIOS, base_overrides: dict | None =
         res["table"][name] = {c: _row(configure(base, c)) for c in CONTROLLERS}
         log(f"beyond: {name} done")
     for label, keys in case1_variants:
+        if not keys and "case1" in res["table"]:  # the shipped MPC: the table's run
+            res["variants"].append({"label": label, "keys": keys, **res["table"]["case1"]["mpc"]})
+            continue
         sc = configure(load("case1"), "mpc")
         sc = override(sc, {**(base_overrides or {}), **keys})
         res["variants"].append({"label": label, "keys": keys, **_row(sc)})

@@ -327,3 +327,29 @@ def test_folder_lock_and_progress_bar(tmp_path, spec_file):
     quiet = io.StringIO()
     SweepProgress(10, stream=quiet)(4, force=True)
     assert quiet.getvalue() == ""
+
+
+def test_sweep_runs_a_python_controller(tmp_path):
+    """Issue 9: the sweep accepts PATH.py:NAME (relative to the spec file); its rows are the runs of
+    ``heli2dof.simulate(..., controller=...)`` and the worst-run command names the controller."""
+    import shutil
+
+    shutil.copy(ROOT / "examples" / "pd_controller.py", tmp_path / "pd.py")
+    p = tmp_path / "spec.toml"
+    p.write_text(SPEC.replace('controllers = ["proposed", "pid"]', 'controllers = ["pid", "pd.py:PDController"]'))
+    spec = parse_spec(p)
+    assert spec.controllers[1] == f"{(tmp_path / 'pd.py').resolve()}:PDController"
+    s = execute(spec, tmp_path / "out", workers=2, progress=False)
+    assert s.complete and s.ran == 12
+    rows = load_table(tmp_path / "out").to_pylist()
+    mine = [r for r in rows if r["controller"] == spec.controllers[1]]
+    assert len(mine) == 6 and {r["status"] for r in mine} <= {"ok", "constraint_violated", "diverged"}
+    assert all(r["iae_pitch"] is not None and r["iae_pitch"] > 0 for r in mine)
+    cmd = spec.run_command(spec.controllers[1], {})
+    assert "--controller" in cmd and "PDController" in cmd
+    bad = tmp_path / "bad.toml"
+    bad.write_text(SPEC.replace('controllers = ["proposed", "pid"]', 'controllers = ["missing.py:X"]'))
+    from heli2dof.analysis.sweep import SweepError
+
+    with pytest.raises((SweepError, Exception), match="missing.py"):
+        parse_spec(bad)

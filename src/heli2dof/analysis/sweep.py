@@ -188,7 +188,12 @@ class Spec:
 
     def run_command(self, controller: str, overrides: dict) -> str:
         """The ``heli2dof run`` command that reproduces one run of this sweep."""
-        return run_command(self.scenario, self.set, self.controller_keys[controller], overrides)
+        cmd = run_command(self.scenario, self.set, self.controller_keys[controller], overrides)
+        if ":" in controller:
+            import shlex
+
+            cmd += " --controller " + shlex.quote(controller)
+        return cmd
 
 
 def run_command(scenario: str, sets: dict, controller_keys: dict, overrides: dict) -> str:
@@ -282,11 +287,24 @@ def parse_spec(path: str | Path, text: str | None = None) -> Spec:
         ctrls = [ctrls]
     if not isinstance(ctrls, list) or not ctrls or not all(isinstance(c, str) for c in ctrls):
         fail("controllers", f"expected a non-empty list of names from {', '.join(CONTROLLERS)}")
+    resolved = []
     for c in ctrls:
-        if ".py:" in c:
-            fail("controllers", f"{c!r}: user controllers (PATH.py:NAME) are not supported by this version")
+        if ":" in c:  # a Python controller, PATH.py:NAME (relative to the spec file) or package.module:NAME
+            target, _, attr = c.rpartition(":")
+            if target.endswith(".py") and not Path(target).is_absolute():
+                c = f"{(path.parent / target).resolve()}:{attr}"
+            from ..controllers.user import load_controller
+
+            try:
+                load_controller(c)
+            except ScenarioError as exc:
+                fail("controllers", str(exc))
+            resolved.append(c)
+            continue
+        resolved.append(c)
         if c not in CONTROLLERS:
             fail("controllers", f"unknown controller {c!r}; expected one of {', '.join(CONTROLLERS)}")
+    ctrls = resolved
     if len(set(ctrls)) != len(ctrls):
         fail("controllers", f"each controller may appear once, got {ctrls}")
     seed = data.get("seed", 0)
@@ -415,6 +433,9 @@ def parse_spec(path: str | Path, text: str | None = None) -> Spec:
     ckeys = {}
     flat_base = _flatten(to_dict(base))
     for c in ctrls:
+        if ":" in c:
+            ckeys[c] = {}  # a Python controller changes no key; it runs in the sampled loop
+            continue
         try:
             flat_c = _flatten(to_dict(configure(base, c)))
         except (ScenarioError, ValueError) as exc:
@@ -439,8 +460,11 @@ class _Context:
     def __init__(self, payload: dict):
         from ..controllers.registry import configure
 
+        from ..controllers.user import load_controller
+
         self.spec = parse_spec(payload["path"], payload["text"])
-        self.bases = {c: configure(self.spec.base, c) for c in self.spec.controllers}
+        self.bases = {c: self.spec.base if ":" in c else configure(self.spec.base, c) for c in self.spec.controllers}
+        self.factories = {c: load_controller(c)[0] for c in self.spec.controllers if ":" in c}
         self.out = payload.get("out")
         self.keep = payload.get("keep", 0)
 
@@ -469,8 +493,9 @@ def _worst_violation(res, m: dict) -> float:
     return w
 
 
-def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0) -> dict:
-    """Simulate run ``run`` of ``spec`` on the configured scenario ``base``; returns its table row."""
+def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0, factory=None) -> dict:
+    """Simulate run ``run`` of ``spec`` on the configured scenario ``base`` (with the Python controller
+    ``factory``, if given); returns its table row."""
     from .. import InfeasibleInitialCondition, override, simulate
     from . import metrics, study
 
@@ -483,7 +508,7 @@ def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0) -
     t0 = time.perf_counter()
     try:
         sc = override(base, over) if over else base
-        res = simulate(sc)
+        res = simulate(sc, controller=factory)
         m = metrics.compute(res)
         cl = study.claims(res)
     except Exception as exc:  # noqa: BLE001 - one bad run is a row, not the end of the sweep
@@ -515,19 +540,21 @@ def _worker_init(payload: dict) -> None:
 
     for sc in ctx.bases.values():  # a one-step run loads every kernel from numba's cache
         try:
-            simulate(override(sc, {"duration": sc.dt}))
+            simulate(override(sc, {"duration": sc.dt * sc.substeps, "record_every": 1}))
         except Exception:  # noqa: BLE001 - a warm-up only; the real run reports its own errors
             pass
 
 
 def _task(payload: dict, run: int) -> dict:
     ctx = _context(payload)
-    return run_one(ctx.spec, ctx.bases[ctx.spec.controllers[ctx.spec.split(run)[2]]], run, ctx.out, ctx.keep)
+    c = ctx.spec.controllers[ctx.spec.split(run)[2]]
+    return run_one(ctx.spec, ctx.bases[c], run, ctx.out, ctx.keep, ctx.factories.get(c))
 
 
 def _local_task(run: int) -> dict:
     (ctx,) = _CONTEXTS.values()
-    return run_one(ctx.spec, ctx.bases[ctx.spec.controllers[ctx.spec.split(run)[2]]], run, ctx.out, ctx.keep)
+    c = ctx.spec.controllers[ctx.spec.split(run)[2]]
+    return run_one(ctx.spec, ctx.bases[c], run, ctx.out, ctx.keep, ctx.factories.get(c))
 
 
 # ------------------------------------------------------------------------------ store

@@ -17,6 +17,8 @@ def test_first_lost_finds_the_first_failing_step():
     rows = [{"case": "c", "controller": "p", "step": s, "claims": {k: "holds" for k in realism.CLAIMS}}
             for s, _, _ in realism.LADDER]
     assert realism.first_lost(rows, "c", "p") is None
+    rows[1]["claims"]["C1"] = "n/a"  # a claim that does not apply is not lost
+    assert realism.first_lost(rows, "c", "p") is None
     rows[3]["claims"]["C2"] = "fails"
     rows[5]["claims"]["C1"] = "undecided"
     assert realism.first_lost(rows, "c", "p") == realism.LADDER[3][0]

@@ -107,10 +107,15 @@ def run(log=print, cases=CASES, controllers=CONTROLLERS, base_overrides: dict | 
     return {"rows": rows, "lags": lag_rows, "diagnostics": diag_rows}
 
 
+def kept(verdict: str) -> bool:
+    """A claim is kept where it holds, or where it does not apply (C1 without a constrained period)."""
+    return verdict in ("holds", "n/a")
+
+
 def first_lost(rows, case, controller) -> str | None:
-    """The first ladder step at which some claim C1-C3 does not hold for some seed."""
+    """The first ladder step at which some claim C1-C3 that applies does not hold for some seed."""
     for step, _, _ in LADDER:
         sel = [r for r in rows if r["case"] == case and r["controller"] == controller and r["step"] == step]
-        if any(r["claims"][k] != "holds" for r in sel for k in CLAIMS):
+        if any(not kept(r["claims"][k]) for r in sel for k in CLAIMS):
             return step
     return None

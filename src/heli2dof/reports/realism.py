@@ -157,7 +157,7 @@ def _diagnosis(res, case, step) -> list[str]:
         sel = _sel(diag, controller=name)
         if sel:
             lines.append(f"| {name} | " + " | ".join(_cells(sel)) + " |")
-    holds = lambda sel: all(r["claims"][k] == "holds" for r in sel for k in CLAIMS)  # noqa: E731
+    holds = lambda sel: all(realism.kept(r["claims"][k]) for r in sel for k in CLAIMS)  # noqa: E731
     tv = {n: statistics.mean(sum(r["total_variation_u"]) for r in _sel(diag, controller=n))
           for n in realism.DIAGNOSTICS if _sel(diag, controller=n)}
     ideal = _sel(res["rows"], case=case, controller="proposed", step="zoh_1khz")

@@ -32,13 +32,17 @@ class ProgressBar:
         if not self.enabled or time.perf_counter() - self.start < self.delay:
             return
         frac = min(1.0, t / duration) if duration > 0 else 1.0
-        n = int(round(frac * self.width))
-        self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (self.width - n)}] {100 * frac:3.0f}% "
-                          f"t = {t:.1f}/{duration:g} s")
-        self.stream.flush()
-        self.drawn = True
+        draw(self, frac, f"t = {t:.1f}/{duration:g} s")
 
     def close(self) -> None:
         if self.drawn:
             self.stream.write("\n")
             self.stream.flush()
+
+
+def draw(bar, frac: float, suffix: str) -> None:
+    """Redraw ``bar`` (with ``stream``, ``label``, ``width``) at ``frac`` with ``suffix``; marks it drawn."""
+    n = int(round(frac * bar.width))
+    bar.stream.write(f"\r{bar.label} [{'#' * n}{'.' * (bar.width - n)}] {100 * frac:3.0f}% {suffix}")
+    bar.stream.flush()
+    bar.drawn = True

@@ -336,12 +336,9 @@ def window_optimum(sc, t_a: float, t_b: float, step: float = 0.01) -> dict:
     opti.set_initial(s, 0.1)
     opti.solver("ipopt", {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 3000,
                           "ipopt.tol": 1e-9})
-    try:
-        sol = opti.solve()
-        status = "solved"
-    except RuntimeError:
-        sol = opti.debug
-        status = str(opti.stats().get("return_status", "failed"))
+    from .feasibility import solve_opti
+
+    sol, status = solve_opti(opti)
     return {"window": [t_a, t_b], "step": step, "violation": float(sol.value(s)), "solver_status": status}
 
 

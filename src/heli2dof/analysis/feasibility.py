@@ -250,6 +250,15 @@ def _constraint_horizon(sc: Scenario, dt: float) -> float:
     return float(min(sc.duration, t[active[-1]] + 0.2))
 
 
+def solve_opti(opti):
+    """``(solution, status)`` of a CasADi Opti problem: ``"solved"``, or IPOPT's return status with its
+    last iterate when it did not converge."""
+    try:
+        return opti.solve(), "solved"
+    except RuntimeError:
+        return opti.debug, str(opti.stats().get("return_status", "failed"))
+
+
 def best_achievable(sc: Scenario, step: float = 0.02, max_iter: int = 3000, verbose: bool = False) -> dict | None:
     """Minimal worst violation over all admissible inputs with full preview (CasADi + IPOPT).
 
@@ -324,12 +333,7 @@ def best_achievable(sc: Scenario, step: float = 0.02, max_iter: int = 3000, verb
     opts = {"ipopt.print_level": 5 if verbose else 0, "print_time": False, "ipopt.max_iter": max_iter,
             "ipopt.tol": 1e-9, "ipopt.sb": "yes"}
     opti.solver("ipopt", opts)
-    try:
-        sol = opti.solve()
-        status = "solved"
-    except RuntimeError:
-        sol = opti.debug
-        status = str(opti.stats().get("return_status", "failed"))
+    sol, status = solve_opti(opti)
     xs, us, sv = np.array(sol.value(X)), np.array(sol.value(U)).reshape(2, n), float(sol.value(s))
     th_opt = om[act, None] * (xs[:2, act].T - xd[act, :2])
     per_node = np.maximum(th_opt - qf[act], -qg[act] - th_opt)

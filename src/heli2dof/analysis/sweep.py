@@ -707,11 +707,9 @@ class SweepProgress:
         el = now - self.start
         frac = done / self.total if self.total else 1.0
         eta = f"ETA {el / done * (self.total - done):.0f} s" if done else "ETA -"
-        n = int(round(frac * self.width))
-        self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (self.width - n)}] {100 * frac:3.0f}% "
-                          f"{done}/{self.total} runs, {el:.0f} s, {eta}   ")
-        self.stream.flush()
-        self.drawn = True
+        from ..progress import draw
+
+        draw(self, frac, f"{done}/{self.total} runs, {el:.0f} s, {eta}   ")
 
     def close(self) -> None:
         if self.drawn:

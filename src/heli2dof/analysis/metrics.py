@@ -28,10 +28,6 @@ def _pair(a, b) -> list[float]:
     return [float(a), float(b)]
 
 
-def _integral(y: np.ndarray, t: np.ndarray) -> float:
-    return float(np.trapezoid(y, t)) if t.size > 1 else 0.0
-
-
 def compute(result: SimulationResult) -> dict:
     """The metrics of one run as a JSON-ready dictionary.
 
@@ -53,73 +49,179 @@ def compute(result: SimulationResult) -> dict:
     oscillation of e1), ``wall_time``, and for a controller that times its work (the MPC)
     ``controller_time_mean``, ``controller_time_max`` (s per solve) and ``controller_fallbacks``.
     """
-    sc = result.scenario
-    t = result.t
-    e1, e2 = result["e11"], result["e12"]
-    u1, u2 = result["u1"], result["u2"]
-    lo, hi = sc.plant.u_min, sc.plant.u_max
-    tx, ty = sc.constraint.T_x, sc.constraint.T_y
-    window = (t >= tx) & (t < ty)
-    final = t >= t[-1] - FINAL_WINDOW if t.size else t.astype(bool)
-
-    outside = (result["margin1"] <= 0) | (result["margin2"] <= 0)
-    steady = t >= STEADY_FROM
-
-    def maxabs(v, mask=None):
-        v = v if mask is None else v[mask]
-        return float(np.abs(v).max()) if v.size else None
-
-    out = {
-        "scenario": sc.name,
-        "status": result.status,
-        "message": result.message,
-        "controller": result.controller,
-        "end_time": result.end_time,
-        "duration": sc.duration,
-        "first_violation_time": result.event_time if result.status == "constraint_violated" else None,
-        "violation_axis": result.violation_axis,
-        "violation_amount": result.violation_amount,
-        "diverged_time": result.event_time if result.status == "diverged" else None,
-        "max_abs_error": _pair(maxabs(e1), maxabs(e2)),
-        "max_abs_error_constrained": (_pair(maxabs(e1, window), maxabs(e2, window)) if window.any() else None),
-        "rmse": _pair(math.sqrt(np.mean(e1 ** 2)), math.sqrt(np.mean(e2 ** 2))),
-        "final_max_abs_error": _pair(maxabs(e1, final), maxabs(e2, final)),
-        "saturation_fraction": _pair(np.mean((u1 > hi[0]) | (u1 < lo[0])), np.mean((u2 > hi[1]) | (u2 < lo[1]))),
-        "max_abs_u": _pair(maxabs(u1), maxabs(u2)),
-        "control_energy": _pair(_integral(result["su1"] ** 2, t), _integral(result["su2"] ** 2, t)),
-        "iae": _pair(_integral(np.abs(e1), t), _integral(np.abs(e2), t)),
-        "ise": _pair(_integral(e1 ** 2, t), _integral(e2 ** 2, t)),
-        "itae": _pair(_integral(t * np.abs(e1), t), _integral(t * np.abs(e2), t)),
-        "iae_steady": (_pair(_integral(np.abs(e1[steady]), t[steady]), _integral(np.abs(e2[steady]), t[steady]))
-                       if steady.sum() > 1 else None),
-        "settling_time": [_settling(e, t, result.status) for e in (e1, e2)],
-        "worst_violation": _pair(*result.worst_violation),
-        "violation_steps": int(outside.sum()) * sc.record_every + (1 if result.status == "constraint_violated" else 0),
-        "total_variation_u": _pair(np.abs(np.diff(result["su1"])).sum(), np.abs(np.diff(result["su2"])).sum()),
-        "error_total_variation": _pair(np.abs(np.diff(e1)).sum(), np.abs(np.diff(e2)).sum()),
-        "wall_time": result.wall_time,
-        "controller_time_mean": (float(np.mean(result.controller_times)) if result.controller_times else None),
-        "controller_time_max": (float(np.max(result.controller_times)) if result.controller_times else None),
-        "controller_fallbacks": result.controller_fallbacks if result.controller_times else None,
-    }
-    if out["first_violation_time"] is None and outside.any():  # controllers without a barrier keep running
-        k = int(np.argmax(outside))
-        out["first_violation_time"] = float(t[k])
-        out["violation_axis"] = "pitch" if result["margin1"][k] <= 0 else "yaw"
-    _assert_no_nan(out)
-    return out
+    return MetricsAccumulator(result.scenario, result.names).update(result.t, result.signals).result(result)
 
 
-def _settling(e: np.ndarray, t: np.ndarray, status: str) -> float | None:
-    """Time from which |e| stays below SETTLING_BAND to the end of a completed run."""
-    if status != "ok" or not t.size:
-        return None
-    above = np.flatnonzero(np.abs(e) >= SETTLING_BAND)
-    if above.size == 0:
-        return 0.0
-    if above[-1] == t.size - 1:
-        return None
-    return float(t[above[-1] + 1])
+def _trapezoid(y: np.ndarray, t: np.ndarray) -> float:
+    """``numpy.trapezoid(y, t)``, written out so that a run measured in one chunk gives its bits."""
+    return float((np.diff(t) * (y[1:] + y[:-1]) / 2.0).sum()) if t.size > 1 else 0.0
+
+
+class MetricsAccumulator:
+    """The metrics of :func:`compute`, from a run's samples handed over chunk by chunk.
+
+    Use it as ``simulate(scenario, on_rows=acc)``, then ``acc.result(simulation_result)``:
+    the run keeps no trajectory, and the memory is that of one chunk plus the last
+    :data:`FINAL_WINDOW` seconds of errors, whatever the run's length. :func:`compute` is
+    this accumulator over the whole trajectory in one chunk. Sums over several chunks are
+    added chunk by chunk, so they can differ from the one-chunk value in the last bits.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's scenario (input limits, constrained period).
+    names : tuple of str
+        Column names of the rows (:attr:`SimulationResult.names`).
+    """
+
+    _COLUMNS = ("e11", "e12", "u1", "u2", "su1", "su2", "margin1", "margin2", "Qf1", "Qf2", "Qg1", "Qg2")
+
+    def __init__(self, scenario, names=None):
+        from ..sim.loop import LOOP_SIGNALS
+
+        names = tuple(names) if names is not None else LOOP_SIGNALS
+        self.scenario = sc = scenario
+        self._col = [names.index(c) for c in self._COLUMNS]
+        self._lo, self._hi = sc.plant.u_min, sc.plant.u_max
+        self._tx, self._ty = sc.constraint.T_x, sc.constraint.T_y
+        self.n = 0
+        self._prev = None  # (t, |e1|, |e2|, e1, e2, su1, su2) of the last sample: pairs straddle chunks
+        z2 = np.zeros(2)
+        self._max_e = z2.copy()
+        self._max_e_win = z2.copy()
+        self._max_u = z2.copy()
+        self._sum_e2 = z2.copy()
+        self._sat = np.zeros(2, dtype=np.int64)
+        self._energy, self._iae, self._ise, self._itae, self._iae_steady = (z2.copy() for _ in range(5))
+        self._tv_u, self._tv_e = z2.copy(), z2.copy()
+        self._n_win = 0
+        self._n_steady = 0
+        #: Every sample in [T_x, T_y) kept -Q_g < e1 < Q_f (None while there is none): rule C1.
+        self.window_inside = None
+        self._outside = 0
+        self._first_outside = None  # (t, axis)
+        self._above = [False, False]  # some |e1| >= SETTLING_BAND
+        self._pending = [False, False]  # the last sample seen is above the band
+        self._settle = [0.0, 0.0]
+        self._tail_t = np.zeros(0)
+        self._tail_e = np.zeros((0, 2))
+
+    def __call__(self, t: np.ndarray, rows: np.ndarray) -> None:
+        self.update(t, rows)
+
+    def update(self, t: np.ndarray, rows: np.ndarray) -> "MetricsAccumulator":
+        """Add the samples ``rows`` at times ``t`` (the run's next ones, in order)."""
+        t = np.asarray(t, dtype=float)
+        if t.size == 0:
+            return self
+        e1, e2, u1, u2, su1, su2, m1, m2, qf1, qf2, qg1, qg2 = (rows[:, c] for c in self._col)
+        a1, a2 = np.abs(e1), np.abs(e2)
+        self.n += t.size
+        for i, (a, u) in enumerate(((a1, u1), (a2, u2))):
+            self._max_e[i] = max(self._max_e[i], float(a.max()))
+            self._max_u[i] = max(self._max_u[i], float(np.abs(u).max()))
+            self._sat[i] += int(((u > self._hi[i]) | (u < self._lo[i])).sum())
+        self._sum_e2 += (e1 ** 2).sum(), (e2 ** 2).sum()
+        win = (t >= self._tx) & (t < self._ty)
+        if win.any():
+            self._n_win += int(win.sum())
+            self._max_e_win[:] = np.maximum(self._max_e_win, (a1[win].max(), a2[win].max()))
+            inside = bool(np.all((e1[win] < qf1[win]) & (e1[win] > -qg1[win])
+                                 & (e2[win] < qf2[win]) & (e2[win] > -qg2[win])))
+            self.window_inside = inside if self.window_inside is None else (self.window_inside and inside)
+        out = (m1 <= 0) | (m2 <= 0)
+        if out.any():
+            self._outside += int(out.sum())
+            if self._first_outside is None:
+                k = int(np.argmax(out))
+                self._first_outside = (float(t[k]), "pitch" if m1[k] <= 0 else "yaw")
+        for i, a in enumerate((a1, a2)):
+            if self._pending[i]:
+                self._settle[i], self._pending[i] = float(t[0]), False
+            above = np.flatnonzero(a >= SETTLING_BAND)
+            if above.size:
+                self._above[i] = True
+                j = int(above[-1])
+                if j == t.size - 1:
+                    self._pending[i] = True
+                else:
+                    self._settle[i] = float(t[j + 1])
+        # Integrals and variations over consecutive pairs, the first one straddling the chunks.
+        cur = (t, a1, a2, e1, e2, su1, su2)
+        tt, b1, b2, f1, f2, s1, s2 = (cur if self._prev is None else
+                                       [np.concatenate(([p], c)) for p, c in zip(self._prev, cur)])
+        self._prev = tuple(float(c[-1]) for c in cur)
+        for i, (b, f, su) in enumerate(((b1, f1, s1), (b2, f2, s2))):
+            self._energy[i] += _trapezoid(su ** 2, tt)
+            self._iae[i] += _trapezoid(b, tt)
+            self._ise[i] += _trapezoid(f ** 2, tt)
+            self._itae[i] += _trapezoid(tt * b, tt)
+            steady = tt >= STEADY_FROM
+            self._iae_steady[i] += _trapezoid(b[steady], tt[steady])
+            self._tv_u[i] += float(np.abs(np.diff(su)).sum())
+            self._tv_e[i] += float(np.abs(np.diff(f)).sum())
+        self._n_steady += int((t >= STEADY_FROM).sum())
+        # The errors of the last FINAL_WINDOW s: the run may end with this chunk.
+        self._tail_t = np.concatenate((self._tail_t, t))
+        self._tail_e = np.concatenate((self._tail_e, np.column_stack((a1, a2))))
+        keep = self._tail_t >= t[-1] - FINAL_WINDOW
+        self._tail_t, self._tail_e = self._tail_t[keep], self._tail_e[keep]
+        return self
+
+    def result(self, result: SimulationResult) -> dict:
+        """The metrics dictionary of :func:`compute` for the run ``result`` these samples came from."""
+        sc = self.scenario
+        n = self.n
+
+        def pair(v):
+            return _pair(*v) if n else None
+
+        final = self._tail_t >= self._tail_t[-1] - FINAL_WINDOW if n else None
+        out = {
+            "scenario": sc.name,
+            "status": result.status,
+            "message": result.message,
+            "controller": result.controller,
+            "end_time": result.end_time,
+            "duration": sc.duration,
+            "first_violation_time": result.event_time if result.status == "constraint_violated" else None,
+            "violation_axis": result.violation_axis,
+            "violation_amount": result.violation_amount,
+            "diverged_time": result.event_time if result.status == "diverged" else None,
+            "max_abs_error": pair(self._max_e),
+            "max_abs_error_constrained": _pair(*self._max_e_win) if self._n_win else None,
+            "rmse": pair(np.sqrt(self._sum_e2 / max(n, 1))),
+            "final_max_abs_error": pair(self._tail_e[final].max(axis=0)) if n else None,
+            "saturation_fraction": pair(self._sat / max(n, 1)),
+            "max_abs_u": pair(self._max_u),
+            "control_energy": _pair(*self._energy),
+            "iae": _pair(*self._iae),
+            "ise": _pair(*self._ise),
+            "itae": _pair(*self._itae),
+            "iae_steady": _pair(*self._iae_steady) if self._n_steady > 1 else None,
+            "settling_time": [self._settling(i, result.status) for i in range(2)],
+            "worst_violation": _pair(*result.worst_violation),
+            "violation_steps": self._outside * sc.record_every + (1 if result.status == "constraint_violated" else 0),
+            "total_variation_u": _pair(*self._tv_u),
+            "error_total_variation": _pair(*self._tv_e),
+            "wall_time": result.wall_time,
+            "controller_time_mean": (float(np.mean(result.controller_times)) if result.controller_times else None),
+            "controller_time_max": (float(np.max(result.controller_times)) if result.controller_times else None),
+            "controller_fallbacks": result.controller_fallbacks if result.controller_times else None,
+        }
+        if out["first_violation_time"] is None and self._first_outside is not None:
+            # controllers without a barrier keep running
+            out["first_violation_time"], out["violation_axis"] = self._first_outside
+        _assert_no_nan(out)
+        return out
+
+    def _settling(self, i: int, status: str) -> float | None:
+        """Time from which |e| stays below SETTLING_BAND to the end of a completed run."""
+        if status != "ok" or not self.n:
+            return None
+        if not self._above[i]:
+            return 0.0
+        return None if self._pending[i] else self._settle[i]
 
 
 def _assert_no_nan(obj, key="metrics") -> None:

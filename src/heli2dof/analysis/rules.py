@@ -102,46 +102,46 @@ def _verdict(state: str, evidence: str) -> dict:
     return {"verdict": state, "evidence": evidence}
 
 
-# ------------------------------------------------------------------ claim rules
-def claims(r) -> dict[str, dict]:
-    """Verdicts ``holds`` / ``fails`` / ``undecided`` / ``n/a`` with their evidence, per claim
-    (rules :data:`CLAIM_RULES`) for one :class:`~heli2dof.simulate.SimulationResult`."""
-    from .metrics import compute
+def _stop(r) -> str:
+    """How a run ended: ``completed`` or the event and its time."""
+    if r.status == "ok":
+        return "completed"
+    return (f"{r.status} at t = {r.event_time:.4g} s" if r.event_time is not None else r.status) + \
+        (f" ({r.violation_axis})" if r.violation_axis else "")
 
-    sc = r.scenario
-    m = compute(r)
-    c = sc.constraint
-    t = r.t
-    e = np.column_stack([r["e11"], r["e12"]])
-    stopped = r.status != "ok"
-    stop = (f"{r.status} at t = {r.event_time:.4g} s" + (f" ({r.violation_axis})" if r.violation_axis else "")
-            if stopped else "completed")
+
+def basic_claims(r, m: dict, window_inside: bool | None) -> dict[str, dict]:
+    """C1-C3 of :data:`CLAIM_RULES` for the run ``r`` (a :class:`~heli2dof.simulate.SimulationResult`,
+    with or without its samples) from its metrics ``m`` (:mod:`heli2dof.analysis.metrics`) and
+    whether every sample in ``[T_x, T_y)`` kept ``-Q_g < e1 < Q_f`` (None when there was none):
+    what a sweep judges without keeping the trajectory."""
+    c = r.scenario.constraint
+    status = r.status
+    stopped = status != "ok"
+    stop = _stop(r)
     out = {}
     # C1
     if c.T_y <= c.T_x:
         out["C1"] = _verdict("n/a", "no constrained period (T_y <= T_x): there is no constraint to respect"
                              + (f"; the run ended {stop}" if stopped else ""))
-    elif r.status == "constraint_violated":
+    elif status == "constraint_violated":
         out["C1"] = _verdict("fails", f"leaves the barrier's domain at t = {r.event_time:.4g} s "
                                       f"({r.violation_axis}, by {r.violation_amount:.3g} rad)")
-    elif r.status == "diverged":
+    elif status == "diverged":
         out["C1"] = _verdict("undecided", f"the run diverged at t = {r.event_time:.4g} s")
+    elif window_inside is None:
+        out["C1"] = _verdict("undecided", f"the run ends at {m['end_time']:.4g} s, before the constrained "
+                                          f"period [{c.T_x:g}, {c.T_y:g}) s")
     else:
-        win = (t >= c.T_x) & (t < c.T_y)
-        if not win.any():
-            out["C1"] = _verdict("undecided", f"the run ends at {r.end_time:.4g} s, before the constrained "
-                                              f"period [{c.T_x:g}, {c.T_y:g}) s")
-        else:
-            inside = bool(np.all((e[win] < np.column_stack([r["Qf1"], r["Qf2"]])[win])
-                                 & (e[win] > -np.column_stack([r["Qg1"], r["Qg2"]])[win])))
-            ce = m["max_abs_error_constrained"]
-            out["C1"] = _verdict("holds" if inside else "fails",
-                                 f"max |e1| in [T_x, T_y) = {ce[0]:.3g} / {ce[1]:.3g} rad against bounds >= "
-                                 f"{min(min(c.Qf_a), min(c.Qg_a)) - max(max(c.Qf_b), max(c.Qg_b)):.3g} rad")
+        ce = m["max_abs_error_constrained"]
+        out["C1"] = _verdict("holds" if window_inside else "fails",
+                             f"max |e1| in [T_x, T_y) = {ce[0]:.3g} / {ce[1]:.3g} rad against bounds >= "
+                             f"{min(min(c.Qf_a), min(c.Qg_a)) - max(max(c.Qf_b), max(c.Qg_b)):.3g} rad")
     # C2
     mx = m["max_abs_error"]
     if stopped:
-        out["C2"] = _verdict("fails", f"{stop}; max |e1| = {mx[0]:.3g} / {mx[1]:.3g} rad before it")
+        before = f"max |e1| = {mx[0]:.3g} / {mx[1]:.3g} rad before it" if mx else "no sample before it"
+        out["C2"] = _verdict("fails", f"{stop}; {before}")
     else:
         ok = max(mx) <= BOUNDED_RAD
         out["C2"] = _verdict("holds" if ok else "fails", f"max |e1| = {mx[0]:.3g} / {mx[1]:.3g} rad")
@@ -152,6 +152,23 @@ def claims(r) -> dict[str, dict]:
     else:
         ok = max(fe) <= CONVERGED_RAD
         out["C3"] = _verdict("holds" if ok else "fails", f"max |e1| over the last 5 s = {fe[0]:.3g} / {fe[1]:.3g} rad")
+    return out
+
+
+# ------------------------------------------------------------------ claim rules
+def claims(r) -> dict[str, dict]:
+    """Verdicts ``holds`` / ``fails`` / ``undecided`` / ``n/a`` with their evidence, per claim
+    (rules :data:`CLAIM_RULES`) for one :class:`~heli2dof.simulate.SimulationResult`."""
+    from .metrics import MetricsAccumulator
+
+    sc = r.scenario
+    acc = MetricsAccumulator(sc, r.names).update(r.t, r.signals)
+    m = acc.result(r)
+    out = basic_claims(r, m, acc.window_inside)
+    c = sc.constraint
+    t = r.t
+    e = np.column_stack([r["e11"], r["e12"]])
+    stop = _stop(r)
     # C4
     times = [T for T in (c.T_x, c.T_y) if 0 < T < sc.duration]
     if not times:

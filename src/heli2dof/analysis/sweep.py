@@ -480,24 +480,11 @@ def _context(payload: dict) -> _Context:
     return _CONTEXTS[key]
 
 
-def _worst_violation(res, m: dict) -> float:
-    """How far ``omega z1`` left ``(-Q_g, Q_f)`` at worst, rad (0 if never)."""
-    if m.get("worst_violation") is not None:
-        w = m["worst_violation"]
-        return float(max(w)) if isinstance(w, (list, tuple)) else float(w)
-    w = 0.0
-    if res.t.size:
-        w = max(0.0, -float(min(res["margin1"].min(), res["margin2"].min())))
-    if res.violation_amount is not None:
-        w = max(w, float(res.violation_amount))
-    return w
-
-
 def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0, factory=None) -> dict:
     """Simulate run ``run`` of ``spec`` on the configured scenario ``base`` (with the Python controller
     ``factory``, if given); returns its table row."""
     from .. import InfeasibleInitialCondition, override, simulate
-    from . import metrics, study
+    from . import metrics, rules
 
     point, sample, ci = spec.split(run)
     scales, over = spec.parameters(point, sample)
@@ -506,11 +493,16 @@ def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0, f
         v = scales[col] if src == "scale" else over[src]
         row[col] = v[idx] if idx is not None else v
     t0 = time.perf_counter()
+    keep_run = out is not None and run < keep
     try:
         sc = override(base, over) if over else base
-        res = simulate(sc, controller=factory)
-        m = metrics.compute(res)
-        cl = study.claims(res)
+        # Metrics accumulate as the run goes: without a kept trajectory its memory does not grow with its length.
+        acc = None if keep_run else metrics.MetricsAccumulator(sc)
+        res = simulate(sc, controller=factory, on_rows=acc)
+        if acc is None:
+            acc = metrics.MetricsAccumulator(sc, res.names).update(res.t, res.signals)
+        m = acc.result(res)
+        cl = rules.basic_claims(res, m, acc.window_inside)
     except Exception as exc:  # noqa: BLE001 - one bad run is a row, not the end of the sweep
         row["status"] = ("invalid_parameters" if isinstance(exc, ScenarioError) else
                          "infeasible_initial_condition" if isinstance(exc, InfeasibleInitialCondition) else "error")
@@ -518,14 +510,14 @@ def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0, f
         row["wall_time"] = time.perf_counter() - t0
         return row
     row.update(status=res.status, end_time=m["end_time"], first_violation_time=m["first_violation_time"],
-               worst_violation=_worst_violation(res, m), violation_steps=m["violation_steps"])
+               worst_violation=float(max(m["worst_violation"])), violation_steps=m["violation_steps"])
     for name in PAIR_METRICS:
         v = m[name]
         for i, a in enumerate(AXES):
             row[f"{name}_{a}"] = None if v is None else v[i]
     for c in CLAIMS:
         row[c] = cl[c]["verdict"]
-    if out is not None and run < keep:
+    if keep_run:
         from .. import write_run
 
         write_run(res, Path(out) / "trajectories" / f"run-{run:07d}", figure=False)

@@ -32,7 +32,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .._jit import kernel
+from .._jit import OPTIONS, kernel
 from ..model.barrier import barrier, barrier_margin, barrier_partials
 from ..model.plant import plant_terms, saturation, solve2
 from .approximators import (
@@ -97,7 +97,7 @@ def control_law(b1, b2, n11, n12, n21, n22, nn1, nn2, cross1, cross2,
     return solve2(n11, n12, n21, n22, r1, r2)
 
 
-@njit(LAW_SIGNATURE, cache=True, error_model="numpy")
+@njit(LAW_SIGNATURE, **OPTIONS)
 def backstepping_law(ctx, p, xc, dxc, sig, work):
     """The paper's law (38)-(46) and its variants: writes u, the state rates and the signals.
 

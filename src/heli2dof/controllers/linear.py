@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .._jit import kernel
+from .._jit import OPTIONS, kernel
 from ..model.plant import GV, LA, MV, TPP, plant_terms, saturation, solve2
 from .base import (
     C_PSI, C_PSI_DOT, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2, C_XD_DDOT1,
@@ -110,7 +110,7 @@ def _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig):
     sig[S_OWN + 1] = xc[1]
 
 
-@njit(LAW_SIGNATURE, cache=True, error_model="numpy")
+@njit(LAW_SIGNATURE, **OPTIONS)
 def pid_law(ctx, p, xc, dxc, sig, work):
     """The PID law of this module as a controller component; ``p = [gains (12), nominal plant]``."""
     th = ctx[C_THETA]
@@ -126,7 +126,7 @@ def pid_law(ctx, p, xc, dxc, sig, work):
     return EV_OK
 
 
-@njit(LAW_SIGNATURE, cache=True, error_model="numpy")
+@njit(LAW_SIGNATURE, **OPTIONS)
 def lqr_law(ctx, p, xc, dxc, sig, work):
     """The LQR law of this module as a controller component; ``p = [K (12), nominal plant]``."""
     z1 = ctx[C_THETA] - ctx[C_XD1]

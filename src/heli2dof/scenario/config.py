@@ -36,7 +36,8 @@ def _check(ok: bool, key: str, message: str, related: dict | None = None) -> Non
 _HINTS: dict[type, dict] = {}
 
 
-def _hints(cls) -> dict:
+def field_types(cls) -> dict:
+    """The field types of a configuration dataclass (cached: get_type_hints costs about 1 ms a call)."""
     if cls not in _HINTS:
         import typing
 
@@ -62,7 +63,7 @@ def _normalise(obj) -> None:
     a pair given as one number or a list becomes a tuple of two floats; a section must be an
     instance of its class. Anything else is a :class:`ConfigError` naming the field.
     """
-    for name, hint in _hints(type(obj)).items():
+    for name, hint in field_types(type(obj)).items():
         v = getattr(obj, name)
         if hint is float:
             _check(_is_real(v), name, f"expected a number, got {_kind(v)}")

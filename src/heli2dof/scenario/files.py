@@ -16,12 +16,11 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
-import typing
 from importlib import resources
 from pathlib import Path
 from typing import Any, Iterable
 
-from .config import Scenario
+from .config import Scenario, field_types
 from ..errors import ConfigError, ScenarioError
 
 _PAIR = tuple[float, float]
@@ -235,7 +234,7 @@ def _check_known_path(key: str, where: str = "--set") -> None:
     for part in key.split("."):
         if not dataclasses.is_dataclass(cls):
             raise ScenarioError(f"{where} {_show(key)}: {part!r} is below a value, not a table")
-        hints = typing.get_type_hints(cls)
+        hints = field_types(cls)
         if part not in hints:
             raise ScenarioError(f"{where} {_show(key)}: unknown key {part!r}; expected one of {', '.join(hints)}")
         cls = hints[part]
@@ -282,7 +281,7 @@ def _coerce(value: Any, hint: Any, key: str) -> Any:
 
 
 def _build(cls, data: dict, prefix: str):
-    hints = typing.get_type_hints(cls)
+    hints = field_types(cls)
     unknown = [k for k in data if k not in hints]
     if unknown:
         where = f"{prefix}." if prefix else ""

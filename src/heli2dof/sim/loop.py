@@ -35,7 +35,7 @@ import numpy as np
 from numba import njit, types
 from numba.core.types import FunctionType
 
-from .._jit import inlined_kernel, kernel
+from .._jit import OPTIONS, inlined_kernel, kernel
 from ..components.actuator import A_DAC1, A_DAC2, dac, lag_input
 from ..components.sensor import sense
 from ..controllers.base import (
@@ -189,6 +189,14 @@ def _all_finite(v):
 
 
 @inlined_kernel
+def _copy(src, dst):
+    """``dst[:] = src`` as a loop: a slice assignment may allocate (it guards against overlap),
+    which the kernels, compiled without numba's runtime, cannot."""
+    for j in range(src.shape[0]):
+        dst[j] = src[j]
+
+
+@inlined_kernel
 def _track_violation(row, acc):
     if -row[O_MARGIN1] > acc[0]:
         acc[0] = -row[O_MARGIN1]
@@ -196,15 +204,23 @@ def _track_violation(row, acc):
         acc[1] = -row[O_MARGIN2]
 
 
-@njit(_RESULT(_LAW, _A, _I, _I, _I, types.float64, _I, _A2, _A, _A, _A, _A, _A, _A, _A, _A, _I),
-      cache=True, error_model="numpy")
-def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec, acc,
-                         plant_true, env, ap, ref, con, p, work, n_sig):
+def continuous_workspace_size(n_state: int, row_width: int, n_sig: int) -> int:
+    """Length of the ``ws`` buffer of :func:`integrate_continuous` (zeros on the first call)."""
+    return 2 * row_width + N_CTX + S_OWN + n_sig + 5 * n_state
+
+
+@njit(_RESULT(_LAW, _A, _I, _I, _I, types.float64, _I, _A2, _I, _A, _A, _A, _A, _A, _A, _A, _A, _I, _A),
+      **OPTIONS)
+def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec, row0, acc,
+                         plant_true, env, ap, ref, con, p, work, n_sig, ws):
     """Advance ``y = [xp, xc]`` in place by RK4 from step ``i_start`` to ``i_stop`` (``t_i = i dt``).
 
-    The row at step ``i`` goes to ``rec[i // record_every]`` when ``i % record_every == 0``;
+    The row at step ``i`` goes to ``rec[i // record_every - row0]`` when ``i % record_every == 0``
+    (``row0 = 0`` with the whole run in ``rec``; a chunk's first row when ``rec`` holds one chunk);
     when ``i_stop == n_total`` the final state is evaluated (and recorded if aligned) too.
     Stops at the first event.
+
+    ``ws`` is scratch of :func:`continuous_workspace_size`, zero on the first call of a run.
 
     Returns
     -------
@@ -214,15 +230,20 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
         left (rad, ``> 0``) for a violation, else 0.
     """
     n = y.shape[0]
-    row = np.empty(rec.shape[1])
-    scratch = np.empty(rec.shape[1])
-    ctx = np.zeros(N_CTX)
-    sig = np.zeros(S_OWN + n_sig)
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    yt = np.empty(n)
+    nr = rec.shape[1]
+    # Views into the caller's workspace: no allocation, so no reference counting in the hot loop.
+    row = ws[0:nr]
+    scratch = ws[nr:2 * nr]
+    b = 2 * nr
+    ctx = ws[b:b + N_CTX]
+    b += N_CTX
+    sig = ws[b:b + S_OWN + n_sig]
+    b += S_OWN + n_sig
+    k1 = ws[b:b + n]
+    k2 = ws[b + n:b + 2 * n]
+    k3 = ws[b + 2 * n:b + 3 * n]
+    k4 = ws[b + 3 * n:b + 4 * n]
+    yt = ws[b + 4 * n:b + 5 * n]
     last = i_stop + 1 if i_stop == n_total else i_stop
     for i in range(i_start, last):
         t = i * dt
@@ -237,7 +258,7 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
         if not _all_finite(row):
             return float(EV_DIVERGED), float(i), 0.0
         if recording:
-            rec[i // record_every, :] = row
+            _copy(row, rec[i // record_every - row0])
         if i == n_total:
             break
         ctx[C_RECORD] = 0.0
@@ -263,12 +284,12 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
             yt[j] = y[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         if not _all_finite(yt):
             return float(EV_DIVERGED), float(i + 1), 0.0
-        y[:] = yt
+        _copy(yt, y)
     return float(EV_OK), float(i_stop), 0.0
 
 
 @inlined_kernel
-def _record(t, xp, i, record_every, rec, row, hold, n_sig, plant_true, env, ap, dxp, acc):
+def _record(t, xp, i, record_every, rec, row0, row, hold, n_sig, plant_true, env, ap, dxp, acc):
     """Complete ``row`` (already holding the loop's state part at ``t``) with the held command,
     the controller's last signals and measurement; store it when step ``i`` is recorded."""
     _track_violation(row, acc)
@@ -281,20 +302,23 @@ def _record(t, xp, i, record_every, rec, row, hold, n_sig, plant_true, env, ap, 
     row[O_Y2] = hold[3 + n_sig]
     row[O_Y1_DOT] = hold[4 + n_sig]
     row[O_Y2_DOT] = hold[5 + n_sig]
-    rec[i // record_every, :] = row
+    _copy(row, rec[i // record_every - row0])
 
 
-# Layout of the workspace of the sampled loop.
+# Layout of the workspace of the sampled loop: the row, then W_FIXED entries (ctx, the plant's
+# RK4 stages, the measurement), then the controller's state rate.
 W_ROW = 0
+W_FIXED = N_CTX + 6 * N_PLANT_STATE + 4
 
 
-def workspace_size(row_width: int) -> int:
-    """Length of the ``ws`` buffer of :func:`integrate_sampled` and :func:`python_period`."""
-    return row_width + N_CTX + 6 * N_PLANT_STATE + 4
+def workspace_size(row_width: int, n_controller_state: int = 0) -> int:
+    """Length of the ``ws`` buffer of :func:`integrate_sampled` (with the controller's state size)
+    and :func:`python_period` (without)."""
+    return row_width + W_FIXED + n_controller_state
 
 
 @inlined_kernel
-def _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref, con, ws):
+def _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, ws):
     """The plant over control period ``k`` with the command ``hold[0:2]`` held: records and RK4
     substeps at ``dt``. Returns ``(event, step)``: ``EV_OK`` or ``EV_DIVERGED`` at plant step ``step``."""
     nr = rec.shape[1]
@@ -316,7 +340,7 @@ def _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant
         m1, m2 = observe(ts, xp, ref, con, env, row, scratch_ctx)
         if not (math.isfinite(m1) and math.isfinite(m2)):
             return EV_DIVERGED, i
-        _record(ts, xp, i, record_every, rec, row, hold, n_sig, plant_true, env, ap, dxp, acc)
+        _record(ts, xp, i, record_every, rec, row0, row, hold, n_sig, plant_true, env, ap, dxp, acc)
         if not _all_finite(row):
             return EV_DIVERGED, i
         # RK4 of the plant with the held command.
@@ -340,7 +364,7 @@ def _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant
 
 
 @inlined_kernel
-def _sample(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref, con, sp, ss, noise,
+def _sample(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, sp, ss, noise,
             ctx, ws):
     """The sampling instant ``t_k``: the final state when ``k`` is past the last period (recorded
     with the last command held), else the sensor's measurement into ``ctx`` (with the reference and
@@ -363,7 +387,7 @@ def _sample(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true
 
 
 @inlined_kernel
-def _finish(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref, con, ctx, ws):
+def _finish(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, ctx, ws):
     """The final state at ``t = k h`` (``k = n_periods``), recorded with the last command held."""
     nr = rec.shape[1]
     row = ws[W_ROW:W_ROW + nr]
@@ -372,7 +396,7 @@ def _finish(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true
     m1, m2 = observe(t, xp, ref, con, env, row, ctx)
     if not (math.isfinite(m1) and math.isfinite(m2)):
         return EV_DIVERGED
-    _record(t, xp, i, record_every, rec, row, hold, n_sig, plant_true, env, ap, ws[nr + N_CTX:nr + N_CTX + 6], acc)
+    _record(t, xp, i, record_every, rec, row0, row, hold, n_sig, plant_true, env, ap, ws[nr + N_CTX:nr + N_CTX + 6], acc)
     if not _all_finite(row):
         return EV_DIVERGED
     return EV_OK
@@ -390,10 +414,10 @@ def _hold_from(ctx, sig, n_sig, hold):
     hold[5 + n_sig] = ctx[C_PSI_DOT]
 
 
-@njit(_RESULT(_LAW, _A, _A, _I, _I, _I, _I, types.float64, _I, _A2, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A,
+@njit(_RESULT(_LAW, _A, _A, _I, _I, _I, _I, types.float64, _I, _A2, _I, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A,
               _A2, _A, _A, _A, _A),
-      cache=True, error_model="numpy")
-def integrate_sampled(law, xp, xc, k_start, k_stop, n_periods, substeps, dt, record_every, rec, acc,
+      **OPTIONS)
+def integrate_sampled(law, xp, xc, k_start, k_stop, n_periods, substeps, dt, record_every, rec, row0, acc,
                       plant_true, env, ap, ref, con, p, work, sp, ss, noise, hold, ctx, sig, ws):
     """Advance the sampled loop over control periods ``k_start`` to ``k_stop`` (``t_k = k h``,
     ``h = substeps dt``).
@@ -410,9 +434,10 @@ def integrate_sampled(law, xp, xc, k_start, k_stop, n_periods, substeps, dt, rec
     nc = xc.shape[0]
     n_sig = sig.shape[0] - S_OWN
     h = substeps * dt
-    dxc = np.zeros(nc)
+    end = rec.shape[1] + W_FIXED
+    dxc = ws[end:end + nc]
     for k in range(k_start, k_stop):
-        ev = _sample(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref, con, sp, ss,
+        ev = _sample(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, sp, ss,
                      noise[k - k_start], ctx, ws)
         if ev != EV_OK:
             return float(ev), float(k * substeps), 0.0
@@ -425,22 +450,22 @@ def integrate_sampled(law, xp, xc, k_start, k_stop, n_periods, substeps, dt, rec
         for j in range(nc):
             xc[j] += h * dxc[j]
         _hold_from(ctx, sig, n_sig, hold)
-        ev, step = _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref,
+        ev, step = _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref,
                                 con, ws)
         if ev != EV_OK:
             return float(ev), float(step), 0.0
     if k_stop == n_periods:
-        ev = _finish(n_periods, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref, con,
+        ev = _finish(n_periods, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con,
                      ctx, ws)
         if ev != EV_OK:
             return float(ev), float(n_periods * substeps), 0.0
     return float(EV_OK), float(k_stop * substeps), 0.0
 
 
-@njit(types.UniTuple(types.int64, 2)(_A, _I, _I, _I, types.float64, _I, _A2, _A, _A, _A, _A, _A, _A, _A, _A, _A,
-                                     _A, _A, _A),
-      cache=True, error_model="numpy")
-def python_period(xp, k, n_periods, substeps, dt, record_every, rec, acc, plant_true, env, ap, ref, con, sp, ss,
+@njit(types.UniTuple(types.int64, 2)(_A, _I, _I, _I, types.float64, _I, _A2, _I, _A, _A, _A, _A, _A, _A, _A, _A,
+                                     _A, _A, _A, _A),
+      **OPTIONS)
+def python_period(xp, k, n_periods, substeps, dt, record_every, rec, row0, acc, plant_true, env, ap, ref, con, sp, ss,
                   noise, hold, ctx, ws):
     """The sampled loop for a controller outside the compiled code (a Python object): the plant
     over period ``k - 1`` with the command in ``hold`` (``k > 0``), then the measurement at ``t_k``
@@ -449,19 +474,19 @@ def python_period(xp, k, n_periods, substeps, dt, record_every, rec, acc, plant_
     Returns ``(event, step)``."""
     n_sig = hold.shape[0] - 6
     if k > 0:
-        ev, step = _hold_period(k - 1, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap,
+        ev, step = _hold_period(k - 1, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap,
                                 ref, con, ws)
         if ev != EV_OK:
             return ev, step
     if k == n_periods:
-        return _finish(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref, con, ctx,
+        return _finish(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, ctx,
                        ws), k * substeps
-    return _sample(k, substeps, dt, xp, n_sig, record_every, rec, acc, hold, plant_true, env, ap, ref, con, sp, ss,
+    return _sample(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, sp, ss,
                    noise, ctx, ws), k * substeps
 
 
 @njit(types.int64(_LAW, types.float64, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A),
-      cache=True, error_model="numpy")
+      **OPTIONS)
 def evaluate_continuous(law, t, y, plant_true, env, ap, ref, con, p, work, sig, dy, row, ctx):
     """One evaluation of the continuous loop at ``(t, y)`` (outside the hot loop): the event
     code; ``dy``, ``row``, ``sig`` and ``ctx`` are written."""

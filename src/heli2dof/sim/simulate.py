@@ -32,7 +32,7 @@ from ..controllers.registry import LAWS
 from ..scenario.config import Scenario
 from .loop import (
     LOOP_SIGNALS, N_LOOP, N_PLANT_STATE, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2,
-    evaluate_continuous, integrate_continuous, integrate_sampled, observe, workspace_size,
+    continuous_workspace_size, evaluate_continuous, integrate_continuous, integrate_sampled, observe, workspace_size,
 )
 
 AXES = ("pitch", "yaw")
@@ -81,6 +81,9 @@ class SimulationResult:
         Seconds per solve of a controller that times its work (the MPC).
     controller_fallbacks : int
         Solves that did not converge, where the previous solution shifted was applied.
+    streamed_end_time : float or None
+        When the samples were streamed (``simulate(..., on_rows=...)``) and not kept: the time
+        of the last one (None if there was none).
     """
 
     scenario: Scenario
@@ -97,6 +100,7 @@ class SimulationResult:
     controller: str | None = None
     controller_times: tuple = ()
     controller_fallbacks: int = 0
+    streamed_end_time: float | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         """A signal by name (``"t"``, ``"theta"``, ``"e11"``, ``"u1"``, ..., ``"EF1"``, ``"EG2"``)."""
@@ -117,7 +121,9 @@ class SimulationResult:
     @property
     def end_time(self) -> float:
         """Time of the last recorded sample."""
-        return float(self.t[-1]) if self.t.size else 0.0
+        if self.t.size:
+            return float(self.t[-1])
+        return self.streamed_end_time or 0.0
 
     @property
     def columns(self) -> tuple[str, ...]:
@@ -242,7 +248,8 @@ def initial_state(scenario: Scenario, loop: Loop | None = None) -> np.ndarray:
 
 
 def simulate(scenario: Scenario, *, controller=None, progress: Callable[[float, float], None] | None = None,
-             chunk_seconds: float = 1.0) -> SimulationResult:
+             chunk_seconds: float = 1.0, on_rows: Callable[[np.ndarray, np.ndarray], None] | None = None
+             ) -> SimulationResult:
     """Simulate the closed loop of ``scenario``.
 
     Parameters
@@ -257,6 +264,13 @@ def simulate(scenario: Scenario, *, controller=None, progress: Callable[[float, 
         Called as ``progress(t, duration)`` after each chunk of simulated time.
     chunk_seconds : float
         Simulated time per compiled call between progress reports.
+    on_rows : callable, optional
+        Streams the recorded samples instead of keeping them: called as ``on_rows(t, rows)``
+        after each compiled call with that chunk's sample times and rows (columns
+        :attr:`SimulationResult.names`, at most :data:`STREAM_ROWS` rows; the arrays are
+        reused, so copy what you keep). The result then holds no samples, and a run's memory
+        does not grow with its length (:class:`heli2dof.analysis.metrics.MetricsAccumulator`
+        computes the metrics this way).
 
     Returns
     -------
@@ -266,30 +280,40 @@ def simulate(scenario: Scenario, *, controller=None, progress: Callable[[float, 
 
     scenario = check_simulation_request(scenario, progress=progress, chunk_seconds=chunk_seconds)
     if controller is not None:
-        return simulate_python(scenario, controller, progress=progress, chunk_seconds=chunk_seconds)
+        return simulate_python(scenario, controller, progress=progress, chunk_seconds=chunk_seconds, on_rows=on_rows)
     spec = LAWS[scenario.controller.law] if isinstance(scenario, Scenario) else None
     if spec is not None and spec.python is not None:  # a law that is not compiled (the MPC)
         return simulate_python(scenario, spec.python, progress=progress, chunk_seconds=chunk_seconds,
-                               name=scenario.controller.law)
+                               name=scenario.controller.law, on_rows=on_rows)
     loop = compose(scenario)
     sc = scenario
     n_total = sc.n_steps
     k = sc.record_every
     dt = sc.dt
-    rec = np.zeros((n_total // k + 1, N_LOOP + loop.n_sig))
+    width = N_LOOP + loop.n_sig
+    keep = on_rows is None
+    if progress is None:  # one compiled call when nobody watches: each call costs ~0.1 ms of dispatch
+        chunk_seconds = sc.duration
+    if not keep:  # the chunks are bounded in rows, whatever the run's length
+        chunk_seconds = min(chunk_seconds, STREAM_ROWS * k * dt)
     acc = np.zeros(2)
     xp = _initial_plant(sc)
     ctx0, row0 = loop.context(0.0, xp)
     start = _time.perf_counter()
     if sc.loop.mode == "continuous":
-        y = np.concatenate([xp, _start(loop, xp, ctx0, row0)])
         chunk = max(1, int(round(chunk_seconds / dt)))
+        rec = np.zeros((n_total // k + 1 if keep else chunk // k + 2, width))
+        y = np.concatenate([xp, _start(loop, xp, ctx0, row0)])
+        ws = np.zeros(continuous_workspace_size(y.shape[0], rec.shape[1], loop.n_sig))
         i = 0
         while True:
             stop = min(i + chunk, n_total)
-            event, step, amount = integrate_continuous(loop.spec.law, y, i, stop, n_total, dt, k, rec, acc,
+            first = 0 if keep else -(-i // k)
+            event, step, amount = integrate_continuous(loop.spec.law, y, i, stop, n_total, dt, k, rec, first, acc,
                                                        loop.plant_true, loop.env, loop.ap, loop.ref, loop.con,
-                                                       loop.p, loop.work, loop.n_sig)
+                                                       loop.p, loop.work, loop.n_sig, ws)
+            if not keep:
+                _stream(on_rows, rec, first, i, stop, n_total, k, dt, event, step)
             if progress is not None:
                 progress(min(step, n_total) * dt, sc.duration)
             if event != EV_OK or stop == n_total:
@@ -301,6 +325,7 @@ def simulate(scenario: Scenario, *, controller=None, progress: Callable[[float, 
         rng = np.random.default_rng(sc.seed)
         ss = _sensor.initial_state(loop.sp, xp)
         chunk = max(1, int(round(chunk_seconds * sc.loop.rate)))
+        rec = np.zeros((n_total // k + 1 if keep else chunk * sub // k + 2, width))
         noise = _sensor.noise_block(rng, min(chunk, n_periods) or 1)
         meas = np.zeros(4)
         _sensor.sense(xp, loop.sp, ss.copy(), noise[0], meas)  # what the controller sees at t = 0
@@ -309,20 +334,55 @@ def simulate(scenario: Scenario, *, controller=None, progress: Callable[[float, 
         hold = np.zeros(6 + loop.n_sig)
         ctx = np.zeros(N_CTX)
         sig = np.zeros(S_OWN + loop.n_sig)
-        ws = np.zeros(workspace_size(rec.shape[1]))
+        ws = np.zeros(workspace_size(rec.shape[1], xc.shape[0]))
         kk = 0
         while True:
             stop = min(kk + chunk, n_periods)
-            event, step, amount = integrate_sampled(loop.spec.law, xp, xc, kk, stop, n_periods, sub, dt, k, rec, acc,
-                                                    loop.plant_true, loop.env, loop.ap, loop.ref, loop.con, loop.p,
-                                                    loop.work, loop.sp, ss, noise, hold, ctx, sig, ws)
+            first = 0 if keep else -(-(kk * sub) // k)
+            event, step, amount = integrate_sampled(loop.spec.law, xp, xc, kk, stop, n_periods, sub, dt, k, rec,
+                                                    first, acc, loop.plant_true, loop.env, loop.ap, loop.ref, loop.con,
+                                                    loop.p, loop.work, loop.sp, ss, noise, hold, ctx, sig, ws)
+            if not keep:
+                _stream(on_rows, rec, first, kk * sub, stop * sub, n_total, k, dt, event, step)
             if progress is not None:
                 progress(min(step, n_total) * dt, sc.duration)
             if event != EV_OK or stop == n_periods:
                 break
             kk = stop
             noise = _sensor.noise_block(rng, min(chunk, n_periods - kk))
-    return finish(sc, rec, acc, int(event), int(step), amount, _time.perf_counter() - start, loop.names)
+    wall = _time.perf_counter() - start
+    if not keep:
+        return finish(sc, rec[:0], acc, int(event), int(step), amount, wall, loop.names, kept=False)
+    return finish(sc, rec, acc, int(event), int(step), amount, wall, loop.names)
+
+
+#: Rows per chunk handed to ``on_rows`` (memory of a run that keeps no trajectory, whatever its length).
+STREAM_ROWS = 2000
+
+
+def _valid_rows(n_total: int, k: int, event: int, step: int, stopped: bool) -> int:
+    """How many recorded rows (every ``k``-th step from step 0) a run holds: all of them when it
+    completed, else those strictly before the step of its event."""
+    if not stopped:
+        return n_total // k + 1
+    return (step - 1) // k + 1 if step > 0 else 0
+
+
+def _stream(on_rows, rec, first, s0, s1, n_total, k, dt, event, step) -> None:
+    """Hand the rows a chunk recorded (plant steps ``[s0, s1)``, and ``s1`` when it is the last) to
+    ``on_rows(t, rows)``; ``rec[0]`` holds row ``first``."""
+    end = (n_total // k if s1 == n_total else (s1 - 1) // k) + 1
+    event, step = int(event), int(step)
+    end = min(end, _valid_rows(n_total, k, event, step, event != EV_OK))
+    if end > first:
+        _stream_rows(on_rows, rec[:end - first], first, k, dt)
+
+
+def _stream_rows(on_rows, rows, first, k, dt) -> None:
+    bad = ~np.all(np.isfinite(rows), axis=1)
+    if bad.any():  # defensive, as in finish(): never hand on a non-finite row
+        rows = rows[:int(np.argmax(bad))]
+    on_rows(np.arange(first, first + rows.shape[0]) * (k * dt), rows)
 
 
 def as_sampled(scenario: Scenario) -> Scenario:
@@ -335,7 +395,7 @@ def as_sampled(scenario: Scenario) -> Scenario:
 
 
 def simulate_python(scenario: Scenario, controller, *, progress=None, chunk_seconds: float = 1.0,
-                    name: str | None = None) -> SimulationResult:
+                    name: str | None = None, on_rows=None) -> SimulationResult:
     """:func:`simulate` with a Python controller (see there); ``name`` labels it in the result."""
     from ..controllers.user import ControllerError, Observation, command, instantiate
     from .loop import N_LOOP
@@ -349,7 +409,7 @@ def simulate_python(scenario: Scenario, controller, *, progress=None, chunk_seco
         else instantiate(controller, sc, label)
     signals_of = getattr(obj, "signals", None)
     start = _time.perf_counter()
-    stepper = Stepper(sc, n_sig=0)  # measures at t = 0; rebuilt below if the controller has signals
+    stepper = Stepper(sc, n_sig=0, on_rows=on_rows)  # measures at t = 0; rebuilt below if it has signals
     preview = _previewer(stepper)
     obs = Observation(stepper.ctx, preview)
     message, names = None, ()
@@ -360,7 +420,7 @@ def simulate_python(scenario: Scenario, controller, *, progress=None, chunk_seco
         extra = _signals(signals_of, 0.0)
         names = tuple(extra)
         if names:
-            stepper = Stepper(sc, n_sig=len(names))  # the same measurement at t = 0
+            stepper = Stepper(sc, n_sig=len(names), on_rows=on_rows)  # the same measurement at t = 0
         stepper.start_actuator(u1, u2)
         every = max(1, int(round(chunk_seconds * sc.loop.rate)))
         while True:
@@ -383,9 +443,8 @@ def simulate_python(scenario: Scenario, controller, *, progress=None, chunk_seco
     if progress is not None:
         progress(min(st.t, sc.duration), sc.duration)
     all_names = (*st.loop.names[:N_LOOP], *names)
-    r = finish(sc, st.rec, st.acc, st.event, st.step_index, 0.0, _time.perf_counter() - start, all_names,
-               status=status, message=message, stopped=not (st.k >= st.n_periods and st.event == EV_OK),
-               controller=label)
+    r = st.result(status=status, wall_time=_time.perf_counter() - start, names=all_names, message=message,
+                  controller=label)
     times = getattr(obj, "solve_times", None)  # a controller that times its own work (the MPC)
     if times:
         from dataclasses import replace
@@ -429,16 +488,14 @@ def _previewer(stepper):
 
 def finish(sc: Scenario, rec: np.ndarray, acc: np.ndarray, event: int, step: int, amount: float, wall: float,
            names: tuple, status: str | None = None, message: str | None = None, stopped: bool | None = None,
-           controller: str | None = None) -> SimulationResult:
-    """The result of a run from the kernels' record: the rows before an event, never a non-finite one."""
+           controller: str | None = None, kept: bool = True) -> SimulationResult:
+    """The result of a run from the kernels' record: the rows before an event, never a non-finite one
+    (none when the rows were handed on instead of ``kept``)."""
     k = sc.record_every
-    n_total = sc.n_steps
     if stopped is None:
         stopped = event != EV_OK
-    if not stopped:
-        n_rows = n_total // k + 1
-    else:
-        n_rows = (step - 1) // k + 1 if step > 0 else 0
+    n_valid = _valid_rows(sc.n_steps, k, event, step, stopped)
+    n_rows = n_valid if kept else 0
     signals = rec[:n_rows].copy()
     bad = ~np.all(np.isfinite(signals), axis=1)
     if bad.any():  # defensive: the kernels stop before a non-finite row; never let one through
@@ -456,6 +513,7 @@ def finish(sc: Scenario, rec: np.ndarray, acc: np.ndarray, event: int, step: int
         wall_time=wall, names=tuple(names),
         worst_violation=(float(acc[0]), float(acc[1])) if np.all(np.isfinite(acc)) else (0.0, 0.0),
         message=message, controller=controller,
+        streamed_end_time=None if kept or n_valid == 0 else (n_valid - 1) * k * sc.dt,
     )
 
 

@@ -29,10 +29,13 @@ class Stepper:
         Number of the controller's own recorded signals.
     chunk_periods : int
         Periods of noise drawn at a time (the stream does not depend on it).
+    on_rows : callable, optional
+        As in :func:`~heli2dof.sim.simulate.simulate`: the recorded rows are handed on in chunks
+        of at most ``STREAM_ROWS`` rows instead of being kept.
     """
 
-    def __init__(self, scenario: Scenario, n_sig: int = 0, chunk_periods: int = 1000):
-        from .simulate import _initial_plant, compose
+    def __init__(self, scenario: Scenario, n_sig: int = 0, chunk_periods: int = 1000, on_rows=None):
+        from .simulate import STREAM_ROWS, _initial_plant, compose
 
         assert scenario.loop.mode == "sampled", "the stepper runs the sampled loop"
         self.scenario = sc = scenario
@@ -40,7 +43,11 @@ class Stepper:
         self.sub = sc.substeps
         self.n_periods = sc.n_steps // self.sub
         self.n_sig = n_sig
-        self.rec = np.zeros((sc.n_steps // sc.record_every + 1, N_LOOP + n_sig))
+        self.on_rows = on_rows
+        self.row0 = 0  # index of the row in rec[0]
+        k = sc.record_every
+        rows = sc.n_steps // k + 1 if on_rows is None else max(STREAM_ROWS, self.sub // k + 2)
+        self.rec = np.zeros((rows, N_LOOP + n_sig))
         self.acc = np.zeros(2)
         self.xp = _initial_plant(sc)
         self.ss = _sensor.initial_state(self.loop.sp, self.xp)
@@ -55,18 +62,33 @@ class Stepper:
         self.event, self.step_index = EV_OK, 0
         L = self.loop
         # the arguments of python_period, built once: only k and the noise row change per call
-        self._args = [self.xp, 0, self.n_periods, self.sub, sc.dt, sc.record_every, self.rec, self.acc, L.plant_true,
+        self._args = [self.xp, 0, self.n_periods, self.sub, sc.dt, k, self.rec, 0, self.acc, L.plant_true,
                       L.env, L.ap, L.ref, L.con, L.sp, self.ss, self.noise[0], self.hold, self.ctx, self.ws]
         self._call()
+
+    def _flush(self, end: int) -> None:
+        """Hand rows ``row0 .. end - 1`` to ``on_rows``; rec[0] then holds row ``end``."""
+        from .simulate import _stream_rows
+
+        if end > self.row0:
+            _stream_rows(self.on_rows, self.rec[:end - self.row0], self.row0, self.scenario.record_every,
+                         self.scenario.dt)
+        self.row0 = end
+        self._args[7] = end
 
     def _call(self) -> int:
         k = self.k
         if k < self.n_periods and k - self.noise_start >= self.noise.shape[0]:
             self.noise_start = k
             self.noise = _sensor.noise_block(self.rng, min(self.chunk, self.n_periods - k))
+        if self.on_rows is not None and k > 0:
+            kr = self.scenario.record_every
+            s0 = (k - 1) * self.sub  # this call records the rows of period k - 1 (and the final one)
+            if k * self.sub // kr - self.row0 + 1 > self.rec.shape[0]:
+                self._flush(-(-s0 // kr))
         args = self._args
         args[1] = k
-        args[15] = self.noise[min(k - self.noise_start, self.noise.shape[0] - 1)]
+        args[16] = self.noise[min(k - self.noise_start, self.noise.shape[0] - 1)]
         ev, step = python_period(*args)
         self.event, self.step_index = ev, step
         return self.event
@@ -98,10 +120,17 @@ class Stepper:
         self.k += 1
         return self._call()
 
-    def result(self, status: str | None = None, wall_time: float = 0.0, names=None, message: str | None = None):
+    def result(self, status: str | None = None, wall_time: float = 0.0, names=None, message: str | None = None,
+               controller: str | None = None):
         """The :class:`~heli2dof.sim.simulate.SimulationResult` of what has run."""
-        from .simulate import finish
+        from .simulate import _valid_rows, finish
 
-        return finish(self.scenario, self.rec, self.acc, self.event, self.step_index, 0.0, wall_time,
-                      names if names is not None else self.loop.names[:N_LOOP], status=status, message=message,
-                      stopped=not (self.k >= self.n_periods and self.event == EV_OK))
+        stopped = not (self.k >= self.n_periods and self.event == EV_OK)
+        names = names if names is not None else self.loop.names[:N_LOOP]
+        if self.on_rows is None:
+            return finish(self.scenario, self.rec, self.acc, self.event, self.step_index, 0.0, wall_time, names,
+                          status=status, message=message, stopped=stopped, controller=controller)
+        sc = self.scenario
+        self._flush(max(self.row0, _valid_rows(sc.n_steps, sc.record_every, self.event, self.step_index, stopped)))
+        return finish(sc, self.rec[:0], self.acc, self.event, self.step_index, 0.0, wall_time, names,
+                      status=status, message=message, stopped=stopped, controller=controller, kept=False)

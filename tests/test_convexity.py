@@ -68,7 +68,7 @@ def _tracker(sc, kp, kd, preview=0.0):
     def policy(t, x):
         r = reference(t + preview, ref)
         b1, b2, n11, n12, n21, n22 = plant_terms(p, *x)
-        d1, d2 = disturbance(t, sc.disturbance.scale)
+        d1, d2 = disturbance(t, sc.disturbance.scale, sc.disturbance.phase)
         a1 = r[4] - kp * (x[0] - r[0]) - kd * (x[2] - r[2]) - b1 - d1
         a2 = r[5] - kp * (x[1] - r[1]) - kd * (x[3] - r[3]) - b2 - d2
         return np.clip(np.array(solve2(n11, n12, n21, n22, a1, a2)), lo, hi)
@@ -80,7 +80,7 @@ def _simulate(sc, t0, x0, T, policy, dt=1e-3):
 
     def f(x, t, u):
         b1, b2, n11, n12, n21, n22 = plant_terms(p, *x)
-        d1, d2 = disturbance(t, sc.disturbance.scale)
+        d1, d2 = disturbance(t, sc.disturbance.scale, sc.disturbance.phase)
         return np.array([x[2], x[3], b1 + n11 * u[0] + n12 * u[1] + d1, b2 + n21 * u[0] + n22 * u[1] + d2])
 
     n = int(round(T / dt))

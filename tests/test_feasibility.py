@@ -38,7 +38,7 @@ def test_feedforward_reproduces_reference_acceleration():
     xd = _reference_arrays(sc, ff["t"])
     for k in range(0, ff["t"].size, 7):
         b1, b2, n11, n12, n21, n22 = plant_terms(p, *xd[k, :4])
-        d1, d2 = disturbance(ff["t"][k], 1.0)
+        d1, d2 = disturbance(ff["t"][k], 1.0, 0.0)
         u1, u2 = ff["u"][k]
         assert b1 + n11 * u1 + n12 * u2 + d1 == pytest.approx(xd[k, 4], abs=1e-9)
         assert b2 + n21 * u1 + n22 * u2 + d2 == pytest.approx(xd[k, 5], abs=1e-9)
@@ -59,7 +59,7 @@ def _random_admissible_run(sc, rng, T, dt=1e-4):
 
         def f(xx, tt):
             b1, b2, n11, n12, n21, n22 = plant_terms(p, *xx)
-            d1, d2 = disturbance(tt, sc.disturbance.scale)
+            d1, d2 = disturbance(tt, sc.disturbance.scale, sc.disturbance.phase)
             return np.array([xx[2], xx[3], b1 + n11 * u[0] + n12 * u[1] + d1, b2 + n21 * u[0] + n22 * u[1] + d2])
 
         t = k * dt
@@ -93,7 +93,7 @@ def test_acceleration_bounds_contain_sampled_accelerations():
         th, thd, psd = (rng.uniform(*b) for b in box)
         u = rng.uniform(sc.plant.u_min, sc.plant.u_max)
         b1, b2, n11, n12, n21, n22 = plant_terms(p, th, 0.0, thd, psd)
-        d1, d2 = disturbance(rng.uniform(0, 100), 1.0)
+        d1, d2 = disturbance(rng.uniform(0, 100), 1.0, rng.uniform(0, 7))
         assert a1[0] <= b1 + n11 * u[0] + n12 * u[1] + d1 <= a1[1]
         assert a2[0] <= b2 + n21 * u[0] + n22 * u[1] + d2 <= a2[1]
 

@@ -59,10 +59,30 @@ def test_nominal_input_matrix_invertible_everywhere():
 
 def test_disturbance_formula():
     t = 1.7
-    d1, d2 = disturbance(t, 1.0)
+    d1, d2 = disturbance(t, 1.0, 0.0)
     assert d1 == pytest.approx(-0.2 * math.sin(0.6 * t + 0.4))
     assert d2 == pytest.approx(-0.2 * math.sin(0.6 * t + 0.2) + 0.1 * math.cos(0.4 * t))
-    assert disturbance(t, 0.0) == (0.0, 0.0)
+    assert disturbance(t, 0.0, 0.3) == (0.0, 0.0)
+    # the phase enters every sinusoid's argument; a full turn is no change
+    ph = 0.9
+    d1, d2 = disturbance(t, 2.0, ph)
+    assert d1 == pytest.approx(-0.4 * math.sin(0.6 * t + 0.4 + ph))
+    assert d2 == pytest.approx(2.0 * (-0.2 * math.sin(0.6 * t + 0.2 + ph) + 0.1 * math.cos(0.4 * t + ph)))
+    assert disturbance(t, 1.0, 2 * math.pi) == pytest.approx(disturbance(t, 1.0, 0.0), abs=1e-12)
+
+
+def test_disturbance_phase_reaches_the_simulated_plant():
+    from heli2dof import override, scenario
+    from heli2dof.sim.simulate import evaluate, initial_state
+
+    sc = scenario.load("case1_fair")
+    shifted = override(sc, {"disturbance.phase": 1.0})
+    y = initial_state(sc)
+    (_, _, row0), (_, _, row1) = evaluate(sc, 2.0, y), evaluate(shifted, 2.0, y)
+    names = list(__import__("heli2dof").sim.loop.LOOP_SIGNALS)
+    i1, i2 = names.index("d1"), names.index("d2")
+    assert (row0[i1], row0[i2]) == pytest.approx(disturbance(2.0, 1.0, 0.0))
+    assert (row1[i1], row1[i2]) == pytest.approx(disturbance(2.0, 1.0, 1.0))
 
 
 def test_perturbed_default_uncertainty():

@@ -31,6 +31,7 @@ MEANINGS: dict[str, str] = {
     "plant.u_min": "lower saturation limit of the input voltage per axis, V (< 0; -inf: none)",
     "plant.u_max": "upper saturation limit of the input voltage per axis, V (> 0; inf: none)",
     "disturbance.scale": "factor on the disturbance d(t) of Section IV (0: none)",
+    "disturbance.phase": "phase added to the argument of every sinusoid of d(t), rad (0: as printed)",
     "reference.T_x": "reference x_d: start of its transition window, s (>= 0)",
     "reference.T_y": "reference x_d: end of its transition window, s (>= T_x)",
     "reference.steepness": "steepness of the reference transitions (> 0)",

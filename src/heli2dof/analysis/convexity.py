@@ -42,7 +42,7 @@ import math
 
 import numpy as np
 
-from ..model.plant import disturbance
+from ..model.plant import disturbance, disturbance_stages
 from .feasibility import AXES, _constraint_arrays, _reference_arrays, acceleration_bounds
 
 SUB = 10  # fine samples per cell for the enclosures of known functions
@@ -187,7 +187,7 @@ def window_certificate(sc, t_a: float, t_b: float, h: float = 2e-3, disturbance_
     _, pos_hi = _enclose(xd_f[:, :2] + up_f, hf)
     xdd_lo, xdd_hi = _enclose(xd_f[:, 4:6], hf)
     xdv_lo, xdv_hi = _enclose(xd_f[:, 2:4], hf)
-    d_f = np.array([disturbance(float(x), sc.disturbance.scale) for x in tf])
+    d_f = np.array([disturbance(float(x), sc.disturbance.scale, sc.disturbance.phase) for x in tf])
     d_lo, d_hi = _enclose(d_f, hf)
     vbox = invariant_velocity_box(sc)
     if vbox is None:
@@ -314,8 +314,7 @@ def window_optimum(sc, t_a: float, t_b: float, step: float = 0.01) -> dict:
     k3 = f(x + step / 2 * k2, u, d[2:4])
     k4 = f(x + step * k3, u, d[4:6])
     rk4 = ca.Function("rk4", [x, u, d], [x + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
-    D = np.column_stack([[*disturbance(tk, sc.disturbance.scale), *disturbance(tk + step / 2, sc.disturbance.scale),
-                          *disturbance(tk + step, sc.disturbance.scale)] for tk in t[:-1]])
+    D = np.column_stack([disturbance_stages(tk, step, sc.disturbance.scale, sc.disturbance.phase) for tk in t[:-1]])
     xd = ref_arrays(sc, t)
     om, qf, qg = _constraint_arrays(sc, t)
     vbox = invariant_velocity_box(sc)

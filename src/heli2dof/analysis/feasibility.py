@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..scenario.config import Scenario
-from ..model.plant import disturbance, plant_terms, solve2
+from ..model.plant import disturbance, disturbance_stages, plant_terms, solve2
 from ..model.reference import reference
 from ..model.time_shift import constraint_bounds, time_shift
 
@@ -83,7 +83,7 @@ def feedforward(sc: Scenario, dt: float = 1e-3) -> dict:
     for k, tk in enumerate(t):
         th, ps, thd, psd, thdd, psdd = xd[k]
         b1, b2, n11, n12, n21, n22 = plant_terms(p, th, ps, thd, psd)
-        d1, d2 = disturbance(tk, sc.disturbance.scale)
+        d1, d2 = disturbance(tk, sc.disturbance.scale, sc.disturbance.phase)
         u[k] = solve2(n11, n12, n21, n22, thdd - b1 - d1, psdd - b2 - d2)
     lo, hi = np.array(sc.plant.u_min), np.array(sc.plant.u_max)
     exceeds = ((u < lo) | (u > hi)).any(axis=1)
@@ -295,8 +295,7 @@ def best_achievable(sc: Scenario, step: float = 0.02, max_iter: int = 3000, verb
         return ca.Function("rk4", [x, u, d], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
 
     def dist(t0, h):
-        return np.array([*disturbance(t0, sc.disturbance.scale), *disturbance(t0 + h / 2, sc.disturbance.scale),
-                         *disturbance(t0 + h, sc.disturbance.scale)])
+        return np.array(disturbance_stages(t0, h, sc.disturbance.scale, sc.disturbance.phase))
 
     step_fn = rk4(step)
     xd = _reference_arrays(sc, t)

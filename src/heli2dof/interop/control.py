@@ -44,13 +44,13 @@ def plant_nlsys(scenario, which: str = "true", *, saturation: bool = False, dist
         raise ValueError(f"which must be 'true' or 'nominal', got {which!r}")
     p = scenario.plant.true.vector() if which == "true" else scenario.plant.nominal.vector()
     lo, hi = np.array(scenario.plant.u_min), np.array(scenario.plant.u_max)
-    scale = scenario.disturbance.scale
+    scale, phase = scenario.disturbance.scale, scenario.disturbance.phase
     idx = [STATES.index(o) for o in outputs]
 
     def updfcn(t, x, u, params):
         v = np.clip(u, lo, hi) if saturation else np.asarray(u, dtype=float)
         b1, b2, n11, n12, n21, n22 = plant_terms(p, float(x[0]), float(x[1]), float(x[2]), float(x[3]))
-        d1, d2 = disturbance(float(t), scale) if disturbance_on else (0.0, 0.0)
+        d1, d2 = disturbance(float(t), scale, phase) if disturbance_on else (0.0, 0.0)
         return np.array([x[2], x[3], b1 + n11 * v[0] + n12 * v[1] + d1, b2 + n21 * v[0] + n22 * v[1] + d2])
 
     def outfcn(t, x, u, params):

@@ -161,11 +161,24 @@ def saturation(u, u_min, u_max):
 
 
 @kernel
-def disturbance(t, scale):
-    """External disturbance d(t) of Section IV, times ``scale``; returns ``(d1, d2)``."""
-    d1 = -0.2 * math.sin(0.6 * t + 0.4)
-    d2 = -0.2 * math.sin(0.6 * t + 0.2) + 0.1 * math.cos(0.4 * t)
+def disturbance(t, scale, phase):
+    """External disturbance d(t) of Section IV, times ``scale``, with ``phase`` (rad) added to the
+    argument of each sinusoid (``phase = 0`` is the paper's); returns ``(d1, d2)``::
+
+        d1 = -0.2 sin(0.6 t + 0.4 + phase)
+        d2 = -0.2 sin(0.6 t + 0.2 + phase) + 0.1 cos(0.4 t + phase)
+
+    The amplitudes, hence the bounds ``|d1| <= 0.2``, ``|d2| <= 0.3``, do not depend on the phase.
+    """
+    d1 = -0.2 * math.sin(0.6 * t + 0.4 + phase)
+    d2 = -0.2 * math.sin(0.6 * t + 0.2 + phase) + 0.1 * math.cos(0.4 * t + phase)
     return scale * d1, scale * d2
+
+
+def disturbance_stages(t0: float, h: float, scale: float, phase: float) -> list[float]:
+    """``[d1, d2]`` at the three times an RK4 step ``[t0, t0 + h]`` evaluates, ``t0``, ``t0 + h/2``
+    and ``t0 + h`` (six values): the disturbance of the optimal-control problems' steps."""
+    return [*disturbance(t0, scale, phase), *disturbance(t0 + h / 2, scale, phase), *disturbance(t0 + h, scale, phase)]
 
 
 @kernel

@@ -4,14 +4,16 @@ For the proposed controller on the fair variants, and PID and LQR on the same sc
 the share of runs that meet C1-C3 (:func:`heli2dof.study.claims`) as the relative error of
 the plant parameters grows. At level r every uncertain parameter (all of the plant's but g)
 is drawn independently, uniformly in [-r, r], replacing the scenario's fixed perturbation;
-the disturbance amplitude (``disturbance.scale``, uniform in [0.5, 1.5]) and the initial
-angles (uniform within +-0.05 rad of the scenario's) are drawn too. The same draws (scaled
+the disturbance amplitude (``disturbance.scale``, uniform in [0.5, 1.5]), its phase
+(``disturbance.phase``, uniform in [0, 2 pi)) and the initial angles (uniform within +-0.05 rad
+of the scenario's) are drawn too. The same draws (scaled
 by r) serve every level and controller. Each study is one sweep (:mod:`heli2dof.analysis.sweep`), its
 spec written beside its results, so every number here comes from a command anyone can rerun.
 """
 
 from __future__ import annotations
 
+import math
 import shutil
 from dataclasses import fields
 from pathlib import Path
@@ -43,17 +45,6 @@ def _params() -> list[str]:
     from .. import PlantParameters
 
     return [f.name for f in fields(PlantParameters) if f.name != "g_v"]
-
-
-def _has_key(sc, key: str) -> bool:
-    from ..scenario import to_dict
-
-    node = to_dict(sc)
-    for part in key.split("."):
-        if not isinstance(node, dict) or part not in node:
-            return False
-        node = node[part]
-    return True
 
 
 def initial_box(sc, spread: float = INITIAL_SPREAD) -> tuple[list[float], list[float]]:
@@ -92,9 +83,9 @@ def spec_text(scenario: str, samples: int, extra_set: dict | None = None, seed: 
     lines = [
         f"# Robustness study of docs/ROBUSTNESS.md on {scenario} (written by heli2dof.reports.robustness.spec_text).",
         "# At level relative_error = r each plant parameter but g is drawn uniformly in [-r, r] (replacing the",
-        "# scenario's fixed perturbation); disturbance amplitude and initial angles are drawn too.",
+        "# scenario's fixed perturbation); disturbance amplitude and phase and initial angles are drawn too.",
         f'description = "Robustness of the proposed controller, PID and LQR on {scenario} against relative '
-        'parameter errors, disturbance amplitude and initial state"',
+        'parameter errors, disturbance amplitude and phase, and initial state"',
         f'scenario = "{scenario}"',
         f"controllers = {toml_value(list(CONTROLLERS))}",
         f"samples = {samples}",
@@ -108,8 +99,7 @@ def spec_text(scenario: str, samples: int, extra_set: dict | None = None, seed: 
     for p in _params():
         lines.append(f'"plant.uncertainty.{p}" = {{ uniform = [-1.0, 1.0], scale = "relative_error" }}')
     lines.append(f'"disturbance.scale" = {{ uniform = {toml_value(list(DISTURBANCE))} }}')
-    if _has_key(sc, "disturbance.phase"):
-        lines.append('"disturbance.phase" = { uniform = [0.0, 6.283185307179586] }')
+    lines.append(f'"disturbance.phase" = {{ uniform = [0.0, {toml_value(2 * math.pi)}] }}')
     lo, hi = initial_box(sc)
     lines.append(f'"initial.x1" = {{ uniform = [{toml_value(lo)}, {toml_value(hi)}] }}')
     return "\n".join(lines) + "\n"
@@ -137,7 +127,7 @@ def run_study(name: str, text: str, out: Path, log: Callable[[str], None], worke
     log(f"robustness {name}: {spec.n_runs} runs ...")
     s = execute(spec, folder, workers=workers)
     log(s.line(spec))
-    report(folder, figures_for=("relative_error", "disturbance.scale"))
+    report(folder, figures_for=("relative_error", "disturbance.scale", "disturbance.phase"))
     return {"name": name, "spec": spec, "spec_path": spec_path, "folder": folder, "summary": summarise(folder),
             "wall_s": s.wall_s}
 
@@ -198,7 +188,6 @@ def _overlap(st: dict) -> str:
 def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, overrides=(),
                      studies=STUDIES, workers: int | None = None, fresh: bool = True) -> Path:
     """Run the studies into ``out/robustness/`` and write ``docs/ROBUSTNESS.md`` (figures in docs/figures/)."""
-    from .. import load_scenario
     from ..scenario import parse_override
     from ..analysis.study import RULES
 
@@ -208,12 +197,9 @@ def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, 
     results = []
     for name, samples in studies:
         results.append(run_study(name, spec_text(name, samples, extra), base_dir, log, workers, fresh))
-    first = load_scenario(studies[0][0])
-    rig = rig_overrides() if _has_key(first, "loop.mode") else None
-    if rig is not None:
-        name, samples = studies[0]
-        results.append(run_study(f"{name}_rig", spec_text(name, samples, {**extra, **rig}),
-                                 base_dir, log, workers, fresh))
+    name, samples = studies[0]  # the first study again, on the rig's sampled loop
+    rig = rig_overrides()
+    results.append(run_study(f"{name}_rig", spec_text(name, samples, {**extra, **rig}), base_dir, log, workers, fresh))
     lines = ["# Robustness: the claims under random plant errors, disturbances and initial states", "",
              "Generated by `heli2dof reproduce` (heli2dof/reports/robustness.py); every number below comes from a sweep",
              "whose spec and results are in `results/robustness/`, rerun with",
@@ -226,8 +212,8 @@ def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, 
              "plant is the nominal one times (1 + draw). This replaces the scenario's fixed perturbation (at r = 0 "
              "the plant is the nominal model).",
              f"- **Disturbance**: its amplitude `disturbance.scale` uniform in [{DISTURBANCE[0]:g}, {DISTURBANCE[1]:g}]"
-             + ("; its phase `disturbance.phase` uniform in [0, 2 pi)." if _has_key(first, "disturbance.phase") else
-                ". The scenario has no disturbance-phase key in this version, so the phase is not varied."),
+             + "; its phase `disturbance.phase` (added to the argument of each of its sinusoids) uniform in "
+             "[0, 2 pi).",
              f"- **Initial state**: both angles uniform within +-{INITIAL_SPREAD:g} rad of the scenario's `initial.x1`, "
              "narrowed on a side where the barrier, active at t = 0 (T_x = 0, case 3), would refuse the start "
              "(`robustness.initial_box`; the boxes are in the specs).",

@@ -174,13 +174,16 @@ class Plant:
 
 @dataclass(frozen=True)
 class Disturbance:
-    """External disturbance d(t) of Section IV, scaled by ``scale`` (0 turns it off)."""
+    """External disturbance d(t) of Section IV, scaled by ``scale`` (0 turns it off), with
+    ``phase`` (rad) added to the argument of each of its sinusoids (0: as printed); see
+    :func:`heli2dof.model.plant.disturbance`."""
 
     scale: float = 1.0
+    phase: float = 0.0
 
     def __post_init__(self) -> None:
         _normalise(self)
-        _finite(self, "scale")
+        _finite(self, "scale", "phase")
 
 
 @dataclass(frozen=True)

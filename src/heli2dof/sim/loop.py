@@ -49,9 +49,9 @@ from ..model.plant import disturbance, plant_terms, saturation
 from ..model.reference import reference
 from ..model.time_shift import CON_MU1, CON_MU2, CON_ORDER, CON_TX, CON_TY, constraint_bounds, time_shift
 
-# Environment vector: actuator limits and disturbance scale.
-ENV_UMIN1, ENV_UMIN2, ENV_UMAX1, ENV_UMAX2, ENV_DIST_SCALE = range(5)
-N_ENV_PARAMS = 5
+# Environment vector: actuator limits, disturbance scale and phase.
+ENV_UMIN1, ENV_UMIN2, ENV_UMAX1, ENV_UMAX2, ENV_DIST_SCALE, ENV_DIST_PHASE = range(6)
+N_ENV_PARAMS = 6
 #: Size of the plant component's state.
 N_PLANT_STATE = 6
 
@@ -149,7 +149,7 @@ def plant_rhs(t, xp, u1, u2, plant_true, env, ap, dxp, row):
     su2 = saturation(u2, env[ENV_UMIN2], env[ENV_UMAX2])
     v1, v2 = lag_input(xp, dac(su1, ap[A_DAC1]), dac(su2, ap[A_DAC2]), ap, dxp)
     tb1, tb2, tn11, tn12, tn21, tn22 = plant_terms(plant_true, xp[0], xp[1], xp[2], xp[3])
-    d1, d2 = disturbance(t, env[ENV_DIST_SCALE])
+    d1, d2 = disturbance(t, env[ENV_DIST_SCALE], env[ENV_DIST_PHASE])
     dxp[0] = xp[2]
     dxp[1] = xp[3]
     dxp[2] = tb1 + tn11 * v1 + tn12 * v2 + d1

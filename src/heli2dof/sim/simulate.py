@@ -184,7 +184,7 @@ def compose(scenario: Scenario) -> Loop:
     sc = scenario
     spec = LAWS[sc.controller.law]
     pl = sc.plant
-    env = np.array([*pl.u_min, *pl.u_max, sc.disturbance.scale], dtype=np.float64)
+    env = np.array([*pl.u_min, *pl.u_max, sc.disturbance.scale, sc.disturbance.phase], dtype=np.float64)
     h = 1.0 / sc.loop.rate if sc.loop.mode == "sampled" else sc.dt
     return Loop(scenario=sc, spec=spec, p=np.ascontiguousarray(spec.parameters(sc), dtype=np.float64),
                 work=np.zeros(max(1, spec.work_size(sc))), plant_true=pl.true.vector(), env=env,

@@ -62,6 +62,7 @@ from typing import Any, Callable, Iterable
 import numpy as np
 
 from ..errors import ScenarioError
+from ..storage import atomic_path, write_text
 
 FORMAT = "heli2dof-sweep/1"
 DISTRIBUTIONS = ("uniform", "normal", "grid", "list")
@@ -571,12 +572,8 @@ def _write_parquet(rows: list[dict], sch, path: Path) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pa.Table.from_pylist(rows, schema=sch)
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    pq.write_table(table, tmp)
-    with open(tmp, "rb") as fh:
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    with atomic_path(path, "wb") as fh:
+        pq.write_table(pa.Table.from_pylist(rows, schema=sch), fh)
 
 
 def _parts(out: Path) -> list[Path]:
@@ -674,9 +671,7 @@ def _alive(pid: int) -> bool:
 
 
 def _write_json(obj, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    tmp.write_text(json.dumps(obj, indent=2, allow_nan=False) + "\n")
-    os.replace(tmp, path)
+    write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
 
 
 # ----------------------------------------------------------------------------- runners
@@ -879,7 +874,7 @@ def _execute(spec, out, manifest, backend, workers, client, keep, max_runs, chun
     for tmp in list(out.glob(".*.tmp")) + list((out / "runs").glob(".*.tmp") if (out / "runs").is_dir() else []):
         tmp.unlink(missing_ok=True)  # a write interrupted before its os.replace
     if manifest is None:
-        (out / "spec.toml").write_text(spec.text)
+        write_text(out / "spec.toml", spec.text)
         _write_json(spec.to_json(), out / "spec.json")
         manifest = {"format": FORMAT, "spec_file": spec.path, "spec_sha256": spec.sha256,
                     "heli2dof_version": __version__, "n_runs": spec.n_runs, "grid_points": spec.n_points,
@@ -938,9 +933,8 @@ def _execute(spec, out, manifest, backend, workers, client, keep, max_runs, chun
             table = load_table(out)
             import pyarrow.parquet as pq
 
-            tmp = out / f".runs.parquet.{uuid.uuid4().hex}.tmp"
-            pq.write_table(table, tmp)
-            os.replace(tmp, out / "runs.parquet")
+            with atomic_path(out / "runs.parquet", "wb") as fh:
+                pq.write_table(table, fh)
             for p in _parts(out):
                 p.unlink()
             sts = table.column("status").to_pylist()

@@ -16,6 +16,7 @@ from ..analysis import rules
 from ..analysis.compare import markdown_table, plot_overlay, run_all, write_csv
 from ..analysis.rules import better  # noqa: F401  (re-exported: the rule lives in heli2dof.analysis.rules)
 from ..sim.results import fmt
+from ..storage import write_text
 
 MATERIAL = rules.MATERIAL
 ABLATIONS = ("proposed", "no_observer", "no_network", "no_barrier", "commanded", "applied")
@@ -461,7 +462,7 @@ def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
           + "`)", "", markdown_table(res["all_case1"]),
           "Controllers without a barrier (`no_barrier`, `pid`, `lqr`) do not stop when they leave the band; their "
           "violation steps count how long they stay outside.", ""]
-    (docs / "COMPARISON.md").write_text("\n".join(L) + "\n")
+    write_text(docs / "COMPARISON.md", "\n".join(L) + "\n")
     log(f"comparison: wrote {docs}/COMPARISON.md")
     return {"fig6": v6, "fig7": v7, **res}
 

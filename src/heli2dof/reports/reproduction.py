@@ -11,6 +11,7 @@ from pathlib import Path
 
 from ..analysis import rules, study
 from ..sim.results import fmt
+from ..storage import write_text
 
 PAPER_CLAIMS = {
     "case1": "Fig. 3: \"the system satisfies constraints within the prescribed period of 10-30 s ... the errors "
@@ -208,7 +209,7 @@ def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str) 
         L += ["", f"![{name} fair]({rel(c['fig_fair'])})", ""]
     if all("theory" in c for c in cases):
         L += theory_section(cases)
-    path.write_text("\n".join(L) + "\n")
+    write_text(path, "\n".join(L) + "\n")
 
 
 def _cond_cell(c: dict) -> str:

@@ -19,6 +19,8 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Callable
 
+from ..storage import write_bytes, write_text
+
 LEVELS = (0.0, 0.1, 0.2, 0.3, 0.5)
 STUDIES = (("case1_fair", 40), ("case3_fair", 40))
 CONTROLLERS = ("proposed", "pid", "lqr")
@@ -107,7 +109,7 @@ def spec_text(scenario: str, samples: int, extra_set: dict | None = None, seed: 
 
 def _save_fig(src: Path, dst: Path) -> Path:
     dst.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(src, dst)
+    write_bytes(dst, src.read_bytes())
     return dst
 
 
@@ -119,7 +121,7 @@ def run_study(name: str, text: str, out: Path, log: Callable[[str], None], worke
 
     spec_path = out / f"{name}.toml"
     spec_path.parent.mkdir(parents=True, exist_ok=True)
-    spec_path.write_text(text)
+    write_text(spec_path, text)
     folder = out / name
     if fresh and (folder / "manifest.json").is_file():
         shutil.rmtree(folder)  # results of an earlier build: rerun, do not resume
@@ -261,6 +263,6 @@ def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, 
     lines += ["## Claim rules", ""] + [f"- **{k}**: {RULES[k]}" for k in ("C1", "C2", "C3")] + [""]
     path = Path(docs) / "ROBUSTNESS.md"
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines))
+    write_text(path, "\n".join(lines))
     log(f"robustness: wrote {path}")
     return path

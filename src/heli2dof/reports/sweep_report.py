@@ -13,14 +13,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import uuid
 from pathlib import Path
 from typing import Iterable
 
 import numpy as np
 
 from ..analysis.sweep import AXES, CLAIMS, SweepError, load_table, run_command
+from ..storage import write_text
 
 #: Quantile bins for a continuous (uniform/normal) key.
 BINS = 4
@@ -194,10 +193,10 @@ def summarise(out: str | Path) -> dict:
 
 
 def _save(fig, path: Path, dpi: int = 80) -> Path:
+    from ..storage import save_figure
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.{uuid.uuid4().hex}.tmp{path.suffix}")
-    fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
-    os.replace(tmp, path)
+    save_figure(fig, path, path.suffix.lstrip("."), dpi=dpi, bbox_inches="tight")
     return path
 
 
@@ -280,9 +279,7 @@ def report(sweep_dir: str | Path, out: str | Path | None = None, figures_for: It
                 if wanted is None or e["column"] in wanted else None for e in s["by_key"]]
     text = render(s, {"cdf": cdf.relative_to(out), "keys": key_figs})
     path = out / "summary.md"
-    tmp = path.with_name(f".summary.md.{uuid.uuid4().hex}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    write_text(path, text)
     return path
 
 

@@ -529,3 +529,31 @@ def test_headline_wording_for_each_ending():
 
     assert (_short(4.1e7), _short(75.86), _short(0.00115), _short(1300.0)) == ("4.1e7", "75.9", "0.00115", "1.3e3")
     assert math.isfinite(float(_short(12345.0)))
+
+
+def test_ctrl_c_while_the_libraries_load_is_one_line_and_130(monkeypatch, capsys):
+    """A Ctrl-C while numpy/numba are imported (the first second of every command) ends like any
+    other interruption: no traceback, exit status 130. The import is made to raise as SIGINT would."""
+    import builtins
+    import subprocess
+    import sys
+
+    from heli2dof import cli
+
+    # importing heli2dof and its command line loads neither numba nor the simulator
+    code = "import sys, heli2dof.cli; print(sorted(m for m in ('numba', 'heli2dof.sim.simulate') if m in sys.modules))"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "[]"
+
+    real_import = builtins.__import__
+
+    def interrupted(name, *args, **kwargs):
+        if name.endswith("controllers.registry") or name == "numba":
+            raise KeyboardInterrupt
+        return real_import(name, *args, **kwargs)
+
+    for mod in [m for m in sys.modules if m.startswith("heli2dof.controllers.registry")]:
+        monkeypatch.delitem(sys.modules, mod)
+    monkeypatch.setattr(builtins, "__import__", interrupted)
+    assert cli.main(["run", "case1_fair", "--set", "duration=0.01"]) == 130
+    err = capsys.readouterr().err
+    assert err.startswith("heli2dof: interrupted") and "Traceback" not in err

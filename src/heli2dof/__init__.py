@@ -2,20 +2,50 @@
 
 The closed loop of the paper (Sections II-III) with the readings documented in the
 README, compiled with numba. Start with :func:`simulate` on a :class:`Scenario`.
+
+The names below are imported on first use (PEP 562): ``import heli2dof`` itself loads
+neither numpy nor numba, so the command line can turn a Ctrl-C during those imports into
+its one-line message and exit status 130, and ``heli2dof --version`` answers at once.
 """
 
-from .scenario.config import (
-    ConfigError, Constraint, Controller, Disturbance, Initial, Network, Observer, Plant,
-    PlantUncertainty, Reference, Scenario,
-)
-from .model.plant import DEFAULT_UNCERTAINTY, PAPER, PlantParameters
-from .errors import ScenarioError
-from .sim.results import write_run
-from .scenario.files import load as load_scenario
-from .scenario.files import override, save as save_scenario
-from .sim.simulate import InfeasibleInitialCondition, SimulationResult, simulate
+from __future__ import annotations
+
+import importlib
 
 __version__ = "0.1.0"
+
+# public name -> (module, attribute)
+_PUBLIC = {
+    **{name: (".scenario.config", name) for name in (
+        "ConfigError", "Constraint", "Controller", "Disturbance", "Initial", "Network", "Observer", "Plant",
+        "PlantUncertainty", "Reference", "Scenario")},
+    "DEFAULT_UNCERTAINTY": (".model.plant", "DEFAULT_UNCERTAINTY"),
+    "PAPER": (".model.plant", "PAPER"),
+    "PlantParameters": (".model.plant", "PlantParameters"),
+    "ScenarioError": (".errors", "ScenarioError"),
+    "InfeasibleInitialCondition": (".errors", "InfeasibleInitialCondition"),
+    "write_run": (".sim.results", "write_run"),
+    "load_scenario": (".scenario.files", "load"),
+    "override": (".scenario.files", "override"),
+    "save_scenario": (".scenario.files", "save"),
+    "SimulationResult": (".sim.simulate", "SimulationResult"),
+    "simulate": (".sim.simulate", "simulate"),
+}
+
+
+def __getattr__(name: str):
+    try:
+        module, attr = _PUBLIC[name]
+    except KeyError:
+        raise AttributeError(f"module 'heli2dof' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module, __name__), attr)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted([*globals(), *_PUBLIC])
+
 
 try:  # the gymnasium environment heli2dof/Heli2DOF-v0 (gymnasium is a dependency; be tolerant if absent)
     from .envs import register as _register_env

@@ -16,8 +16,9 @@ import os
 import sys
 from pathlib import Path
 
-from .errors import ConfigError, InputError
-from .sim.simulate import InfeasibleInitialCondition
+# Only light modules here: numpy and numba are imported inside the commands, where a Ctrl-C
+# during the import ends with the one-line message of main(), not a traceback.
+from .errors import ConfigError, InfeasibleInitialCondition, InputError
 
 
 def _print(msg: str = "") -> None:
@@ -345,11 +346,10 @@ def main(argv=None) -> int:
     """Run one command; returns the exit status (0 done, 2 bad input, 130 interrupted, 1 system error)."""
     from . import storage
 
-    parser = build_parser()
-    args = parser.parse_args(argv)
     storage.reset_outcomes()
     try:
         with _sigterm_as_interrupt():
+            args = build_parser().parse_args(argv)  # inside: the parser imports the controllers (numba)
             return args.func(args)
     except (InputError, ConfigError, InfeasibleInitialCondition) as exc:
         print(f"heli2dof: error: {exc}", file=sys.stderr)

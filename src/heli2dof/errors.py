@@ -2,8 +2,8 @@
 
 Every error the command line turns into exit status 2 with a message (and no traceback)
 derives from :class:`InputError`, except :class:`ConfigError` (raised by the configuration
-objects themselves, from Python) and ``simulate.InfeasibleInitialCondition``, which are
-caught by name.
+objects themselves, from Python) and :class:`InfeasibleInitialCondition` (raised by
+``simulate``), which are caught by name.
 """
 
 from __future__ import annotations
@@ -44,6 +44,10 @@ class OutputError(InputError):
 
 class OutputBusy(OutputError):
     """The output folder is locked by another running heli2dof process."""
+
+
+class InfeasibleInitialCondition(ValueError):
+    """The initial tracking error lies outside the controller's barrier domain at t = 0."""
 
 
 class ResourceLimitError(InputError):

@@ -29,6 +29,7 @@ from ..controllers.base import (
 )
 from ..controllers.base import ControllerSpec
 from ..controllers.registry import LAWS
+from ..errors import InfeasibleInitialCondition
 from ..scenario.config import Scenario
 from .loop import (
     LOOP_SIGNALS, N_LOOP, N_PLANT_STATE, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2,
@@ -39,10 +40,6 @@ AXES = ("pitch", "yaw")
 STATUSES = ("ok", "constraint_violated", "diverged", "controller_error")
 _STATUS = {EV_OK: "ok", EV_VIOLATED_PITCH: "constraint_violated", EV_VIOLATED_YAW: "constraint_violated",
            EV_DIVERGED: "diverged", EV_CONTROLLER_ERROR: "controller_error"}
-
-
-class InfeasibleInitialCondition(ValueError):
-    """The initial tracking error lies outside the controller's barrier domain at t = 0."""
 
 
 @dataclass(frozen=True)

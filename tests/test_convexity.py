@@ -142,3 +142,36 @@ def test_certified_violation_below_the_window_optimum():
     assert window_certificate(sc, 29.9, 30.4, widen=0.009)["certified"]
     opt = window_optimum(sc, 29.9, 30.4, step=0.01)
     assert opt["solver_status"] == "solved" and opt["violation"] > 0.009
+
+
+def test_feasibility_report_rests_on_a_window_certificate_when_there_is_one():
+    from dataclasses import replace
+
+    from heli2dof.analysis.feasibility import check
+
+    rep = check(load_scenario("case1"), skip_optimal=True)
+    assert rep.windows is None and rep.certificate is None and rep.feasible is None
+    window = {"transition": "T_y", "window": [29.0, 31.0], "certified": True, "proved_violation": 0.04,
+              "reason": None, "window_optimum": {"violation": 0.05, "solver_status": "solved"}}
+    proved = replace(rep, windows=[{**window, "transition": "T_x", "certified": False, "proved_violation": None},
+                                   window])
+    assert proved.feasible is False and proved.basis == "window certificate at T_y (proof)"
+    j = proved.to_json()
+    assert j["windows"][1] == {"transition": "T_y", "window": [29.0, 31.0], "certified": True, "proved_violation": 0.04,
+                               "reason": None, "window_optimum_violation": 0.05,
+                               "window_optimum_solver_status": "solved"}
+    unproved = replace(rep, windows=[{**window, "certified": False, "proved_violation": None}])
+    assert unproved.feasible is None and unproved.basis is None
+
+
+def test_feasibility_command_proves_case1_infeasible_with_windows(tmp_path, capsys):
+    import json
+
+    from heli2dof.cli import main
+
+    assert main(["feasibility", "case1", "--skip-optimal", "--windows", "--out", str(tmp_path / "f")]) == 0
+    out = capsys.readouterr().out
+    assert "case1: feasible = False (window certificate at T_y (proof))" in out
+    assert "window [29, 31] s around T_y: every admissible input violates the constraint by more than 0.039" in out
+    j = json.loads((tmp_path / "f" / "feasibility.json").read_text())
+    assert j["feasible"] is False and [w["certified"] for w in j["windows"]] == [False, True]

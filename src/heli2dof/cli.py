@@ -129,7 +129,7 @@ def cmd_feasibility(args) -> int:
     if not args.skip_optimal:
         check_ocp_step(args.ocp_step, sc)
     with storage.OutputFolder(out, FEASIBILITY_FILES, what=what):
-        rep = check(sc, skip_optimal=args.skip_optimal, ocp_step=args.ocp_step)
+        rep = check(sc, skip_optimal=args.skip_optimal, ocp_step=args.ocp_step, windows=args.windows)
         j, fig = write_feasibility(rep, out)
         plt.close(fig)
     cert = j["certificate"]
@@ -146,6 +146,13 @@ def cmd_feasibility(args) -> int:
                f"> 0 outside the constraint: {sv:+.4g} on the grid, "
                + ("-" if fine is None else f"{fine:+.4g}") + " replayed 20x finer; "
                f"worst at t = {oc['worst_time']:.2f} s, {oc['worst_axis']}; IPOPT {oc['solver_status']})")
+    for w in j["windows"] or ():
+        a, b = w["window"]
+        _print(f"  window [{a:g}, {b:g}] s around {w['transition']}: "
+               + (f"every admissible input violates the constraint by more than {w['proved_violation']:.4g} rad"
+                  if w["certified"] else "no certificate") + f" (window optimum {w['window_optimum_violation']:+.4g})")
+    if j["windows"] is None and j["feasible"] is False and cert is None:
+        _print("  (numerical evidence only: --windows tries a proof on [T - 1, T + 1] around T_x and T_y)")
     _print(f"  wrote {out}")
     return 0
 
@@ -272,6 +279,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="output folder (default results/<scenario>/feasibility/)")
     s.add_argument("--set", **setter)
     s.add_argument("--skip-optimal", action="store_true", help="leave out the optimal-control bound (quick check)")
+    s.add_argument("--windows", action="store_true",
+                   help="also try the certificate on [T - 1, T + 1] around T_x and T_y (about 10 s a window)")
     s.add_argument("--ocp-step", type=float, default=0.02,
                    help="grid step of the optimal-control problem, s (> 0; at most 20000 intervals)")
     s.set_defaults(func=cmd_feasibility)

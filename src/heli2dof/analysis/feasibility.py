@@ -370,11 +370,19 @@ class FeasibilityReport:
     optimal: dict | None = None
     optimal_skipped: bool = True
     notes: list = field(default_factory=list)
+    #: The certificates on [T - 1, T + 1] around T_x and T_y (:func:`heli2dof.analysis.convexity.
+    #: transition_certificates`), None when not asked for.
+    windows: list | None = None
+
+    @property
+    def _window_proof(self) -> dict | None:
+        return next((w for w in self.windows or () if w["certified"]), None)
 
     @property
     def feasible(self) -> bool | None:
-        """False when proven (certificate) or shown numerically (optimal violation > 0)."""
-        if self.certificate is not None:
+        """False when proven (a certificate from t = 0 or at a transition) or shown numerically
+        (optimal violation > 0)."""
+        if self.certificate is not None or self._window_proof is not None:
             return False
         if self.optimal is None:
             return True if (not self.optimal_skipped and not self._constrained) else None
@@ -388,6 +396,8 @@ class FeasibilityReport:
         """What ``feasible`` rests on: the certificate (proof) or optimal control (evidence)."""
         if self.certificate is not None:
             return "certificate (proof)"
+        if self._window_proof is not None:
+            return f"window certificate at {self._window_proof['transition']} (proof)"
         if self.optimal is not None and self.feasible is not None:
             return "optimal control (numerical evidence)"
         if self.feasible is True:
@@ -418,12 +428,18 @@ class FeasibilityReport:
                                                        "solver_status": o["solver_status"],
                                                        "worst_time": o["worst_time"], "worst_axis": o["worst_axis"]},
             "optimal_skipped": self.optimal_skipped,
+            "windows": None if self.windows is None else [
+                {k: w[k] for k in ("transition", "window", "certified", "proved_violation", "reason")}
+                | {"window_optimum_violation": w["window_optimum"]["violation"],
+                   "window_optimum_solver_status": w["window_optimum"]["solver_status"]} for w in self.windows],
             "notes": self.notes,
         }
 
 
-def check(sc: Scenario, skip_optimal: bool = False, ocp_step: float = 0.02) -> FeasibilityReport:
-    """Run the feed-forward check, the certificate and (unless skipped) the optimal-control bound."""
+def check(sc: Scenario, skip_optimal: bool = False, ocp_step: float = 0.02, windows: bool = False
+          ) -> FeasibilityReport:
+    """Run the feed-forward check, the certificate, (unless skipped) the optimal-control bound and,
+    with ``windows``, the certificates around the transitions (about 10 s a window)."""
     notes = []
     ff = feedforward(sc)
     cert, reach = certificate(sc)
@@ -434,4 +450,11 @@ def check(sc: Scenario, skip_optimal: bool = False, ocp_step: float = 0.02) -> F
         opt = best_achievable(sc, step=ocp_step)
         if opt is None:
             notes.append("no constraint is active at any time (omega = 0 throughout): nothing to optimise")
-    return FeasibilityReport(sc, ff, cert, reach, opt, skip_optimal, notes)
+    wins = None
+    if windows:
+        from .convexity import transition_certificates
+
+        wins = transition_certificates(sc)
+        if not wins:
+            notes.append("no transition window [T - 1, T + 1] lies inside (0, duration): no window certificate tried")
+    return FeasibilityReport(sc, ff, cert, reach, opt, skip_optimal, notes, wins)

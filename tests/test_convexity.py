@@ -175,3 +175,13 @@ def test_feasibility_command_proves_case1_infeasible_with_windows(tmp_path, caps
     assert "window [29, 31] s around T_y: every admissible input violates the constraint by more than 0.039" in out
     j = json.loads((tmp_path / "f" / "feasibility.json").read_text())
     assert j["feasible"] is False and [w["certified"] for w in j["windows"]] == [False, True]
+
+
+def test_feasibility_command_says_undecided_and_why(tmp_path, capsys):
+    from heli2dof.cli import main
+
+    assert main(["feasibility", "case1", "--skip-optimal", "--windows", "--set", "duration=1",
+                 "--out", str(tmp_path / "f")]) == 0
+    out = capsys.readouterr().out
+    assert "case1: feasible = undecided (no certificate, and the optimal-control bound was skipped)" in out
+    assert "note: no transition window [T - 1, T + 1] lies inside (0, duration)" in out

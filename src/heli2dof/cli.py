@@ -133,7 +133,12 @@ def cmd_feasibility(args) -> int:
         j, fig = write_feasibility(rep, out)
         plt.close(fig)
     cert = j["certificate"]
-    _print(f"{sc.name}: feasible = {j['feasible']} ({j['basis']})")
+    if j["feasible"] is None:
+        _print(f"{sc.name}: feasible = undecided (no certificate, and "
+               + ("the optimal-control bound was skipped)" if j["optimal_skipped"] else "the optimal-control solve did "
+                  "not converge)"))
+    else:
+        _print(f"{sc.name}: feasible = {j['feasible']} ({j['basis']})")
     _print(f"  feed-forward input leaves the saturation box on {len(j['feedforward_exceeds'])} interval(s)"
            + (": " + ", ".join(f"[{a:.3f}, {b:.3f}]" for a, b in j["feedforward_exceeds"]) if j["feedforward_exceeds"] else ""))
     _print("  certificate: " + ("none found" if cert is None else
@@ -151,6 +156,8 @@ def cmd_feasibility(args) -> int:
         _print(f"  window [{a:g}, {b:g}] s around {w['transition']}: "
                + (f"every admissible input violates the constraint by more than {w['proved_violation']:.4g} rad"
                   if w["certified"] else "no certificate") + f" (window optimum {w['window_optimum_violation']:+.4g})")
+    for n in j["notes"]:
+        _print(f"  note: {n}")
     if j["windows"] is None and j["feasible"] is False and cert is None:
         _print("  (numerical evidence only: --windows tries a proof on [T - 1, T + 1] around T_x and T_y)")
     _print(f"  wrote {out}")

@@ -438,6 +438,8 @@ def test_python_api_entry_points():
             simulate(bad)
     with pytest.raises(RequestError, match="progress"):
         simulate(Scenario(duration=0.05), progress="yes")
+    with pytest.raises(RequestError, match="on_rows=.*callable as on_rows\\(t, rows\\), got list"):
+        simulate(Scenario(duration=0.05), on_rows=[])
     with pytest.raises(heli2dof.ConfigError, match="initial: expected an Initial"):
         Scenario(initial=(0, 0))
     with pytest.raises(heli2dof.ConfigError, match="k1: expected a number or 2 numbers .*length 3"):

@@ -66,7 +66,8 @@ def check_resources(scenario, runs: int = 1, where: str = "") -> None:
             "or shorten duration")
 
 
-def check_simulation_request(scenario, progress: Callable | None = None, chunk_seconds: float = 1.0):
+def check_simulation_request(scenario, progress: Callable | None = None, chunk_seconds: float = 1.0,
+                             on_rows: Callable | None = None):
     """The arguments of :func:`heli2dof.simulate`, checked; returns the :class:`Scenario` to run.
 
     A shipped scenario name or a TOML path is loaded (``simulate("case1")``); anything else
@@ -84,6 +85,8 @@ def check_simulation_request(scenario, progress: Callable | None = None, chunk_s
     if progress is not None and not callable(progress):
         raise RequestError(f"simulate(progress=...) must be callable as progress(t, duration), "
                            f"got {type(progress).__name__}")
+    if on_rows is not None and not callable(on_rows):
+        raise RequestError(f"simulate(on_rows=...) must be callable as on_rows(t, rows), got {type(on_rows).__name__}")
     if isinstance(chunk_seconds, bool) or not isinstance(chunk_seconds, (int, float)) \
             or not (math.isfinite(chunk_seconds) and chunk_seconds > 0):
         raise RequestError(f"simulate(chunk_seconds=...) must be a finite number > 0, got {chunk_seconds!r}")

@@ -275,7 +275,7 @@ def simulate(scenario: Scenario, *, controller=None, progress: Callable[[float, 
     """
     from ..limits import check_simulation_request  # argument kinds and resource limits, before any work
 
-    scenario = check_simulation_request(scenario, progress=progress, chunk_seconds=chunk_seconds)
+    scenario = check_simulation_request(scenario, progress=progress, chunk_seconds=chunk_seconds, on_rows=on_rows)
     if controller is not None:
         return simulate_python(scenario, controller, progress=progress, chunk_seconds=chunk_seconds, on_rows=on_rows)
     spec = LAWS[scenario.controller.law] if isinstance(scenario, Scenario) else None

@@ -11,7 +11,7 @@ from heli2dof import ScenarioError, load_scenario, override, simulate
 from heli2dof.components import sensor as sensor_mod
 from heli2dof.components.actuator import lag_input
 from heli2dof.controllers.approximators import diagonal_centres, rbf_basis, rbf_basis_diagonal
-from heli2dof.controllers.registry import CONTROLLERS, configure
+from heli2dof.analysis.named_controllers import CONTROLLERS, configure
 from heli2dof.model.plant import PRESETS, QUANSER_2DOF_HELICOPTER
 from heli2dof.scenario import shipped
 from heli2dof.scenario.config import Sensor

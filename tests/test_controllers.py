@@ -19,7 +19,7 @@ Y_X2 = 2
 Y_VARRHO = N_PLANT_STATE + XC_VARRHO  # also the PID/LQR integrators
 Y_W = N_PLANT_STATE + XC_W
 from heli2dof.analysis.compare import run_all
-from heli2dof.controllers.registry import CONTROLLERS, configure
+from heli2dof.analysis.named_controllers import CONTROLLERS, configure
 from heli2dof.controllers.linear import linearise, lqr_gain
 from heli2dof.model.plant import PAPER, plant_terms
 from heli2dof.sim.simulate import initial_state, output_at

@@ -549,7 +549,7 @@ def test_ctrl_c_while_the_libraries_load_is_one_line_and_130(monkeypatch, capsys
     real_import = builtins.__import__
 
     def interrupted(name, *args, **kwargs):
-        if name.endswith("controllers.registry") or name == "numba":
+        if name.endswith("named_controllers") or name.endswith("controllers.registry") or name == "numba":
             raise KeyboardInterrupt
         return real_import(name, *args, **kwargs)
 

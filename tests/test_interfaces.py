@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from heli2dof import load_scenario, override, simulate
-from heli2dof.controllers.registry import configure
+from heli2dof.analysis.named_controllers import configure
 from heli2dof.controllers.user import BuiltinController, load_controller
 from heli2dof.errors import ScenarioError
 
@@ -300,3 +300,18 @@ def test_lqr_uses_the_python_control_linearisation():
     lin = control.linearize(plant_nlsys(sc, "nominal"), [0.1, 0, 0, 0], equilibrium_input(p, 0.1), eps=1e-8)
     np.testing.assert_array_equal(A, lin.A)
     np.testing.assert_array_equal(B, lin.B)
+
+
+def test_lower_layers_load_no_analysis_or_report_module():
+    """The layering the README states: the model, components, controllers, scenarios, the loop and
+    the interop layer import nothing of analysis/ or reports/ (sim/results.py, the result files,
+    is the named exception and is not imported here)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, heli2dof.sim.simulate, heli2dof.sim.stepper, heli2dof.controllers.user, "
+            "heli2dof.controllers.registry, heli2dof.scenario.files, heli2dof.envs.helicopter, "
+            "heli2dof.interop.control; "
+            "print(sorted(m for m in sys.modules if m.startswith(('heli2dof.analysis', 'heli2dof.reports'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

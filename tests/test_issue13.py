@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from heli2dof import load_scenario, override, simulate
 from heli2dof.controllers.approximators import fls_basis, fls_width, grid_centres
 from heli2dof.controllers.atvblf import atvblf_bound
-from heli2dof.controllers.registry import CONTROLLERS, configure
+from heli2dof.analysis.named_controllers import CONTROLLERS, configure
 from heli2dof.model.time_shift import constraint_bounds, time_shift
 
 X = st.lists(st.floats(-3.0, 3.0), min_size=8, max_size=8)

@@ -297,7 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--set", **setter)
     s.add_argument("--no-run", action="store_true", help="conditions only: do not simulate to compare the sets")
     s.set_defaults(func=cmd_theory)
-    from .controllers.registry import CONTROLLERS
+    from .analysis.named_controllers import CONTROLLERS
 
     s = sub.add_parser("compare", help="several controllers on one scenario: table and overlay figures")
     s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..controllers.registry import CONTROLLERS, configure
+from .named_controllers import CONTROLLERS, configure
 from ..scenario.config import Scenario
 
 #: Per-axis metrics written as <name>_pitch, <name>_yaw; then scalars.

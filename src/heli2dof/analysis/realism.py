@@ -15,7 +15,7 @@ values of :data:`LAGS`, and the claims C1-C3 (:func:`heli2dof.analysis.study.cla
 
 from __future__ import annotations
 
-from ..controllers.registry import configure
+from .named_controllers import configure
 from ..scenario import load, override
 from .metrics import compute
 from .study import claims

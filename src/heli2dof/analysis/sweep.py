@@ -125,7 +125,7 @@ class Spec:
     base_scenario: dict  # the resolved scenario after [set] (to_dict form)
     param_columns: tuple  # (column name, source, index or None, arrow type)
     base: Any = dataclasses.field(default=None, compare=False, repr=False)  # that Scenario
-    #: controller -> the scenario keys it changes (from heli2dof.controllers.registry.configure on the base)
+    #: controller -> the scenario keys it changes (from heli2dof.analysis.named_controllers.configure on the base)
     controller_keys: dict = dataclasses.field(default_factory=dict)
     #: whether each sample sets the scenario's ``seed`` (sensor noise) to its own value
     noise_seed: bool = False
@@ -255,7 +255,7 @@ def _numeric_shape(v) -> int | None:
 def parse_spec(path: str | Path, text: str | None = None) -> Spec:
     """Read and validate a sweep specification; raises :class:`SweepError` naming file and key."""
     from .. import load_scenario, override
-    from ..controllers.registry import CONTROLLERS, configure
+    from .named_controllers import CONTROLLERS, configure
     from ..scenario import to_dict
 
     path = Path(path)
@@ -459,7 +459,7 @@ class _Context:
     """What a worker needs, built once per process: the spec and the configured base scenarios."""
 
     def __init__(self, payload: dict):
-        from ..controllers.registry import configure
+        from .named_controllers import configure
 
         from ..controllers.user import load_controller
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..analysis import realism
 from ..analysis.metrics import compute
-from ..controllers.registry import configure
+from ..analysis.named_controllers import configure
 from ..scenario import load, override
 from ..sim.results import atomic_text, fmt
 

@@ -208,7 +208,7 @@ def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, 
              "`heli2dof sweep results/robustness/<study>.toml --out DIR` and reported with `heli2dof sweep-report DIR`.",
              "", "## Design", "",
              "- **Controllers**: the proposed controller as configured in the fair variants, and PID and LQR as "
-             "`heli2dof compare` configures them (`heli2dof.controllers.registry`) on the same scenarios.",
+             "`heli2dof compare` configures them (`heli2dof.analysis.named_controllers`) on the same scenarios.",
              f"- **Relative parameter error** r in {', '.join(f'{100 * v:.0f} %' for v in LEVELS)}: every plant "
              f"parameter but g ({', '.join(_params())}) is drawn independently, uniformly in [-r, r], and the true "
              "plant is the nominal one times (1 + draw). This replaces the scenario's fixed perturbation (at r = 0 "

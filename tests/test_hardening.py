@@ -287,6 +287,12 @@ def test_resource_limits_from_python():
         heli2dof.simulate(sc)
     with pytest.raises(ResourceLimitError, match="network.nodes"):
         heli2dof.simulate(heli2dof.override(sc, {"network.nodes": 5000, "duration": 1.0}))
+    # a streamed run keeps no samples: only the work is limited (checked, not run: 1e8 steps)
+    from heli2dof.limits import check_simulation_request
+
+    assert check_simulation_request(sc, on_rows=lambda t, rows: None) is sc
+    with pytest.raises(ResourceLimitError, match="RK4 steps"):
+        check_simulation_request(heli2dof.override(sc, {"duration": 3e5}), on_rows=lambda t, rows: None)
 
 
 @pytest.mark.parametrize("content,words", [

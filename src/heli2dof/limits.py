@@ -3,7 +3,8 @@
 The limits (stated in the README, "Limits"):
 
 * :data:`MAX_RECORDED_VALUES` recorded values in memory (samples x signals, all runs of one
-  command together): 5e7, about 400 MB of float64, a trajectory.csv of about 0.9 GB;
+  command together): 5e7, about 400 MB of float64, a trajectory.csv of about 0.9 GB; a run whose
+  samples are streamed (``simulate(..., on_rows=...)``, the sweeps) keeps none and is exempt;
 * :data:`MAX_STEP_WORK` RK4 steps, where a network of more than 32 nodes counts
   ``nodes / 32`` per step: 2e8, about 8 minutes at the measured speed;
 * :data:`MAX_NODES` network nodes: 4096.
@@ -38,8 +39,9 @@ def _n_signals(scenario=None) -> int:
     return int(N_LOOP) + own + 5
 
 
-def check_resources(scenario, runs: int = 1, where: str = "") -> None:
-    """Refuse a scenario whose run would exceed the limits (``runs`` runs held at once)."""
+def check_resources(scenario, runs: int = 1, where: str = "", streamed: bool = False) -> None:
+    """Refuse a scenario whose run would exceed the limits (``runs`` runs held at once; a
+    ``streamed`` run keeps no samples, so only the work and the network size are limited)."""
     pre = f"{where}: " if where else ""
     n = scenario.network.nodes
     n_sig = _n_signals(scenario)
@@ -57,7 +59,7 @@ def check_resources(scenario, runs: int = 1, where: str = "") -> None:
             + " (README, Limits); shorten duration or enlarge dt")
     samples = steps // scenario.record_every + 1
     values = samples * n_sig * runs
-    if values > MAX_RECORDED_VALUES:
+    if values > MAX_RECORDED_VALUES and not streamed:
         raise ResourceLimitError(
             f"{pre}record_every: {samples:.3g} recorded samples x {n_sig} signals"
             + (f" x {runs} runs" if runs > 1 else "")
@@ -90,7 +92,7 @@ def check_simulation_request(scenario, progress: Callable | None = None, chunk_s
     if isinstance(chunk_seconds, bool) or not isinstance(chunk_seconds, (int, float)) \
             or not (math.isfinite(chunk_seconds) and chunk_seconds > 0):
         raise RequestError(f"simulate(chunk_seconds=...) must be a finite number > 0, got {chunk_seconds!r}")
-    check_resources(scenario)
+    check_resources(scenario, streamed=on_rows is not None)
     return scenario
 
 

@@ -308,7 +308,8 @@ def theory_section(cases: list[dict]) -> list[str]:
           "velocity bound or a failed test contradicts the supposition. With the tube widened by delta, a "
           "contradiction proves that *every* admissible input violates the constraint by more than delta; the "
           "largest such delta is found by bisection. Beside it, the window's optimum (numerical): the smallest worst "
-          "violation over admissible inputs *and* every start in the tube at T - 1.", "",
+          "violation over admissible inputs *and* every start in the tube at T - 1. `heli2dof feasibility SCENARIO "
+          "--windows` runs the same certificates from the command line and then rests its verdict on them.", "",
           "| case | transition | window (s) | certified | proved: every admissible input violates by more than | "
           "window optimum (evidence) |", "|---|---|---|---|---|---|"]
     for c in cases:

@@ -29,7 +29,6 @@ metrics ``controller_time_mean`` and ``controller_time_max``.
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, types
 from numba.core.types import FunctionType
 
@@ -41,8 +40,7 @@ from ..components.sensor import sense
 from ..controllers.base import (
     C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF1_DOT, C_QF2, C_QF2_DOT, C_QG1, C_QG1_DOT, C_QG2,
     C_QG2_DOT, C_RECORD, C_T, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2,
-    C_XD_DDOT1, C_XD_DDOT2, C_XD_DOT1, C_XD_DOT2, EV_DIVERGED, EV_OK, EV_VIOLATED_PITCH, EV_VIOLATED_YAW,
-    LAW_SIGNATURE, N_CTX, S_AMOUNT, S_OWN, S_U1, S_U2,
+    C_XD_DDOT1, C_XD_DDOT2, C_XD_DOT1, C_XD_DOT2, EV_DIVERGED, EV_OK, LAW_SIGNATURE, N_CTX, S_AMOUNT, S_OWN, S_U1, S_U2,
 )
 from ..model.barrier import barrier_margin
 from ..model.plant import disturbance, plant_terms, saturation

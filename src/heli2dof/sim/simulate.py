@@ -421,7 +421,7 @@ def simulate_python(scenario: Scenario, controller, *, progress=None, chunk_seco
         stepper.start_actuator(u1, u2)
         every = max(1, int(round(chunk_seconds * sc.loop.rate)))
         while True:
-            ev = stepper.advance(u1, u2, list(extra.values()))
+            stepper.advance(u1, u2, list(extra.values()))
             if stepper.k % every == 0 and progress is not None:
                 progress(stepper.t, sc.duration)
             if stepper.done:

@@ -49,7 +49,7 @@ def compute(result: SimulationResult) -> dict:
     oscillation of e1), ``wall_time``, and for a controller that times its work (the MPC)
     ``controller_time_mean``, ``controller_time_max`` (s per solve) and ``controller_fallbacks``.
     """
-    return MetricsAccumulator(result.scenario, result.names).update(result.t, result.signals).result(result)
+    return MetricsAccumulator.over(result).result(result)
 
 
 def _trapezoid(y: np.ndarray, t: np.ndarray) -> float:
@@ -105,6 +105,11 @@ class MetricsAccumulator:
         self._settle = [0.0, 0.0]
         self._tail_t = np.zeros(0)
         self._tail_e = np.zeros((0, 2))
+
+    @classmethod
+    def over(cls, result: SimulationResult) -> "MetricsAccumulator":
+        """The accumulator over the kept samples of ``result``, in one chunk."""
+        return cls(result.scenario, result.names).update(result.t, result.signals)
 
     def __call__(self, t: np.ndarray, rows: np.ndarray) -> None:
         self.update(t, rows)

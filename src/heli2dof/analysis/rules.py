@@ -162,7 +162,7 @@ def claims(r) -> dict[str, dict]:
     from .metrics import MetricsAccumulator
 
     sc = r.scenario
-    acc = MetricsAccumulator(sc, r.names).update(r.t, r.signals)
+    acc = MetricsAccumulator.over(r)
     m = acc.result(r)
     out = basic_claims(r, m, acc.window_inside)
     c = sc.constraint

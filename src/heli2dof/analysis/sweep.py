@@ -501,7 +501,7 @@ def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0, f
         acc = None if keep_run else metrics.MetricsAccumulator(sc)
         res = simulate(sc, controller=factory, on_rows=acc)
         if acc is None:
-            acc = metrics.MetricsAccumulator(sc, res.names).update(res.t, res.signals)
+            acc = metrics.MetricsAccumulator.over(res)
         m = acc.result(res)
         cl = rules.basic_claims(res, m, acc.window_inside)
     except Exception as exc:  # noqa: BLE001 - one bad run is a row, not the end of the sweep

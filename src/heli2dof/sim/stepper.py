@@ -61,7 +61,7 @@ class Stepper:
         self.k = 0
         self.event, self.step_index = EV_OK, 0
         L = self.loop
-        # the arguments of python_period, built once: only k and the noise row change per call
+        # the arguments of python_period, built once: only k, the noise row and (streaming) row0 change
         self._args = [self.xp, 0, self.n_periods, self.sub, sc.dt, k, self.rec, 0, self.acc, L.plant_true,
                       L.env, L.ap, L.ref, L.con, L.sp, self.ss, self.noise[0], self.hold, self.ctx, self.ws]
         self._call()

@@ -165,7 +165,7 @@ def test_optimal_bound_consistent_with_certificate():
     assert rep.to_json()["best_achievable_violation"] > 0
 
 
-@pytest.mark.parametrize("name", ["case1", "case1_applied", "case1_fair", "case2", "case2_applied", "case2_fair",
+@pytest.mark.parametrize("name", ["case1", "case1_applied", "case1_fair", "case1_tight", "case2", "case2_applied", "case2_fair",
                                   "case3", "case3_applied", "case3_fair", "quanser_case1_fair",
                                   "train"])
 def test_feasibility_runs_on_every_shipped_scenario(name, tmp_path):

@@ -17,6 +17,15 @@ running the controller. The rules, applied in this order to a case as printed:
 
 The result is then checked with the optimal-control bound; docs/REPRODUCTION.md reports
 that check next to the controller's result.
+
+**Tight variants** (``<case>_tight``, :func:`tight_variant`) test what the paper is about: the
+constraint binds, yet some admissible input keeps it. Rule 1 as above; the paper's reference,
+initial state and bounds are kept; then
+
+4. **Decay after T_y**: ``mu_2`` becomes the largest value of :data:`MU2_LADDER` at which the
+   optimal-control check of the whole tube keeps a margin of :data:`TIGHT_MARGIN` (numerical
+   evidence). A case with no such value (its constraint is out of reach before ``T_y`` already)
+   or with no prescribed period (``T_x = T_y``) has no tight variant.
 """
 
 from __future__ import annotations
@@ -160,3 +169,60 @@ def quanser_fair(case: Scenario) -> tuple[Scenario, list[str]]:
     return replace(fair, name=f"quanser_{case.name}_fair",
                    description=f"fair variant of {case.name} on the Quanser 2-DOF Helicopter: "
                                + fair.description.split(": ", 1)[1]), changes
+
+
+#: Decay time scales tried by the tight-variant rule, s: from the paper's 0.7 (cases 1 and 2) down to
+#: its 0.03 (case 3), so every candidate lies between two values the paper prints.
+MU2_LADDER = (0.7, 0.5, 0.35, 0.25, 0.15, 0.1, 0.05, 0.03)
+#: Margin, rad (in units of omega z), that the optimal-control check must keep on both of its grids for a
+#: tight variant to count as feasible: about 1.6 % of the tube's narrowest half-width (Q_f + Q_g) / 2 =
+#: 0.0625 rad of the paper's bounds, so that a grid effect cannot turn a violation into "feasible".
+TIGHT_MARGIN = 1e-3
+
+
+def _keeps_margin(optimum: dict | None) -> bool:
+    """Whether an optimal-control result (:func:`heli2dof.analysis.feasibility.best_achievable`) keeps
+    the constraint with at least :data:`TIGHT_MARGIN` on its grid and on the 20x finer replay."""
+    if optimum is None or optimum["solver_status"] != "solved":
+        return False
+    fine = optimum["violation_fine"]
+    return optimum["violation"] <= -TIGHT_MARGIN and fine is not None and fine <= -TIGHT_MARGIN
+
+
+def tight_mu2(sc: Scenario, optimum) -> float | None:
+    """The tight-variant rule: the largest decay scale ``mu_2`` of :data:`MU2_LADDER` (at most the
+    scenario's own) at which the optimal-control check of the whole tube keeps :data:`TIGHT_MARGIN`.
+
+    ``optimum(scenario)`` is the optimal-control check
+    (:func:`heli2dof.analysis.feasibility.best_achievable`, passed in by the caller so that this
+    layer does not import the analysis layer). Returns None when no candidate keeps the margin.
+    """
+    for mu in (m for m in MU2_LADDER if m <= sc.constraint.mu_2):
+        if _keeps_margin(optimum(replace(sc, constraint=replace(sc.constraint, mu_2=mu)))):
+            return mu
+    return None
+
+
+def tight_variant(sc: Scenario, optimum) -> tuple[Scenario, list[str]] | None:
+    """A variant of a case as printed in which the constraint binds and yet some admissible input keeps it.
+
+    Rules, in this order: rule 1 (the observer sees the applied input S(u), as :func:`fair_variant`);
+    the paper's reference (steepness as printed), initial state, bounds ``Q_f``, ``Q_g`` and rise
+    ``mu_1`` are kept; rule 4: ``mu_2`` becomes :func:`tight_mu2`, the longest decay after ``T_y`` that the
+    optimal-control check (numerical evidence) says an input can still follow with
+    :data:`TIGHT_MARGIN`. Nothing is chosen by running a controller. Returns ``(variant, changes)``,
+    or None when the rule finds no feasible ``mu_2`` (for instance when the constraint is already
+    out of reach before ``T_y``) or the case has no prescribed period (``T_x = T_y``).
+    """
+    if not sc.constraint.T_y > sc.constraint.T_x:
+        return None
+    out = replace(sc, controller=replace(sc.controller, do_input="applied"))
+    mu = tight_mu2(out, optimum)
+    if mu is None:
+        return None
+    changes = ["observer input: applied S(u) instead of commanded u (rule 1)"]
+    if mu != sc.constraint.mu_2:
+        changes.append(f"constraint decay mu_2 {sc.constraint.mu_2:g} -> {mu:g} (rule 4)")
+        out = replace(out, constraint=replace(out.constraint, mu_2=mu))
+    desc = f"tight variant of {sc.name}: the paper's reference; " + "; ".join(c.split(" (rule")[0] for c in changes)
+    return replace(out, name=f"{sc.name}_tight", description=desc), changes

@@ -46,7 +46,7 @@ def test_run_writes_files_and_rerunnable_scenario(tmp_path, capsys):
     assert main(["run", "case3", "--out", str(out), "--set", "duration=0.5",
                  "--set", "controller.do_input=applied"]) == 0
     m, rows = _check_run_dir(out)
-    assert m["status"] in ("ok", "constraint_violated", "diverged")
+    assert m["status"] in ("completed", "barrier_singular", "out_of_range", "diverged")
     assert m["max_abs_error_constrained"] is None  # T_x = T_y = 0: the window is empty
     # the written scenario re-runs to the same trajectory
     out2 = tmp_path / "again"
@@ -59,7 +59,7 @@ def test_run_constraint_violated_exits_zero_with_partial_results(tmp_path):
     out = tmp_path / "c2"
     assert main(["run", "case2", "--out", str(out), "--set", "duration=1"]) == 0
     m, rows = _check_run_dir(out)
-    assert m["status"] == "constraint_violated"
+    assert m["status"] == "barrier_singular"
     assert m["violation_axis"] in ("pitch", "yaw") and m["first_violation_time"] > 0
     assert float(rows[-1][0]) < m["first_violation_time"]
 

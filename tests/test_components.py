@@ -171,7 +171,7 @@ def test_sampled_loop_converges_to_continuous(controller):
     errs = []
     for rate in (200.0, 1000.0, 5000.0):
         r = simulate(override(base, {"loop.mode": "sampled", "loop.rate": rate}))
-        assert r.status == "ok"
+        assert r.status == "completed"
         errs.append(float(np.abs(np.column_stack([r["e11"], r["e12"]])
                                  - np.column_stack([ref["e11"], ref["e12"]])).max()))
     assert errs[0] > errs[1] > errs[2]
@@ -216,9 +216,9 @@ def test_every_controller_runs_in_both_modes(name):
             except InfeasibleInitialCondition:
                 assert c.startswith("atvblf")  # its bounds are active from t = 0
                 continue
-            assert r.status in ("ok", "constraint_violated", "diverged")
+            assert r.status in ("completed", "barrier_singular", "out_of_range", "diverged")
             assert np.all(np.isfinite(r.signals)) and r.t.size > 0
-            assert len(r.worst_violation) == 2 and min(r.worst_violation) >= 0
+            assert len(r.worst_tube_violation) == 2 and min(r.worst_tube_violation) >= 0
 
 
 def test_pid_records_its_own_signals_not_stand_ins():
@@ -234,11 +234,16 @@ def test_worst_violation_metric():
     r = simulate(configure(load_scenario("case1"), "pid"))  # runs through its violations
     m = compute(r)
     viol = np.maximum(0, -np.column_stack([r["margin1"], r["margin2"]])).max(axis=0)
-    assert m["worst_violation"][0] >= viol[0] - 1e-12 and m["worst_violation"][1] >= viol[1] - 1e-12
-    assert max(m["worst_violation"]) > 0
-    assert m["worst_violation"][1] == pytest.approx(viol[1], rel=0.05)  # every step vs every 10th
+    tube = m["worst_tube_violation"]  # whole run, omega z1 against (-Q_g, Q_f)
+    assert tube[0] >= viol[0] - 1e-12 and tube[1] >= viol[1] - 1e-12
+    assert max(tube) > 0
+    assert tube[1] == pytest.approx(viol[1], rel=0.05)  # every step vs every 10th
+    # over [T_x, T_y) only: the output constraint itself; never more than the whole run's
+    assert m["constraint_met"] is False and 0 < max(m["worst_violation"]) <= max(tube)
+    assert r.status == "completed"  # a controller without a barrier runs on: the status is how it ended
     ok = compute(simulate(override(load_scenario("case1_fair"), {"duration": 12.0})))
-    assert ok["worst_violation"] == [0.0, 0.0]
+    assert ok["worst_violation"] == [0.0, 0.0] and ok["worst_tube_violation"] == [0.0, 0.0]
+    assert ok["constraint_met"] is True
 
 
 # --------------------------------------------------------------------------- presets and bad input

@@ -180,7 +180,7 @@ def test_every_controller_on_every_shipped_scenario(name):
     rows = run_all(sc, names, log=lambda s: None)
     assert [r["controller"] for r in rows] == names
     for r in rows:
-        assert r["status"] in ("ok", "constraint_violated", "diverged", "infeasible_initial_condition")
+        assert r["status"] in ("completed", "barrier_singular", "out_of_range", "diverged", "infeasible_initial_condition")
         if r["result"] is not None:
             assert np.all(np.isfinite(r["result"].signals))
         else:
@@ -190,10 +190,10 @@ def test_every_controller_on_every_shipped_scenario(name):
 def test_barrier_free_controllers_keep_running_and_count_violations():
     sc = load_scenario("case2", ["duration=2"])
     rows = {r["controller"]: r for r in run_all(sc, ["proposed", "pid", "no_barrier"], log=lambda s: None)}
-    assert rows["proposed"]["status"] == "constraint_violated"
+    assert rows["proposed"]["status"] == "barrier_singular"
     for name in ("pid", "no_barrier"):
         m = rows[name]["metrics"]
-        assert rows[name]["status"] == "ok" and m["violation_steps"] > 0
+        assert rows[name]["status"] == "completed" and m["violation_steps"] > 0
         assert m["first_violation_time"] is not None and m["first_violation_time"] < 0.1
 
 

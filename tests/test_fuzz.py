@@ -74,7 +74,7 @@ def _outcome(args, capsys, out: Path) -> None:
         names = {p.name for p in out.iterdir()}
         assert {"trajectory.csv", "metrics.json", "scenario.toml"} <= names and storage.MARKER_NAME not in names
         m = json.loads((out / "metrics.json").read_text())
-        assert m["status"] in ("ok", "constraint_violated", "diverged")
+        assert m["status"] in ("completed", "barrier_singular", "out_of_range", "diverged")
         # the written scenario reads back (whatever unicode the user gave)
         assert heli2dof.load_scenario(out / "scenario.toml").name == m["scenario"]
 

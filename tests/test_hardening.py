@@ -352,7 +352,7 @@ def test_status_line_and_title_say_what_happened_case3(tmp_path, capsys):
     assert main(["run", "case3", "--out", str(out)]) == 0
     line = capsys.readouterr().out
     m = _complete(out)
-    assert m["status"] == "ok"  # the status stays the run's ending
+    assert m["status"] == "completed"  # the status stays the run's ending
     assert m["summary"].startswith("completed (50 s); max |e| 75.9 rad on pitch; command peaked at 4.1e7 V")
     assert line.startswith(f"case3: {m['summary']}; status ok; wrote {out}")
     from heli2dof.reports import plots
@@ -375,7 +375,7 @@ def test_figure_of_a_15_ms_run_spans_15_ms_and_shows_saturation(tmp_path):
     from heli2dof.reports import plots
 
     r = heli2dof.simulate(heli2dof.load_scenario("case2"))
-    assert r.status == "constraint_violated" and r.event_time < 0.02
+    assert r.status == "barrier_singular" and r.event_time < 0.02
     fig = plots.plot_run(r)
     for ax in fig.axes[:6]:
         assert ax.get_xlim()[1] < 0.02

@@ -33,7 +33,7 @@ def test_builtin_law_driven_from_python_equals_the_compiled_sampled_loop():
                                                "sensor.noise_std": 0.001, "sensor.velocity": "filter",
                                                "actuator.time_constant": 0.02, "seed": 5})
     a, b = simulate(sc), simulate(sc, controller=BuiltinController)
-    assert a.status == b.status == "ok"
+    assert a.status == b.status == "completed"
     np.testing.assert_array_equal(a.signals, b.signals)  # same law, same Euler step, same noise stream
     assert b.names == a.names
 
@@ -41,7 +41,7 @@ def test_builtin_law_driven_from_python_equals_the_compiled_sampled_loop():
 def test_example_controller_runs_and_records_its_signals():
     factory, label = load_controller(SPEC)
     r = simulate(_short(), controller=factory)
-    assert r.status == "ok"
+    assert r.status == "completed"
     assert {"pd_e1", "pd_e2"} <= set(r.names)
     np.testing.assert_allclose(r["pd_e1"][1:-1], (r["y1"] - r["theta_d"])[1:-1], atol=1e-12)
     assert max(np.abs(r["e11"][-50:]).max(), np.abs(r["e12"][-50:]).max()) < 0.05

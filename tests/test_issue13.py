@@ -157,7 +157,7 @@ def test_numerics_rows_say_when_the_state_was_sampled():
 
     n = numerics(load_scenario("case2", ["duration=0.1"]), dts=(1e-3,), adaptive_until=0.02)
     row = n["rk4"][0]
-    assert row["status"] == "constraint_violated" and row["state_time"] < 0.02
+    assert row["status"] == "barrier_singular" and row["state_time"] < 0.02
     text = "\n".join(_numerics_text("case2", n)[0])
     assert "t = 5 s (rad)" not in text and "sampled at t (s)" in text
 

@@ -49,8 +49,8 @@ def test_constraint_satisfied_without_slack_where_it_can_be():
 def test_short_run_end_to_end_with_solve_times():
     r = simulate(override(load_scenario("case1_fair"), {"controller.law": "mpc", "duration": 2.0}))
     m = compute(r)
-    assert r.status == "ok" and r.scenario.loop.mode == "sampled"
-    assert m["worst_violation"] == [0.0, 0.0]
+    assert r.status == "completed" and r.scenario.loop.mode == "sampled"
+    assert m["worst_tube_violation"] == [0.0, 0.0] and m["worst_violation"] is None  # 2 s: before T_x
     assert m["controller_time_mean"] > 0 and m["controller_time_max"] >= m["controller_time_mean"]
     assert len(r.controller_times) == 2.0 * r.scenario.mpc.rate  # one solve per MPC period
     assert {"Dhat1", "mpc_slack"} <= set(r.names)
@@ -60,7 +60,7 @@ def test_ipopt_failures_fall_back_and_are_counted():
     r = simulate(override(load_scenario("case1_fair"), {"controller.law": "mpc", "duration": 0.5,
                                                          "mpc.max_iter": 1}))
     m = compute(r)
-    assert r.status in ("ok", "constraint_violated", "diverged")
+    assert r.status in ("completed", "barrier_singular", "out_of_range", "diverged")
     assert m["controller_fallbacks"] > 0 and r.controller_fallbacks == m["controller_fallbacks"]
 
 
@@ -86,6 +86,6 @@ def test_beyond_document_on_a_short_run(tmp_path):
     text = (tmp_path / "docs" / "BEYOND.md").read_text()
     assert "### case1_fair" in text and "| mpc | ok" in text and "-0.01 rad" in text
     assert set(res["table"]["case1_fair"]) == {"proposed", "mpc", "pid", "lqr"}
-    assert len(res["realism"]) == 1 and res["realism"][0]["status"] == "ok"
+    assert len(res["realism"]) == 1 and res["realism"][0]["status"] == "completed"
     assert len(res["variants"]) == 1 and "## What was tried on case 1" in text
     assert "nan" not in (tmp_path / "out" / "beyond.json").read_text().lower()

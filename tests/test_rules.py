@@ -23,7 +23,7 @@ from heli2dof.sim.simulate import SimulationResult
 STEP = 0.125
 
 
-def synthetic(sc, e1=0.0, e2=0.0, *, status="ok", event=None, axis=None, u1=0.0, u2=0.0):
+def synthetic(sc, e1=0.0, e2=0.0, *, status="completed", event=None, axis=None, u1=0.0, u2=0.0):
     """A result of scenario ``sc`` with tracking errors ``e1``, ``e2`` and commands ``u1``, ``u2``
     (constants or functions of the time array); everything else benign. ``event``: the stop time
     of a run with ``status`` other than ok (samples strictly before it)."""
@@ -47,8 +47,20 @@ def synthetic(sc, e1=0.0, e2=0.0, *, status="ok", event=None, axis=None, u1=0.0,
     sig[:, col["u1"]], sig[:, col["u2"]] = val(u1), val(u2)
     sig[:, col["su1"]] = np.clip(sig[:, col["u1"]], sc.plant.u_min[0], sc.plant.u_max[0])
     sig[:, col["su2"]] = np.clip(sig[:, col["u2"]], sc.plant.u_min[1], sc.plant.u_max[1])
-    amount = 1e-3 if status == "constraint_violated" else None
-    return SimulationResult(sc, t, sig, status, event, axis, amount)
+    # What the kernels accumulate at every plant step, here at the samples: the true constraint
+    # -Q_g < z1 < Q_f over [T_x, T_y) (omega = 1 there).
+    win = (t >= c.T_x) & (t < c.T_y)
+    worst, first = [None, None], [None, None]
+    if win.any():
+        for ax in (0, 1):
+            z = sig[win, col[f"e1{ax + 1}"]]
+            v = np.maximum(z - sig[win, col[f"Qf{ax + 1}"]], -sig[win, col[f"Qg{ax + 1}"]] - z)  # -margin
+            worst[ax] = float(max(0.0, v.max()))
+            hit = np.flatnonzero(v >= 0)
+            first[ax] = float(t[win][hit[0]]) if hit.size else None
+    amount = 1e-3 if status == "barrier_singular" else None
+    return SimulationResult(sc, t, sig, status, event, axis, amount, window_violation=tuple(worst),
+                            window_first_violation=tuple(first))
 
 
 CASE1 = load_scenario("case1")  # T_x = 10, T_y = 30, duration 50, Q_f = 0.08 + 0.02 sin t, Q_g = 0.09 + 0.025 sin t
@@ -79,9 +91,26 @@ def test_c1_is_judged_when_the_period_is_one_sample_long():
     assert verdicts(synthetic(sc, spike(20.0, 0.5)))["C1"] == "fails"
 
 
-def test_c1_fails_on_violation_and_is_undecided_on_divergence():
-    assert verdicts(synthetic(CASE1, status="constraint_violated", event=4.5, axis="yaw"))["C1"] == "fails"
+def test_c1_a_singular_barrier_before_T_x_is_undecided_not_a_failure():
+    # the barrier became singular at 4.5 s, before the constrained period [10, 30): nothing was tested
+    r = synthetic(CASE1, status="barrier_singular", event=4.5, axis="yaw")
+    assert r.constraint_met is None
+    assert verdicts(r)["C1"] == "undecided"
+    assert "before the constrained period" in claims(r)["C1"]["evidence"]
+
+
+def test_c1_is_decided_from_the_true_constraint_not_from_the_stop():
+    # stopped inside the period with the constraint kept until then: undecided
+    assert verdicts(synthetic(CASE1, status="barrier_singular", event=12.0, axis="yaw"))["C1"] == "undecided"
     assert verdicts(synthetic(CASE1, status="diverged", event=12.0))["C1"] == "undecided"
+    # a true violation before the stop fails, whatever the status
+    r = synthetic(CASE1, spike(11.0, 0.5), status="barrier_singular", event=12.0, axis="pitch")
+    assert r.constraint_met is False and verdicts(r)["C1"] == "fails"
+    assert "t = 11 s (pitch)" in claims(r)["C1"]["evidence"]
+    # a completed run without a barrier that leaves the constraint fails C1 like any other
+    pid_like = synthetic(CASE1, spike(15.0, 0.6, width=1.0))
+    assert pid_like.status == "completed" and pid_like.constraint_met is False
+    assert verdicts(pid_like)["C1"] == "fails"
 
 
 def test_c1_undecided_when_the_run_ends_before_the_period():
@@ -116,7 +145,7 @@ def test_c2_threshold_is_inclusive_on_either_axis(axis):
 
 
 def test_c2_fails_for_any_stopped_run():
-    assert verdicts(synthetic(CASE1, status="constraint_violated", event=4.5, axis="yaw"))["C2"] == "fails"
+    assert verdicts(synthetic(CASE1, status="barrier_singular", event=4.5, axis="yaw"))["C2"] == "fails"
     assert verdicts(synthetic(CASE1, status="diverged", event=4.5))["C2"] == "fails"
 
 
@@ -136,7 +165,7 @@ def test_c3_looks_at_the_last_five_seconds_only():
 
 
 def test_c3_undecided_for_a_stopped_run():
-    assert verdicts(synthetic(CASE1, status="constraint_violated", event=4.5, axis="yaw"))["C3"] == "undecided"
+    assert verdicts(synthetic(CASE1, status="barrier_singular", event=4.5, axis="yaw"))["C3"] == "undecided"
 
 
 # ----------------------------------------------------------------- C4
@@ -162,7 +191,7 @@ def test_c4_window_is_closed_at_both_ends(T):
 
 
 def test_c4_run_ending_before_the_window_closes():
-    stop = dict(status="constraint_violated", axis="yaw")
+    stop = dict(status="barrier_singular", axis="yaw")
     # stopped by a violation at or after T_x - 2 s: fails; earlier: undecided
     assert verdicts(synthetic(CASE1, event=10.0 - TRANSITION_WINDOW, **stop))["C4"] == "fails"
     assert verdicts(synthetic(CASE1, event=8.0 - STEP, **stop))["C4"] == "undecided"
@@ -213,8 +242,8 @@ def test_c5_judges_the_claims_that_apply():
 
 
 def test_c5_stopped_run():
-    v = verdicts(synthetic(CASE1, status="constraint_violated", event=4.5, axis="yaw", u1=SAT))
-    assert [v[k] for k in ("C1", "C2", "C3", "C4", "C5")] == ["fails", "fails", "undecided", "undecided", "fails"]
+    v = verdicts(synthetic(CASE1, status="barrier_singular", event=4.5, axis="yaw", u1=SAT))
+    assert [v[k] for k in ("C1", "C2", "C3", "C4", "C5")] == ["undecided", "fails", "undecided", "undecided", "fails"]
 
 
 # ----------------------------------------------------------------- comparison rules

@@ -28,7 +28,7 @@ SMOOTH = Scenario(
 
 def _final_state(sc):
     r = simulate(sc)
-    assert r.status == "ok"
+    assert r.status == "completed"
     return np.array([r[n][-1] for n in ("theta", "psi", "theta_dot", "psi_dot", "Dhat1", "Dhat2", "W_norm")])
 
 
@@ -80,7 +80,7 @@ def test_constraint_violation_stops_with_time_axis_amount():
         plant=Plant(u_min=(-1.0, -1.0), u_max=(1.0, 1.0)),
     )
     r = simulate(sc)
-    assert r.status == "constraint_violated"
+    assert r.status == "barrier_singular"
     assert r.violation_axis in ("pitch", "yaw")
     assert r.violation_amount > 0
     assert 0 < r.event_time < 5.0

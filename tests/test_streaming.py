@@ -20,10 +20,12 @@ from heli2dof.sim import simulate as simulate_module
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# Runs that end every way the metrics distinguish: completed, violated, diverged; a barrier law,
-# a law without one that leaves the constraint and keeps going; both loop modes.
+# Runs that end every way the metrics distinguish: completed, barrier singular, out of the rig's
+# range, diverged; a barrier law, a law without one that leaves the constraint and keeps going
+# (constraint_met False); both loop modes.
 CASES = [
-    ("case1", {"duration": 6.0}),                                  # constraint_violated at 4.51 s
+    ("case1", {"duration": 6.0}),                                  # out_of_range (pitch past pi/2) at 4.38 s
+    ("case1", {"duration": 6.0, "plant.pitch_range": [-math.inf, math.inf]}),  # barrier_singular at 4.51 s
     ("case3", {"duration": 12.0, "controller.do_input": "applied"}),  # ok, no constrained period
     ("case1_fair", {"duration": 12.0}),                            # ok, C1 holds
     ("case1_fair", {"duration": 12.0, "loop.mode": "sampled", "sensor.noise_std": [1e-3, 1e-3]}),
@@ -52,7 +54,7 @@ def _reference_metrics(result) -> dict:
         return float(np.abs(v[mask]).max())
 
     def settling(e):
-        if result.status != "ok":
+        if result.status != "completed":
             return None
         above = np.flatnonzero(np.abs(e) >= SETTLING_BAND)
         if above.size == 0:
@@ -75,11 +77,9 @@ def _reference_metrics(result) -> dict:
         "iae_steady": ([integral(np.abs(e1[steady]), t[steady]), integral(np.abs(e2[steady]), t[steady])]
                        if steady.sum() > 1 else None),
         "settling_time": [settling(e1), settling(e2)],
-        "violation_steps": int(outside.sum()) * sc.record_every + (result.status == "constraint_violated"),
+        "violation_steps": int(outside.sum()) * sc.record_every + (result.status == "barrier_singular"),
         "total_variation_u": [float(np.abs(np.diff(result["su1"])).sum()), float(np.abs(np.diff(result["su2"])).sum())],
         "error_total_variation": [float(np.abs(np.diff(e1)).sum()), float(np.abs(np.diff(e2)).sum())],
-        "first_violation_time": (result.event_time if result.status == "constraint_violated" else
-                                 float(t[np.argmax(outside)]) if outside.any() else None),
     }
 
 
@@ -102,8 +102,30 @@ def kept_runs():
 
 def test_cases_end_every_way(kept_runs):
     statuses = {r.status for r in kept_runs}
-    assert statuses == {"ok", "constraint_violated", "diverged"}
-    assert any(r.status == "ok" and metrics.compute(r)["first_violation_time"] is not None for r in kept_runs)
+    assert statuses == {"completed", "barrier_singular", "out_of_range", "diverged"}
+    met = {metrics.compute(r)["constraint_met"] for r in kept_runs}
+    assert met == {True, False, None}
+    assert any(r.status == "completed" and r.constraint_met is False for r in kept_runs)
+
+
+def test_constraint_fields_agree_with_the_recorded_samples(kept_runs):
+    """The kernels check the true constraint at every plant step of [T_x, T_y); the recorded
+    samples (every record_every-th step) can only see less: never a larger violation, never an
+    earlier first one, and a violation they see is one the fields report."""
+    for r in kept_runs:
+        m = metrics.compute(r)
+        c = r.scenario.constraint
+        win = (r.t >= c.T_x) & (r.t < c.T_y)
+        for ax, name in enumerate(("e11", "e12")):
+            z = r[name][win]
+            v = np.maximum(z - r[f"Qf{ax + 1}"][win], -r[f"Qg{ax + 1}"][win] - z)
+            if not win.any():
+                continue
+            assert m["worst_violation"][ax] >= max(0.0, float(v.max())) - 1e-15, (r.scenario.name, ax)
+            if (v >= 0).any():
+                assert m["constraint_met"] is False
+                first = float(r.t[win][np.argmax(v >= 0)])
+                assert r.window_first_violation[ax] is not None and r.window_first_violation[ax] <= first
 
 
 def test_compute_equals_the_numpy_reference_bit_for_bit(kept_runs):
@@ -130,7 +152,7 @@ def test_streamed_metrics_and_claims_equal_the_kept_ones(kept_runs, monkeypatch,
             if key != "wall_time":
                 assert _close(m_stream[key], m_kept[key], rtol=1e-12), (name, extra, key)
         full = rules.claims(kept)
-        part = rules.basic_claims(streamed, m_stream, acc.window_inside)
+        part = rules.basic_claims(streamed, m_stream)
         assert {k: full[k] for k in ("C1", "C2", "C3")} == part
 
 
@@ -167,7 +189,7 @@ def test_streamed_memory_does_not_grow_with_the_run():
     def streamed(sc):
         acc = MetricsAccumulator(sc)
         r = simulate(sc, on_rows=acc)
-        assert acc.result(r)["status"] == "ok"
+        assert acc.result(r)["status"] == "completed"
 
     kept_short, kept_long = _peak_bytes(lambda: simulate(short)), _peak_bytes(lambda: simulate(long))
     s_short, s_long = _peak_bytes(lambda: streamed(short)), _peak_bytes(lambda: streamed(long))

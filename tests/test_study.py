@@ -12,7 +12,7 @@ from heli2dof.analysis.study import adaptive_check, claims
 from heli2dof.scenario.variants import STEEPNESS_LADDER, applied_variant, fair_steepness, fair_variant, feedforward_fits
 
 
-def _fake(scenario, e1, e2, status="ok", event=None, axis=None, u=(0.0, 0.0)):
+def _fake(scenario, e1, e2, status="completed", event=None, axis=None, u=(0.0, 0.0)):
     """A result with given tracking errors (everything else benign), to test the claim rules alone."""
     t = np.linspace(0, scenario.duration if event is None else event - 0.01, e1.size)
     sig = np.zeros((t.size, len(OUTPUT_NAMES)))
@@ -38,7 +38,7 @@ def test_claims_all_hold_for_small_converging_errors():
 
 def test_claims_violation_stops_judgement():
     e = np.zeros(451)
-    c = claims(_fake(SC, e, e, status="constraint_violated", event=4.51, axis="yaw", u=(30.0, 0.0)))
+    c = claims(_fake(SC, e, e, status="barrier_singular", event=4.51, axis="yaw", u=(30.0, 0.0)))
     assert [c[k]["verdict"] for k in ("C1", "C2", "C3", "C4", "C5")] == ["fails", "fails", "undecided", "undecided", "fails"]
 
 
@@ -106,11 +106,11 @@ def test_adaptive_check_agrees_with_rk4_on_case1_event():
     sc = load_scenario("case1")
     r = simulate(replace(sc, dt=1e-4, record_every=100))
     a = adaptive_check(sc, 5.0)
-    assert a["status"] == "constraint_violated" and a["axis"] == r.violation_axis
+    assert a["status"] == "barrier_singular" and a["axis"] == r.violation_axis
     assert a["event_time"] == pytest.approx(r.event_time, abs=1e-3)
 
 
 def test_adaptive_check_budget_reports_progress():
     a = adaptive_check(load_scenario("case2"), 0.1, max_nfev=2000)
-    assert a["status"] in ("budget_exhausted", "constraint_violated")
+    assert a["status"] in ("budget_exhausted", "barrier_singular")
     assert 0 < a["t_reached"] <= 0.1 and a["nfev"] <= 2001

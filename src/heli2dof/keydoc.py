@@ -30,6 +30,11 @@ MEANINGS: dict[str, str] = {
     "initial.x2": "initial angular rates [Theta', Psi'], rad/s",
     "plant.u_min": "lower saturation limit of the input voltage per axis, V (< 0; -inf: none)",
     "plant.u_max": "upper saturation limit of the input voltage per axis, V (> 0; inf: none)",
+    "plant.pitch_range": "pitch angles the rig can take [low, high], rad (low < 0 < high; default +-pi/2, an outer "
+                         "bound of a rig's stops): a run whose pitch leaves it stops with status out_of_range",
+    "plant.yaw_range": "yaw angles a run may reach [low, high], rad (default +-2 pi: one full turn; the AERO's yaw "
+                       "has no stop, past a turn it is spinning, not tracking; -inf, inf: none): beyond it the run "
+                       "stops with status out_of_range",
     "disturbance.scale": "factor on the disturbance d(t) of Section IV (0: none)",
     "disturbance.phase": "phase added to the argument of every sinusoid of d(t), rad (0: as printed)",
     "reference.T_x": "reference x_d: start of its transition window, s (>= 0)",

@@ -31,9 +31,20 @@ def _pair(a, b) -> list[float]:
 def compute(result: SimulationResult) -> dict:
     """The metrics of one run as a JSON-ready dictionary.
 
-    Keys: ``scenario``, ``status``, ``message`` (what a Python controller did wrong, for
-    ``controller_error``), ``controller`` (the Python controller, None for a built-in law), ``end_time``, ``first_violation_time``,
-    ``violation_axis``, ``violation_amount``, ``diverged_time``, ``max_abs_error``,
+    Keys: ``scenario``, ``status`` (how the run ended, :data:`heli2dof.sim.simulate.STATUSES`),
+    ``message`` (what a Python controller did wrong, for ``controller_error``), ``controller``
+    (the Python controller, None for a built-in law), ``end_time``, ``event_time``,
+    ``event_axis``, ``event_amount`` (where and when a run that did not complete stopped: the
+    singular barrier's axis and by how much its domain was left, or the angle out of range),
+    ``diverged_time``; whether the output constraint held, the same for every controller:
+    ``constraint_met`` (True/False, None when undecided: no constrained period in the run, or
+    the run stopped before its end without a violation), ``worst_violation`` (per axis, the
+    largest amount by which the true error z1 left ``(-Q_g, Q_f)`` at a plant step in
+    ``[T_x, T_y)``, rad; 0 if never, None if the run had no step there),
+    ``first_violation_time`` and ``violation_axis`` (the first plant step in ``[T_x, T_y)``
+    with z1 on or outside a bound), ``worst_tube_violation`` (per axis, over the whole run, by
+    how much ``omega z1`` left ``(-Q_g, Q_f)``, i.e. z1 left ``(-Q_g/omega, Q_f/omega)``: the
+    tube a barrier enforces, wider than the constraint while omega < 1); ``max_abs_error``,
     ``max_abs_error_constrained`` (over ``[T_x, T_y)``, ``None`` when that window is
     empty or not reached), ``rmse``, ``final_max_abs_error`` (last 5 s simulated),
     ``saturation_fraction`` (share of samples with the commanded input beyond a bound),
@@ -41,10 +52,8 @@ def compute(result: SimulationResult) -> dict:
     ``iae``, ``ise``, ``itae`` (integrals of ``|e|``, ``e^2``, ``t |e|``), ``iae_steady`` (IAE
     from 5 s on, after the start-up transient; ``None`` if the run ends before), ``settling_time``
     (from when on ``|e1| < 0.01`` rad; ``None`` if never, or the run stopped),
-    ``worst_violation`` (the largest amount by which ``omega z1`` left ``(-Q_g, Q_f)`` at any
-    plant step, rad, 0 if never: whatever the controller, the scenario's constraint),
-    ``violation_steps`` (steps outside the scenario's constraint, estimated from the
-    recorded samples, plus the one that ends a run), ``total_variation_u`` (sum of
+    ``violation_steps`` (steps outside the tube ``-Q_g < omega z1 < Q_f``, estimated from the
+    recorded samples, plus the one that ends a ``barrier_singular`` run), ``total_variation_u`` (sum of
     ``|S(u)|`` changes between samples, V: chattering), ``error_total_variation`` (rad:
     oscillation of e1), ``wall_time``, and for a controller that times its work (the MPC)
     ``controller_time_mean``, ``controller_time_max`` (s per solve) and ``controller_fallbacks``.
@@ -74,7 +83,7 @@ class MetricsAccumulator:
         Column names of the rows (:attr:`SimulationResult.names`).
     """
 
-    _COLUMNS = ("e11", "e12", "u1", "u2", "su1", "su2", "margin1", "margin2", "Qf1", "Qf2", "Qg1", "Qg2")
+    _COLUMNS = ("e11", "e12", "u1", "u2", "su1", "su2", "margin1", "margin2")
 
     def __init__(self, scenario, names=None):
         from ..sim.loop import LOOP_SIGNALS
@@ -96,10 +105,7 @@ class MetricsAccumulator:
         self._tv_u, self._tv_e = z2.copy(), z2.copy()
         self._n_win = 0
         self._n_steady = 0
-        #: Every sample in [T_x, T_y) kept -Q_g < e1 < Q_f (None while there is none): rule C1.
-        self.window_inside = None
         self._outside = 0
-        self._first_outside = None  # (t, axis)
         self._above = [False, False]  # some |e1| >= SETTLING_BAND
         self._pending = [False, False]  # the last sample seen is above the band
         self._settle = [0.0, 0.0]
@@ -119,7 +125,7 @@ class MetricsAccumulator:
         t = np.asarray(t, dtype=float)
         if t.size == 0:
             return self
-        e1, e2, u1, u2, su1, su2, m1, m2, qf1, qf2, qg1, qg2 = (rows[:, c] for c in self._col)
+        e1, e2, u1, u2, su1, su2, m1, m2 = (rows[:, c] for c in self._col)
         a1, a2 = np.abs(e1), np.abs(e2)
         self.n += t.size
         for i, (a, u) in enumerate(((a1, u1), (a2, u2))):
@@ -131,15 +137,9 @@ class MetricsAccumulator:
         if win.any():
             self._n_win += int(win.sum())
             self._max_e_win[:] = np.maximum(self._max_e_win, (a1[win].max(), a2[win].max()))
-            inside = bool(np.all((e1[win] < qf1[win]) & (e1[win] > -qg1[win])
-                                 & (e2[win] < qf2[win]) & (e2[win] > -qg2[win])))
-            self.window_inside = inside if self.window_inside is None else (self.window_inside and inside)
         out = (m1 <= 0) | (m2 <= 0)
         if out.any():
             self._outside += int(out.sum())
-            if self._first_outside is None:
-                k = int(np.argmax(out))
-                self._first_outside = (float(t[k]), "pitch" if m1[k] <= 0 else "yaw")
         for i, a in enumerate((a1, a2)):
             if self._pending[i]:
                 self._settle[i], self._pending[i] = float(t[0]), False
@@ -182,6 +182,8 @@ class MetricsAccumulator:
             return _pair(*v) if n else None
 
         final = self._tail_t >= self._tail_t[-1] - FINAL_WINDOW if n else None
+        firsts = [(t, ax) for t, ax in zip(result.window_first_violation, ("pitch", "yaw")) if t is not None]
+        first = min(firsts) if firsts else (None, None)
         out = {
             "scenario": sc.name,
             "status": result.status,
@@ -189,10 +191,16 @@ class MetricsAccumulator:
             "controller": result.controller,
             "end_time": result.end_time,
             "duration": sc.duration,
-            "first_violation_time": result.event_time if result.status == "constraint_violated" else None,
-            "violation_axis": result.violation_axis,
-            "violation_amount": result.violation_amount,
+            "event_time": result.event_time,
+            "event_axis": result.event_axis,
+            "event_amount": result.event_amount,
             "diverged_time": result.event_time if result.status == "diverged" else None,
+            "constraint_met": result.constraint_met,
+            "worst_violation": (None if all(w is None for w in result.window_violation)
+                                else [float(w or 0.0) for w in result.window_violation]),
+            "first_violation_time": first[0],
+            "violation_axis": first[1],
+            "worst_tube_violation": _pair(*result.worst_tube_violation),
             "max_abs_error": pair(self._max_e),
             "max_abs_error_constrained": _pair(*self._max_e_win) if self._n_win else None,
             "rmse": pair(np.sqrt(self._sum_e2 / max(n, 1))),
@@ -205,8 +213,7 @@ class MetricsAccumulator:
             "itae": _pair(*self._itae),
             "iae_steady": _pair(*self._iae_steady) if self._n_steady > 1 else None,
             "settling_time": [self._settling(i, result.status) for i in range(2)],
-            "worst_violation": _pair(*result.worst_violation),
-            "violation_steps": self._outside * sc.record_every + (1 if result.status == "constraint_violated" else 0),
+            "violation_steps": self._outside * sc.record_every + (1 if result.status == "barrier_singular" else 0),
             "total_variation_u": _pair(*self._tv_u),
             "error_total_variation": _pair(*self._tv_e),
             "wall_time": result.wall_time,
@@ -214,19 +221,30 @@ class MetricsAccumulator:
             "controller_time_max": (float(np.max(result.controller_times)) if result.controller_times else None),
             "controller_fallbacks": result.controller_fallbacks if result.controller_times else None,
         }
-        if out["first_violation_time"] is None and self._first_outside is not None:
-            # controllers without a barrier keep running
-            out["first_violation_time"], out["violation_axis"] = self._first_outside
         _assert_no_nan(out)
         return out
 
     def _settling(self, i: int, status: str) -> float | None:
         """Time from which |e| stays below SETTLING_BAND to the end of a completed run."""
-        if status != "ok" or not self.n:
+        if status != "completed" or not self.n:
             return None
         if not self._above[i]:
             return 0.0
         return None if self._pending[i] else self._settle[i]
+
+
+def constraint_cell(met: bool | None, na: bool = False) -> str:
+    """How a table shows ``constraint_met``: ``met``, ``**not met**``, ``undecided`` (``n/a``
+    with ``na``: the scenario has no constrained period)."""
+    if na:
+        return "n/a"
+    return {True: "met", False: "**not met**"}.get(met, "undecided")
+
+
+def succeeded(m: dict) -> bool:
+    """A run counts as a success in a success rate: it completed (a stopped run is a failure,
+    whatever its scores) and did not violate the output constraint (``constraint_met`` not False)."""
+    return m["status"] == "completed" and m.get("constraint_met") is not False
 
 
 def _assert_no_nan(obj, key="metrics") -> None:

@@ -42,7 +42,14 @@ FIXED = {
     "C1-C5": "written with the first reproduction study (commit 3686e7c), in the same commit as the results they "
              "decide, so not blind to them; unchanged since, except C1 for a run without a constrained period "
              "(T_y <= T_x), which said 'holds' and is 'n/a' since issue 13, after the review pointed at case 3 "
-             "as printed (pitch error 76 rad with C1 'holds'); C5 then judges the C1-C3 that apply",
+             "as printed (pitch error 76 rad with C1 'holds'); C5 then judges the C1-C3 that apply. C1 changed "
+             "again in issue 17, after the second review showed it called a singular barrier before T_x (case 1 "
+             "at 4.51 s, case1_applied at 9.84 s) a failed constraint although the constraint was never "
+             "violated: C1 is now decided from the true constraint fields (constraint_met, worst_violation at "
+             "every plant step of [T_x, T_y)) for every controller alike, and a run that ends before T_x is "
+             "undecided, as the rule always said; the statuses were renamed in the same change "
+             "(constraint_violated -> barrier_singular, ok -> completed, and out_of_range added), which C2-C4 "
+             "follow without a change of verdict",
     "MATERIAL": "the 5 % materiality threshold was fixed with the comparison controllers (commit 7d02c81), before "
                 "any comparison result was written",
     "INERT": "fixed in issue 13 after the review had reported that at the printed sigma_W = 2 the proposed method, FLS "
@@ -56,17 +63,20 @@ FIXED = {
 }
 
 CLAIM_RULES = {
-    "C1": "no sample leaves the barrier's domain (status is not constraint_violated) and every sample in "
-          "[T_x, T_y) satisfies -Q_g < e1 < Q_f; **n/a** when T_y <= T_x (no constrained period: there is "
-          "nothing to respect, and a completed run says nothing about the constraint); **undecided** when the "
-          "run diverged or ended before T_x",
-    "C2": f"the run completes and max |e1| <= {BOUNDED_RAD:g} rad on both axes (leaving the barrier's domain "
-          "means xi, the paper's e1, is unbounded)",
+    "C1": "the true output constraint -Q_g < e1 < Q_f holds at every plant step of [T_x, min(T_y, duration)) "
+          "(constraint_met, for every controller alike; a singular barrier is not by itself a violation); "
+          "**fails** as soon as one step violates it, even if the run stopped afterwards; **n/a** when "
+          "T_y <= T_x (no constrained period: there is nothing to respect, and a completed run says nothing "
+          "about the constraint); **undecided** when the run ended before T_x, or stopped inside the period "
+          "without a violation until then, or the period starts after the run",
+    "C2": f"the run completes and max |e1| <= {BOUNDED_RAD:g} rad on both axes; a run that stopped (barrier "
+          "singular, which means xi, the paper's e1, is unbounded; angle out of the rig's range; diverged; "
+          "controller error) fails",
     "C3": f"max |e1| over the last 5 s of a completed run <= {CONVERGED_RAD:g} rad on both axes; undecided when "
           "the run stopped",
     "C4": f"for each transition time T in {{T_x, T_y}} inside (0, duration): the run passes T + "
-          f"{TRANSITION_WINDOW:g} s without violation and max |e1| within {TRANSITION_WINDOW:g} s of T stays "
-          "strictly below the tightest bound min(Q_f, Q_g); fails when the run stops by a violation at or after "
+          f"{TRANSITION_WINDOW:g} s without stopping and max |e1| within {TRANSITION_WINDOW:g} s of T stays "
+          "strictly below the tightest bound min(Q_f, Q_g); fails when its barrier becomes singular at or after "
           f"T - {TRANSITION_WINDOW:g} s; n/a without a transition",
     "C5": "the command exceeds a saturation bound at some sample, and every one of C1-C3 that applies holds "
           "(holds); some fails (fails); undecided when the input never saturates or none fails but some is "
@@ -103,38 +113,45 @@ def _verdict(state: str, evidence: str) -> dict:
 
 
 def _stop(r) -> str:
-    """How a run ended: ``completed`` or the event and its time."""
-    if r.status == "ok":
+    """How a run ended: ``completed`` or the status, its time and axis."""
+    if r.status == "completed":
         return "completed"
     return (f"{r.status} at t = {r.event_time:.4g} s" if r.event_time is not None else r.status) + \
-        (f" ({r.violation_axis})" if r.violation_axis else "")
+        (f" ({r.event_axis})" if r.event_axis else "")
 
 
-def basic_claims(r, m: dict, window_inside: bool | None) -> dict[str, dict]:
+def basic_claims(r, m: dict) -> dict[str, dict]:
     """C1-C3 of :data:`CLAIM_RULES` for the run ``r`` (a :class:`~heli2dof.simulate.SimulationResult`,
-    with or without its samples) from its metrics ``m`` (:mod:`heli2dof.analysis.metrics`) and
-    whether every sample in ``[T_x, T_y)`` kept ``-Q_g < e1 < Q_f`` (None when there was none):
-    what a sweep judges without keeping the trajectory."""
+    with or without its samples) from its metrics ``m`` (:mod:`heli2dof.analysis.metrics`): what a
+    sweep judges without keeping the trajectory. C1 reads the true constraint fields
+    (``constraint_met``, ``worst_violation``, ``first_violation_time``), never the status."""
     c = r.scenario.constraint
     status = r.status
-    stopped = status != "ok"
+    stopped = status != "completed"
     stop = _stop(r)
     out = {}
     # C1
+    met = m["constraint_met"]
     if c.T_y <= c.T_x:
         out["C1"] = _verdict("n/a", "no constrained period (T_y <= T_x): there is no constraint to respect"
                              + (f"; the run ended {stop}" if stopped else ""))
-    elif status == "constraint_violated":
-        out["C1"] = _verdict("fails", f"leaves the barrier's domain at t = {r.event_time:.4g} s "
-                                      f"({r.violation_axis}, by {r.violation_amount:.3g} rad)")
-    elif status == "diverged":
-        out["C1"] = _verdict("undecided", f"the run diverged at t = {r.event_time:.4g} s")
-    elif window_inside is None:
-        out["C1"] = _verdict("undecided", f"the run ends at {m['end_time']:.4g} s, before the constrained "
-                                          f"period [{c.T_x:g}, {c.T_y:g}) s")
+    elif met is False:
+        wv = m["worst_violation"]
+        out["C1"] = _verdict("fails", f"e1 leaves (-Q_g, Q_f) at t = {m['first_violation_time']:.4g} s "
+                                      f"({m['violation_axis']}); worst violation in [T_x, T_y) = "
+                                      f"{wv[0]:.3g} / {wv[1]:.3g} rad" + (f"; the run ended {stop}" if stopped else ""))
+    elif met is None:
+        if c.T_x > r.scenario.duration:
+            why = f"the constrained period starts at {c.T_x:g} s, after the run ({r.scenario.duration:g} s)"
+        elif r.event_time is not None and r.event_time < c.T_x:
+            why = f"the run ended {stop}, before the constrained period [{c.T_x:g}, {c.T_y:g}) s"
+        else:
+            why = (f"the run ended {stop}, inside the constrained period [{c.T_x:g}, {c.T_y:g}) s, with the "
+                   "constraint held until then")
+        out["C1"] = _verdict("undecided", why)
     else:
-        ce = m["max_abs_error_constrained"]
-        out["C1"] = _verdict("holds" if window_inside else "fails",
+        ce = m["max_abs_error_constrained"] or [0.0, 0.0]  # None: no recorded sample in a short period
+        out["C1"] = _verdict("holds",
                              f"max |e1| in [T_x, T_y) = {ce[0]:.3g} / {ce[1]:.3g} rad against bounds >= "
                              f"{min(min(c.Qf_a), min(c.Qg_a)) - max(max(c.Qf_b), max(c.Qg_b)):.3g} rad")
     # C2
@@ -162,9 +179,8 @@ def claims(r) -> dict[str, dict]:
     from .metrics import MetricsAccumulator
 
     sc = r.scenario
-    acc = MetricsAccumulator.over(r)
-    m = acc.result(r)
-    out = basic_claims(r, m, acc.window_inside)
+    m = MetricsAccumulator.over(r).result(r)
+    out = basic_claims(r, m)
     c = sc.constraint
     t = r.t
     e = np.column_stack([r["e11"], r["e12"]])
@@ -178,7 +194,7 @@ def claims(r) -> dict[str, dict]:
         qmin = min(min(a - abs(b) for a, b in zip(c.Qf_a, c.Qf_b)), min(a - abs(b) for a, b in zip(c.Qg_a, c.Qg_b)))
         for T in times:
             if r.end_time < T + TRANSITION_WINDOW:
-                states.append("fails" if r.status == "constraint_violated" and r.event_time >= T - TRANSITION_WINDOW
+                states.append("fails" if r.status == "barrier_singular" and r.event_time >= T - TRANSITION_WINDOW
                               else "undecided")
                 parts.append(f"T = {T:g} s: {stop}")
                 continue

@@ -71,14 +71,14 @@ def adaptive_check(sc: Scenario, t_end: float, max_nfev: int = 300_000, rtol: fl
                         events=[margin(0), margin(1)])
         hit = [(float(te[0]), ax) for ax, te in zip(("pitch", "yaw"), sol.t_events) if te.size]
         if hit:
-            res.update(status="constraint_violated", event_time=min(hit)[0], axis=min(hit)[1])
+            res.update(status="barrier_singular", event_time=min(hit)[0], axis=min(hit)[1])
         else:
-            res.update(status="ok" if sol.success else "failed", event_time=None, axis=None)
+            res.update(status="completed" if sol.success else "failed", event_time=None, axis=None)
         res["t_reached"] = float(sol.t[-1])
         res["final_state"] = sol.y[:4, -1].tolist()
     except FloatingPointError:
         t_out, ax = state["outside"]
-        res.update(status="constraint_violated", event_time=t_out, axis=ax, t_reached=t_out)
+        res.update(status="barrier_singular", event_time=t_out, axis=ax, t_reached=t_out)
     except Budget:
         res.update(status="budget_exhausted", event_time=None, axis=None, t_reached=state["t"])
     res["nfev"] = state["nfev"]
@@ -93,7 +93,7 @@ def numerics(sc: Scenario, dts=(1e-3, 2.5e-4, 1e-4), adaptive_until: float | Non
         k = max(1, int(round(0.01 / dt)))
         r = simulate(replace(sc, dt=dt, record_every=k))
         fin = r.t >= r.t[-1] - 5
-        rows.append({"dt": dt, "status": r.status, "event_time": r.event_time, "axis": r.violation_axis,
+        rows.append({"dt": dt, "status": r.status, "event_time": r.event_time, "axis": r.event_axis,
                      "max_abs_error": [float(np.abs(r["e11"]).max()), float(np.abs(r["e12"]).max())],
                      "final_max_abs_error": [float(np.abs(r["e11"][fin]).max()), float(np.abs(r["e12"][fin]).max())],
                      # Theta, Psi at t = 5 s, or at the last sample when the run stopped before 5 s
@@ -119,7 +119,7 @@ def controller_table(sc: Scenario) -> list[dict]:
             r = simulate(v)
             m = compute(r)
             rows.append({"do_input": mode, "saturation": sat, "status": r.status, "event_time": r.event_time,
-                         "axis": r.violation_axis, "max_abs_error": m["max_abs_error"],
+                         "axis": r.event_axis, "max_abs_error": m["max_abs_error"],
                          "final_max_abs_error": m["final_max_abs_error"], "max_abs_u": m["max_abs_u"],
                          "max_abs_Dhat": [float(np.abs(r["Dhat1"]).max()), float(np.abs(r["Dhat2"]).max())],
                          "claims": claims(r)})

@@ -71,7 +71,7 @@ TOP_KEYS = ("scenario", "controllers", "samples", "seed", "description", "set", 
 AXES = ("pitch", "yaw")
 #: Per-axis metrics stored as ``<name>_pitch``, ``<name>_yaw``.
 PAIR_METRICS = ("iae", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
-                "saturation_fraction", "control_energy")
+                "saturation_fraction", "control_energy", "worst_violation")
 CLAIMS = ("C1", "C2", "C3")
 
 
@@ -503,15 +503,17 @@ def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0, f
         if acc is None:
             acc = metrics.MetricsAccumulator.over(res)
         m = acc.result(res)
-        cl = rules.basic_claims(res, m, acc.window_inside)
+        cl = rules.basic_claims(res, m)
     except Exception as exc:  # noqa: BLE001 - one bad run is a row, not the end of the sweep
         row["status"] = ("invalid_parameters" if isinstance(exc, ScenarioError) else
                          "infeasible_initial_condition" if isinstance(exc, InfeasibleInitialCondition) else "error")
         row["message"] = str(exc) if row["status"] != "error" else f"{type(exc).__name__}: {exc}"
         row["wall_time"] = time.perf_counter() - t0
         return row
-    row.update(status=res.status, end_time=m["end_time"], first_violation_time=m["first_violation_time"],
-               worst_violation=float(max(m["worst_violation"])), violation_steps=m["violation_steps"])
+    wv = m["worst_violation"]
+    row.update(status=res.status, end_time=m["end_time"], event_time=m["event_time"],
+               constraint_met=m["constraint_met"], first_violation_time=m["first_violation_time"],
+               worst_violation=None if wv is None else float(max(wv)), violation_steps=m["violation_steps"])
     for name in PAIR_METRICS:
         v = m[name]
         for i, a in enumerate(AXES):
@@ -559,8 +561,9 @@ def schema(spec: Spec):
     fields = [pa.field("run", pa.int64()), pa.field("point", pa.int64()), pa.field("sample", pa.int64()),
               pa.field("controller", pa.string())]
     fields += [pa.field(c, types[t]) for c, _, _, t in spec.param_columns]
-    fields += [pa.field("status", pa.string()), pa.field("end_time", pa.float64()),
-               pa.field("first_violation_time", pa.float64()), pa.field("worst_violation", pa.float64())]
+    fields += [pa.field("status", pa.string()), pa.field("end_time", pa.float64()), pa.field("event_time", pa.float64()),
+               pa.field("constraint_met", pa.bool_()), pa.field("first_violation_time", pa.float64()),
+               pa.field("worst_violation", pa.float64())]
     fields += [pa.field(f"{m}_{a}", pa.float64()) for m in PAIR_METRICS for a in AXES]
     fields += [pa.field("violation_steps", pa.int64())]
     fields += [pa.field(c, pa.string()) for c in CLAIMS]

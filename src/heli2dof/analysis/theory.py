@@ -192,7 +192,7 @@ def run_bounds(sc, res, xi: float, ups: float) -> dict:
     radius = {"e1": r, "e2": r, "W": math.sqrt(n_const * sc.network.gain), "D": r}
     sets = {k: {"radius": radius[k], "measured_max": measured[k], "inside": bool(measured[k] <= radius[k])}
             for k in radius}
-    if res.status == "constraint_violated":  # the run stops where omega z1 reaches a bound: xi -> infinity there
+    if res.status == "barrier_singular":  # the run stops where omega z1 reaches a bound: xi -> infinity there
         sets["e1"].update(inside=False, unbounded_at_event=True,
                           note="measured_max is over the recorded samples; at the event xi is unbounded")
     return {"a": a, "C": c_const, "V3_0": float(v3_0), "N": n_const, "D_bar_run": d_bar, "Y_bar_run": y_bar,
@@ -218,7 +218,7 @@ def analyse(sc, res=None, run: bool = True) -> dict:
         notes.append("the proof is written for the observer fed the commanded input ((21), (26)); with do_input = "
                      "\"applied\" its (27) gains M_D N delta(u) whenever the input saturates, which the proof does not "
                      "cover: (57) is reported, but the theorem's conclusion is not established for this observer")
-    out = {"scenario": sc.name, "theorem": "Theorem 1 (Section III): (57) => closed-loop signals SGUUB, errors in "
+    out = {"scenario": sc.name, "theorem": "Theorem 1 (Section III): (57) => closed-loop signals semiglobally uniformly bounded, errors in "
                                           "(58)-(62)",
            "conditions": conds, "guaranteed": guaranteed,
            "free_constants": {"Xi": xi, "Upsilon": ups, "Upsilon_squared": ups ** 2,
@@ -236,7 +236,7 @@ def analyse(sc, res=None, run: bool = True) -> dict:
             res = simulate(sc)
         b = run_bounds(sc, res, xi, ups)
         out["bounds"] = b
-        if res.status != "ok":
+        if res.status != "completed":
             notes.append(f"(57) holds, yet the run ends {res.status} at t = {res.event_time:.4g} s: the barrier value "
                          "e1 = xi is unbounded there, contrary to (58). The premises the proof asserts without "
                          "construction (||D'|| <= D_bar and ||Y|| <= Y_bar on a compact set containing the "

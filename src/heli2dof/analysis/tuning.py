@@ -83,7 +83,7 @@ def cost(sc: Scenario) -> float:
     from ..sim.simulate import simulate
 
     r = simulate(sc)
-    if r.status != "ok":
+    if r.status != "completed":
         return 1e6
     t = r.t
     ise = float(np.trapezoid(r["e11"] ** 2 + r["e12"] ** 2, t))

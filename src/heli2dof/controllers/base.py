@@ -29,7 +29,8 @@ two meet in one call, the same in both loop modes::
 
 The return value is ``EV_OK``; ``EV_VIOLATED_PITCH``/``EV_VIOLATED_YAW`` when a barrier law
 is asked to act outside its barrier's domain (it cannot: its barrier is infinite there),
-which stops the run. Laws without a barrier never return a violation.
+which stops the run (status ``barrier_singular``: the barrier became singular, which is not
+by itself a violation of the output constraint). Laws without a barrier never return one.
 
 Laws are passed to the loop as numba first-class functions with the explicit signature
 :data:`LAW_SIGNATURE`: the loop kernels then compile once and come from numba's on-disk
@@ -59,10 +60,14 @@ N_CTX = 26
 S_U1, S_U2, S_AMOUNT = 0, 1, 2
 S_OWN = 3
 
-# Event codes (shared with the loop).
+# Event codes (shared with the loop). EV_VIOLATED_*: the law's barrier domain was left (the
+# barrier became singular; the names are kept for the compiled laws that return them).
 EV_OK, EV_VIOLATED_PITCH, EV_VIOLATED_YAW, EV_DIVERGED = 0, 1, 2, 3
 #: A controller outside the compiled code raised or returned an invalid command.
 EV_CONTROLLER_ERROR = 4
+#: The plant's pitch / yaw angle left the rig's physical range (``plant.pitch_range``,
+#: ``plant.yaw_range``): the loop stops there, whatever the controller.
+EV_RANGE_PITCH, EV_RANGE_YAW = 5, 6
 
 
 @dataclass(frozen=True)

@@ -145,6 +145,18 @@ PlantUncertainty = make_dataclass(
 PlantUncertainty.__module__ = __name__
 
 
+#: Default ``plant.pitch_range``, rad: an outer bound of every 2-DOF rig's pitch travel. Beyond
+#: +-pi/2 the body would stand vertical or upside down, which the rigs' mechanical stops (inside
+#: this bound; NOTES.md gives no figure for them) do not allow; there the model's gravity term
+#: -m g l cos(Theta) and thrust geometry describe no rig. Set it to your rig's stops.
+PITCH_RANGE: Pair = (-math.pi / 2, math.pi / 2)
+#: Default ``plant.yaw_range``, rad: one full turn either way from Psi = 0. The AERO's yaw has no
+#: stop (a slip ring), so this is not a mechanical limit; a helicopter past a full turn is
+#: spinning, not tracking a reference that stays within 1 rad, and its yaw damping was
+#: identified near hover. ``[-inf, inf]`` disables it.
+YAW_RANGE: Pair = (-2 * math.pi, 2 * math.pi)
+
+
 @dataclass(frozen=True)
 class Plant:
     """Nominal model, true-plant uncertainty and input saturation (8).
@@ -158,6 +170,10 @@ class Plant:
     uncertainty: PlantUncertainty = PlantUncertainty(**DEFAULT_UNCERTAINTY)
     u_min: Pair = (-24.0, -24.0)
     u_max: Pair = (24.0, 24.0)
+    #: The angles the rig can physically take, ``[low, high]`` rad: a run whose pitch or yaw
+    #: leaves them stops there (status ``out_of_range``). See :data:`PITCH_RANGE`, :data:`YAW_RANGE`.
+    pitch_range: Pair = PITCH_RANGE
+    yaw_range: Pair = YAW_RANGE
 
     def __post_init__(self) -> None:
         _normalise(self)
@@ -165,6 +181,10 @@ class Plant:
         for lo, hi in zip(self.u_min, self.u_max):
             _check(lo < 0.0 and not math.isnan(lo), "u_min", f"must be < 0 (-inf allowed), got {self.u_min!r}")
             _check(hi > 0.0 and not math.isnan(hi), "u_max", f"must be > 0 (inf allowed), got {self.u_max!r}")
+        for key in ("pitch_range", "yaw_range"):
+            lo, hi = getattr(self, key)
+            _check(not (math.isnan(lo) or math.isnan(hi)) and lo < 0.0 < hi, key,
+                   f"must be [low, high] with low < 0 < high (rad; -inf, inf allowed), got {getattr(self, key)!r}")
 
     @property
     def true(self) -> PlantParameters:

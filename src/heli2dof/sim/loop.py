@@ -23,8 +23,12 @@ fixed signature of :mod:`heli2dof.controllers.base`; the plant is called directl
 
 Every evaluation writes a row of recorded signals: the loop's (:data:`LOOP_SIGNALS`)
 then the controller's own. Margins are those of the scenario's constraint,
-``-Q_g < omega z1 < Q_f``, whatever the controller; ``acc`` collects the worst violation
-per axis over every step. ``NUMBA_DISABLE_JIT=1`` runs all of it as plain Python.
+``-Q_g < omega z1 < Q_f``, whatever the controller; ``acc`` (:data:`N_ACC` entries, layout
+``ACC_*``) collects at every plant step, per axis, the worst amount by which ``omega z1``
+left that tube over the whole run, and over ``[T_x, T_y)`` (where omega = 1, so the tube is
+the output constraint itself) the worst violation and the first time of one. A plant angle
+outside the rig's range (``plant.pitch_range``, ``plant.yaw_range``) stops the loop at that
+step with ``EV_RANGE_PITCH`` / ``EV_RANGE_YAW``, whatever the controller. ``NUMBA_DISABLE_JIT=1`` runs all of it as plain Python.
 """
 
 from __future__ import annotations
@@ -40,16 +44,35 @@ from ..components.sensor import sense
 from ..controllers.base import (
     C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF1_DOT, C_QF2, C_QF2_DOT, C_QG1, C_QG1_DOT, C_QG2,
     C_QG2_DOT, C_RECORD, C_T, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2,
-    C_XD_DDOT1, C_XD_DDOT2, C_XD_DOT1, C_XD_DOT2, EV_DIVERGED, EV_OK, LAW_SIGNATURE, N_CTX, S_AMOUNT, S_OWN, S_U1, S_U2,
+    C_XD_DDOT1, C_XD_DDOT2, C_XD_DOT1, C_XD_DOT2, EV_DIVERGED, EV_OK, EV_RANGE_PITCH, EV_RANGE_YAW, LAW_SIGNATURE, N_CTX, S_AMOUNT, S_OWN, S_U1, S_U2,
 )
 from ..model.barrier import barrier_margin
 from ..model.plant import disturbance, plant_terms, saturation
 from ..model.reference import reference
 from ..model.time_shift import CON_MU1, CON_MU2, CON_ORDER, CON_TX, CON_TY, constraint_bounds, time_shift
 
-# Environment vector: actuator limits, disturbance scale and phase.
-ENV_UMIN1, ENV_UMIN2, ENV_UMAX1, ENV_UMAX2, ENV_DIST_SCALE, ENV_DIST_PHASE = range(6)
-N_ENV_PARAMS = 6
+# Environment vector: actuator limits, disturbance scale and phase, the rig's angle ranges.
+(ENV_UMIN1, ENV_UMIN2, ENV_UMAX1, ENV_UMAX2, ENV_DIST_SCALE, ENV_DIST_PHASE,
+ ENV_PITCH_MIN, ENV_PITCH_MAX, ENV_YAW_MIN, ENV_YAW_MAX) = range(10)
+N_ENV_PARAMS = 10
+
+# Layout of the accumulator ``acc`` the kernels update at every plant step: per axis the worst
+# amount by which omega z1 left (-Q_g, Q_f) over the run (0 if never), the worst -margin over
+# [T_x, T_y) (ACC_WINDOW_NONE if no step there; >= 0 means violated: the constraint is the open
+# interval), and the first time in [T_x, T_y) with margin <= 0 (-1 if none).
+ACC_TUBE, ACC_WINDOW, ACC_FIRST = 0, 2, 4
+N_ACC = 6
+ACC_WINDOW_NONE = -1e300
+
+
+def new_accumulator():
+    """A fresh ``acc`` for one run (see ``ACC_*``)."""
+    import numpy as np
+
+    acc = np.zeros(N_ACC)
+    acc[ACC_WINDOW:ACC_WINDOW + 2] = ACC_WINDOW_NONE
+    acc[ACC_FIRST:ACC_FIRST + 2] = -1.0
+    return acc
 #: Size of the plant component's state.
 N_PLANT_STATE = 6
 
@@ -195,11 +218,31 @@ def _copy(src, dst):
 
 
 @inlined_kernel
-def _track_violation(row, acc):
+def _track_violation(t, row, acc, con):
     if -row[O_MARGIN1] > acc[0]:
         acc[0] = -row[O_MARGIN1]
     if -row[O_MARGIN2] > acc[1]:
         acc[1] = -row[O_MARGIN2]
+    if con[CON_TX] <= t < con[CON_TY]:  # omega = 1 here: the margins are the output constraint's
+        for a in range(2):
+            v = -row[O_MARGIN1 + a]
+            if v > acc[ACC_WINDOW + a]:
+                acc[ACC_WINDOW + a] = v
+            if v >= 0.0 and acc[ACC_FIRST + a] < 0.0:
+                acc[ACC_FIRST + a] = t
+
+
+@inlined_kernel
+def _out_of_range(xp, env):
+    """``EV_RANGE_PITCH`` / ``EV_RANGE_YAW`` when a (finite) angle of ``xp`` is outside the rig's
+    range, else ``EV_OK`` (a non-finite angle is a divergence, reported as such elsewhere)."""
+    th = xp[0]
+    if math.isfinite(th) and not (env[ENV_PITCH_MIN] <= th <= env[ENV_PITCH_MAX]):
+        return EV_RANGE_PITCH
+    ps = xp[1]
+    if math.isfinite(ps) and not (env[ENV_YAW_MIN] <= ps <= env[ENV_YAW_MAX]):
+        return EV_RANGE_YAW
+    return EV_OK
 
 
 def continuous_workspace_size(n_state: int, row_width: int, n_sig: int) -> int:
@@ -225,7 +268,7 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
     (event, step, amount) : floats
         ``event`` an ``EV_*`` code; ``step`` the index at which it happened (rows before
         it are valid) or ``i_stop``; ``amount`` by how much the law's barrier domain was
-        left (rad, ``> 0``) for a violation, else 0.
+        left (rad, ``> 0``) for a violation, the angle (rad) for a range event, else 0.
     """
     n = y.shape[0]
     nr = rec.shape[1]
@@ -247,10 +290,13 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
         t = i * dt
         recording = i % record_every == 0
         ctx[C_RECORD] = 1.0 if recording else 0.0
+        ev = _out_of_range(y, env)
+        if ev != EV_OK:
+            return float(ev), float(i), y[ev - EV_RANGE_PITCH]
         ev = continuous_rhs(t, y, law, plant_true, env, ap, ref, con, p, ctx, sig, work, k1, row)
         if ev == EV_DIVERGED:
             return float(ev), float(i), 0.0
-        _track_violation(row, acc)
+        _track_violation(t, row, acc, con)
         if ev != EV_OK:
             return float(ev), float(i), sig[S_AMOUNT]
         if not _all_finite(row):
@@ -276,7 +322,7 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
             return float(ev), float(i + 1), 0.0
         if ev != EV_OK:
             # An intermediate stage left the domain: the step crosses the barrier.
-            _track_violation(scratch, acc)
+            _track_violation(t + dt, scratch, acc, con)
             return float(ev), float(i + 1), sig[S_AMOUNT]
         for j in range(n):
             yt[j] = y[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
@@ -287,10 +333,10 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
 
 
 @inlined_kernel
-def _record(t, xp, i, record_every, rec, row0, row, hold, n_sig, plant_true, env, ap, dxp, acc):
+def _record(t, xp, i, record_every, rec, row0, row, hold, n_sig, plant_true, env, ap, dxp, acc, con):
     """Complete ``row`` (already holding the loop's state part at ``t``) with the held command,
     the controller's last signals and measurement; store it when step ``i`` is recorded."""
-    _track_violation(row, acc)
+    _track_violation(t, row, acc, con)
     if i % record_every != 0:
         return
     plant_rhs(t, xp, hold[0], hold[1], plant_true, env, ap, dxp, row)
@@ -318,7 +364,8 @@ def workspace_size(row_width: int, n_controller_state: int = 0) -> int:
 @inlined_kernel
 def _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, ws):
     """The plant over control period ``k`` with the command ``hold[0:2]`` held: records and RK4
-    substeps at ``dt``. Returns ``(event, step)``: ``EV_OK`` or ``EV_DIVERGED`` at plant step ``step``."""
+    substeps at ``dt``. Returns ``(event, step)``: ``EV_OK``, ``EV_DIVERGED`` or a range event at plant step
+    ``step``."""
     nr = rec.shape[1]
     row = ws[W_ROW:W_ROW + nr]
     scratch_ctx = ws[nr:nr + N_CTX]
@@ -335,10 +382,13 @@ def _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold,
     for s in range(substeps):
         i = i0 + s
         ts = i * dt
+        ev = _out_of_range(xp, env)
+        if ev != EV_OK:
+            return ev, i
         m1, m2 = observe(ts, xp, ref, con, env, row, scratch_ctx)
         if not (math.isfinite(m1) and math.isfinite(m2)):
             return EV_DIVERGED, i
-        _record(ts, xp, i, record_every, rec, row0, row, hold, n_sig, plant_true, env, ap, dxp, acc)
+        _record(ts, xp, i, record_every, rec, row0, row, hold, n_sig, plant_true, env, ap, dxp, acc, con)
         if not _all_finite(row):
             return EV_DIVERGED, i
         # RK4 of the plant with the held command.
@@ -366,10 +416,13 @@ def _sample(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plan
             ctx, ws):
     """The sampling instant ``t_k``: the final state when ``k`` is past the last period (recorded
     with the last command held), else the sensor's measurement into ``ctx`` (with the reference and
-    constraint at ``t_k``). Returns ``EV_OK`` or ``EV_DIVERGED``."""
+    constraint at ``t_k``). Returns ``EV_OK``, ``EV_DIVERGED`` or a range event."""
     nr = rec.shape[1]
     row = ws[W_ROW:W_ROW + nr]
     t = k * substeps * dt
+    ev = _out_of_range(xp, env)
+    if ev != EV_OK:
+        return ev
     m1, m2 = observe(t, xp, ref, con, env, row, ctx)
     if not (math.isfinite(m1) and math.isfinite(m2)):
         return EV_DIVERGED
@@ -391,10 +444,14 @@ def _finish(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plan
     row = ws[W_ROW:W_ROW + nr]
     i = k * substeps
     t = i * dt
+    ev = _out_of_range(xp, env)
+    if ev != EV_OK:
+        return ev
     m1, m2 = observe(t, xp, ref, con, env, row, ctx)
     if not (math.isfinite(m1) and math.isfinite(m2)):
         return EV_DIVERGED
-    _record(t, xp, i, record_every, rec, row0, row, hold, n_sig, plant_true, env, ap, ws[nr + N_CTX:nr + N_CTX + 6], acc)
+    _record(t, xp, i, record_every, rec, row0, row, hold, n_sig, plant_true, env, ap, ws[nr + N_CTX:nr + N_CTX + 6], acc,
+            con)
     if not _all_finite(row):
         return EV_DIVERGED
     return EV_OK
@@ -410,6 +467,14 @@ def _hold_from(ctx, sig, n_sig, hold):
     hold[3 + n_sig] = ctx[C_PSI]
     hold[4 + n_sig] = ctx[C_THETA_DOT]
     hold[5 + n_sig] = ctx[C_PSI_DOT]
+
+
+@inlined_kernel
+def _event_amount(ev, xp):
+    """The third value a kernel returns for a loop event: the angle for a range event, else 0."""
+    if ev == EV_RANGE_PITCH or ev == EV_RANGE_YAW:
+        return xp[ev - EV_RANGE_PITCH]
+    return 0.0
 
 
 @njit(_RESULT(_LAW, _A, _A, _I, _I, _I, _I, types.float64, _I, _A2, _I, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A,
@@ -438,10 +503,10 @@ def integrate_sampled(law, xp, xc, k_start, k_stop, n_periods, substeps, dt, rec
         ev = _sample(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, sp, ss,
                      noise[k - k_start], ctx, ws)
         if ev != EV_OK:
-            return float(ev), float(k * substeps), 0.0
+            return float(ev), float(k * substeps), _event_amount(ev, xp)
         ev = law(ctx, p, xc, dxc, sig, work)
         if ev != EV_OK:
-            _track_violation(ws[W_ROW:W_ROW + rec.shape[1]], acc)
+            _track_violation(k * substeps * dt, ws[W_ROW:W_ROW + rec.shape[1]], acc, con)
             return float(ev), float(k * substeps), sig[S_AMOUNT]
         if not _all_finite(sig):
             return float(EV_DIVERGED), float(k * substeps), 0.0
@@ -451,12 +516,12 @@ def integrate_sampled(law, xp, xc, k_start, k_stop, n_periods, substeps, dt, rec
         ev, step = _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref,
                                 con, ws)
         if ev != EV_OK:
-            return float(ev), float(step), 0.0
+            return float(ev), float(step), _event_amount(ev, xp)
     if k_stop == n_periods:
         ev = _finish(n_periods, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con,
                      ctx, ws)
         if ev != EV_OK:
-            return float(ev), float(n_periods * substeps), 0.0
+            return float(ev), float(n_periods * substeps), _event_amount(ev, xp)
     return float(EV_OK), float(k_stop * substeps), 0.0
 
 

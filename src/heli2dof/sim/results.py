@@ -64,21 +64,50 @@ def _short(x: float) -> str:
     return s
 
 
+def constraint_phrase(result: SimulationResult, m: dict) -> str | None:
+    """What the output constraint did over ``[T_x, T_y)`` (from ``constraint_met``), e.g.
+    ``constraint not met: worst violation 0.6 rad on pitch from t = 10.2 s``; None without a
+    constrained period."""
+    from .simulate import constrained_period
+
+    c = result.scenario.constraint
+    met = m.get("constraint_met")
+    if constrained_period(result.scenario) is None:
+        return None
+    if met is True:
+        return f"constraint met over [{c.T_x:g}, {c.T_y:g}) s"
+    if met is False:
+        wv = m["worst_violation"]
+        ax = 0 if wv[0] >= wv[1] else 1
+        return (f"constraint not met: worst violation {_short(wv[ax])} rad on {AXES[ax]}, first at "
+                f"t = {m['first_violation_time']:.4g} s")
+    if result.event_time is not None and result.event_time < c.T_x:
+        return f"constraint undecided (stopped before T_x = {c.T_x:g} s)"
+    return "constraint undecided (stopped inside [T_x, T_y) before any violation)"
+
+
 def headline(result: SimulationResult, m: dict | None = None) -> str:
     """One line that says what happened, beyond ``status``.
 
-    For example ``completed (50 s); max |e| 75.9 rad on pitch; command peaked at 4.1e7 V against a 24 V limit``
-    or ``stopped at t = 0.015 s of 50 s: yaw constraint violated by 0.00115 rad; ...``.
+    For example ``completed (50 s); constraint not met: worst violation 0.6 rad on pitch from
+    t = 10.2 s; max |e| 75.9 rad on pitch; command peaked at 4.1e7 V against a 24 V limit`` or
+    ``stopped at t = 4.51 s of 50 s: pitch barrier singular (omega z1 past its bound by 0.0012 rad);
+    constraint undecided (stopped before T_x = 10 s); ...``.
     """
     m = _metrics.compute(result) if m is None else m
     sc = result.scenario
     st = result.status
-    if st == "ok":
+    if st == "completed":
         parts = [f"completed ({_short(result.end_time)} s)"]
-    elif st == "constraint_violated":
-        amount = "" if result.violation_amount is None else f" by {_short(result.violation_amount)} rad"
+    elif st == "barrier_singular":
+        amount = "" if result.event_amount is None else f" (omega z1 past its bound by {_short(result.event_amount)} rad)"
         parts = [f"stopped at t = {result.event_time:.4g} s of {sc.duration:g} s: "
-                 f"{result.violation_axis} constraint violated{amount}"]
+                 f"{result.event_axis} barrier singular{amount}"]
+    elif st == "out_of_range":
+        i = AXES.index(result.event_axis)
+        lo, hi = (sc.plant.pitch_range, sc.plant.yaw_range)[i]
+        parts = [f"stopped at t = {result.event_time:.4g} s of {sc.duration:g} s: {result.event_axis} angle "
+                 f"{_short(result.event_amount)} rad outside the rig's range [{lo:.4g}, {hi:.4g}]"]
     elif st == "diverged":
         parts = [f"stopped at t = {result.event_time:.4g} s of {sc.duration:g} s: diverged (non-finite state)"]
     elif st == "controller_error":
@@ -87,13 +116,13 @@ def headline(result: SimulationResult, m: dict | None = None) -> str:
         parts = [f"stopped {when}: controller error" + (f" ({msg})" if msg else "")]
     else:
         parts = [st]
+    said = constraint_phrase(result, m)
+    if said:
+        parts.append(said)
     e = m.get("max_abs_error")
     if e and None not in e:
         ax = 0 if e[0] >= e[1] else 1
-        parts.append(f"max |e| {_short(e[ax])} rad on {AXES[ax]}" + (" before it" if st != "ok" else ""))
-    steps = m.get("violation_steps") or 0
-    if st != "constraint_violated" and steps > 0 and m.get("first_violation_time") is not None:
-        parts.append(f"outside the constraint for {steps} steps from t = {m['first_violation_time']:.4g} s")
+        parts.append(f"max |e| {_short(e[ax])} rad on {AXES[ax]}" + (" before it" if st != "completed" else ""))
     u, frac = m.get("max_abs_u"), m.get("saturation_fraction")
     bounds = [max(abs(lo), abs(hi)) for lo, hi in zip(sc.plant.u_min, sc.plant.u_max)]
     if u and None not in u:
@@ -174,8 +203,9 @@ def fmt(v, digits: int = 4) -> str:
 
 
 SUMMARY_COLUMNS = (
-    ("scenario", "scenario"), ("status", "status"), ("first_violation_time", "first violation (s)"),
-    ("violation_axis", "axis"), ("max_abs_error", "max abs e (pitch / yaw, rad)"),
+    ("scenario", "scenario"), ("status", "status"), ("event_time", "stopped at (s)"),
+    ("constraint_met", "constraint met"), ("worst_violation", "worst violation in [T_x, T_y) (pitch / yaw, rad)"),
+    ("first_violation_time", "first violation (s)"), ("max_abs_error", "max abs e (pitch / yaw, rad)"),
     ("max_abs_error_constrained", "max abs e in [T_x, T_y)"), ("rmse", "RMSE"),
     ("final_max_abs_error", "max abs e, last 5 s"), ("saturation_fraction", "saturated share"),
     ("max_abs_u", "max abs u (V)"),

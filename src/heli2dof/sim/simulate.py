@@ -7,9 +7,16 @@ progress callback can report between them), and returns a :class:`SimulationResu
 
 * An initial state outside the controller's barrier domain is refused before the run
   (:class:`InfeasibleInitialCondition`, naming axis, value and bounds).
-* Leaving the domain stops the run with status ``constraint_violated`` (time, axis and
-  amount kept on the result); a non-finite value stops it with ``diverged``. The signals
-  recorded before the event are kept, and they contain no NaN.
+* A run ends with one of :data:`STATUSES`: ``completed``; ``barrier_singular`` (the
+  controller's barrier became singular: the state left its domain, and a barrier law cannot
+  act there; axis, time and amount kept on the result); ``out_of_range`` (a plant angle left
+  the rig's range ``plant.pitch_range`` / ``plant.yaw_range``, whatever the controller);
+  ``diverged`` (a non-finite value); ``controller_error``. Every status but ``completed``
+  stops the run at that step; the signals recorded before it are kept, with no NaN.
+* Whether the output constraint held over the constrained period ``[T_x, T_y)`` is separate
+  from the status and the same for every controller: :attr:`SimulationResult.constraint_met`,
+  :attr:`SimulationResult.window_violation`, :attr:`SimulationResult.window_first_violation`
+  (from the true state at every plant step).
 * A run is a pure function of its scenario: the sensor noise is drawn from ``seed``.
 """
 
@@ -25,21 +32,47 @@ import numpy as np
 from ..components import actuator as _actuator
 from ..components import sensor as _sensor
 from ..controllers.base import (
-    EV_CONTROLLER_ERROR, EV_DIVERGED, EV_OK, EV_VIOLATED_PITCH, EV_VIOLATED_YAW, N_CTX, S_OWN, S_U1, S_U2,
+    EV_CONTROLLER_ERROR, EV_DIVERGED, EV_OK, EV_RANGE_PITCH, EV_RANGE_YAW, EV_VIOLATED_PITCH, EV_VIOLATED_YAW, N_CTX,
+    S_OWN, S_U1, S_U2,
 )
 from ..controllers.base import ControllerSpec
 from ..controllers.registry import LAWS
 from ..errors import InfeasibleInitialCondition
 from ..scenario.config import Scenario
 from .loop import (
-    LOOP_SIGNALS, N_LOOP, N_PLANT_STATE, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2,
-    continuous_workspace_size, evaluate_continuous, integrate_continuous, integrate_sampled, observe, workspace_size,
+    ACC_FIRST, ACC_TUBE, ACC_WINDOW, ACC_WINDOW_NONE, LOOP_SIGNALS, N_LOOP, N_PLANT_STATE, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2,
+    continuous_workspace_size, evaluate_continuous, integrate_continuous, integrate_sampled, new_accumulator, observe,
+    workspace_size,
 )
 
 AXES = ("pitch", "yaw")
-STATUSES = ("ok", "constraint_violated", "diverged", "controller_error")
-_STATUS = {EV_OK: "ok", EV_VIOLATED_PITCH: "constraint_violated", EV_VIOLATED_YAW: "constraint_violated",
-           EV_DIVERGED: "diverged", EV_CONTROLLER_ERROR: "controller_error"}
+#: How a run ended (README, "Statuses"). Every one but ``completed`` stopped the run early.
+STATUSES = ("completed", "barrier_singular", "out_of_range", "diverged", "controller_error")
+#: The statuses of a run that stopped before its duration: not a completed run, whatever its scores.
+STOPPED = STATUSES[1:]
+#: Names written before these statuses (files of older versions): ``ok`` is ``completed``, and
+#: ``constraint_violated`` was what a singular barrier was called (it said nothing about the
+#: output constraint). Read with :func:`status_name`; only the new names are written.
+LEGACY_STATUSES = {"ok": "completed", "constraint_violated": "barrier_singular"}
+_STATUS = {EV_OK: "completed", EV_VIOLATED_PITCH: "barrier_singular", EV_VIOLATED_YAW: "barrier_singular",
+           EV_DIVERGED: "diverged", EV_CONTROLLER_ERROR: "controller_error", EV_RANGE_PITCH: "out_of_range",
+           EV_RANGE_YAW: "out_of_range"}
+_EVENT_AXIS = {EV_VIOLATED_PITCH: 0, EV_VIOLATED_YAW: 1, EV_RANGE_PITCH: 0, EV_RANGE_YAW: 1}
+
+
+def status_name(status: str) -> str:
+    """The current name of a status read from a file (old names mapped, see :data:`LEGACY_STATUSES`)."""
+    return LEGACY_STATUSES.get(status, status)
+
+
+def constrained_period(scenario: Scenario) -> tuple[float, float] | None:
+    """``(T_x, end)``: the constrained period ``[T_x, T_y)`` within the run (``end = min(T_y,
+    duration)``; the final state at ``t = duration`` counts when ``duration = T_x``), or None
+    when the run has none (``T_y <= T_x``, or ``T_x`` after the run)."""
+    c = scenario.constraint
+    if not (c.T_x < c.T_y and c.T_x <= scenario.duration):
+        return None
+    return c.T_x, min(c.T_y, scenario.duration)
 
 
 @dataclass(frozen=True)
@@ -55,21 +88,33 @@ class SimulationResult:
     signals : numpy.ndarray
         Shape ``(n_samples, len(names))``, columns named by :attr:`names`.
     status : str
-        ``"ok"``, ``"constraint_violated"``, ``"diverged"`` or ``"controller_error"`` (a Python
-        controller raised or returned an invalid command; :attr:`message` says what).
+        One of :data:`STATUSES`: ``"completed"``, ``"barrier_singular"`` (the controller's
+        barrier became singular: its state left the barrier's domain), ``"out_of_range"`` (a
+        plant angle left ``plant.pitch_range`` / ``plant.yaw_range``), ``"diverged"`` or
+        ``"controller_error"`` (a Python controller raised or returned an invalid command;
+        :attr:`message` says what). Not whether the output constraint held: see
+        :attr:`constraint_met`.
     event_time : float or None
-        Time of the violation or divergence.
-    violation_axis : str or None
-        ``"pitch"`` or ``"yaw"`` for a violation.
-    violation_amount : float or None
-        By how much the controller's barrier domain was left, rad.
+        When a run that did not complete stopped, s.
+    event_axis : str or None
+        ``"pitch"`` or ``"yaw"``: the singular barrier's axis, or the angle out of range.
+    event_amount : float or None
+        For ``barrier_singular``: by how much the barrier's domain was left (omega z1 beyond
+        Q_f or -Q_g), rad; for ``out_of_range``: the angle that left the range, rad.
     wall_time : float
         Seconds spent integrating.
     names : tuple of str
         The loop's signals (:data:`heli2dof.sim.loop.LOOP_SIGNALS`), then the controller's own.
-    worst_violation : tuple of float
-        Per axis, the largest amount by which ``omega z1`` left ``(-Q_g, Q_f)`` at any
-        plant step (0 if never).
+    worst_tube_violation : tuple of float
+        Per axis, the largest amount by which ``omega z1`` left ``(-Q_g, Q_f)`` at any plant
+        step of the run (0 if never): the tube a barrier enforces, which in terms of z1 is
+        ``(-Q_g/omega, Q_f/omega)`` outside ``[T_x, T_y)`` (wider while omega < 1).
+    window_violation : tuple of (float or None)
+        Per axis, over the plant steps in ``[T_x, T_y)`` (omega = 1), the largest amount by
+        which the true error z1 left ``(-Q_g, Q_f)`` (0 if never; None if no step was there).
+    window_first_violation : tuple of (float or None)
+        Per axis, the first plant-step time in ``[T_x, T_y)`` with z1 on or outside
+        ``-Q_g``/``Q_f`` (None if none).
     message : str or None
         For ``controller_error``: what the controller did.
     controller : str or None
@@ -88,11 +133,13 @@ class SimulationResult:
     signals: np.ndarray
     status: str
     event_time: float | None = None
-    violation_axis: str | None = None
-    violation_amount: float | None = None
+    event_axis: str | None = None
+    event_amount: float | None = None
     wall_time: float = 0.0
     names: tuple = LOOP_SIGNALS
-    worst_violation: tuple = (0.0, 0.0)
+    worst_tube_violation: tuple = (0.0, 0.0)
+    window_violation: tuple = (None, None)
+    window_first_violation: tuple = (None, None)
     message: str | None = None
     controller: str | None = None
     controller_times: tuple = ()
@@ -114,6 +161,41 @@ class SimulationResult:
 
     def __contains__(self, name: str) -> bool:
         return name in self.columns
+
+    @property
+    def completed(self) -> bool:
+        """The run reached its duration (status ``completed``)."""
+        return self.status == "completed"
+
+    @property
+    def constraint_met(self) -> bool | None:
+        """Whether the true output constraint ``-Q_g < z1 < Q_f`` held at every plant step of the
+        constrained period ``[T_x, min(T_y, duration))``, the same for every controller.
+
+        ``False`` as soon as one step violated it (even if the run stopped later); ``None``
+        (undecided) when there is no constrained period within the run, or the run stopped
+        before its end without a violation until then (before T_x: nothing was tested);
+        ``True`` otherwise.
+        """
+        period = constrained_period(self.scenario)
+        if period is None:
+            return None
+        end = period[1]
+        if any(w is not None and f is not None for w, f in zip(self.window_violation, self.window_first_violation)):
+            return False
+        if self.status != "completed" and (self.event_time is None or self.event_time < end):
+            return None
+        return True
+
+    @property
+    def violation_axis(self) -> str | None:
+        """Deprecated: the axis of a ``barrier_singular`` stop (use :attr:`event_axis`)."""
+        return self.event_axis if self.status == "barrier_singular" else None
+
+    @property
+    def violation_amount(self) -> float | None:
+        """Deprecated: the amount of a ``barrier_singular`` stop (use :attr:`event_amount`)."""
+        return self.event_amount if self.status == "barrier_singular" else None
 
     @property
     def end_time(self) -> float:
@@ -181,7 +263,8 @@ def compose(scenario: Scenario) -> Loop:
     sc = scenario
     spec = LAWS[sc.controller.law]
     pl = sc.plant
-    env = np.array([*pl.u_min, *pl.u_max, sc.disturbance.scale, sc.disturbance.phase], dtype=np.float64)
+    env = np.array([*pl.u_min, *pl.u_max, sc.disturbance.scale, sc.disturbance.phase, *pl.pitch_range, *pl.yaw_range],
+                   dtype=np.float64)
     h = 1.0 / sc.loop.rate if sc.loop.mode == "sampled" else sc.dt
     return Loop(scenario=sc, spec=spec, p=np.ascontiguousarray(spec.parameters(sc), dtype=np.float64),
                 work=np.zeros(max(1, spec.work_size(sc))), plant_true=pl.true.vector(), env=env,
@@ -293,7 +376,7 @@ def simulate(scenario: Scenario, *, controller=None, progress: Callable[[float, 
         chunk_seconds = sc.duration
     if not keep:  # the chunks are bounded in rows, whatever the run's length
         chunk_seconds = min(chunk_seconds, STREAM_ROWS * k * dt)
-    acc = np.zeros(2)
+    acc = new_accumulator()
     xp = _initial_plant(sc)
     ctx0, row0 = loop.context(0.0, xp)
     start = _time.perf_counter()
@@ -501,14 +584,19 @@ def finish(sc: Scenario, rec: np.ndarray, acc: np.ndarray, event: int, step: int
         event, step, stopped = EV_DIVERGED, n_rows * k, True
     t = np.arange(n_rows) * (k * sc.dt)
     status = status or _STATUS[event]
-    violated = status == "constraint_violated"
+    axis = _EVENT_AXIS.get(event) if status in ("barrier_singular", "out_of_range") else None
+    tube = acc[ACC_TUBE:ACC_TUBE + 2]
+    window = tuple(None if not (math.isfinite(v) and v > ACC_WINDOW_NONE) else max(0.0, float(v))
+                   for v in acc[ACC_WINDOW:ACC_WINDOW + 2])
+    first = tuple(float(v) if v >= 0.0 else None for v in acc[ACC_FIRST:ACC_FIRST + 2])
     return SimulationResult(
         scenario=sc, t=t, signals=signals, status=status,
         event_time=step * sc.dt if stopped else None,
-        violation_axis=AXES[event - EV_VIOLATED_PITCH] if violated else None,
-        violation_amount=float(amount) if violated else None,
+        event_axis=AXES[axis] if axis is not None else None,
+        event_amount=float(amount) if axis is not None else None,
         wall_time=wall, names=tuple(names),
-        worst_violation=(float(acc[0]), float(acc[1])) if np.all(np.isfinite(acc)) else (0.0, 0.0),
+        worst_tube_violation=(float(tube[0]), float(tube[1])) if np.all(np.isfinite(tube)) else (0.0, 0.0),
+        window_violation=window, window_first_violation=first,
         message=message, controller=controller,
         streamed_end_time=None if kept or n_valid == 0 else (n_valid - 1) * k * sc.dt,
     )
@@ -550,5 +638,5 @@ def output_at(scenario: Scenario, t: float, y: np.ndarray) -> dict[str, float]:
     return dict(zip(loop.names, row.tolist()))
 
 
-__all__ = ["simulate", "SimulationResult", "InfeasibleInitialCondition", "initial_state", "compose", "evaluate",
+__all__ = ["simulate", "SimulationResult", "constrained_period", "STATUSES", "STOPPED", "status_name", "InfeasibleInitialCondition", "initial_state", "compose", "evaluate",
            "closed_loop_rhs", "output_at"]

@@ -13,9 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..components import sensor as _sensor
-from ..controllers.base import EV_OK, N_CTX
+from ..controllers.base import EV_OK, EV_RANGE_PITCH, EV_RANGE_YAW, N_CTX
 from ..scenario.config import Scenario
-from .loop import N_LOOP, python_period, workspace_size
+from .loop import N_LOOP, new_accumulator, python_period, workspace_size
 
 
 class Stepper:
@@ -48,7 +48,7 @@ class Stepper:
         k = sc.record_every
         rows = sc.n_steps // k + 1 if on_rows is None else max(STREAM_ROWS, self.sub // k + 2)
         self.rec = np.zeros((rows, N_LOOP + n_sig))
-        self.acc = np.zeros(2)
+        self.acc = new_accumulator()
         self.xp = _initial_plant(sc)
         self.ss = _sensor.initial_state(self.loop.sp, self.xp)
         self.rng = np.random.default_rng(sc.seed)
@@ -127,10 +127,12 @@ class Stepper:
 
         stopped = not (self.k >= self.n_periods and self.event == EV_OK)
         names = names if names is not None else self.loop.names[:N_LOOP]
+        # the angle that left the rig's range (the plant state stays where the loop stopped)
+        amount = float(self.xp[self.event - EV_RANGE_PITCH]) if self.event in (EV_RANGE_PITCH, EV_RANGE_YAW) else 0.0
         if self.on_rows is None:
-            return finish(self.scenario, self.rec, self.acc, self.event, self.step_index, 0.0, wall_time, names,
+            return finish(self.scenario, self.rec, self.acc, self.event, self.step_index, amount, wall_time, names,
                           status=status, message=message, stopped=stopped, controller=controller)
         sc = self.scenario
         self._flush(max(self.row0, _valid_rows(sc.n_steps, sc.record_every, self.event, self.step_index, stopped)))
-        return finish(sc, self.rec[:0], self.acc, self.event, self.step_index, 0.0, wall_time, names,
+        return finish(sc, self.rec[:0], self.acc, self.event, self.step_index, amount, wall_time, names,
                       status=status, message=message, stopped=stopped, controller=controller, kept=False)

@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+import pytest
+
 from heli2dof.analysis import realism
 from heli2dof.reports.realism import write_realism
 
@@ -37,3 +39,66 @@ def test_short_study_writes_every_row_and_the_report(tmp_path: Path):
     csv_lines = (tmp_path / "out" / "realism.csv").read_text().splitlines()
     assert len(csv_lines) == 1 + len(res["rows"]) + len(res["lags"]) + len(res["diagnostics"])
     assert "nan" not in (tmp_path / "out" / "realism.csv").read_text().lower()
+
+
+@pytest.mark.parametrize("controller,step,seed", [("pid", "noise", 3), ("lqr", "encoders", 0),
+                                                  ("proposed", "zoh_1khz", 0)])
+def test_printed_rerun_command_reproduces_the_row_exactly(tmp_path, controller, step, seed):
+    """REALISM.md's rerun command for a row (the controller's --set, PID/LQR with their matched
+    gains, then the step's and the seed) gives that row's metrics to the last digit."""
+    import json
+    import shlex
+
+    from heli2dof.analysis.named_controllers import configure
+    from heli2dof.cli import main
+    from heli2dof.scenario import load, override
+
+    base = {"duration": 1.0}
+    keys = realism.ladder_overrides(step)
+    sc = override(configure(override(load("case1_fair"), base), controller), keys)
+    row = realism._row(sc, seed, {})
+    args = realism.rerun_arguments("case1_fair", controller, keys, seed, base)
+    out = tmp_path / "again"
+    assert main(["run", *shlex.split(args), "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    for k in ("status", "iae", "worst_violation", "final_max_abs_error", "max_abs_u", "total_variation_u"):
+        assert m[k] == row[k], (k, m[k], row[k])
+
+
+def test_controller_law_alone_is_not_the_matched_pid():
+    """Why the commands carry the gains: --set controller.law="pid" gives the trained gains."""
+    from heli2dof.scenario import load
+
+    keys = realism.controller_overrides(load("case1_fair"), "pid")
+    assert keys["controller.law"] == "pid" and any(k.startswith("pid.") for k in keys)
+
+
+def _fake_row(status, iae, met, wv):
+    return {"status": status, "event_time": None if status == "completed" else 5.7, "constraint_met": met,
+            "first_violation_time": None, "worst_violation": wv, "iae": [iae, iae],
+            "final_max_abs_error": [0.001, 0.001], "saturation_fraction": [0.1, 0.1], "max_abs_u": [10.0, 10.0],
+            "total_variation_u": [100.0, 100.0], "claims": {"C1": "holds", "C2": "holds", "C3": "holds"}}
+
+
+def test_a_stopped_run_is_a_failure_in_the_tables_never_a_good_score():
+    from heli2dof.reports.realism import HEAD, _cells
+
+    sel = [_fake_row("completed", 1.0, True, [0.0, 0.0]), _fake_row("barrier_singular", 0.01, None, None)]
+    cells = dict(zip(HEAD, _cells(sel)))
+    assert cells["IAE (pitch + yaw), completed runs"] == "2 (1/2 stopped, not included)"  # not the 0.02 of the stop
+    assert "undecided 1/2" in cells["constraint in [T_x, T_y)"] and "met 1/2" in cells["constraint in [T_x, T_y)"]
+    only_stopped = dict(zip(HEAD, _cells([_fake_row("barrier_singular", 0.01, None, None)])))
+    assert only_stopped["IAE (pitch + yaw), completed runs"] == "stopped"
+    assert only_stopped["worst violation in [T_x, T_y) (rad)"] == "-"  # never drawn as a zero violation
+
+
+def test_beyond_marks_a_stopped_runs_scores():
+    from heli2dof.reports.beyond import HEAD, _cells
+
+    r = {"status": "barrier_singular", "event_time": 4.51, "constraint_met": None, "worst_violation": None,
+         "worst_tube_violation": [0.0, 0.0], "iae": [0.1, 0.1], "final_max_abs_error": [0.1, 0.1],
+         "saturation_fraction": [0.5, 0.5], "controller_time_mean": None, "controller_time_max": None,
+         "controller_fallbacks": None}
+    cells = dict(zip(HEAD[1:], _cells(r)))
+    assert cells["constraint met in [T_x, T_y)"] == "undecided"
+    assert cells["IAE (pitch / yaw)"].endswith(", stopped)")

@@ -257,9 +257,12 @@ def test_robustness_document_on_a_tiny_study(tmp_path):
     from heli2dof.reports.robustness import write_robustness
 
     path = write_robustness(tmp_path / "docs", tmp_path / "out", log=lambda s: None, overrides=["duration=0.2"],
-                            studies=(("case3_fair", 1),), workers=1)
+                            studies=(("case3_fair", 1),), workers=1, feasibility_max=1)
     text = path.read_text()
     assert "## case3_fair" in text and "| 50 % | lqr | 1 |" in text and "heli2dof run case3_fair" in text
+    # controllers on the same draws are compared by paired tests, not by overlapping intervals
+    assert "exact McNemar" in text and "Wilcoxon signed-rank" in text and "intervals separate" not in text
+    assert "Is a failure the controller's?" in text or "no feasibility check was needed" in text
     assert (tmp_path / "docs" / "figures" / "robustness_case3_fair_claims.png").is_file()
 
 
@@ -343,7 +346,7 @@ def test_sweep_runs_a_python_controller(tmp_path):
     assert s.complete and s.ran == 12
     rows = load_table(tmp_path / "out").to_pylist()
     mine = [r for r in rows if r["controller"] == spec.controllers[1]]
-    assert len(mine) == 6 and {r["status"] for r in mine} <= {"ok", "constraint_violated", "diverged"}
+    assert len(mine) == 6 and {r["status"] for r in mine} <= {"completed", "barrier_singular", "out_of_range", "diverged"}
     assert all(r["iae_pitch"] is not None and r["iae_pitch"] > 0 for r in mine)
     cmd = spec.run_command(spec.controllers[1], {})
     assert "--controller" in cmd and "PDController" in cmd

@@ -18,7 +18,7 @@ from .named_controllers import CONTROLLERS, configure
 from ..scenario.config import Scenario
 
 #: Per-axis metrics written as <name>_pitch, <name>_yaw; then scalars.
-PAIR_METRICS = ("worst_violation", "iae", "iae_steady", "ise", "itae", "rmse", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
+PAIR_METRICS = ("worst_violation", "worst_tube_violation", "iae", "iae_steady", "ise", "itae", "rmse", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
                 "settling_time", "saturation_fraction", "control_energy", "total_variation_u", "error_total_variation",
                 "max_abs_u")
 SCALAR_METRICS = ("violation_steps",)
@@ -70,6 +70,8 @@ def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
 def _flat(row: dict) -> dict:
     m = row["metrics"]
     out = {"controller": row["controller"], "status": row["status"],
+           "event_time": None if m is None else m["event_time"],
+           "constraint_met": None if m is None else m["constraint_met"],
            "first_violation_time": None if m is None else m["first_violation_time"],
            "violation_axis": None if m is None else m["violation_axis"]}
     for k in SCALAR_METRICS:
@@ -101,12 +103,23 @@ def markdown_table(rows: list[dict], keys=("iae", "max_abs_error_constrained", "
     def f(v):
         return fmt(v, 3)
 
-    head = ["controller", "status", "first violation (s)", "violation steps", *[f"{k} (pitch / yaw)" for k in keys]]
+    from .metrics import constraint_cell
+
+    head = ["controller", "status", "constraint in [T_x, T_y)", "worst violation in [T_x, T_y) (pitch / yaw)",
+            "first violation (s)", "violation steps", *[f"{k} (pitch / yaw)" for k in keys]]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         m = r["metrics"]
-        cells = [r["controller"], r["status"], f(None if m is None else m["first_violation_time"]),
-                 f(None if m is None else m["violation_steps"]), *[f(None if m is None else m[k]) for k in keys]]
+        stopped = m is not None and m["status"] != "completed"
+        status = r["status"] + (f" at {m['event_time']:.4g} s" if stopped and m["event_time"] is not None else "")
+
+        def score(v):  # a stopped run's scores cover a shorter run: marked, not read as a completed run's
+            return f"({f(v)}, stopped)" if stopped and v is not None else f(v)
+
+        cells = [r["controller"], status, "-" if m is None else constraint_cell(m["constraint_met"]),
+                 f(None if m is None else m["worst_violation"]),
+                 f(None if m is None else m["first_violation_time"]),
+                 f(None if m is None else m["violation_steps"]), *[score(None if m is None else m[k]) for k in keys]]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

@@ -50,6 +50,7 @@ def _row(sc, seed, extra) -> dict:
     m = compute(r)
     c = claims(r)
     return {**extra, "seed": seed, "status": r.status, "event_time": r.event_time,
+            "constraint_met": m["constraint_met"],
             "first_violation_time": m["first_violation_time"], "worst_violation": m["worst_violation"],
             "iae": m["iae"], "final_max_abs_error": m["final_max_abs_error"],
             "saturation_fraction": m["saturation_fraction"], "max_abs_u": m["max_abs_u"],
@@ -71,6 +72,38 @@ def set_arguments(overrides: dict) -> str:
     import json
 
     return " ".join(f"--set '{k}={json.dumps(v)}'" for k, v in overrides.items())
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def controller_overrides(base, name: str) -> dict:
+    """The keys (dotted, with their values) by which ``configure(base, name)`` differs from
+    ``base``: what ``--set`` must give to run that named controller from the command line
+    (for PID and LQR the matched gains, not ``controller.law`` alone, which gives the trained ones)."""
+    from ..scenario.files import to_dict
+
+    a, b = _flat(to_dict(base)), _flat(to_dict(configure(base, name)))
+    return {k: v for k, v in b.items() if a.get(k) != v and k != "name"}
+
+
+def rerun_arguments(case: str, controller: str, keys: dict, seed: int = 0, base_overrides: dict | None = None) -> str:
+    """The ``heli2dof run`` arguments that reproduce one row of the study exactly:
+    the case, the controller's keys (:func:`controller_overrides`), the row's overrides and seed."""
+    base = load(case)
+    if base_overrides:
+        base = override(base, base_overrides)
+    args = {**(base_overrides or {}), **controller_overrides(base, controller), **keys}
+    if seed:
+        args["seed"] = seed
+    return f"{case} {set_arguments(args)}".strip()
 
 
 def run(log=print, cases=CASES, controllers=CONTROLLERS, base_overrides: dict | None = None) -> dict:

@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from ..analysis import realism
-from ..analysis.metrics import compute
+from ..analysis.metrics import compute, constraint_cell
 from ..analysis.named_controllers import configure
 from ..scenario import load, override
 from ..sim.results import atomic_text, fmt
@@ -45,7 +45,8 @@ def _row(sc) -> dict:
     except InfeasibleInitialCondition as exc:
         return {"status": "infeasible_initial_condition", "message": str(exc)}
     m = compute(r)
-    return {"status": r.status, "event_time": r.event_time, "worst_violation": m["worst_violation"],
+    return {"status": r.status, "event_time": r.event_time, "constraint_met": m["constraint_met"],
+            "worst_violation": m["worst_violation"], "worst_tube_violation": m["worst_tube_violation"],
             "iae": m["iae"], "final_max_abs_error": m["final_max_abs_error"],
             "saturation_fraction": m["saturation_fraction"], "controller_time_mean": m["controller_time_mean"],
             "controller_time_max": m["controller_time_max"], "controller_fallbacks": m["controller_fallbacks"]}
@@ -53,22 +54,28 @@ def _row(sc) -> dict:
 
 def _cells(r: dict) -> list[str]:
     if "iae" not in r:
-        return [r["status"]] + ["-"] * 6
+        return [r["status"]] + ["-"] * 8
+    stopped = r["status"] != "completed"
     st = r["status"] + (f" (t = {r['event_time']:.3g} s)" if r["event_time"] is not None else "")
     ct = ("-" if r["controller_time_mean"] is None else
           f"{1e3 * r['controller_time_mean']:.1f} / {1e3 * r['controller_time_max']:.1f} ms")
-    return [st, fmt(max(r["worst_violation"]), 3), fmt(r["iae"], 3), fmt(r["final_max_abs_error"], 3),
+    wv = r["worst_violation"]
+    # a stopped run's scores cover a shorter run than the others': marked, never read as alike
+    score = (lambda v: f"({fmt(v, 3)}, stopped)") if stopped else (lambda v: fmt(v, 3))
+    return [st, constraint_cell(r["constraint_met"]), "-" if wv is None else fmt(max(wv), 3),
+            fmt(max(r["worst_tube_violation"]), 3), score(r["iae"]), score(r["final_max_abs_error"]),
             fmt(max(r["saturation_fraction"]), 2), ct, fmt(r["controller_fallbacks"])]
 
 
-HEAD = ["controller", "status", "worst violation (rad)", "IAE (pitch / yaw)", "final max abs e (pitch / yaw)",
-        "saturated share", "solve time mean / max", "fallbacks"]
+HEAD = ["controller", "status", "constraint met in [T_x, T_y)", "worst violation in [T_x, T_y) (rad)",
+        "worst tube violation (rad)", "IAE (pitch / yaw)", "final max abs e (pitch / yaw)", "saturated share",
+        "solve time mean / max", "fallbacks"]
 
 
 def run(out: Path, log=print, scenarios=SCENARIOS, base_overrides: dict | None = None,
         realism_steps=REALISM_STEPS, case1_variants=CASE1_VARIANTS) -> dict:
     """Every (scenario, controller) of the table, the MPC variants on case 1, and the MPC's realism ladder."""
-    res: dict = {"table": {}, "bounds": {}, "realism": [], "variants": []}
+    res: dict = {"table": {}, "bounds": {}, "realism": [], "variants": [], "load_average": {"start": _load()}}
     for name in scenarios:
         base = load(name)
         if base_overrides:
@@ -92,23 +99,34 @@ def run(out: Path, log=print, scenarios=SCENARIOS, base_overrides: dict | None =
         for seed in seeds:
             res["realism"].append({"step": step, "seed": seed, **_row(override(base, {**keys, "seed": seed}))})
     log("beyond: MPC realism ladder done")
+    res["load_average"]["end"] = _load()
     return res
+
+
+def _load() -> float | None:
+    """The 1-minute load average (the solve times depend on what else runs), None where unknown."""
+    import os
+
+    try:
+        return round(os.getloadavg()[0], 2)
+    except (AttributeError, OSError):
+        return None
 
 
 def _goals(res: dict) -> list[str]:
     t, b = res["table"], res["bounds"]
     lines = []
     if "case1" in t and b.get("case1") is not None and "iae" in t["case1"]["mpc"]:
-        wv, bound = max(t["case1"]["mpc"]["worst_violation"]), b["case1"]
+        wv, bound = max(t["case1"]["mpc"]["worst_tube_violation"]), b["case1"]  # the OCP's measure: the whole tube
         lines.append(f"- Case 1 as printed: the MPC's worst violation is {fmt(wv, 3)} rad against the optimal-control "
                      f"bound {fmt(bound, 3)} rad, {wv / bound:.2f} times the bound: the goal (within 50 %, at most "
                      f"{fmt(1.5 * bound, 3)} rad) is **{'met' if wv <= 1.5 * bound else 'not met'}**.")
     for name in ("case1_fair", "case3_fair"):
         if name in t and "iae" in t[name]["mpc"] and "iae" in t[name]["proposed"]:
             m, p = t[name]["mpc"], t[name]["proposed"]
-            zero = max(m["worst_violation"]) == 0 and m["status"] == "ok"
-            lower = all(a < c for a, c in zip(m["iae"], p["iae"]))
-            lines.append(f"- {name}: the MPC's worst violation is {fmt(max(m['worst_violation']), 3)} rad "
+            zero = max(m["worst_tube_violation"]) == 0 and m["status"] == "completed"
+            lower = all(a < c for a, c in zip(m["iae"], p["iae"])) and p["status"] == "completed"
+            lines.append(f"- {name}: the MPC's worst tube violation is {fmt(max(m['worst_tube_violation']), 3)} rad "
                          f"({'zero' if zero else 'not zero'}) and its IAE {fmt(m['iae'], 3)} against the proposed "
                          f"controller's {fmt(p['iae'], 3)} ({'lower on both axes' if lower else 'not lower on both'}): "
                          f"the goal is **{'met' if zero and lower else 'not met'}**.")
@@ -122,9 +140,24 @@ def _goals(res: dict) -> list[str]:
                      f"against the {1e3 * period:.0f} ms period at {MPC().rate:g} Hz: "
                      f"**{'met' if max(times) < period else 'not met'}** on average; the longest single solve took "
                      f"{1e3 * max(maxes):.1f} ms, so a hard real-time deadline would "
-                     f"{'hold' if max(maxes) < period else 'be missed by some solves'} (measured on this 2-core "
-                     "machine while other jobs ran).")
+                     f"{'hold' if max(maxes) < period else 'be missed by some solves'} ({_load_text(res)}).")
     return lines
+
+
+def _load_text(res: dict) -> str:
+    la = res.get("load_average") or {}
+    a, b = la.get("start"), la.get("end")
+    if a is None or b is None:
+        return f"measured on a machine of {_cpus()} cores whose load was not recorded"
+    return (f"measured on this {_cpus()}-core machine with a 1-minute load average of {a:g} when these runs "
+            f"started and {b:g} when they ended: a load near or above the core count means other jobs shared it "
+            "and lengthened the times")
+
+
+def _cpus() -> int:
+    import os
+
+    return os.cpu_count() or 1
 
 
 def write_beyond(docs: Path, out: Path, log=print, **study) -> dict:
@@ -149,6 +182,13 @@ def write_beyond(docs: Path, out: Path, log=print, **study) -> dict:
          "loop, ideal sensor unless stated). PID and LQR are the matched-bandwidth baselines of "
          "docs/COMPARISON.md. Rerun any cell with `heli2dof run SCENARIO --set controller.law=\"mpc\"` (or "
          "`heli2dof compare SCENARIO --controllers proposed,mpc,pid,lqr`).", "",
+         "Columns: `constraint met` says whether the true error kept -Q_g < e1 < Q_f at every plant step of "
+         "[T_x, T_y) (undecided: the run stopped before or inside that period without a violation; n/a: no "
+         "constrained period); `worst violation in [T_x, T_y)` is by how much it left it there; `worst tube "
+         "violation` is over the whole run by how much omega z1 left (-Q_g, Q_f), the measure of the "
+         "optimal-control bound (it includes the rise before T_x and the decay after T_y). The IAE and the final "
+         "error of a run that stopped cover only the part before the stop and are shown in parentheses: they are "
+         "not comparable with a completed run's.", "",
          "## The table", ""]
     for name, rows in res["table"].items():
         bound = res["bounds"].get(name)
@@ -175,7 +215,8 @@ def write_beyond(docs: Path, out: Path, log=print, **study) -> dict:
               "once, all shown:", "",
               "| variant | `--set` | " + " | ".join(HEAD[1:]) + " | / bound |", "|" + "---|" * (len(HEAD) + 2)]
         for v in res["variants"]:
-            ratio = "-" if bound is None or "worst_violation" not in v else f"{max(v['worst_violation']) / bound:.2f}"
+            ratio = ("-" if bound is None or "worst_tube_violation" not in v
+                     else f"{max(v['worst_tube_violation']) / bound:.2f}")
             L.append(f"| {v['label']} | `{set_arguments(v['keys']) or '(none)'}` | " + " | ".join(_cells(v))
                      + f" | {ratio} |")
         L.append("")

@@ -44,7 +44,7 @@ def _pct(a, b) -> str:
 
 
 def _ok(row):
-    return row["metrics"] if row["result"] is not None and row["status"] == "ok" else None
+    return row["metrics"] if row["result"] is not None and row["status"] == "completed" else None
 
 
 def smaller_share(rp, rf) -> list[float] | None:
@@ -211,7 +211,7 @@ def _ablation_lines(rows) -> list[str]:
             out.append(f"- `{r['controller']}`: cannot compare ({r['status']}).")
             continue
         change = "with this change" if r["controller"] in ("commanded", "applied") else "without it"
-        if p["status"] == "ok" and r["status"] != "ok":
+        if p["status"] == "completed" and r["status"] != "completed":
             out.append(f"- `{r['controller']}`: **matters**: {change} the run ends {r['status']} at "
                        f"t = {r['result'].event_time:.4g} s.")
             continue

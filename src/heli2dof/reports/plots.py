@@ -89,7 +89,8 @@ def _constrained(result: SimulationResult) -> np.ndarray:
 
 def _mark_event(ax, result: SimulationResult) -> None:
     if result.event_time is not None:
-        what = (f"{result.violation_axis} violation" if result.status == "constraint_violated" else "diverged")
+        what = {"barrier_singular": f"{result.event_axis} barrier singular",
+                "out_of_range": f"{result.event_axis} out of range"}.get(result.status, result.status.replace("_", " "))
         ax.axvline(result.event_time, color=C_EVENT, ls=":", lw=1.2)
         ax.annotate(f"{what}\nt = {result.event_time:.3f} s", (result.event_time, 1.0),
                     xycoords=("data", "axes fraction"), xytext=(3, -3), textcoords="offset points",

@@ -41,24 +41,47 @@ def _claims(sel) -> str:
     return " · ".join(out)
 
 
+def _met(sel) -> str:
+    """How many runs kept the output constraint over [T_x, T_y) (undecided: stopped before)."""
+    n = len(sel)
+    met = sum(r["constraint_met"] is True for r in sel)
+    bad = sum(r["constraint_met"] is False for r in sel)
+    und = n - met - bad
+    parts = [f"met {met}/{n}"] + ([f"**not met {bad}/{n}**"] if bad else []) + ([f"undecided {und}/{n}"] if und else [])
+    return ", ".join(parts)
+
+
+def _completed_spread(sel, value) -> str:
+    """The spread over the runs that completed; a stopped run's score covers a shorter run and is
+    not averaged with theirs: the cell says how many stopped."""
+    done = [value(r) for r in sel if r["status"] == "completed"]
+    stopped = len(sel) - len(done)
+    if not done:
+        return "stopped"
+    return _spread(done) + (f" ({stopped}/{len(sel)} stopped, not included)" if stopped else "")
+
+
 def _cells(sel) -> list[str]:
     fv = [r["first_violation_time"] for r in sel if r["first_violation_time"] is not None]
     ev = [r["event_time"] for r in sel if r["event_time"] is not None]
+    wv = [max(r["worst_violation"]) for r in sel if r["worst_violation"] is not None]
     return [
         _status(sel) + (f" (t = {fmt(min(ev), 3)} s)" if ev else ""),
+        _met(sel),
         fmt(min(fv), 3) if fv else "-",
-        fmt(max(max(r["worst_violation"]) for r in sel), 3),
-        _spread(sum(r["iae"]) for r in sel),
-        _spread(max(r["final_max_abs_error"]) for r in sel),
+        fmt(max(wv), 3) if wv else "-",
+        _completed_spread(sel, lambda r: sum(r["iae"])),
+        _completed_spread(sel, lambda r: max(r["final_max_abs_error"])),
         fmt(max(max(r["saturation_fraction"]) for r in sel), 2),
         _spread(max(r["max_abs_u"]) for r in sel),
-        _spread(sum(r["total_variation_u"]) for r in sel),
+        _completed_spread(sel, lambda r: sum(r["total_variation_u"])),
         _claims(sel),
     ]
 
 
-HEAD = ["status", "first violation (s)", "worst violation (rad)", "IAE (pitch + yaw)", "final max abs e (rad)",
-        "saturated share", "max abs u (V)", "total variation of S(u) (V)", "C1 · C2 · C3"]
+HEAD = ["status", "constraint in [T_x, T_y)", "first violation (s)", "worst violation in [T_x, T_y) (rad)",
+        "IAE (pitch + yaw), completed runs", "final max abs e (rad)", "saturated share", "max abs u (V)",
+        "total variation of S(u) (V)", "C1 · C2 · C3"]
 
 
 def _table(first: str, keys, rows, label) -> list[str]:
@@ -74,7 +97,7 @@ def write_csv(res: dict, path: Path) -> None:
     """Every run of the study, one row each."""
     from ..sim.results import atomic_text
 
-    cols = ["case", "controller", "step", "lag", "seed", "status", "event_time", "first_violation_time"]
+    cols = ["case", "controller", "step", "lag", "seed", "status", "event_time", "constraint_met", "first_violation_time"]
     pairs = ["worst_violation", "iae", "final_max_abs_error", "saturation_fraction", "max_abs_u", "total_variation_u"]
     import io
 
@@ -84,8 +107,15 @@ def write_csv(res: dict, path: Path) -> None:
     for kind in ("rows", "lags", "diagnostics"):
         for r in res[kind]:
             w.writerow([r.get(c, "") if r.get(c) is not None else "" for c in cols]
-                       + [f"{v:.6g}" for p in pairs for v in r[p]] + [r["claims"][k] for k in CLAIMS])
+                       + [("" if v is None else f"{v:.6g}") for p in pairs for v in (r[p] or [None, None])]
+                       + [r["claims"][k] for k in CLAIMS])
     atomic_text(path, buf.getvalue())
+
+
+def _failures(ax, xs, color) -> None:
+    """Failure markers (a run stopped) at the top of the axes, at the x positions ``xs``."""
+    if xs:
+        ax.plot(xs, [0.97] * len(xs), "X", color=color, ms=9, transform=ax.get_xaxis_transform(), clip_on=False)
 
 
 def _figure(res: dict, fig_dir: Path, out: Path, cases, controllers) -> list[str]:
@@ -99,26 +129,28 @@ def _figure(res: dict, fig_dir: Path, out: Path, cases, controllers) -> list[str
     fig, axes = plt.subplots(1, len(cases), figsize=(14, 4.2), sharey=False)
     for ax, case in zip(np.atleast_1d(axes), cases):
         for ctl, marker in zip(controllers, "osd"):
-            y, lo, hi = [], [], []
-            for s in steps:
-                v = [sum(r["iae"]) for r in _sel(res["rows"], case=case, controller=ctl, step=s)]
-                y.append(statistics.mean(v))
-                lo.append(min(v))
-                hi.append(max(v))
-            x = np.arange(len(steps))
-            ax.plot(x, y, marker=marker, label=ctl)
-            ax.fill_between(x, lo, hi, alpha=0.2)
+            y, lo, hi, failed = [], [], [], []
             for i, s in enumerate(steps):
                 sel = _sel(res["rows"], case=case, controller=ctl, step=s)
-                if any(r["status"] != "ok" for r in sel):
-                    ax.plot(i, y[i], "x", color="k", ms=9)
+                # a stopped run's IAE covers a shorter run: it is a failure, never a (good) score
+                v = [sum(r["iae"]) for r in sel if r["status"] == "completed"]
+                y.append(statistics.mean(v) if v else np.nan)
+                lo.append(min(v) if v else np.nan)
+                hi.append(max(v) if v else np.nan)
+                if len(v) < len(sel):
+                    failed.append(i)
+            x = np.arange(len(steps))
+            line, = ax.plot(x, y, marker=marker, label=ctl)
+            ax.fill_between(x, lo, hi, alpha=0.2)
+            _failures(ax, failed, line.get_color())
         ax.set_yscale("log")
         ax.set_xticks(range(len(steps)), steps, rotation=35, ha="right", fontsize=8)
         ax.set_title(case, fontsize=10)
         ax.set_ylabel("IAE, pitch + yaw (rad s)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle("IAE as realism is added (x: the run stopped; band: min-max over seeds)", fontsize=10)
+    fig.suptitle("IAE over the completed runs as realism is added (band: min-max over seeds; X at the top: some run "
+                 "stopped, a failure, not included)", fontsize=10)
     fig.tight_layout()
     save(fig, out / "realism_ladder", formats=("png",), dpi=90)
     save(fig, fig_dir / "realism_ladder", formats=("png",), dpi=70)
@@ -128,16 +160,23 @@ def _figure(res: dict, fig_dir: Path, out: Path, cases, controllers) -> list[str
     fig, axes = plt.subplots(1, len(cases), figsize=(14, 4.0))
     for ax, case in zip(np.atleast_1d(axes), cases):
         for ctl, marker in zip(controllers, "osd"):
-            wv = [max(max(r["worst_violation"]) for r in _sel(res["lags"], case=case, controller=ctl, lag=lag))
-                  for lag in realism.LAGS]
-            ax.plot(realism.LAGS, wv, marker=marker, label=ctl)
+            wv, failed = [], []
+            for i, lag in enumerate(realism.LAGS):
+                sel = _sel(res["lags"], case=case, controller=ctl, lag=lag)
+                # over the completed runs only: a run that stopped early shows no violation after its stop
+                v = [max(r["worst_violation"]) for r in sel if r["status"] == "completed" and r["worst_violation"]]
+                wv.append(max(v) if v else np.nan)
+                if any(r["status"] != "completed" for r in sel):
+                    failed.append(realism.LAGS[i])
+            line, = ax.plot(realism.LAGS, wv, marker=marker, label=ctl)
+            _failures(ax, failed, line.get_color())
         ax.set_xlabel("actuator time constant (s)")
         ax.set_ylabel("worst violation, max over seeds (rad)")
         ax.set_title(case, fontsize=10)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle("Worst violation of the constraint against the actuator lag (1 kHz, encoders, filtered velocity, "
-                 "noise)", fontsize=10)
+    fig.suptitle("Worst violation in [T_x, T_y) over the completed runs against the actuator lag (1 kHz, encoders, "
+                 "filtered velocity, noise; X at the top: some run stopped, a failure)", fontsize=10)
     fig.tight_layout()
     save(fig, out / "realism_lag", formats=("png",), dpi=90)
     save(fig, fig_dir / "realism_lag", formats=("png",), dpi=70)
@@ -174,12 +213,13 @@ def _diagnosis(res, case, step) -> list[str]:
     else:
         lines.append("- No single term removed halves the chattering: it comes from the gains of the whole law "
                      "acting on the sampled, quantised measurement.")
-    stops = [r for r in p if r["status"] == "constraint_violated"]
+    stops = [r for r in p if r["status"] == "barrier_singular"]
     if stops:
-        true_v = max(max(r["worst_violation"]) for r in stops)
+        met = [r["constraint_met"] for r in stops]
         lines.append(f"- The proposed controller stops in {len(stops)} of {len(p)} runs because the *measured* error "
-                     f"left its barrier's domain (the law is infinite there); the true error's worst violation in "
-                     f"those runs is {fmt(true_v, 3)} rad.")
+                     f"left its barrier's domain (the law is infinite there): a failure to carry on. The true "
+                     f"output constraint was violated before the stop in {met.count(False)} of them; "
+                     f"{met.count(None)} stopped before or inside [T_x, T_y) without a violation (undecided).")
     if not holds(p):
         saved = [n for n in realism.DIAGNOSTICS[1:] if holds(_sel(diag, controller=n))]
         if saved:
@@ -235,8 +275,18 @@ def write_realism(docs: Path, out: Path, log=print, **study) -> dict:
          "| step | what is added | `--set` (cumulative) |", "|---|---|---|"]
     for s, d, _ in realism.LADDER:
         L.append(f"| `{s}` | {d} | `{realism.set_arguments(realism.ladder_overrides(s)) or '(none)'}` |")
-    L += ["", "Reproduce any cell with `heli2dof run CASE --set controller.law=... <the step's --set>` "
-          "(`pid`/`lqr` are `--set controller.law=\"pid\"`; add `--set seed=N` for the noise seeds).", "",
+    L += ["", "Reproduce any cell with `heli2dof run CASE <the controller's --set> <the step's --set>` (add "
+          "`--set seed=N` for the noise seeds; the lag rows: the `noise` step's `--set` and "
+          "`--set 'actuator.time_constant=[T, T]'`). The controllers' `--set` (PID and LQR with their matched gains, "
+          "which `controller.law` alone does not give):", "",
+          "| case | controller | `--set` |", "|---|---|---|"]
+    for case in cases:
+        for ctl in controllers:
+            L.append(f"| {case} | {ctl} | `{realism.rerun_arguments(case, ctl, {}, 0, study.get('base_overrides'))[len(case) + 1:] or '(none)'}` |")
+    L += ["", "A stopped run (any status but `completed`) is a failure: its IAE, final error and chattering cover "
+          "only the part before the stop, so the tables average them over the completed runs only and say how many "
+          "stopped, and the figures mark a stopped run with an X instead of a score. `constraint in [T_x, T_y)` "
+          "counts the runs whose true error kept -Q_g < e1 < Q_f at every plant step of the constrained period.", "",
           "## Where each controller first loses a claim", "",
           "| case | " + " | ".join(controllers) + " |", "|" + "---|" * (len(controllers) + 1)]
     for case in cases:

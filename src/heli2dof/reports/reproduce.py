@@ -210,7 +210,9 @@ def _conclusions(c: dict) -> dict:
                  "does not make more of C1-C3 hold here: another cause remains.")
     else:
         text += "The observer input is not what decides this case."
-    if au["status"] == "ok" and aps["status"] != "ok":
-        text += " Without saturation the method meets the constraint; with +-24 V it does not: see Physics."
+    c1 = lambda r: r["claims"]["C1"]["verdict"]  # noqa: E731 - from the true constraint, not the status
+    if au["status"] == "completed" and c1(au) == "holds" and c1(aps) != "holds":
+        text += (" Without saturation the method completes and meets the constraint; with +-24 V it does not "
+                 f"(C1 {c1(aps)}, the run {aps['status']}): see Physics.")
     return {"numerics_excluded": numerics_ok, "observer_is_cause": observer_cause, "controller_conclusion": text,
             "windup": windup, "windup_event": (cs["event_time"], aps["event_time"])}

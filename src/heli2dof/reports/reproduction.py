@@ -59,7 +59,7 @@ def _numerics_text(name: str, n: dict) -> tuple[list[str], bool]:
         lines.append(f"Adaptive solver ({a['method']}): it reached t = {a['t_reached']:.6g} s with the smallest "
                      f"barrier margin {a['min_margin']:.3g} rad, then its budget of {a['nfev']} evaluations ran out: "
                      "near the barrier's singularity the closed loop is extremely stiff.")
-    elif a["status"] == "constraint_violated":
+    elif a["status"] == "barrier_singular":
         lines.append(f"Adaptive solver ({a['method']}): leaves the barrier's domain at t = {a['event_time']:.6g} s "
                      f"({a['axis']}), after {a['nfev']} evaluations.")
     else:
@@ -224,7 +224,7 @@ def theory_section(cases: list[dict]) -> list[str]:
     fc = runs[0][1]["free_constants"]
     L = ["## What Theorem 1 guarantees", "",
          f"`heli2dof theory <scenario>` (`heli2dof.analysis.theory`). Theorem 1 states that under the gain "
-         "conditions (57) the closed-loop signals are semiglobally uniformly ultimately bounded and the errors enter "
+         "conditions (57) the closed-loop signals are semiglobally uniformly bounded and the errors enter "
          "the sets (58)-(62) of radius sqrt(N), N = 2 (V3(0) + C/a). The conditions are derived here from the proof "
          "(47)-(56), not copied; the readings adopted where the print is garbled:", "",
          "- (a) e1: lambda_min(k1) > 0.",
@@ -281,7 +281,7 @@ def theory_section(cases: list[dict]) -> list[str]:
         extra = [n for n in j["notes"] if n.startswith("the proof is written")]
         L += [f"  {n}." for n in extra]
     contra = [(c, c["theory"]["literal"]) for c in cases if c["theory"]["literal"]["bounds"] is not None
-              and c["theory"]["literal"]["bounds"]["run_status"] != "ok"]
+              and c["theory"]["literal"]["bounds"]["run_status"] != "completed"]
     if contra:
         parts = []
         for c, j in contra:

@@ -157,38 +157,114 @@ def _headline(st: dict) -> str:
     return "C1-C3 (those that apply) all hold in: " + "; ".join(parts) + "."
 
 
-def _paired(st: dict) -> str:
-    """Paired comparison on the same draws: where one controller meets C1-C3 and the other does not."""
+def success(cols: dict):
+    """Per row: the run completed and every claim C1-C3 that applies holds (a stopped run, with C2
+    failing, is a failure whatever its scores)."""
     import numpy as np
 
-    cols = st["summary"]["cols"]
     ok = np.logical_and.reduce([(cols[c] == "holds") | (cols[c] == "n/a") for c in ("C1", "C2", "C3")])
-    key = {}
+    return ok & (cols["status"] == "completed")
+
+
+def paired_rows(cols: dict, a: str, b: str, level: float | None = None) -> tuple[list, list, list, list]:
+    """``(success_a, success_b, iae_a, iae_b)`` over the draws (point, sample) both controllers ran,
+    optionally at one ``relative_error`` level; the IAE (pitch + yaw) is None for a run that did not
+    complete (a shorter run's IAE is not comparable)."""
+    ok = success(cols)
+    by = {}
     for i in range(cols["run"].size):
-        key[(int(cols["point"][i]), int(cols["sample"][i]), cols["controller"][i])] = bool(ok[i])
-    pairs = sorted({(p, s) for p, s, _ in key})
-    parts = []
-    for other in CONTROLLERS[1:]:
-        a = sum(key[(p, s, "proposed")] and not key[(p, s, other)] for p, s in pairs)
-        b = sum(key[(p, s, other)] and not key[(p, s, "proposed")] for p, s in pairs)
-        parts.append(f"against {other}, the proposed controller meets C1-C3 where {other} does not in {a} of the "
-                     f"{len(pairs)} draws, and {other} where the proposed does not in {b}")
-    return "Paired on the same draws (all levels): " + "; ".join(parts) + "."
+        if level is not None and float(cols["relative_error"][i]) != level:
+            continue
+        iae = float(cols["iae_pitch"][i] + cols["iae_yaw"][i]) if cols["status"][i] == "completed" else None
+        by[(int(cols["point"][i]), int(cols["sample"][i]), cols["controller"][i])] = (bool(ok[i]), iae)
+    draws = sorted({(p, s) for p, s, c in by if (p, s, a) in by and (p, s, b) in by})
+    sa = [by[(p, s, a)][0] for p, s in draws]
+    sb = [by[(p, s, b)][0] for p, s in draws]
+    ia = [by[(p, s, a)][1] for p, s in draws]
+    ib = [by[(p, s, b)][1] for p, s in draws]
+    return sa, sb, ia, ib
 
 
-def _overlap(st: dict) -> str:
-    entry = next(e for e in st["summary"]["by_key"] if e["column"] == "relative_error")
-    rows = {(float(r["bin"]), r["controller"]): r["all"] for r in entry["rows"]}
-    apart = [f"{100 * lv:.0f} % ({o})" for lv in LEVELS for o in CONTROLLERS[1:]
-             if rows[(lv, "proposed")]["hi"] < rows[(lv, o)]["lo"] or rows[(lv, o)]["hi"] < rows[(lv, "proposed")]["lo"]]
-    if not apart:
-        return ("At no level do the 95 % intervals of the proposed controller and of PID or LQR separate "
-                "(C1-C3 all hold).")
-    return "The 95 % intervals (C1-C3 all hold) separate at: " + ", ".join(apart) + "."
+def _paired(st: dict) -> list[str]:
+    """Paired tests on the same draws (exact McNemar on success, Wilcoxon signed-rank on IAE), per
+    level and over all levels, of the proposed controller against each baseline."""
+    from ..analysis.paired import describe_mcnemar, describe_wilcoxon, mcnemar_exact, wilcoxon_signed_rank
+
+    cols = st["summary"]["cols"]
+    lines = ["The controllers ran on the same draws, so they are compared draw by draw: an exact McNemar test "
+             "on success (the run completed and C1-C3 that apply hold; only the draws where exactly one of the two "
+             "succeeds carry information) and a Wilcoxon signed-rank test on the IAE (pitch + yaw) of the draws "
+             "where both completed. Over all levels the pairs share their base draws (scaled by r), so they are "
+             "not independent: the per-level tests are the ones to read.", "",
+             "| relative error | against | success (exact McNemar) | IAE (Wilcoxon signed-rank) |",
+             "|---|---|---|---|"]
+    for level in (*LEVELS, None):
+        for other in CONTROLLERS[1:]:
+            sa, sb, ia, ib = paired_rows(cols, "proposed", other, level)
+            if not sa:
+                continue
+            mc, wx = mcnemar_exact(sa, sb), wilcoxon_signed_rank(ia, ib)
+            label = "all levels" if level is None else f"{100 * level:.0f} %"
+            lines.append(f"| {label} | {other} | {describe_mcnemar(mc, 'proposed', other)} | "
+                         f"{describe_wilcoxon(wx, 'proposed', other)} |")
+    return lines
+
+
+#: Failing draws whose feasibility is checked per study (one optimal-control problem each).
+FEASIBILITY_MAX = 2
+
+
+def failure_feasibility(st: dict, limit: int = FEASIBILITY_MAX, log: Callable[[str], None] = print) -> dict:
+    """For the draws on which some controller failed (not :func:`success`), whether the draw was
+    feasible: ``heli2dof feasibility``'s check (certificate and optimal control) on the draw's
+    scenario, controller-free. At most ``limit`` draws (the first by run index); the rest are
+    counted, not checked."""
+    import time
+
+    from ..analysis.feasibility import check
+    from ..scenario import load, override
+    from .sweep_report import run_overrides
+
+    spec, cols = st["summary"]["spec"], st["summary"]["cols"]
+    ok = success(cols)
+    failing: dict = {}
+    for i in range(cols["run"].size):
+        if not ok[i]:
+            failing.setdefault((int(cols["point"][i]), int(cols["sample"][i])), []).append((i, cols["controller"][i]))
+    rows, t0 = [], time.perf_counter()
+    for (point, sample), hits in sorted(failing.items())[:limit]:
+        i = hits[0][0]
+        over = run_overrides(spec, cols, i)
+        sc = override(load(spec["scenario"]), {**spec["set"], **over})
+        rep = check(sc)
+        rows.append({"point": point, "sample": sample, "relative_error": float(cols["relative_error"][i]),
+                     "failed": sorted({c for _, c in hits}), "feasible": rep.feasible, "basis": rep.basis,
+                     "best_achievable_signed_violation": None if rep.optimal is None else rep.optimal["violation"]})
+        log(f"robustness {st['name']}: feasibility of draw ({point}, {sample}): {rep.feasible}")
+    return {"n_failing": len(failing), "checked": rows, "seconds": time.perf_counter() - t0}
+
+
+def _feasibility_lines(f: dict) -> list[str]:
+    if not f["n_failing"]:
+        return ["No draw made any controller fail: no feasibility check was needed.", ""]
+    rows = f["checked"]
+    lines = [f"Is a failure the controller's? For {len(rows)} of the {f['n_failing']} draws on which some controller "
+             f"failed (the first {len(rows)} by run index; {f['seconds']:.0f} s of optimal control), "
+             "`heli2dof feasibility` on the draw's scenario (controller-free: can any admissible input keep the "
+             "omega-weighted tube -Q_g < omega z1 < Q_f?). A failure on an infeasible draw is not the "
+             "controller's.", "",
+             "| relative error | draw (point, sample) | failed | feasible | basis | best achievable signed violation (rad) |",
+             "|---|---|---|---|---|---|"]
+    for r in rows:
+        v = r["best_achievable_signed_violation"]
+        lines.append(f"| {100 * r['relative_error']:.0f} % | ({r['point']}, {r['sample']}) | {', '.join(r['failed'])} "
+                     f"| {r['feasible']} | {r['basis'] or '-'} | {'-' if v is None else f'{v:.3g}'} |")
+    return lines + [""]
 
 
 def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, overrides=(),
-                     studies=STUDIES, workers: int | None = None, fresh: bool = True) -> Path:
+                     studies=STUDIES, workers: int | None = None, fresh: bool = True,
+                     feasibility_max: int = FEASIBILITY_MAX) -> Path:
     """Run the studies into ``out/robustness/`` and write ``docs/ROBUSTNESS.md`` (figures in docs/figures/)."""
     from ..scenario import parse_override
     from ..analysis.study import RULES
@@ -225,7 +301,9 @@ def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, 
              "- **Shares** are of runs in which the claim holds by the rules of docs/REPRODUCTION.md (repeated at "
              "the end), among the runs to which it applies: `n/a` (C1 of case 3, which has no constrained period) "
              "is left out, and \"C1-C3 all hold\" means all of those that apply. `undecided` counts as not "
-             "holding. Brackets: 95 % Wilson score intervals.", ""]
+             "holding, and a run that stopped early (any status but `completed`) fails C2: a stopped run is a "
+             "failure in every share. Brackets: 95 % Wilson score intervals (of one controller; two controllers "
+             "are compared by the paired tests, not by their intervals).", ""]
     for st in results:
         s = st["summary"]
         name = st["name"]
@@ -244,16 +322,20 @@ def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, 
         lines += [
                   f"{n.n_points} levels x {n.samples} samples x {len(n.controllers)} controllers = {n.n_runs} runs "
                   f"of {n.base_scenario['duration']:g} s. "
-                  + _headline(st) + " " + _overlap(st) + " " + _paired(st), ""]
+                  + _headline(st), ""]
         lines += _level_table(st) + [""]
+        lines += _paired(st) + [""]
+        lines += _feasibility_lines(failure_feasibility(st, limit=feasibility_max, log=log))
         lines += [f"![claims against the relative parameter error](figures/{figs['claims'].name})", "",
                   f"![error distributions](figures/{figs['cdf'].name})", "",
-                  "Worst run per controller (C1 failing first, then the worst violation, then the final error). "
-                  "A barrier controller stops where it leaves the barrier's domain, so its worst violation is the "
-                  "overshoot of that one step; PID and LQR run on, and theirs is the largest excursion:", ""]
+                  "Worst run per controller (C1 not holding first, then the worst violation, then the final error). "
+                  "The worst violation is the true error's over [T_x, T_y) at every plant step; a run that stopped "
+                  "(a barrier controller stops where its barrier becomes singular) is measured up to its stop:", ""]
         for c, w in s["worst"].items():
             cl = ", ".join(f"{k} {v}" for k, v in w["claims"].items())
-            lines += [f"- **{c}**: {w['status']}; {cl}; worst violation {w['worst_violation']:.3g} rad, "
+            wv = w["worst_violation"]
+            wv_text = "no step in [T_x, T_y)" if math.isnan(wv) else f"worst violation {wv:.3g} rad"
+            lines += [f"- **{c}**: {w['status']}; {cl}; {wv_text}, "
                       f"max |e1| over the last 5 s {w['final_max_abs_error']:.3g} rad:", "", "  ```sh",
                       f"  {w['command']}", "  ```", ""]
     if rig is None:

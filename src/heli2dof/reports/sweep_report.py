@@ -73,6 +73,10 @@ def load(out: str | Path) -> tuple[dict, dict, dict]:
                           else np.asarray([np.nan if x is None else x for x in v], dtype=float))
         else:
             cols[name] = np.asarray(c.to_pylist(), dtype=object)
+    if "status" in cols:  # a store written before the statuses were renamed: read with today's names
+        from ..sim.simulate import status_name
+
+        cols["status"] = np.asarray([status_name(x) if isinstance(x, str) else x for x in cols["status"]], dtype=object)
     return spec, man, cols
 
 
@@ -166,6 +170,8 @@ def summarise(out: str | Path) -> dict:
     for c in ctrls:
         m = cols["controller"] == c
         res["overall"][c] = {**{k: share(_holds(cols, k, m)) for k in CLAIMS}, "all": share(_all_hold(cols, m)),
+                             # a run that stopped (any status but completed) failed to carry on
+                             "completed": share(cols["status"][m] == "completed"),
                              "statuses_n": int(m.sum()),
                              "statuses": {s: int(((cols["status"] == s) & m).sum())
                                           for s in sorted(set(cols["status"][m].tolist()))}}
@@ -175,7 +181,7 @@ def summarise(out: str | Path) -> dict:
         res["worst"][c] = {"row": int(worst), "run": int(cols["run"][worst]), "point": int(cols["point"][worst]),
                            "sample": int(cols["sample"][worst]), "status": cols["status"][worst],
                            "claims": {k: cols[k][worst] for k in CLAIMS},
-                           "worst_violation": float(cols["worst_violation"][worst]),
+                           "worst_violation": float(cols["worst_violation"][worst]),  # NaN: no step in [T_x, T_y)
                            "final_max_abs_error": float(_max_axes(cols, "final_max_abs_error")[worst]),
                            "overrides": over,
                            "command": run_command(spec["scenario"], spec["set"], spec["controller_keys"][c], over)}
@@ -208,7 +214,7 @@ def plot_cdfs(s: dict, path: Path) -> Path:
     panels = [("max |e1| in [T_x, T_y), rad", _max_axes(cols, "max_abs_error_constrained")),
               ("max |e1|, last 5 s, rad", _max_axes(cols, "final_max_abs_error")),
               ("IAE, pitch + yaw, rad s", cols["iae_pitch"] + cols["iae_yaw"]),
-              ("worst violation, rad", cols["worst_violation"])]
+              ("worst violation in [T_x, T_y), rad", cols["worst_violation"])]
     panels = [(t, v) for t, v in panels if np.isfinite(v).any()]
     fig, axs = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.2), squeeze=False)
     for ax, (title, v) in zip(axs[0], panels):
@@ -284,13 +290,14 @@ def report(sweep_dir: str | Path, out: str | Path | None = None, figures_for: It
 
 
 def overall_table(s: dict) -> list[str]:
-    lines = ["| controller | runs | C1 holds (meets the constraint) | C2 holds | C3 holds | C1-C3 (that apply) all hold | statuses |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| controller | runs | completed | C1 holds (meets the constraint) | C2 holds | C3 holds | "
+             "C1-C3 (that apply) all hold | statuses |",
+             "|---|---|---|---|---|---|---|---|"]
     for c in s["controllers"]:
         o = s["overall"][c]
         st = ", ".join(f"{k} {v}" for k, v in o["statuses"].items())
-        lines.append(f"| {c} | {o['statuses_n']} | {fmt_share(o['C1'])} | {fmt_share(o['C2'])} | {fmt_share(o['C3'])} "
-                     f"| {fmt_share(o['all'])} | {st} |")
+        lines.append(f"| {c} | {o['statuses_n']} | {fmt_share(o['completed'])} | {fmt_share(o['C1'])} "
+                     f"| {fmt_share(o['C2'])} | {fmt_share(o['C3'])} | {fmt_share(o['all'])} | {st} |")
     return lines
 
 
@@ -301,6 +308,12 @@ def key_table(entry: dict) -> list[str]:
         lines.append(f"| {r['bin']} | {r['controller']} | {r['n']} | {fmt_share(r['C1'])} | {fmt_share(r['C2'])} "
                      f"| {fmt_share(r['C3'])} | {fmt_share(r['all'])} |")
     return lines
+
+
+def _worst_text(v: float) -> str:
+    if math.isnan(v):
+        return "no step in [T_x, T_y) (stopped before it, or no constrained period)"
+    return f"worst violation in [T_x, T_y) {v:.4g} rad"
 
 
 def render(s: dict, figs: dict) -> str:
@@ -329,7 +342,8 @@ def render(s: dict, figs: dict) -> str:
     lines += ["Shares are of runs in which the claim holds (rules of `heli2dof.analysis.study.claims`, below), "
               "among the runs to which it applies (a verdict `n/a`, such as C1 without a constrained period, is "
               "left out; `n/a` in a cell: it applies to none). `undecided` and runs that could not start count as "
-              "not holding. Brackets: 95 % Wilson score interval. The same random draws are used at every grid "
+              "not holding, and a run that stopped early (any status but `completed`) fails C2 and counts as not "
+              "completed: never a success. Brackets: 95 % Wilson score interval. The same random draws are used at every grid "
               "point and for every controller.", ""]
     lines += ["## Overall", ""] + overall_table(s) + [""]
     for e, fig in zip(s["by_key"], figs["keys"]):
@@ -343,7 +357,7 @@ def render(s: dict, figs: dict) -> str:
     for c, w in s["worst"].items():
         cl = ", ".join(f"{k} {v}" for k, v in w["claims"].items())
         lines += [f"- **{c}**: run {w['run']} (point {w['point']}, sample {w['sample']}): {w['status']}; {cl}; "
-                  f"worst violation {w['worst_violation']:.4g} rad; max |e1| over the last 5 s "
+                  f"{_worst_text(w['worst_violation'])}; max |e1| over the last 5 s "
                   f"{w['final_max_abs_error']:.4g} rad", "", "  ```sh", f"  {w['command']}", "  ```", ""]
     lines += ["## Claim rules", ""] + [f"- **{k}**: {RULES[k]}" for k in CLAIMS] + [""]
     return "\n".join(lines)

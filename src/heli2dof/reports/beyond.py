@@ -180,7 +180,8 @@ def write_beyond(docs: Path, out: Path, log=print, **study) -> dict:
          "solution, and the paper's disturbance observer (25)-(26) on the applied input as its disturbance model "
          "(offset-free MPC: the estimate is held over the horizon). It runs in the sampled loop (1 kHz plant "
          "loop, ideal sensor unless stated). PID and LQR are the matched-bandwidth baselines of "
-         "docs/COMPARISON.md. Rerun any cell with `heli2dof run SCENARIO --set controller.law=\"mpc\"` (or "
+         "docs/COMPARISON.md. Each table is followed by the `heli2dof run` arguments that reproduce its rows (PID "
+         "and LQR with their matched gains, which `controller.law` alone does not give; or all at once: "
          "`heli2dof compare SCENARIO --controllers proposed,mpc,pid,lqr`).", "",
          "Columns: `constraint met` says whether the true error kept -Q_g < e1 < Q_f at every plant step of "
          "[T_x, T_y) (undecided: the run stopped before or inside that period without a violation; n/a: no "
@@ -199,6 +200,9 @@ def write_beyond(docs: Path, out: Path, log=print, **study) -> dict:
               "| " + " | ".join(HEAD) + " |", "|" + "---|" * len(HEAD)]
         for c, r in rows.items():
             L.append(f"| {c} | " + " | ".join(_cells(r)) + " |")
+        L.append("")
+        L += [f"- {c}: `heli2dof run {realism.rerun_arguments(name, c, {}, 0, study.get('base_overrides'))}`"
+              for c in rows]
         L.append("")
     L += ["## The goals", ""] + _goals(res) + [""]
     if res["variants"]:

@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+import math
+
 import pytest
 
 from heli2dof.analysis import realism
@@ -102,3 +104,21 @@ def test_beyond_marks_a_stopped_runs_scores():
     cells = dict(zip(HEAD[1:], _cells(r)))
     assert cells["constraint met in [T_x, T_y)"] == "undecided"
     assert cells["IAE (pitch / yaw)"].endswith(", stopped)")
+
+
+def test_figures_draw_a_stopped_run_as_a_failure_not_as_zero_violation():
+    from heli2dof.reports.realism import lag_series, ladder_series
+
+    lags = []
+    for lag in realism.LAGS:
+        stopped = lag >= 0.1  # the barrier controller stops at the large lags, with no violation before
+        lags.append({**_fake_row("barrier_singular" if stopped else "completed", 0.01 if stopped else 1.0,
+                                 None if stopped else True, None if stopped else [0.0, 0.0]),
+                     "case": "c", "controller": "proposed", "lag": lag})
+    wv, failed = lag_series({"lags": lags}, "c", "proposed")
+    assert failed == [lag for lag in realism.LAGS if lag >= 0.1]
+    assert all(math.isnan(v) for v, lag in zip(wv, realism.LAGS) if lag >= 0.1)  # not drawn at 0
+    rows = [{**_fake_row("barrier_singular", 0.01, None, None), "case": "c", "controller": "proposed", "step": s}
+            for s, _, _ in realism.LADDER]
+    y, lo, hi, failed = ladder_series({"rows": rows}, "c", "proposed")
+    assert failed == list(range(len(realism.LADDER))) and all(math.isnan(v) for v in y)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import statistics
 from pathlib import Path
 
@@ -118,6 +119,36 @@ def _failures(ax, xs, color) -> None:
         ax.plot(xs, [0.97] * len(xs), "X", color=color, ms=9, transform=ax.get_xaxis_transform(), clip_on=False)
 
 
+def ladder_series(res: dict, case: str, ctl: str):
+    """``(mean, min, max, failed)`` of the ladder figure: the IAE over the completed runs of each
+    step (NaN where none completed) and the step indices where some run stopped. A stopped run's
+    IAE covers a shorter run: it is a failure, never a (good) score."""
+    y, lo, hi, failed = [], [], [], []
+    for i, s in enumerate(st for st, _, _ in realism.LADDER):
+        sel = _sel(res["rows"], case=case, controller=ctl, step=s)
+        v = [sum(r["iae"]) for r in sel if r["status"] == "completed"]
+        y.append(statistics.mean(v) if v else math.nan)
+        lo.append(min(v) if v else math.nan)
+        hi.append(max(v) if v else math.nan)
+        if len(v) < len(sel):
+            failed.append(i)
+    return y, lo, hi, failed
+
+
+def lag_series(res: dict, case: str, ctl: str):
+    """``(worst, failed)`` of the lag figure: per lag the worst violation in [T_x, T_y) over the
+    completed runs (NaN where none completed: a stopped run shows no violation after its stop, which
+    is not a zero) and the lags at which some run stopped."""
+    wv, failed = [], []
+    for lag in realism.LAGS:
+        sel = _sel(res["lags"], case=case, controller=ctl, lag=lag)
+        v = [max(r["worst_violation"]) for r in sel if r["status"] == "completed" and r["worst_violation"]]
+        wv.append(max(v) if v else math.nan)
+        if any(r["status"] != "completed" for r in sel):
+            failed.append(lag)
+    return wv, failed
+
+
 def _figure(res: dict, fig_dir: Path, out: Path, cases, controllers) -> list[str]:
     import matplotlib.pyplot as plt
     import numpy as np
@@ -129,16 +160,7 @@ def _figure(res: dict, fig_dir: Path, out: Path, cases, controllers) -> list[str
     fig, axes = plt.subplots(1, len(cases), figsize=(14, 4.2), sharey=False)
     for ax, case in zip(np.atleast_1d(axes), cases):
         for ctl, marker in zip(controllers, "osd"):
-            y, lo, hi, failed = [], [], [], []
-            for i, s in enumerate(steps):
-                sel = _sel(res["rows"], case=case, controller=ctl, step=s)
-                # a stopped run's IAE covers a shorter run: it is a failure, never a (good) score
-                v = [sum(r["iae"]) for r in sel if r["status"] == "completed"]
-                y.append(statistics.mean(v) if v else np.nan)
-                lo.append(min(v) if v else np.nan)
-                hi.append(max(v) if v else np.nan)
-                if len(v) < len(sel):
-                    failed.append(i)
+            y, lo, hi, failed = ladder_series(res, case, ctl)
             x = np.arange(len(steps))
             line, = ax.plot(x, y, marker=marker, label=ctl)
             ax.fill_between(x, lo, hi, alpha=0.2)
@@ -160,14 +182,7 @@ def _figure(res: dict, fig_dir: Path, out: Path, cases, controllers) -> list[str
     fig, axes = plt.subplots(1, len(cases), figsize=(14, 4.0))
     for ax, case in zip(np.atleast_1d(axes), cases):
         for ctl, marker in zip(controllers, "osd"):
-            wv, failed = [], []
-            for i, lag in enumerate(realism.LAGS):
-                sel = _sel(res["lags"], case=case, controller=ctl, lag=lag)
-                # over the completed runs only: a run that stopped early shows no violation after its stop
-                v = [max(r["worst_violation"]) for r in sel if r["status"] == "completed" and r["worst_violation"]]
-                wv.append(max(v) if v else np.nan)
-                if any(r["status"] != "completed" for r in sel):
-                    failed.append(realism.LAGS[i])
+            wv, failed = lag_series(res, case, ctl)
             line, = ax.plot(realism.LAGS, wv, marker=marker, label=ctl)
             _failures(ax, failed, line.get_color())
         ax.set_xlabel("actuator time constant (s)")

@@ -109,3 +109,13 @@ def test_old_sweep_stores_read_with_the_new_status_names(tmp_path, monkeypatch):
     monkeypatch.setattr(sweep_report, "load_table", lambda out: table)
     _, _, cols = sweep_report.load(tmp_path)
     assert list(cols["status"]) == ["completed", "barrier_singular", "diverged"]
+
+
+def test_adaptive_solver_stops_at_the_rig_range_like_the_rk4_loop():
+    """The numerics check compares like with like: LSODA has the range as a terminal event too."""
+    from heli2dof.analysis.study import adaptive_check
+
+    sc = override(load_scenario("case1"), {"duration": 6.0})
+    a, r = adaptive_check(sc, 6.0), simulate(sc)
+    assert a["status"] == r.status == "out_of_range" and a["axis"] == r.event_axis == "pitch"
+    assert abs(a["event_time"] - r.event_time) <= 2e-3

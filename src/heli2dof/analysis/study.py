@@ -65,13 +65,26 @@ def adaptive_check(sc: Scenario, t_end: float, max_nfev: int = 300_000, rtol: fl
         g.terminal, g.direction = True, -1
         return g
 
+    def out_of_range(ax, side):  # the rig's range stops the RK4 loop too (plant.pitch_range, plant.yaw_range)
+        bound = (sc.plant.pitch_range, sc.plant.yaw_range)[ax][side]
+
+        def g(t, y):
+            return (bound - y[ax]) if side == 1 else (y[ax] - bound)
+        g.terminal, g.direction = True, -1
+        return g
+
+    ranges = [(ax, side) for ax in (0, 1) for side in (0, 1)
+              if math.isfinite((sc.plant.pitch_range, sc.plant.yaw_range)[ax][side])]
     res = {"method": f"LSODA rtol={rtol:g} atol={rtol * 1e-2:g}", "t_end": t_end}
     try:
         sol = solve_ivp(f, (0.0, t_end), initial_state(sc, loop), method="LSODA", rtol=rtol, atol=rtol * 1e-2,
-                        events=[margin(0), margin(1)])
-        hit = [(float(te[0]), ax) for ax, te in zip(("pitch", "yaw"), sol.t_events) if te.size]
+                        events=[margin(0), margin(1), *[out_of_range(ax, side) for ax, side in ranges]])
+        names = [("barrier_singular", "pitch"), ("barrier_singular", "yaw"),
+                 *[("out_of_range", ("pitch", "yaw")[ax]) for ax, _ in ranges]]
+        hit = [(float(te[0]), st, ax) for (st, ax), te in zip(names, sol.t_events) if te.size]
         if hit:
-            res.update(status="barrier_singular", event_time=min(hit)[0], axis=min(hit)[1])
+            t_hit, st, ax = min(hit)
+            res.update(status=st, event_time=t_hit, axis=ax)
         else:
             res.update(status="completed" if sol.success else "failed", event_time=None, axis=None)
         res["t_reached"] = float(sol.t[-1])

@@ -62,6 +62,9 @@ def _numerics_text(name: str, n: dict) -> tuple[list[str], bool]:
     elif a["status"] == "barrier_singular":
         lines.append(f"Adaptive solver ({a['method']}): leaves the barrier's domain at t = {a['event_time']:.6g} s "
                      f"({a['axis']}), after {a['nfev']} evaluations.")
+    elif a["status"] == "out_of_range":
+        lines.append(f"Adaptive solver ({a['method']}): the {a['axis']} angle leaves the rig's range at "
+                     f"t = {a['event_time']:.6g} s, after {a['nfev']} evaluations.")
     else:
         lines.append(f"Adaptive solver ({a['method']}): {a['status']} to t = {a['t_reached']:.4g} s; "
                      f"Theta, Psi there = {_f(a.get('final_state', [None, None])[:2], 6)} rad "

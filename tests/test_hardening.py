@@ -352,14 +352,16 @@ def test_status_line_and_title_say_what_happened_case3(tmp_path, capsys):
     assert main(["run", "case3", "--out", str(out)]) == 0
     line = capsys.readouterr().out
     m = _complete(out)
-    assert m["status"] == "completed"  # the status stays the run's ending
-    assert m["summary"].startswith("completed (50 s); max |e| 75.9 rad on pitch; command peaked at 4.1e7 V")
-    assert line.startswith(f"case3: {m['summary']}; status ok; wrote {out}")
+    # case 3 as printed lifts the body past vertical: the rig's range stops it (it used to run on to 76 rad)
+    assert m["status"] == "out_of_range"  # the status stays the run's ending
+    assert m["summary"].startswith("stopped at t = 2.338 s of 50 s: pitch angle 1.57 rad outside the rig's range "
+                                   "[-1.571, 1.571]; max |e| 2.46 rad on yaw before it; command peaked at 2.9e5 V")
+    assert line.startswith(f"case3: {m['summary']}; status out_of_range; wrote {out}")
     from heli2dof.reports import plots
 
     r = heli2dof.simulate(heli2dof.load_scenario("case3"))
     fig = plots.plot_run(r)
-    assert "max |e| 75.9 rad on pitch" in fig._suptitle.get_text()
+    assert "max |e| 2.46 rad on yaw" in fig._suptitle.get_text()
     ax_u = fig.axes[4]
     assert ax_u.get_yscale() == "symlog"
     # symlog ticks: no two labels overlap
@@ -384,7 +386,7 @@ def test_figure_of_a_15_ms_run_spans_15_ms_and_shows_saturation(tmp_path):
         assert ys == {-24.0, 24.0}
         labels = [t.get_text() for t in ax.get_legend().get_texts()]
         assert "u_min, u_max" in labels
-    assert "stopped at t = 0.015 s of 50 s: yaw constraint violated" in fig._suptitle.get_text()
+    assert "stopped at t = 0.015 s of 50 s: yaw barrier singular" in fig._suptitle.get_text()
     plots._plt().close(fig)
 
 
@@ -411,7 +413,7 @@ class _Partial:
     def __init__(self, r, drop):
         self._r, self._drop = r, set(drop)
         self.scenario, self.t, self.status = r.scenario, r.t, r.status
-        self.event_time, self.violation_axis, self.violation_amount = r.event_time, r.violation_axis, r.violation_amount
+        self.event_time, self.event_axis, self.event_amount = r.event_time, r.event_axis, r.event_amount
         self.end_time, self.wall_time = r.end_time, r.wall_time
         self.columns = tuple(c for c in r.columns if c not in self._drop)
 
@@ -437,7 +439,7 @@ def test_writers_and_figures_tolerate_absent_signals(tmp_path):
 def test_python_api_entry_points():
     from heli2dof import Controller, Network, Scenario, override, simulate
 
-    r = simulate("case1")  # a shipped name is accepted (it stops at 4.51 s)
+    r = simulate("case1")  # a shipped name is accepted (it stops at 4.38 s, its pitch past vertical)
     assert r.scenario.name == "case1"
     for bad in (None, 3, b"case1", ["case1"]):
         with pytest.raises(RequestError, match="simulate\\(\\) needs a heli2dof.Scenario"):

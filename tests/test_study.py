@@ -24,7 +24,17 @@ def _fake(scenario, e1, e2, status="completed", event=None, axis=None, u=(0.0, 0
         sig[:, col[k]] = 0.09
     sig[:, col["u1"]], sig[:, col["u2"]] = u
     sig[:, col["su1"]], sig[:, col["su2"]] = np.clip(u, -24, 24)
-    return SimulationResult(scenario, t, sig, status, event, axis, 1e-3 if axis else None)
+    # the kernels' constraint fields, here from the samples: -Q_g < z1 < Q_f over [T_x, T_y)
+    c = scenario.constraint
+    win = (t >= c.T_x) & (t < c.T_y)
+    worst, first = [None, None], [None, None]
+    for ax, z in enumerate((e1, e2)):
+        if win.any():
+            v = np.maximum(z[win] - 0.08, -0.09 - z[win])
+            worst[ax] = float(max(0.0, v.max()))
+            first[ax] = float(t[win][np.argmax(v >= 0)]) if (v >= 0).any() else None
+    return SimulationResult(scenario, t, sig, status, event, axis, 1e-3 if axis else None,
+                            window_violation=tuple(worst), window_first_violation=tuple(first))
 
 
 SC = load_scenario("case1")
@@ -39,7 +49,9 @@ def test_claims_all_hold_for_small_converging_errors():
 def test_claims_violation_stops_judgement():
     e = np.zeros(451)
     c = claims(_fake(SC, e, e, status="barrier_singular", event=4.51, axis="yaw", u=(30.0, 0.0)))
-    assert [c[k]["verdict"] for k in ("C1", "C2", "C3", "C4", "C5")] == ["fails", "fails", "undecided", "undecided", "fails"]
+    # a singular barrier before T_x: C1 undecided (nothing was tested), C2 fails (the run stopped)
+    assert [c[k]["verdict"] for k in ("C1", "C2", "C3", "C4", "C5")] == ["undecided", "fails", "undecided", "undecided",
+                                                                        "fails"]
 
 
 def test_claims_large_error_is_unbounded_and_not_converged():
@@ -75,7 +87,8 @@ def test_claim_c4_not_applicable_without_transitions():
 def test_commanded_observer_winds_up_under_saturation():
     """The finding behind case 3: with the commanded input, D_hat integrates N (S(u) - u) while
     saturated and the command runs away; with the applied input it does not."""
-    base = load_scenario("case3", ["duration=10"])
+    # the mechanism, without the rig's range (case 3's pitch passes vertical at 2.34 s and the run stops there)
+    base = load_scenario("case3", ["duration=10", "plant.pitch_range=[-inf, inf]", "plant.yaw_range=[-inf, inf]"])
     com = simulate(base)
     app = simulate(applied_variant(base))
     assert np.abs(com["u1"]).max() > 1e3 * np.abs(app["u1"]).max() / 10
@@ -103,10 +116,10 @@ def test_steepness_rule_picks_largest_fitting(case):
 
 
 def test_adaptive_check_agrees_with_rk4_on_case1_event():
-    sc = load_scenario("case1")
+    sc = load_scenario("case1", ["plant.pitch_range=[-inf, inf]"])  # the barrier's event (the range: test_statuses)
     r = simulate(replace(sc, dt=1e-4, record_every=100))
     a = adaptive_check(sc, 5.0)
-    assert a["status"] == "barrier_singular" and a["axis"] == r.violation_axis
+    assert a["status"] == r.status == "barrier_singular" and a["axis"] == r.event_axis
     assert a["event_time"] == pytest.approx(r.event_time, abs=1e-3)
 
 

@@ -142,7 +142,8 @@ def basic_claims(r, m: dict) -> dict[str, dict]:
                                       f"{wv[0]:.3g} / {wv[1]:.3g} rad" + (f"; the run ended {stop}" if stopped else ""))
     elif met is None:
         if c.T_x > r.scenario.duration:
-            why = f"the constrained period starts at {c.T_x:g} s, after the run ({r.scenario.duration:g} s)"
+            why = (f"the run ends at {r.scenario.duration:g} s, before the constrained period [{c.T_x:g}, "
+                   f"{c.T_y:g}) s")
         elif r.event_time is not None and r.event_time < c.T_x:
             why = f"the run ended {stop}, before the constrained period [{c.T_x:g}, {c.T_y:g}) s"
         else:

@@ -162,8 +162,11 @@ def _reproduce(out: Path, overrides, log, docs, write_text) -> dict:
              "Each row comes from `heli2dof run <scenario>` on the shipped scenario"
              + (f" with `--set {' --set '.join(overrides)}`" if overrides else "") + ".",
              "Errors are the tracking errors z1 = x1 - x_d (rad); 'saturated share' is the fraction of",
-             "samples with the commanded input beyond a bound. A run that leaves the barrier's domain",
-             "stops there: its metrics cover the simulated part only. See docs/REPRODUCTION.md for the study.",
+             "samples with the commanded input beyond a bound. A run that did not complete (its barrier",
+             "became singular, an angle left the rig's range, or it diverged) stops there: its metrics cover",
+             "the simulated part only and it is a failure. 'constraint met' says whether -Q_g < e1 < Q_f held",
+             "at every plant step of [T_x, T_y) (empty: undecided, or no constrained period), whatever the",
+             "status. See docs/REPRODUCTION.md for the study.",
              "", summary_table(rows)]
     write_text(out / "summary.md", "\n".join(lines))
     log(f"summary: wrote {out}/summary.md")

@@ -237,8 +237,8 @@ def test_sweep_table_columns(reference):
               "initial.x1_yaw", "disturbance.scale", "status", "end_time", "first_violation_time",
               "worst_violation", "iae_pitch", "iae_yaw", "max_abs_error_constrained_pitch",
               "final_max_abs_error_yaw", "saturation_fraction_pitch", "control_energy_yaw", "C1", "C2", "C3",
-              "wall_time"):
-        assert c in cols
+              "wall_time", "event_time", "constraint_met", "worst_violation_pitch", "worst_violation_yaw"):
+        assert c in cols  # worst violation per axis like every other metric
     assert np.all(np.asarray(reference.column("end_time").to_pylist()) > 0)
 
 

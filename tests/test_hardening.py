@@ -361,7 +361,7 @@ def test_status_line_and_title_say_what_happened_case3(tmp_path, capsys):
 
     r = heli2dof.simulate(heli2dof.load_scenario("case3"))
     fig = plots.plot_run(r)
-    assert "max |e| 2.46 rad on yaw" in fig._suptitle.get_text()
+    assert "max |e| 2.46 rad on yaw" in fig._suptitle.get_text().replace("\n", " ")  # the title wraps
     ax_u = fig.axes[4]
     assert ax_u.get_yscale() == "symlog"
     # symlog ticks: no two labels overlap

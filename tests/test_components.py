@@ -240,7 +240,9 @@ def test_worst_violation_metric():
     assert tube[1] == pytest.approx(viol[1], rel=0.05)  # every step vs every 10th
     # over [T_x, T_y) only: the output constraint itself; never more than the whole run's
     assert m["constraint_met"] is False and 0 < max(m["worst_violation"]) <= max(tube)
-    assert r.status == "completed"  # a controller without a barrier runs on: the status is how it ended
+    # a controller without a barrier runs on through the violation; the matched PID then lifts the
+    # pitch past vertical at 35.3 s, and the rig's range stops it: the status is how it ended
+    assert r.status == "out_of_range" and r.event_time > 30.0
     ok = compute(simulate(override(load_scenario("case1_fair"), {"duration": 12.0})))
     assert ok["worst_violation"] == [0.0, 0.0] and ok["worst_tube_violation"] == [0.0, 0.0]
     assert ok["constraint_met"] is True

@@ -84,7 +84,10 @@ def test_beyond_document_on_a_short_run(tmp_path):
                        base_overrides={"duration": 1.0}, realism_steps=("zoh_1khz",),
                        case1_variants=(("no gain margin", {"mpc.gain_margin": 0.0}),))
     text = (tmp_path / "docs" / "BEYOND.md").read_text()
-    assert "### case1_fair" in text and "| mpc | ok" in text and "-0.01 rad" in text
+    assert "### case1_fair" in text and "| mpc | completed" in text and "-0.01 rad" in text
+    # every row with the arguments that reproduce it: PID with its matched gains, not controller.law alone
+    assert "- pid: `heli2dof run case1_fair --set 'duration=1.0' --set 'controller.law=\"pid\"' --set 'pid.kp=" in text
+    assert "load average" in text
     assert set(res["table"]["case1_fair"]) == {"proposed", "mpc", "pid", "lqr"}
     assert len(res["realism"]) == 1 and res["realism"][0]["status"] == "completed"
     assert len(res["variants"]) == 1 and "## What was tried on case 1" in text

@@ -96,7 +96,9 @@ def test_divergence_stops_with_finite_record():
     # up; omega is 0 from the first stage on (mu = 1e-4), so nothing can leave the domain.
     sc = replace(SMOOTH, dt=0.01, record_every=1, duration=5.0,
                  controller=replace(SMOOTH.controller, tau=1e-4),
-                 constraint=Constraint(T_x=0.0, T_y=0.0, mu_1=1e-4, mu_2=1e-4))
+                 constraint=Constraint(T_x=0.0, T_y=0.0, mu_1=1e-4, mu_2=1e-4),
+                 # without the rig's range, which would stop the run when an angle first passes it
+                 plant=replace(SMOOTH.plant, pitch_range=(-INF, INF), yaw_range=(-INF, INF)))
     r = simulate(sc)
     assert r.status == "diverged"
     assert r.event_time is not None and r.event_time <= 5.0

@@ -202,8 +202,11 @@ def test_pid_as_agent_equals_the_sampled_pid_run():
 def test_environment_terminates_on_violation_and_reset_is_deterministic():
     import gymnasium
 
+    # without the rig's range: full thrust would otherwise end the episode at the pitch stop first
     env = gymnasium.make("heli2dof/Heli2DOF-v0", scenario="case1_fair",
-                         overrides={"sensor.noise_std": 0.01, "loop.mode": "sampled"}).unwrapped
+                         overrides={"sensor.noise_std": 0.01, "loop.mode": "sampled",
+                                    "plant.pitch_range": [-math.inf, math.inf],
+                                    "plant.yaw_range": [-math.inf, math.inf]}).unwrapped
     o1, _ = env.reset(seed=3)
     s1 = [env.step(np.array([1.0, -1.0]))[0] for _ in range(20)]
     o2, _ = env.reset(seed=3)

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from heli2dof import load_scenario, override
 from heli2dof.sim.loop import LOOP_SIGNALS as OUTPUT_NAMES
 from heli2dof.analysis.rules import (
-    BOUNDED_RAD, CONVERGED_RAD, INERT, MATERIAL, TRANSITION_WINDOW, better, claims, dominance, fig6_verdict,
+    COMPARISON_RULES, BOUNDED_RAD, CONVERGED_RAD, INERT, MATERIAL, TRANSITION_WINDOW, better, claims, dominance, fig6_verdict,
     fig7_start, fig7_verdict, is_inert,
 )
 from heli2dof.sim.simulate import SimulationResult
@@ -236,7 +236,8 @@ def test_inert_threshold_on_both_axes():
 
 
 def _m(iae, mx=None, **kw):
-    m = {"iae": list(iae), "max_abs_error": list(mx if mx is not None else iae), "control_energy": [1.0, 1.0],
+    m = {"iae": list(iae), "max_abs_error": list(mx if mx is not None else iae),
+         "max_abs_error_constrained": list(mx if mx is not None else iae), "control_energy": [1.0, 1.0],
          "total_variation_u": [1.0, 1.0], "violation_steps": 0}
     m.update(kw)
     return m
@@ -258,14 +259,14 @@ def _s(ts, early, tv):
 
 def test_fig7_start_needs_both_convergence_measures():
     a = _s([1.0, 1.0], [1.0, 1.0], [1.0, 1.0])
-    assert fig7_start(_s([0.5, 9], [0.5, 9], [0.5, 9]), a, 0) == {"faster": True, "calmer": True}
-    assert fig7_start(_s([0.5, 9], [0.5, 9], [0.5, 9]), a, 1) == {"faster": False, "calmer": False}
+    assert fig7_start(_s([0.5, 9], [0.5, 9], [0.5, 9]), a, 0) == {"faster": True, "calmer": True, "inert": False}
+    assert fig7_start(_s([0.5, 9], [0.5, 9], [0.5, 9]), a, 1) == {"faster": False, "calmer": False, "inert": False}
     assert fig7_start(_s([0.5, 1], [1.0, 1], [1.0, 1]), a, 0)["faster"] is False  # settling only
     assert fig7_start(_s([1.0, 1], [0.5, 1], [1.0, 1]), a, 0)["faster"] is False  # early IAE only
     edge = 1 - MATERIAL
     assert fig7_start(_s([edge * 0.999] * 2, [edge * 0.999] * 2, [edge * 0.999] * 2), a, 0) == \
-        {"faster": True, "calmer": True}
-    assert fig7_start(_s([edge * 1.001] * 2, [0.1] * 2, [edge * 1.001] * 2), a, 0) == {"faster": False, "calmer": False}
+        {"faster": True, "calmer": True, "inert": False}
+    assert fig7_start(_s([edge * 1.001] * 2, [0.1] * 2, [edge * 1.001] * 2), a, 0) == {"faster": False, "calmer": False, "inert": False}
     never = _s([None, None], [1.0, 1.0], [1.0, 1.0])
     assert fig7_start(_s([5.0, 5.0], [0.5, 0.5], [1, 1]), never, 0)["faster"] is True
     assert fig7_start(never, never, 0)["faster"] is False
@@ -306,6 +307,86 @@ def test_material_threshold_is_five_percent_and_strict():
     assert better([0.9499, 0.9499], [1.0, 1.0]) == "both"
     assert better([0.961, 0.961], [1.0, 1.0]) == "neither"  # 3.9 %
     a = _s([1.0, 1.0], [1.0, 1.0], [1.0, 1.0])
-    assert fig7_start(_s([0.95] * 2, [0.95] * 2, [0.95] * 2), a, 0) == {"faster": False, "calmer": False}
-    assert fig7_start(_s([0.9499] * 2, [0.9499] * 2, [0.9499] * 2), a, 0) == {"faster": True, "calmer": True}
+    assert fig7_start(_s([0.95] * 2, [0.95] * 2, [0.95] * 2), a, 0) == {"faster": False, "calmer": False, "inert": False}
+    assert fig7_start(_s([0.9499] * 2, [0.9499] * 2, [0.9499] * 2), a, 0) == {"faster": True, "calmer": True, "inert": False}
     assert is_inert([1.0499, 0.9501], [1.0, 1.0]) and not is_inert([1.0501, 1.0], [1.0, 1.0])
+
+
+def _mc(iae, **kw):
+    """Metrics with the constrained-period max |e| equal to the IAE unless given."""
+    return _m(iae, **kw)
+
+
+def test_fig6_judges_max_error_over_the_constrained_period_not_the_initial_error():
+    nonet = _mc([2.0, 2.0])
+    # whole-run max |e| equal (the initial error), constrained-period max |e| and IAE better: confirmed
+    p = _mc([0.5, 0.5], mx=[0.2, 0.2], max_abs_error_constrained=[0.01, 0.01])
+    f = _mc([1.0, 1.0], mx=[0.2, 0.2], max_abs_error_constrained=[0.02, 0.02])
+    assert fig6_verdict(p, f, nonet)[0] == "confirmed"
+    # whole-run max |e| better, constrained-period max |e| not: not confirmed
+    p2 = _mc([0.5, 0.5], mx=[0.1, 0.1], max_abs_error_constrained=[0.02, 0.02])
+    f2 = _mc([1.0, 1.0], mx=[0.2, 0.2], max_abs_error_constrained=[0.02, 0.02])
+    assert fig6_verdict(p2, f2, nonet)[0] == "undecided"
+    # without a constrained period that part is n/a: undecided, never confirmed
+    p3 = _mc([0.5, 0.5], max_abs_error_constrained=None)
+    f3 = _mc([1.0, 1.0], max_abs_error_constrained=None)
+    assert fig6_verdict(p3, f3, nonet)[0] == "undecided"
+    assert "[T_x, T_y)" in COMPARISON_RULES["fig6"] and "initial error" in COMPARISON_RULES["fig6"]
+
+
+def _s7(ts, early, tv, iae):
+    return {**_s(ts, early, tv), "iae": list(iae)}
+
+
+def test_fig7_is_untestable_when_both_barriers_are_inert():
+    nb = _s7([1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0])
+    # both within 1 % of the barrier-free law: the laws agree, the comparison is no test
+    p, a = _s7([1.0] * 2, [1.0] * 2, [1.0] * 2, [1.0, 1.0]), _s7([1.0] * 2, [1.0] * 2, [1.0] * 2, [1.01, 1.0])
+    st_ = fig7_start(p, a, 0, nb)
+    assert st_["inert"] is True
+    assert fig7_verdict([st_, fig7_start(p, a, 1, nb)])[0] == "untestable"
+    # one barrier active: judged, here refuted (never faster)
+    a2 = _s7([1.0] * 2, [1.0] * 2, [1.0] * 2, [0.5, 0.5])
+    st2 = fig7_start(p, a2, 0, nb)
+    assert st2["inert"] is False and fig7_verdict([st2, st2])[0] == "refuted"
+    # one inert start among active ones does not make the claim untestable
+    assert fig7_verdict([st_, st2])[0] != "untestable"
+    # without the barrier-free run nothing is called inert
+    assert fig7_start(p, a, 0)["inert"] is False
+    # the inertness threshold is the rule INERT, on both axes
+    a3 = _s7([1.0] * 2, [1.0] * 2, [1.0] * 2, [1.0, 1.0 + 1.001 * INERT])
+    assert fig7_start(p, a3, 0, nb)["inert"] is False
+    assert "untestable" in COMPARISON_RULES["fig7"]
+
+
+def _dm(iae, energy=1.0, tv=1.0, viol=0):
+    return {"iae": [iae / 2, iae / 2], "control_energy": [energy / 2, energy / 2],
+            "total_variation_u": [tv / 2, tv / 2], "violation_steps": viol}
+
+
+def test_dominance_over_runs_uses_paired_tests():
+    from heli2dof.analysis.rules import ALPHA, DOMINANCE_DRAWS, dominance_draws, dominance_runs
+
+    assert DOMINANCE_DRAWS >= 8 and ALPHA == 0.05
+    d = dominance_draws()
+    assert len(d) == DOMINANCE_DRAWS and len({x["phase"] for x in d}) == DOMINANCE_DRAWS
+    assert len({x["fractions"] for x in d}) >= 4
+    n = 8
+    a = [_dm(1.0 + 0.01 * k) for k in range(n)]
+    b = [_dm(2.0 + 0.01 * k) for k in range(n)]
+    out, det = dominance_runs(a, b)
+    assert out == "a" and det["metrics"]["iae"]["n"] == n and det["metrics"]["iae"]["p_value"] < ALPHA
+    assert det["single_run_wins"]["a"] == n
+    assert dominance_runs(b, a)[0] == "b"
+    # lower IAE but more energy, both significant: a trade-off
+    a2 = [_dm(1.0 + 0.01 * k, energy=3.0 + 0.01 * k) for k in range(n)]
+    assert dominance_runs(a2, b)[0] == "trade-off"
+    # A wins 7 of 8 draws but loses one by far: the signed ranks still decide; 4-4: no difference
+    mixed = [_dm(1.0 if k % 2 else 3.0) for k in range(n)]
+    assert dominance_runs(mixed, [_dm(2.0)] * n)[0] == "no difference"
+    # a stopped run is a failure: B fails on every draw, A succeeds: McNemar 8-0, p = 0.0078
+    out3, det3 = dominance_runs([_dm(2.0)] * n, [None] * n)
+    assert det3["success"]["a_only"] == n and out3 == "a"
+    # violation steps make a draw a failure too; 3 discordant draws are not significant
+    out4, det4 = dominance_runs([_dm(2.0)] * n, [_dm(2.0, viol=5)] * 3 + [_dm(2.0)] * 5)
+    assert det4["success"]["a_only"] == 3 and det4["success"]["p_value"] > ALPHA and out4 == "no difference"

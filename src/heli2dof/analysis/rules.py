@@ -4,7 +4,7 @@ Two families:
 
 * **Claim rules C1-C5** (:func:`claims`) decide, per run, the claims of Section IV for
   docs/REPRODUCTION.md.
-* **Comparison rules** (:func:`better`, :func:`dominance`, :func:`is_inert`,
+* **Comparison rules** (:func:`better`, :func:`dominance`, :func:`dominance_runs`, :func:`is_inert`,
   :func:`fig6_verdict`, :func:`fig7_start`, :func:`fig7_verdict`) decide Fig. 6, Fig. 7,
   the ablations and the PID/LQR comparison for docs/COMPARISON.md.
 
@@ -33,6 +33,10 @@ EARLY_WINDOW = 5.0
 #: Fractions of the admissible bound (k_b = Q_f(0) above, k_a = Q_g(0) below) at which the
 #: Fig. 7 starts place the initial error, on each axis in turn (the other on the reference).
 START_FRACTIONS = (-0.8, -0.4, 0.4, 0.8)
+#: Significance level of the paired tests of the many-run dominance rule (two-sided).
+ALPHA = 0.05
+#: Number of paired draws (start, disturbance phase) of the many-run dominance rule.
+DOMINANCE_DRAWS = 8
 #: Width added to the ATVBLF bounds outside the constrained period (wide-bound variant), rad:
 #: the C2 bound, so that no start that C2 would call bounded is refused.
 ATVBLF_WIDE = BOUNDED_RAD
@@ -51,6 +55,23 @@ FIXED = {
     "FIG7": "multi-start rule, START_FRACTIONS, EARLY_WINDOW (= the metrics' existing 5 s start-up window) and "
             "ATVBLF_WIDE (= BOUNDED_RAD) fixed in issue 13 before any multi-start run; the review had reported one "
             "start (z0 = +0.05) and the on-reference results",
+    "FIG6_WINDOW": "issue 17, after the second review had shown that max |e| over the whole run is decided by the "
+                   "initial error (0.2 rad in yaw at t = 0), which no controller can change: the max |e| part of the "
+                   "Fig. 6 rule is judged over [T_x, T_y) since; chosen after seeing that result, no new number",
+    "FIG7_INERT": "issue 17, after the second review had shown that from the printed start both barriers are inert and "
+                  "the two laws agree within 1 % of IAE, a case the rule then called refuted: a Fig. 7 comparison is "
+                  "untestable when both barrier controllers are inert against the barrier-free law, by the Fig. 6 "
+                  "inertness rule (INERT, no new number); chosen after seeing that result",
+    "DOMINANCE_RUNS": "issue 17, after the review had pointed out that every dominance verdict rested on one "
+                      "deterministic run: DOMINANCE_DRAWS = 8 (the issue's minimum), the draw pattern and ALPHA = 0.05 "
+                      "(the conventional level) fixed before any many-run comparison was run; the single-run rule is "
+                      "kept and reported beside it",
+    "SMC": "issue 17: the sliding-mode baseline is parametrised like the PID (one pole per axis) and tuned by the same "
+           "two procedures (matched bandwidth, Nelder-Mead on `train`) before any comparison with it was run; the "
+           "review had reported a hand-written SMC beating the proposed controller on case1_fair",
+    "FLS_SCALED": "issue 17, after the review had shown the FLS inert because its gains are scaled for the RBF basis: "
+                  "the scaling rule (basis-norm ratio along the reference, keeping Lambda_W sigma_W) was fixed before "
+                  "the scaled FLS was run",
     "BASELINE": "matched-bandwidth tuning and the dominance rule fixed in issue 13 before the new PID/LQR runs; the "
                 "review had reported PID at 60 rad/s winning on error",
 }
@@ -80,14 +101,20 @@ COMPARISON_RULES = {
              f"{100 * INERT:g} % of the run with it on both axes",
     "fig6": "Fig. 6 (proposed better than FLS, with consistently smaller errors): **untestable** when both the RBF "
             "network and the FLS are inert (then the two controllers are one controller); otherwise **confirmed** "
-            "when IAE and max |e| are both better, **refuted** when neither is better, **undecided** otherwise or "
-            "when a run does not complete",
+            "when IAE (whole run) and max |e| over the constrained period [T_x, T_y) are both better, **refuted** when "
+            "neither is better, **undecided** otherwise or when a run does not complete. max |e| is judged over "
+            "[T_x, T_y), not the whole run, because over the whole run it is the initial error, which no controller "
+            "can change, and [T_x, T_y) is where the paper's 'consistently smaller errors' and its constraint "
+            "matter; without a constrained period (T_y <= T_x) that part is n/a and the verdict undecided",
     "fig7": f"Fig. 7 (proposed converges faster, with smaller oscillations, than ATVBLF), from starts with the "
             f"initial error at the fractions {', '.join(f'{f:+g}' for f in START_FRACTIONS)} of the admissible "
             "bound, on each axis in turn (the other on the reference): on the started axis, 'faster' when the "
             f"settling time (|e1| < 0.01 rad from then on) and the IAE over [0, {EARLY_WINDOW:g}] s are both at "
-            f"least {100 * MATERIAL:g} % lower, 'smaller oscillations' when the error total variation is. Each part "
-            "is confirmed when it holds at every start, refuted when at none, mixed otherwise; the claim is "
+            f"least {100 * MATERIAL:g} % lower, 'smaller oscillations' when the error total variation is. A start is "
+            f"**inert** when both barrier controllers have an IAE within {100 * INERT:g} % of the barrier-free "
+            "backstepping law (`no_barrier`) on both axes (the rule `inert` applied to the barriers): then the two "
+            "are one controller there. The claim is **untestable** when every start is inert; otherwise each part "
+            "is confirmed when it holds at every start, refuted when at none, mixed otherwise, and the claim is "
             "confirmed when both parts are, refuted when either is, undecided otherwise",
     "ablation": "a component **matters** when the run without it has a material IAE increase on both axes, more "
                 "violation steps, or does not complete while the proposed does; **better without it** when the IAE "
@@ -95,6 +122,16 @@ COMPARISON_RULES = {
     "baseline": "A **dominates** B when A is better (5 %, both axes) in at least one of IAE, control energy and "
                 "total variation of S(u), B in none, and A has no more violation steps; otherwise the two are a "
                 "**trade-off** (no winner is named)",
+    "dominance_runs": f"over {DOMINANCE_DRAWS} paired draws (draw k: disturbance phase 2 pi k / {DOMINANCE_DRAWS} "
+                      f"rad; initial error at t = 0, as a fraction of the bound on its side, START_FRACTIONS[k mod "
+                      f"{len(START_FRACTIONS)}] on pitch and START_FRACTIONS[(k + 1) mod {len(START_FRACTIONS)}] on "
+                      "yaw; rates on the reference), each "
+                      "controller run on every draw. A draw is a **success** for a controller when its run completes "
+                      "with no violation step; exact McNemar on success, Wilcoxon signed-rank on IAE, control energy "
+                      "and total variation of S(u) (each summed over both axes, over the draws where both complete), "
+                      f"two-sided at {ALPHA:g}. A **dominates** B when A is significantly better in at least one of "
+                      "the four (more successes, lower IAE, energy or variation) and B in none; **no difference** "
+                      "when no test is significant; otherwise a **trade-off**",
 }
 
 
@@ -235,29 +272,99 @@ def dominance(ma: dict, mb: dict) -> str:
     return "trade-off"
 
 
+def dominance_draws(n: int = DOMINANCE_DRAWS) -> list[dict]:
+    """The paired draws of rule ``dominance_runs``: per draw ``k`` the disturbance ``phase`` (rad) and
+    the initial-error ``fractions`` (pitch, yaw) of the admissible bound at t = 0."""
+    m = len(START_FRACTIONS)
+    return [{"k": k, "phase": 2.0 * np.pi * k / n,
+             "fractions": (START_FRACTIONS[k % m], START_FRACTIONS[(k + 1) % m])} for k in range(n)]
+
+
+def _summed(m: dict | None, key: str) -> float | None:
+    return None if m is None or m.get(key) is None else float(sum(m[key]))
+
+
+def dominance_runs(ma: list, mb: list) -> tuple[str, dict]:
+    """Rule ``dominance_runs`` for controllers A and B run on the same draws.
+
+    Parameters
+    ----------
+    ma, mb : list of dict or None
+        Per draw, the metrics of A's / B's run, ``None`` when it did not complete (a stopped run).
+
+    Returns
+    -------
+    (outcome, detail)
+        ``outcome``: ``"a"`` / ``"b"`` (that one dominates), ``"no difference"`` or ``"trade-off"``;
+        ``detail``: ``n``, ``success`` (the :func:`~heli2dof.analysis.paired.mcnemar_exact` result),
+        per metric of :data:`DOMINANCE_METRICS` the
+        :func:`~heli2dof.analysis.paired.wilcoxon_signed_rank` result plus ``spread_a`` /
+        ``spread_b`` (min, median, max of the summed metric), and ``single_run_wins`` (how many
+        draws the single-run rule :func:`dominance` gives to A, to B, and calls a trade-off).
+    """
+    from .paired import mcnemar_exact, wilcoxon_signed_rank
+
+    if len(ma) != len(mb):
+        raise ValueError(f"paired draws must have equal length, got {len(ma)} and {len(mb)}")
+    succ = lambda m: m is not None and m["violation_steps"] == 0  # noqa: E731
+    mc = mcnemar_exact([succ(m) for m in ma], [succ(m) for m in mb])
+    detail = {"n": len(ma), "success": mc, "metrics": {}}
+    sig_a, sig_b = [], []
+    for key in DOMINANCE_METRICS:
+        both = [(a, b) for a, b in zip(ma, mb) if a is not None and b is not None]
+        xa = [_summed(a, key) for a, _ in both]
+        xb = [_summed(b, key) for _, b in both]
+        w = wilcoxon_signed_rank(xa, xb)
+
+        def spread(x):
+            v = [y for y in x if y is not None]
+            return [float(np.min(v)), float(np.median(v)), float(np.max(v))] if v else None
+
+        detail["metrics"][key] = {**w, "spread_a": spread(xa), "spread_b": spread(xb)}
+        significant = w["p_value"] < ALPHA
+        sig_a.append(significant and w["better"] == "a")
+        sig_b.append(significant and w["better"] == "b")
+    wins = [dominance(a, b) if a is not None and b is not None else None for a, b in zip(ma, mb)]
+    detail["single_run_wins"] = {"a": wins.count("a"), "b": wins.count("b"), "trade-off": wins.count("trade-off"),
+                                 "not both completed": wins.count(None)}
+    # success counts like the three metrics: a significant McNemar is a win for the side it favours
+    sig_a.append(mc["p_value"] < ALPHA and mc["better"] == "a")
+    sig_b.append(mc["p_value"] < ALPHA and mc["better"] == "b")
+    if any(sig_a) and not any(sig_b):
+        return "a", detail
+    if any(sig_b) and not any(sig_a):
+        return "b", detail
+    if not any(sig_a) and not any(sig_b):
+        return "no difference", detail
+    return "trade-off", detail
+
+
 def fig6_verdict(p: dict | None, f: dict | None, nonet: dict | None) -> tuple[str, str]:
     """Fig. 6 from the metrics of the proposed, FLS and no-network runs (``None``: did not complete)."""
     if p is None or f is None:
         return "undecided", "no completed runs of both to compare"
     ev = (f"IAE proposed {_g(p['iae'])} vs FLS {_g(f['iae'])}" + (f" vs no network {_g(nonet['iae'])}" if nonet else "")
-          + f"; max |e| {_g(p['max_abs_error'])} vs {_g(f['max_abs_error'])}")
+          + f"; max |e| in [T_x, T_y) {_g(p['max_abs_error_constrained'])} vs {_g(f['max_abs_error_constrained'])}")
     if nonet is not None and is_inert(p["iae"], nonet["iae"]) and is_inert(f["iae"], nonet["iae"]):
         return "untestable", ev + ": the approximator is inert at these parameters (both within " \
                                   f"{100 * INERT:g} % of no network)"
     iae = better(p["iae"], f["iae"])
-    mx = better(p["max_abs_error"], f["max_abs_error"])
+    # max |e| over [T_x, T_y): over the whole run it is the initial error (rule fig6)
+    mx = better(p["max_abs_error_constrained"], f["max_abs_error_constrained"])
     if iae == "both" and mx == "both":
         return "confirmed", ev
     if iae == "neither" and mx == "neither":
         return "refuted", ev + ": the proposed method is not materially better on either axis"
-    return "undecided", ev + f": IAE {iae}, max |e| {mx}"
+    return "undecided", ev + f": IAE {iae}, max |e| in [T_x, T_y) {mx}"
 
 
-def fig7_start(p: dict, a: dict, axis: int) -> dict:
+def fig7_start(p: dict, a: dict, axis: int, nb: dict | None = None) -> dict:
     """One Fig. 7 start: is the proposed method faster / less oscillatory on the started ``axis``?
 
-    ``p``, ``a``: metrics of the proposed and the ATVBLF run (both completed). A settling time of
-    ``None`` (never settles) counts as infinitely slow.
+    ``p``, ``a``: metrics of the proposed and the ATVBLF run (both completed); ``nb``: metrics of the
+    barrier-free law (``no_barrier``) from the same start, or ``None``. A settling time of ``None``
+    (never settles) counts as infinitely slow. ``inert``: both barriers inert (rule ``fig7``), False
+    without ``nb``.
     """
     def ts(m):
         v = m["settling_time"][axis]
@@ -268,7 +375,8 @@ def fig7_start(p: dict, a: dict, axis: int) -> dict:
 
     faster = mat(ts(p), ts(a)) and mat(p["iae_early"][axis], a["iae_early"][axis])
     calmer = mat(p["error_total_variation"][axis], a["error_total_variation"][axis])
-    return {"faster": bool(faster), "calmer": bool(calmer)}
+    inert = nb is not None and is_inert(p["iae"], nb["iae"]) and is_inert(a["iae"], nb["iae"])
+    return {"faster": bool(faster), "calmer": bool(calmer), "inert": bool(inert)}
 
 
 def _part(flags: list[bool]) -> str:
@@ -280,11 +388,17 @@ def fig7_verdict(starts: list[dict]) -> tuple[str, str]:
     complete, which makes the claim undecided)."""
     if not starts or any(s is None for s in starts):
         return "undecided", "not every start gave two completed runs"
+    n_inert = sum(bool(s.get("inert")) for s in starts)
+    if n_inert == len(starts):
+        return "untestable", (f"both barriers are inert at {'every one' if n_inert > 1 else 'the one'} of {n_inert} "
+                              f"start{'s' if n_inert > 1 else ''} (IAE within {100 * INERT:g} % of no_barrier on "
+                              "both axes): the two laws are one controller there")
     fast = _part([s["faster"] for s in starts])
     calm = _part([s["calmer"] for s in starts])
     n = len(starts)
     ev = (f"faster at {sum(s['faster'] for s in starts)} of {n} starts ({fast}); smaller oscillations at "
-          f"{sum(s['calmer'] for s in starts)} of {n} ({calm})")
+          f"{sum(s['calmer'] for s in starts)} of {n} ({calm})"
+          + (f"; both barriers inert at {n_inert} of {n}" if n_inert else ""))
     if fast == "confirmed" and calm == "confirmed":
         return "confirmed", ev
     if "refuted" in (fast, calm):

@@ -211,6 +211,84 @@ def test_shipped_tuned_gains_are_a_local_minimum():
     assert lqr_bandwidth(with_lqr(train, [q.q_angle, q.q_rate, q.q_integral])) <= MAX_BANDWIDTH
 
 
+def test_shipped_sliding_mode_gains_come_from_the_procedure_and_are_a_local_minimum():
+    from heli2dof.analysis.tuning import MAX_BANDWIDTH, is_local_minimum, smc_gains, with_smc
+
+    train = load_scenario("train")
+    w = list(train.smc.lam)
+    # the shipped section is what the parametrisation gives for its poles: nothing pasted beside it
+    assert train.smc == smc_gains(w, train) and max(w) <= MAX_BANDWIDTH
+    for name in scenario_mod.shipped():
+        assert load_scenario(name).smc == train.smc, name
+    ok, base, worse = is_local_minimum(with_smc(train, w), "smc")
+    assert ok, (base, worse)
+
+
+def test_sliding_mode_gains_place_a_double_pole_inside_the_layer():
+    from heli2dof.analysis.tuning import matched_smc, proposed_bandwidth, smc_gains
+    from heli2dof.model.plant import DISTURBANCE_BOUND
+
+    sc = load_scenario("case2_fair")
+    g = matched_smc(sc)
+    w = proposed_bandwidth(sc)
+    for i in range(2):
+        # inside the layer e'' = -lam e' - (k + eta/phi)(e' + lam e): poles -lam and -(k + eta/phi)
+        assert g.lam[i] == w[i] and g.k[i] + g.eta[i] / g.phi[i] == pytest.approx(w[i], rel=1e-12)
+        assert g.eta[i] == pytest.approx(DISTURBANCE_BOUND[i] * sc.disturbance.scale)
+    half = replace(sc, disturbance=replace(sc.disturbance, scale=0.5))
+    assert smc_gains(w, half).eta == pytest.approx((0.1, 0.15))
+    assert smc_gains(w, replace(sc, disturbance=replace(sc.disturbance, scale=0.0))).eta == (0.0, 0.0)
+
+
+def test_sliding_mode_command_is_the_formula():
+    """The compiled law against a direct evaluation of s = e' + lam e, v = x_d'' - lam e' - k s - eta sat(s/phi),
+    u = N(x)^-1 (v - B(x)) with the nominal (6)-(7), both inside and outside the boundary layer."""
+    from heli2dof.controllers.linear import P_PLANT, smc_control, smc_parameters
+    from heli2dof.model.plant import plant_terms
+
+    sc = load_scenario("case1_fair")
+    p = smc_parameters(sc)
+    g = sc.smc
+    pn = sc.plant.nominal
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        th, ps, thd, psd = rng.uniform(-1, 1, 4)
+        z, dz, xdd = rng.uniform(-0.05, 0.05, 2), rng.uniform(-0.3, 0.3, 2), rng.uniform(-1, 1, 2)
+        u1, u2, s1, s2 = smc_control(p[P_PLANT:], th, ps, thd, psd, z[0], z[1], dz[0], dz[1], xdd[0], xdd[1], p)
+        s = dz + np.array(g.lam) * z
+        v = xdd - np.array(g.lam) * dz - np.array(g.k) * s - np.array(g.eta) * np.clip(s / np.array(g.phi), -1, 1)
+        # B and N written out from (6)-(7) here rather than through plant_terms
+        ml2 = pn.m_v * pn.l_a ** 2
+        jp, jy = pn.T_pp + ml2, pn.T_yy + ml2 * np.cos(th) ** 2
+        B = np.array([(-pn.m_v * pn.g_v * pn.l_a * np.cos(th) - pn.D_pp * thd - ml2 * psd ** 2 * np.sin(th) * np.cos(th)) / jp,
+                      (-pn.D_yy * psd + 2 * ml2 * thd * psd * np.sin(th) * np.cos(th)) / jy])
+        N = np.array([[pn.L_ff / jp, pn.L_fd / jp], [pn.L_df / jy, pn.L_dd / jy]])
+        u = np.linalg.solve(N, v - B)
+        np.testing.assert_allclose([u1, u2], u, rtol=1e-10, atol=1e-9)
+        np.testing.assert_allclose([s1, s2], s, rtol=1e-12, atol=1e-15)
+        assert plant_terms(pn.vector(), th, ps, thd, psd)[0] == pytest.approx(B[0])
+
+
+def test_sliding_mode_in_the_loop_records_its_formula():
+    """The law as the loop runs it: the recorded command equals the formula on the recorded state."""
+    from heli2dof import simulate
+
+    sc = configure(load_scenario("case1_fair", ["duration=1"]), "smc")
+    r = simulate(sc)
+    assert r.status == "ok" and sc.controller.law == "smc"
+    g = sc.smc
+    z = np.column_stack([r["e11"], r["e12"]])
+    dz = np.column_stack([r["theta_dot"] - r["theta_d_dot"], r["psi_dot"] - r["psi_d_dot"]])
+    np.testing.assert_allclose(np.column_stack([r["s1"], r["s2"]]), dz + np.array(g.lam) * z, rtol=1e-9, atol=1e-12)
+    from heli2dof.controllers.linear import P_PLANT, smc_control, smc_parameters
+
+    p = smc_parameters(sc)
+    for i in range(0, r.t.size, 7):
+        u = smc_control(p[P_PLANT:], r["theta"][i], r["psi"][i], r["theta_dot"][i], r["psi_dot"][i], z[i, 0], z[i, 1],
+                        dz[i, 0], dz[i, 1], r["theta_d_ddot"][i], r["psi_d_ddot"][i], p)[:2]
+        np.testing.assert_allclose([r["u1"][i], r["u2"][i]], u, rtol=1e-9, atol=1e-9)
+
+
 @pytest.mark.slow
 def test_tuning_procedure_reproduces_the_shipped_gains():
     from heli2dof.analysis.tuning import tune
@@ -221,6 +299,7 @@ def test_tuning_procedure_reproduces_the_shipped_gains():
                                rtol=1e-3)
     np.testing.assert_allclose([r["lqr"].q_angle, r["lqr"].q_rate, r["lqr"].q_integral],
                                [sc.lqr.q_angle, sc.lqr.q_rate, sc.lqr.q_integral], rtol=1e-3)
+    np.testing.assert_allclose([*r["smc"].lam, *r["smc"].phi], [*sc.smc.lam, *sc.smc.phi], rtol=1e-3)
 
 
 def test_better_rule():

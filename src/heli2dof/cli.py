@@ -215,11 +215,16 @@ def cmd_tune(args) -> int:
                    "start_cost": r["start_pid_cost"]},
            "lqr": {"q_angle": r["lqr"].q_angle, "q_rate": r["lqr"].q_rate, "q_integral": r["lqr"].q_integral,
                    "r": r["lqr"].r, "bandwidth": r["lqr_bandwidth"], "cost": r["lqr_cost"],
-                   "evaluations": r["lqr_evaluations"], "start_cost": r["start_lqr_cost"]}}
+                   "evaluations": r["lqr_evaluations"], "start_cost": r["start_lqr_cost"]},
+           "smc": {"lam": list(r["smc"].lam), "k": list(r["smc"].k), "eta": list(r["smc"].eta),
+                   "phi": list(r["smc"].phi), "poles": r["smc_poles"], "cost": r["smc_cost"],
+                   "evaluations": r["smc_evaluations"], "start_cost": r["start_smc_cost"]}}
     write_json(out, path)
     _print(f"PID: kp = {out['pid']['kp']}, ki = {out['pid']['ki']}, kd = {out['pid']['kd']} (poles {r['pid_poles']})")
     _print(f"LQR: q = ({r['lqr'].q_angle}, {r['lqr'].q_rate}, {r['lqr'].q_integral}), r = {r['lqr'].r}")
-    _print(f"wrote {path}; the shipped scenarios' [pid] and [lqr] hold these values")
+    _print(f"SMC: lam = {out['smc']['lam']}, k = {out['smc']['k']}, eta = {out['smc']['eta']}, "
+           f"phi = {out['smc']['phi']} (double poles {r['smc_poles']})")
+    _print(f"wrote {path}; the shipped scenarios' [pid], [lqr] and [smc] hold these values")
     return 0
 
 
@@ -306,7 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="output folder (default results/<scenario>/compare/)")
     s.add_argument("--set", **setter)
     s.set_defaults(func=cmd_compare)
-    s = sub.add_parser("tune", help="rerun the PID/LQR tuning procedure on the training scenario")
+    s = sub.add_parser("tune", help="rerun the PID/LQR/SMC tuning procedure on the training scenario")
     s.add_argument("--out", default="results/tuning.json", help="where to write the tuned gains")
     s.set_defaults(func=cmd_tune)
     s = sub.add_parser("sweep", help="Monte Carlo / grid sweep of a spec (TOML) on all cores or a Dask cluster")

@@ -24,10 +24,13 @@ pid            per-axis PID at the proposed bandwidth     linear.py, analysis.tu
 lqr            LQR (control.lqr) at the same bandwidth    linear.py, analysis.tuning.matched_lqr
 pid_trained    PID with the scenario's [pid] gains        linear.py, analysis.tuning
 lqr_trained    LQR with the scenario's [lqr] weights      linear.py, analysis.tuning
+smc            sliding mode on the nominal model, double  linear.py, analysis.tuning.matched_smc
+               pole at the proposed bandwidth
+smc_trained    sliding mode with the scenario's [smc]     linear.py, analysis.tuning
 mpc            nonlinear MPC (CasADi, IPOPT), [mpc] table mpc.py
 =============  =========================================  ===================================
 
-``pid`` and ``lqr`` compute their gains from the scenario's k1, k2 when configured
+``pid``, ``lqr`` and ``smc`` compute their gains from the scenario's k1, k2 when configured
 (:mod:`heli2dof.analysis.tuning`), so the shipped numbers cannot drift from the procedure.
 """
 
@@ -54,6 +57,12 @@ def _matched_lqr(sc: Scenario) -> Scenario:
     return replace(sc, controller=replace(sc.controller, law="lqr"), lqr=matched_lqr(sc))
 
 
+def _matched_smc(sc: Scenario) -> Scenario:
+    from .tuning import matched_smc
+
+    return replace(sc, controller=replace(sc.controller, law="smc"), smc=matched_smc(sc))
+
+
 #: name -> (overrides, or a function of the scenario; description)
 CONTROLLERS: dict[str, tuple] = {
     "proposed": ({}, "the paper's controller, as configured in the scenario"),
@@ -74,6 +83,9 @@ CONTROLLERS: dict[str, tuple] = {
     "lqr": (_matched_lqr, "LQR with integral action, weights scaled to the same bandwidth"),
     "pid_trained": ({"controller.law": "pid"}, "per-axis PID with the trained gains of the scenario's [pid]"),
     "lqr_trained": ({"controller.law": "lqr"}, "LQR with the trained weights of the scenario's [lqr]"),
+    "smc": (_matched_smc, "sliding mode on the nominal model (s = e' + lam e, boundary layer, computed torque), "
+                          "double pole at the proposed controller's bandwidth"),
+    "smc_trained": ({"controller.law": "smc"}, "sliding mode with the trained gains of the scenario's [smc]"),
     "mpc": ({"controller.law": "mpc"}, "nonlinear MPC (CasADi, IPOPT) on the nominal model with the observer's "
                                         "disturbance estimate, soft constraint, hard saturation; [mpc] table"),
 }

@@ -1,4 +1,4 @@
-"""The stated, reproducible tuning procedures of the PID and LQR baselines.
+"""The stated, reproducible tuning procedures of the PID, LQR and sliding-mode baselines.
 
 **Matched bandwidth** (:func:`matched_pid`, :func:`matched_lqr`; what ``heli2dof compare``
 and docs/COMPARISON.md use as ``pid`` and ``lqr``). Per case, at the closed-loop bandwidth
@@ -11,13 +11,15 @@ the proposed controller is given in that case, so that neither side gets faster 
   ``kd = 3 w``, on the decoupled acceleration-level loop);
 * **LQR**: the weights of the training procedure below (their shape), all scaled by one
   factor found by bisection so that the largest |pole| of the linearised closed loop with
-  integral action equals ``max_i w_i``.
+  integral action equals ``max_i w_i``;
+* **sliding mode** (SMC): a double closed-loop pole per axis at ``-w_i`` inside the boundary
+  layer (:func:`smc_gains`).
 
 Nothing is simulated; the gains are computed when a comparison runs, from the scenario's
 own k1, k2, so they cannot drift from the procedure.
 
-**Training** (``heli2dof tune``, the gains in the scenarios' ``[pid]`` and ``[lqr]``
-sections, compared as ``pid_trained`` and ``lqr_trained``):
+**Training** (``heli2dof tune``, the gains in the scenarios' ``[pid]``, ``[lqr]`` and
+``[smc]`` sections, compared as ``pid_trained``, ``lqr_trained`` and ``smc_trained``):
 
 * **Training scenario** ``train`` (shipped): not one of the compared cases. Reference
   amplitude 0.4, offset 0.2, steepness 1, transitions at 5 s and 15 s, 20 s long,
@@ -32,6 +34,14 @@ sections, compared as ``pid_trained`` and ``lqr_trained``):
   the search without it returns the same gains.
 * **PID** is parametrised by one triple closed-loop pole per axis (on the decoupled
   acceleration-level loop): ``kp = 3 w^2``, ``ki = w^3``, ``kd = 3 w``, ``w <= 60``.
+* **SMC** is parametrised like the PID, by one pole ``w <= 60`` per axis (:func:`smc_gains`):
+  a double closed-loop pole at ``-w`` inside the boundary layer, with ``lam = w`` (the sliding
+  surface ``s = e' + w e``) and the reaching dynamics ``s' = -(k + eta / phi) s = -w s`` split
+  equally between the proportional reaching gain ``k = w / 2`` and the switching term
+  ``eta / phi = w / 2``; the switching gain ``eta`` is the bound of the disturbance's
+  acceleration (:data:`~heli2dof.model.plant.DISTURBANCE_BOUND` times ``disturbance.scale``),
+  the textbook condition that the switching term dominates the disturbance (Slotine and Li,
+  Applied Nonlinear Control, 1991, Sec. 7.1), so ``phi = 2 eta / w``.
 * **LQR**: ``r = 1`` fixed, ``q_angle``, ``q_rate``, ``q_integral`` searched; a gain whose
   linearised closed loop has a pole faster than 60 rad/s is penalised.
 * **Search**: Nelder-Mead (scipy) on the logarithms, from ``w = (6, 6)`` and
@@ -54,7 +64,22 @@ MAX_BANDWIDTH = 60.0
 #: Convergence tolerance of the search on the cost (Nelder-Mead ``fatol``).
 FATOL = 1e-7
 PID_START = (6.0, 6.0)
+#: The SMC search starts where the PID's does (the same procedure).
+SMC_START = PID_START
 LQR_START = (100.0, 1.0, 100.0)
+
+
+def smc_gains(w, sc: Scenario):
+    """Sliding-mode gains with a double pole at ``-w`` per axis inside the boundary layer:
+    ``lam = w``, ``k = w / 2``, ``eta = DISTURBANCE_BOUND * disturbance.scale``, ``phi = 2 eta / w``
+    (``phi = 1`` where ``eta = 0``: the switching term is then absent and phi has no effect)."""
+    from ..model.plant import DISTURBANCE_BOUND
+    from ..scenario.config import SMC
+
+    w = (float(w[0]), float(w[1]))
+    eta = tuple(abs(sc.disturbance.scale) * b for b in DISTURBANCE_BOUND)
+    phi = tuple(2.0 * e / wi if e > 0 else 1.0 for e, wi in zip(eta, w))
+    return SMC(lam=w, k=(w[0] / 2, w[1] / 2), eta=eta, phi=phi)
 
 
 def pid_gains(w) -> PID:
@@ -96,6 +121,11 @@ def with_pid(sc: Scenario, w) -> Scenario:
     return replace(sc, controller=replace(sc.controller, law="pid"), pid=pid_gains(w))
 
 
+def with_smc(sc: Scenario, w) -> Scenario:
+    """The scenario with the sliding-mode law and the gains of poles ``w`` (:func:`smc_gains`)."""
+    return replace(sc, controller=replace(sc.controller, law="smc"), smc=smc_gains(w, sc))
+
+
 def with_lqr(sc: Scenario, q) -> Scenario:
     """The scenario with the LQR law and weights ``q = (q_angle, q_rate, q_integral)``."""
     return replace(sc, controller=replace(sc.controller, law="lqr"),
@@ -111,7 +141,7 @@ def _search(make, start, max_evals: int, log=None):
         seen["n"] += 1
         try:
             sc = make(np.exp(logg))
-            bw = max(np.exp(logg)) if sc.controller.law == "pid" else lqr_bandwidth(sc)
+            bw = lqr_bandwidth(sc) if sc.controller.law == "lqr" else max(np.exp(logg))
             c = cost(sc) + (1e3 * (bw / MAX_BANDWIDTH - 1.0) ** 2 + 1.0 if bw > MAX_BANDWIDTH else 0.0)
         except (ValueError, FloatingPointError):
             c = 1e6
@@ -125,7 +155,7 @@ def _search(make, start, max_evals: int, log=None):
 
 
 def tune(train: Scenario | None = None, max_evals: int = 400, log=print) -> dict:
-    """Run the procedure; returns the tuned ``PID`` and ``LQR`` and the costs."""
+    """Run the procedure; returns the tuned ``PID``, ``LQR`` and ``SMC`` and the costs."""
     from ..scenario import files as scenario
 
     train = train if train is not None else scenario.load("train")
@@ -133,14 +163,19 @@ def tune(train: Scenario | None = None, max_evals: int = 400, log=print) -> dict
     w, c_pid, n_pid = _search(lambda g: with_pid(train, g), PID_START, max_evals, log)
     log("tuning LQR on the training scenario ...")
     q, c_lqr, n_lqr = _search(lambda q: with_lqr(train, q), LQR_START, max_evals, log)
+    log("tuning SMC on the training scenario ...")
+    ws, c_smc, n_smc = _search(lambda g: with_smc(train, g), SMC_START, max_evals, log)
     w = np.minimum(np.round(w, 4), MAX_BANDWIDTH)
+    ws = np.minimum(np.round(ws, 4), MAX_BANDWIDTH)
     pid = pid_gains(w)
     lqr = replace(train.lqr, q_angle=round(float(q[0]), 4), q_rate=round(float(q[1]), 4),
                   q_integral=round(float(q[2]), 4))
     return {"pid": pid, "pid_poles": [float(w[0]), float(w[1])], "lqr": lqr,
             "lqr_bandwidth": lqr_bandwidth(with_lqr(train, [lqr.q_angle, lqr.q_rate, lqr.q_integral])),
-            "pid_cost": c_pid, "lqr_cost": c_lqr,
-            "pid_evaluations": n_pid, "lqr_evaluations": n_lqr,
+            "smc": smc_gains(ws, train), "smc_poles": [float(ws[0]), float(ws[1])],
+            "pid_cost": c_pid, "lqr_cost": c_lqr, "smc_cost": c_smc,
+            "pid_evaluations": n_pid, "lqr_evaluations": n_lqr, "smc_evaluations": n_smc,
+            "start_smc_cost": cost(with_smc(train, SMC_START)),
             "start_pid_cost": cost(with_pid(train, PID_START)), "start_lqr_cost": cost(with_lqr(train, LQR_START))}
 
 
@@ -152,6 +187,9 @@ def is_local_minimum(sc_with_gains: Scenario, which: str, rel: float = 0.1) -> t
     if which == "pid":
         g = [math.sqrt(v / 3.0) for v in sc_with_gains.pid.kp]  # the poles w
         make = lambda v: with_pid(sc_with_gains, v)  # noqa: E731
+    elif which == "smc":
+        g = list(sc_with_gains.smc.lam)  # the poles w
+        make = lambda v: with_smc(sc_with_gains, v)  # noqa: E731
     else:
         q = sc_with_gains.lqr
         g = [q.q_angle, q.q_rate, q.q_integral]
@@ -161,7 +199,7 @@ def is_local_minimum(sc_with_gains: Scenario, which: str, rel: float = 0.1) -> t
             v = list(g)
             v[i] *= s
             cand = make(v)
-            bw = max(v) if which == "pid" else lqr_bandwidth(cand)
+            bw = lqr_bandwidth(cand) if which == "lqr" else max(v)
             if bw <= MAX_BANDWIDTH * (1 + 1e-9):  # only admissible neighbours count
                 worse.append(cost(cand))
     return all(w >= base - FATOL for w in worse), base, worse
@@ -176,6 +214,11 @@ def proposed_bandwidth(sc: Scenario) -> tuple[float, float]:
 def matched_pid(sc: Scenario) -> PID:
     """PID with a triple pole at the proposed controller's bandwidth, per axis."""
     return pid_gains(proposed_bandwidth(sc))
+
+
+def matched_smc(sc: Scenario):
+    """Sliding mode with a double pole at the proposed controller's bandwidth, per axis (:func:`smc_gains`)."""
+    return smc_gains(proposed_bandwidth(sc), sc)
 
 
 def matched_lqr(sc: Scenario, rtol: float = 1e-6):
@@ -201,5 +244,5 @@ def matched_lqr(sc: Scenario, rtol: float = 1e-6):
     return replace(q0, q_angle=q0.q_angle * s, q_rate=q0.q_rate * s, q_integral=q0.q_integral * s)
 
 
-__all__ = ["matched_pid", "matched_lqr", "proposed_bandwidth", "tune", "cost", "with_pid", "with_lqr", "is_local_minimum", "pid_gains", "lqr_bandwidth",
+__all__ = ["matched_pid", "matched_lqr", "matched_smc", "smc_gains", "with_smc", "SMC_START", "proposed_bandwidth", "tune", "cost", "with_pid", "with_lqr", "is_local_minimum", "pid_gains", "lqr_bandwidth",
            "MAX_BANDWIDTH", "PID_START", "LQR_START"]

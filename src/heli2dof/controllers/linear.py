@@ -1,4 +1,5 @@
-"""The controllers rig owners already use: per-axis PID and LQR with integral action.
+"""The controllers rig owners already use: per-axis PID and LQR with integral action, and a
+model-based classical baseline, sliding-mode control on the nominal model.
 
 Both act on the same measured state and saturated actuators as the proposed controller.
 Each has its own state, one integrator per axis (``xc[0:2]``, the integral of the tracking
@@ -15,7 +16,15 @@ integrators advance by forward Euler at the control period.
   and ``K`` from ``control.lqr`` on the nominal model linearised about
   ``Theta = theta0`` at rest (:func:`lqr_gain`).
 
-The gains are tuned by :mod:`heli2dof.tuning`, not by hand.
+* **Sliding mode** (:func:`smc_control`): per axis the sliding variable
+  ``s = (x2 - x_d') + lam z1``, the desired acceleration
+  ``v = x_d'' - lam (x2 - x_d') - k s - eta sat(s / phi)`` (exponential reaching law with a
+  boundary layer of width ``phi``; ``sat`` clips to [-1, 1]), inverted through the nominal drift
+  and input matrix of (6)-(7) at the measured state: ``u = N(x)^-1 (v - B(x))`` (computed
+  torque). Inside the layer the error dynamics are linear with poles ``-lam`` and
+  ``-(k + eta / phi)``. No state of its own.
+
+The gains are tuned by :mod:`heli2dof.analysis.tuning`, not by hand.
 """
 
 from __future__ import annotations
@@ -62,6 +71,19 @@ def lqr_control(p_nom, xd1, xd2, xd_dot1, xd_dot2, xd_ddot1, xd_ddot2, z1, z2, d
     u1 = uf1 - (k[0] * z1 + k[1] * z2 + k[2] * dz1 + k[3] * dz2 + k[4] * i1 + k[5] * i2)
     u2 = uf2 - (k[6] * z1 + k[7] * z2 + k[8] * dz1 + k[9] * dz2 + k[10] * i1 + k[11] * i2)
     return u1, u2
+
+
+@kernel
+def smc_control(p_nom, th, psi, th_dot, psi_dot, z1, z2, dz1, dz2, xd_ddot1, xd_ddot2, gains):
+    """Sliding-mode voltages and the sliding variables ``(u1, u2, s1, s2)``;
+    ``gains = [lam1, lam2, k1, k2, eta1, eta2, phi1, phi2, ...]``."""
+    s1 = dz1 + gains[0] * z1
+    s2 = dz2 + gains[1] * z2
+    v1 = xd_ddot1 - gains[0] * dz1 - gains[2] * s1 - gains[4] * min(1.0, max(-1.0, s1 / gains[6]))
+    v2 = xd_ddot2 - gains[1] * dz2 - gains[3] * s2 - gains[5] * min(1.0, max(-1.0, s2 / gains[7]))
+    b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, th, psi, th_dot, psi_dot)
+    u1, u2 = solve2(n11, n12, n21, n22, v1 - b1, v2 - b2)
+    return u1, u2, s1, s2
 
 
 def linearise(p_nom: np.ndarray, theta0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -139,6 +161,30 @@ def lqr_law(ctx, p, xc, dxc, sig, work):
     return EV_OK
 
 
+@njit(LAW_SIGNATURE, **OPTIONS)
+def smc_law(ctx, p, xc, dxc, sig, work):
+    """The sliding-mode law of this module as a controller component; ``p = [gains (12), nominal plant]``."""
+    th = ctx[C_THETA]
+    z1 = th - ctx[C_XD1]
+    z2 = ctx[C_PSI] - ctx[C_XD2]
+    dz1 = ctx[C_THETA_DOT] - ctx[C_XD_DOT1]
+    dz2 = ctx[C_PSI_DOT] - ctx[C_XD_DOT2]
+    u1, u2, s1, s2 = smc_control(p[P_PLANT:], th, ctx[C_PSI], ctx[C_THETA_DOT], ctx[C_PSI_DOT], z1, z2, dz1, dz2,
+                                 ctx[C_XD_DDOT1], ctx[C_XD_DDOT2], p)
+    sig[S_U1] = u1
+    sig[S_U2] = u2
+    sig[S_OWN] = s1
+    sig[S_OWN + 1] = s2
+    return EV_OK
+
+
+def smc_parameters(sc) -> np.ndarray:
+    gains = np.zeros(P_PLANT)
+    g = sc.smc
+    gains[:8] = [*g.lam, *g.k, *g.eta, *g.phi]
+    return np.concatenate([gains, sc.plant.nominal.vector()])
+
+
 def pid_parameters(sc) -> np.ndarray:
     gains = np.zeros(P_PLANT)
     gains[:6] = [*sc.pid.kp, *sc.pid.ki, *sc.pid.kd]
@@ -161,4 +207,8 @@ def _spec(name, law, parameters) -> ControllerSpec:
 
 
 PID_SPEC = _spec("pid", pid_law, pid_parameters)
+#: The sliding-mode law has no state; its recorded signals are the sliding variables s1, s2.
+SMC_SPEC = ControllerSpec(name="smc", law=smc_law, signals=("s1", "s2"), parameters=smc_parameters,
+                          n_states=lambda sc: 0, initial_state=lambda sc, ctx0, p: np.zeros(0),
+                          work_size=lambda sc: 1, barrier=lambda sc: False)
 LQR_SPEC = _spec("lqr", lqr_law, lqr_parameters)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from .backstepping import SPEC as BACKSTEPPING
 from .base import ControllerSpec
-from .linear import LQR_SPEC, PID_SPEC
+from .linear import LQR_SPEC, PID_SPEC, SMC_SPEC
 from .mpc import spec as _mpc_spec
 
 #: ``controller.law`` -> controller component.
@@ -19,5 +19,6 @@ LAWS: dict[str, ControllerSpec] = {
     "backstepping": BACKSTEPPING,
     "pid": PID_SPEC,
     "lqr": LQR_SPEC,
+    "smc": SMC_SPEC,
     "mpc": _mpc_spec(),
 }

@@ -160,6 +160,11 @@ def saturation(u, u_min, u_max):
     return u
 
 
+#: Bounds of |d1| and |d2| of :func:`disturbance` at ``scale = 1`` (rad/s^2): the sums of the
+#: amplitudes of its sinusoids, 0.2 and 0.2 + 0.1, attained or approached for every phase.
+DISTURBANCE_BOUND = (0.2, 0.3)
+
+
 @kernel
 def disturbance(t, scale, phase):
     """External disturbance d(t) of Section IV, times ``scale``, with ``phase`` (rad) added to the

@@ -263,7 +263,8 @@ class Controller:
     ATVBLF comparison (``atvblf_beta``, ``atvblf_p``: its constants; ``atvblf_wide`` > 0 widens
     its bounds by ``atvblf_wide (1 - omega(t))`` outside the constrained period), ``barrier = "none"``
     plain backstepping on z1; ``observer = false`` / ``network = false`` drop D_hat /
-    W^T H from the law. ``law = "pid"`` / ``"lqr"`` use the sections ``[pid]`` / ``[lqr]``.
+    W^T H from the law. ``law = "pid"`` / ``"lqr"`` / ``"smc"`` use the sections ``[pid]`` /
+    ``[lqr]`` / ``[smc]``.
     """
 
     k1: Pair = (15.0, 15.0)
@@ -331,6 +332,28 @@ class LQR:
         _normalise(self)
         _positive(self, "q_angle", "q_rate", "q_integral", "r")
         _finite(self, "theta0")
+
+
+@dataclass(frozen=True)
+class SMC:
+    """Sliding-mode control on the nominal model (:mod:`heli2dof.controllers.linear`, law ``smc``):
+    per axis ``lam`` (1/s, the sliding surface s = e' + lam e), ``k`` (1/s, the proportional
+    reaching gain), ``eta`` (rad/s^2, the switching gain) and ``phi`` (rad/s, the boundary layer).
+
+    Defaults: the result of the tuning procedure of :mod:`heli2dof.analysis.tuning`
+    (``heli2dof tune``; double poles at 22.1924 and 29.8695 rad/s, switching gain the disturbance bound).
+    """
+
+    lam: Pair = (22.1924, 29.8695)
+    k: Pair = (11.0962, 14.93475)
+    eta: Pair = (0.2, 0.3)
+    phi: Pair = (0.01802418846091455, 0.020087380103450007)
+
+    def __post_init__(self) -> None:
+        _normalise(self)
+        _positive(self, "lam", "k", "phi")
+        _finite(self, "eta")
+        _check(all(v >= 0 for v in self.eta), "eta", f"must be >= 0, got {self.eta!r}")
 
 
 @dataclass(frozen=True)
@@ -531,6 +554,7 @@ class Scenario:
     network: Network = Network()
     pid: PID = PID()
     lqr: LQR = LQR()
+    smc: SMC = SMC()
     mpc: MPC = MPC()
     loop: Loop = Loop()
     sensor: Sensor = Sensor()

@@ -331,16 +331,83 @@ def test_compare_command_writes_table_and_figure(tmp_path, capsys):
 
 
 def test_comparison_document_short(tmp_path):
+    import re
+    from pathlib import Path
+
     from heli2dof.reports.comparison import write_comparison
 
     res = write_comparison(tmp_path / "docs", tmp_path / "out", log=lambda s: None, overrides=["duration=1"])
     doc = (tmp_path / "docs" / "COMPARISON.md").read_text()
-    assert "## Verdicts on the paper's claims" in doc and doc.count("| Fig. 6") >= 3 and doc.count("| Fig. 7") == 6
+    assert "## Verdicts on the paper's claims" in doc and doc.count("| Fig. 6") >= 5 and doc.count("| Fig. 7") >= 6
+    # every controller of the dominance study ran on every draw, and the paired tests are reported with n
+    from heli2dof.analysis.rules import DOMINANCE_DRAWS
+    from heli2dof.reports.comparison import BASELINES
+
+    for c in res["cases"]:
+        st_ = res[f"dominance_{c}"]
+        assert all(len(v) == DOMINANCE_DRAWS for v in st_["per"].values()) and set(st_["per"]) == set(BASELINES)
+        assert set(st_["versus"]) == set(BASELINES[1:]) and "smc" in st_["versus"]
+        assert len({d["scenario"].disturbance.phase for d in st_["draws"]}) == DOMINANCE_DRAWS
+    assert f"## Dominance over {DOMINANCE_DRAWS} draws" in doc and "discordant, p = " in doc and "of 8, p = " in doc
+    # the module paths and files the document names exist (no stale heli2dof.comparison_report and the like)
+    import importlib
+
+    for dotted in set(re.findall(r"`(heli2dof(?:\.[a-z_]+)+)`", doc)):
+        parts = dotted.split(".")
+        for i in range(len(parts), 0, -1):
+            try:
+                obj = importlib.import_module(".".join(parts[:i]))
+            except ModuleNotFoundError:
+                continue
+            for attr in parts[i:]:
+                obj = getattr(obj, attr)
+            break
+        else:
+            raise AssertionError(dotted)
+    root = Path(__file__).resolve().parents[1]
+    for path in set(re.findall(r"`((?:heli2dof|tests)/[A-Za-z0-9_/]+\.py)", doc)):
+        full = root / ("src/" + path if path.startswith("heli2dof/") else path)
+        assert full.is_file(), path
     assert all(v in ("confirmed", "refuted", "undecided", "untestable", "see the grid") for _, v, _ in res["fig6"] + res["fig7"])
-    for k in ("C1-C5", "INERT", "FIG7", "BASELINE"):
+    for k in ("C1-C5", "INERT", "FIG7", "BASELINE", "FIG6_WINDOW", "FIG7_INERT", "DOMINANCE_RUNS", "SMC", "FLS_SCALED"):
         assert k in doc or k == "C1-C5"
     assert "heli2dof/analysis/rules.py" in doc
-    import re
 
     for ref in re.findall(r"\]\((figures/[^)]+)\)", doc):
         assert (tmp_path / "docs" / ref).is_file(), ref
+
+
+def test_fls_scale_is_the_basis_norm_ratio_along_the_reference():
+    from heli2dof.analysis.named_controllers import fls_scale
+    from heli2dof.controllers.approximators import fls_basis, fls_width, grid_centres, rbf_basis
+    from heli2dof.model.reference import reference
+
+    sc = load_scenario("case1_fair", ["duration=4"])
+    n = sc.network
+    c_rbf, c_fls = n.centres(), grid_centres(2, n.centre_min, n.centre_max)
+    var = 2.0 * fls_width(2, n.centre_min, n.centre_max) ** 2
+    h, xi = np.empty(c_rbf.shape[0]), np.empty(c_fls.shape[0])
+    a = b = 0.0
+    for t in np.arange(0.0, 4.0 + 1e-12, 0.01):
+        th, ps, thd, psd, _, _ = reference(float(t), sc.reference.vector())
+        x = np.array([th, ps, thd, psd, th, ps, thd, psd])
+        rbf_basis(x, c_rbf, n.variance, h)
+        fls_basis(x, c_fls, var, xi)
+        a += h @ h
+        b += xi @ xi
+    c = fls_scale(sc)
+    assert c == pytest.approx(a / b, rel=1e-12) and c > 100
+    v = configure(sc, "fls_scaled")
+    # the quasi-static added gain |basis|^2 / sigma_W and the adaptation rate Lambda_W sigma_W are the RBF's
+    assert v.controller.basis == "fls" and v.network.nodes == 256
+    assert v.network.sigma == pytest.approx(n.sigma / c) and v.network.gain == pytest.approx(n.gain * c)
+    assert v.network.gain * v.network.sigma == pytest.approx(n.gain * n.sigma)
+
+
+def test_scaled_fls_learns_where_the_unscaled_one_is_inert():
+    from heli2dof.analysis.rules import is_inert
+
+    sc = load_scenario("case1_fair", ["duration=5", "network.sigma=0.02", "network.gain=1500"])
+    rows = {r["controller"]: r["metrics"] for r in run_all(sc, ["fls", "fls_scaled", "no_network"], log=lambda s: None)}
+    assert is_inert(rows["fls"]["iae"], rows["no_network"]["iae"])
+    assert not is_inert(rows["fls_scaled"]["iae"], rows["no_network"]["iae"])

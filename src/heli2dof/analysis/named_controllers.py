@@ -10,6 +10,8 @@ name           what changes                               equations
 proposed       nothing (the scenario's controller)        backstepping.py, (38)-(46)
 fls            Wang FLS, 2 memberships per input, 256     approximators.fls_basis
                rules, instead of the RBF network
+fls_scaled     the FLS with sigma_W / c, Lambda_W c       named_controllers.fls_scale
+               (c: the basis-norm ratio)
 atvblf         Tee-Ren-Ge log barrier (p = 1), bounds     atvblf.py
                Q active for t >= 0
 atvblf_p2      the same with p = 2                        atvblf.py
@@ -39,6 +41,8 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from .rules import ATVBLF_WIDE
 
 if TYPE_CHECKING:
@@ -57,6 +61,56 @@ def _matched_lqr(sc: Scenario) -> Scenario:
     return replace(sc, controller=replace(sc.controller, law="lqr"), lqr=matched_lqr(sc))
 
 
+#: Sample spacing of the reference along which :func:`fls_scale` averages the basis norms, s.
+FLS_SCALE_DT = 0.01
+
+
+def fls_scale(sc: Scenario) -> float:
+    """The basis-norm ratio ``c = mean |H(X)|^2 / mean |xi(X)|^2`` of the scenario's RBF network
+    (12) and the FLS (``fls``: 2 memberships per input, 256 rules), along the reference
+    (X = [x_d, x_d', x_d, x_d'], every :data:`FLS_SCALE_DT` s over the run).
+
+    Why: where W follows the adaptive law (46) quasi-statically, W ~ phi(X) e2 / (sigma_W M_D),
+    and the network term M_D^-1 W^T phi(X) of (45) adds about |phi(X)|^2 / (sigma_W M_D^2) to the
+    gain on e2, while W relaxes at the rate Lambda_W sigma_W. The FLS at ``sigma_W / c`` and
+    ``Lambda_W c`` (:data:`CONTROLLERS` ``fls_scaled``) therefore has the RBF network's added gain
+    and its adaptation rate: each approximator at the strength the other has at the scenario's
+    ``sigma_W``, ``Lambda_W``. Computed from the scenario alone; nothing is simulated.
+    """
+    from ..model.reference import reference_array
+
+    t = np.arange(0.0, sc.duration + 1e-12, FLS_SCALE_DT)
+    ref = reference_array(t, sc.reference.vector())
+    X = np.column_stack([ref[:, :4], ref[:, :4]])  # [x1, x2, x_d, x_d'] with x on the reference
+    h2, xi2 = basis_norms_along(sc.network, X)
+    return float(h2.sum() / xi2.sum())
+
+
+def basis_norms_along(network, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(|H(X)|^2, |xi(X)|^2)`` at each row of ``X`` (8 inputs): the RBF network of ``network``
+    (12) and the 256-rule FLS on its centre range."""
+    from ..controllers.approximators import fls_basis, fls_width, grid_centres, rbf_basis
+
+    c_rbf, c_fls = network.centres(), grid_centres(2, network.centre_min, network.centre_max)
+    var_fls = 2.0 * fls_width(2, network.centre_min, network.centre_max) ** 2
+    h, xi = np.empty(c_rbf.shape[0]), np.empty(c_fls.shape[0])
+    a, b = np.empty(len(X)), np.empty(len(X))
+    for i, x in enumerate(np.ascontiguousarray(X, dtype=float)):
+        rbf_basis(x, c_rbf, network.variance, h)
+        fls_basis(x, c_fls, var_fls, xi)
+        a[i] = h @ h
+        b[i] = xi @ xi
+    return a, b
+
+
+def _fls_scaled(sc: Scenario) -> Scenario:
+    from ..scenario.files import override
+
+    c = fls_scale(sc)
+    return override(sc, {**CONTROLLERS["fls"][0], "network.sigma": sc.network.sigma / c,
+                         "network.gain": sc.network.gain * c})
+
+
 def _matched_smc(sc: Scenario) -> Scenario:
     from .tuning import matched_smc
 
@@ -68,6 +122,8 @@ CONTROLLERS: dict[str, tuple] = {
     "proposed": ({}, "the paper's controller, as configured in the scenario"),
     "fls": ({"controller.basis": "fls", "network.nodes": 256},
             "FLS (Wang): 2 Gaussian memberships per input at the ends of [-1, 1], 256 rules, normalised"),
+    "fls_scaled": (_fls_scaled, "the FLS with sigma_W / c and Lambda_W c, c = fls_scale(scenario): the basis-norm "
+                                "ratio, so that it adds the RBF network's gain at the RBF network's adaptation rate"),
     "atvblf": ({"controller.barrier": "atvblf"}, "ATVBLF (Tee, Ren, Ge 2011), p = 1, bounds Q active for all t"),
     "atvblf_p2": ({"controller.barrier": "atvblf", "controller.atvblf_p": 2.0}, "ATVBLF with p = 2"),
     "atvblf_wide": ({"controller.barrier": "atvblf", "controller.atvblf_wide": ATVBLF_WIDE},

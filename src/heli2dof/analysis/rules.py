@@ -131,7 +131,8 @@ COMPARISON_RULES = {
                       "and total variation of S(u) (each summed over both axes, over the draws where both complete), "
                       f"two-sided at {ALPHA:g}. A **dominates** B when A is significantly better in at least one of "
                       "the four (more successes, lower IAE, energy or variation) and B in none; **no difference** "
-                      "when no test is significant; otherwise a **trade-off**",
+                      "when no test is significant; otherwise a **trade-off**. The four tests are not corrected for "
+                      "multiplicity: a dominance verdict is numerical evidence from these draws, not a proof",
 }
 
 

@@ -1,7 +1,7 @@
 """docs/COMPARISON.md: Fig. 6 and 7, ablations and the rig owners' controllers, with verdicts.
 
 Written by ``heli2dof reproduce`` from its own runs. Every rule that decides a verdict is in
-:mod:`heli2dof.rules` and is quoted in the document with the note of when it was fixed.
+:mod:`heli2dof.analysis.rules` and is quoted in the document with the note of when it was fixed.
 """
 
 from __future__ import annotations
@@ -20,7 +20,18 @@ from ..storage import write_text
 
 MATERIAL = rules.MATERIAL
 ABLATIONS = ("proposed", "no_observer", "no_network", "no_barrier", "commanded", "applied")
-BASELINES = ("proposed", "pid", "lqr", "pid_trained", "lqr_trained")
+BASELINES = ("proposed", "pid", "lqr", "smc", "pid_trained", "lqr_trained", "smc_trained")
+#: The Fig. 6 runs: the two approximators at the scenario's gains, the FLS at its own basis's scale
+#: (:func:`heli2dof.analysis.named_controllers.fls_scale`), and the yardstick without a network.
+FIG6_NAMES = ("proposed", "fls", "fls_scaled", "no_network")
+#: The Fig. 7 runs at one start; ``no_barrier`` is the yardstick of the barriers' inertness.
+FIG7_NAMES = ("proposed", "atvblf", "atvblf_wide", "atvblf_wide_p2", "no_barrier")
+#: The tight variants (issue 17, shipped by their own rule): compared when shipped.
+TIGHT = ("case1_tight", "case3_tight")
+#: The RBF setting at which the network is active on case1_fair (the grid's one active cell).
+ACTIVE = (0.02, 1500.0)
+#: The FLS setting the second review reported as active (sigma_W, Lambda_W): checked, not a verdict.
+REVIEW_FLS = (3.5e-5, 8.5e5)
 #: The sensitivity grid of Fig. 6 (network.sigma x network.gain), fixed before it was run.
 SIGMAS = (2.0, 0.2, 0.02)
 GAINS = (15.0, 150.0, 1500.0)
@@ -57,15 +68,15 @@ def smaller_share(rp, rf) -> list[float] | None:
 
 
 # ----------------------------------------------------------------------------- Fig. 6
-def fig6(rows) -> tuple[str, str]:
-    """Fig. 6 verdict (rule ``fig6``) from rows of proposed, fls and no_network."""
+def fig6(rows, fls: str = "fls") -> tuple[str, str]:
+    """Fig. 6 verdict (rule ``fig6``) from rows of proposed, the FLS run ``fls`` and no_network."""
     nn = next((r for r in rows if r["controller"] == "no_network"), None)
-    p, f = _row(rows, "proposed"), _row(rows, "fls")
+    p, f = _row(rows, "proposed"), _row(rows, fls)
     if _ok(p) is None or _ok(f) is None:
         return "undecided", f"proposed: {p['status']}, fls: {f['status']}: no completed runs of both to compare"
     v, ev = rules.fig6_verdict(_ok(p), _ok(f), None if nn is None else _ok(nn))
     share = smaller_share(p, f)
-    return v, ev + f"; proposed |e| below FLS's at {_f([100 * s for s in share])} % of samples"
+    return v, ev.replace("FLS", fls) + f"; proposed |e| below {fls}'s at {_f([100 * s for s in share])} % of samples"
 
 
 def sensitivity(sc, log, points=None) -> list[dict]:
@@ -103,23 +114,33 @@ def _sensitivity_table(grid) -> list[str]:
 
 
 # ----------------------------------------------------------------------------- Fig. 7
-def starts(sc) -> list[dict]:
-    """The Fig. 7 starts (rule ``fig7``): the error on one axis at a fraction of the admissible
-    bound at t = 0, everything else on the reference."""
+def start_scenario(sc, fractions, name: str, phase: float | None = None):
+    """``sc`` started with the error of each axis at ``fractions[axis]`` of the admissible bound at
+    t = 0 on its side (Q_f(0) above, Q_g(0) below), the rates on the reference, and the
+    disturbance ``phase`` (unchanged when ``None``); returns ``(scenario, [z0 pitch, z0 yaw])``."""
     from ..model.reference import reference
     from ..model.time_shift import constraint_bounds
 
     th, ps, thd, psd, _, _ = reference(0.0, sc.reference.vector())
     qf1, _, qf2, _, qg1, _, qg2, _ = constraint_bounds(0.0, sc.constraint.vector())
+    z0 = [f * (qf if f > 0 else qg) for f, qf, qg in zip(fractions, (qf1, qf2), (qg1, qg2))]
+    v = replace(sc, name=name, initial=replace(sc.initial, x1=(float(th) + z0[0], float(ps) + z0[1]),
+                                                x2=(float(thd), float(psd))))
+    if phase is not None:
+        v = replace(v, disturbance=replace(v.disturbance, phase=float(phase)))
+    return v, z0
+
+
+def starts(sc) -> list[dict]:
+    """The Fig. 7 starts (rule ``fig7``): the error on one axis at a fraction of the admissible
+    bound at t = 0, everything else on the reference."""
     out = []
-    for axis, (qf, qg) in enumerate(((qf1, qg1), (qf2, qg2))):
+    for axis in (0, 1):
         for frac in rules.START_FRACTIONS:
-            z0 = frac * (qf if frac > 0 else qg)
-            x1 = [float(th), float(ps)]
-            x1[axis] += z0
-            v = replace(sc, name=f"{sc.name}_start_{'pitch' if axis == 0 else 'yaw'}_{frac:+g}",
-                        initial=replace(sc.initial, x1=tuple(x1), x2=(float(thd), float(psd))))
-            out.append({"axis": axis, "fraction": frac, "z0": z0, "scenario": v})
+            fr = [0.0, 0.0]
+            fr[axis] = frac
+            v, z0 = start_scenario(sc, fr, f"{sc.name}_start_{'pitch' if axis == 0 else 'yaw'}_{frac:+g}")
+            out.append({"axis": axis, "fraction": frac, "z0": z0[axis], "scenario": v})
     return out
 
 
@@ -127,14 +148,15 @@ def multistart(sc, log) -> dict:
     """Run proposed and the ATVBLF variants :data:`FIG7_ATVBLF` from every start of :func:`starts`."""
     res = []
     for st in starts(sc):
-        rows = run_all(st["scenario"], ["proposed", *FIG7_ATVBLF], log=lambda s: None)
+        rows = run_all(st["scenario"], ["proposed", *FIG7_ATVBLF, "no_barrier"], log=lambda s: None)
         res.append({**st, "rows": rows})
     verdicts = {}
     for name in FIG7_ATVBLF:
         per = []
         for st in res:
             p, a = _ok(_row(st["rows"], "proposed")), _ok(_row(st["rows"], name))
-            per.append(None if p is None or a is None else rules.fig7_start(p, a, st["axis"]))
+            nb = _ok(_row(st["rows"], "no_barrier"))
+            per.append(None if p is None or a is None else rules.fig7_start(p, a, st["axis"], nb))
         verdicts[name] = rules.fig7_verdict(per)
         log(f"fig7 multi-start vs {name}: {verdicts[name][0]}")
     return {"starts": res, "verdicts": verdicts}
@@ -164,24 +186,15 @@ def _x2(ms) -> str:
 
 def basis_norms(row) -> dict | None:
     """Range of |H(X)|^2 (RBF, the scenario's network) and |xi(X)|^2 (the 256-rule FLS) along a run."""
-    from ..controllers.approximators import fls_basis, fls_width, grid_centres, rbf_basis
+    from ..analysis.named_controllers import basis_norms_along
 
     r = row["result"]
     if r is None:
         return None
-    n = r.scenario.network
     X = np.column_stack([r[k] for k in ("theta", "psi", "theta_dot", "psi_dot", "theta_d", "psi_d",
                                          "theta_d_dot", "psi_d_dot")])
-    c_rbf, c_fls = n.centres(), grid_centres(2, n.centre_min, n.centre_max)
-    var_fls = 2.0 * fls_width(2, n.centre_min, n.centre_max) ** 2
-    h, xi = np.empty(c_rbf.shape[0]), np.empty(c_fls.shape[0])
-    a, b = [], []
-    for x in X[::10]:
-        rbf_basis(x, c_rbf, n.variance, h)
-        fls_basis(x, c_fls, var_fls, xi)
-        a.append(float(h @ h))
-        b.append(float(xi @ xi))
-    return {"rbf": (min(a), max(a)), "fls": (min(b), max(b))}
+    a, b = basis_norms_along(r.scenario.network, X[::10])
+    return {"rbf": (float(a.min()), float(a.max())), "fls": (float(b.min()), float(b.max()))}
 
 
 def _cross_term_note(sc) -> str:
@@ -233,7 +246,7 @@ BASELINE_KEYS = ("iae", "iae_steady", "control_energy", "total_variation_u", "ma
 
 
 def baseline_verdicts(rows) -> list[tuple[str, str, str]]:
-    """``(controller, outcome, evidence)`` of the dominance rule, proposed vs each linear law."""
+    """``(controller, outcome, evidence)`` of the single-run dominance rule, proposed vs each baseline."""
     p = _row(rows, "proposed")
     out = []
     for name in BASELINES[1:]:
@@ -256,79 +269,171 @@ def baseline_verdicts(rows) -> list[tuple[str, str, str]]:
     return out
 
 
+# ----------------------------------------------------------------------------- dominance over many runs
+def draw_scenarios(sc) -> list[dict]:
+    """The paired draws of rule ``dominance_runs`` on ``sc``: ``{k, phase, fractions, z0, scenario}``."""
+    out = []
+    for d in rules.dominance_draws():
+        v, z0 = start_scenario(sc, d["fractions"], f"{sc.name}_draw{d['k']}", phase=d["phase"])
+        out.append({**d, "z0": z0, "scenario": v})
+    return out
+
+
+def dominance_study(sc, names=BASELINES, log=print) -> dict:
+    """Run every controller of ``names`` on every draw of :func:`draw_scenarios` (only the metrics
+    are kept), and decide rule ``dominance_runs`` for ``names[0]`` against each of the others."""
+    draws = draw_scenarios(sc)
+    per = {n: [] for n in names}
+    for d in draws:
+        for row in run_all(d["scenario"], list(names), log=lambda s: None):
+            per[row["controller"]].append({"status": row["status"], "metrics": _ok(row)})
+    out = {"scenario": sc.name, "draws": draws, "per": per, "versus": {}}
+    for name in names[1:]:
+        outcome, detail = rules.dominance_runs([x["metrics"] for x in per[names[0]]],
+                                               [x["metrics"] for x in per[name]])
+        out["versus"][name] = {"outcome": outcome, **detail}
+    log(f"dominance over {len(draws)} draws on {sc.name}: "
+        + ", ".join(f"{k} {v['outcome']}" for k, v in out["versus"].items()))
+    return out
+
+
+def _spread(v) -> str:
+    return "-" if v is None else f"{v[1]:.3g} [{v[0]:.3g}, {v[2]:.3g}]"
+
+
+def _dominance_outcome(name, outcome, first="proposed") -> str:
+    return {"a": f"{first} dominates", "b": f"{name} dominates"}.get(outcome, outcome)
+
+
+def _dominance_table(study) -> list[str]:
+    n = len(study["draws"])
+    L = [f"| vs | outcome | successes (proposed / it, of {n}) | McNemar | single-run rule per draw (proposed / it / "
+         "trade-off) | IAE proposed: median [min, max] | IAE it | Wilcoxon IAE | energy Wilcoxon | S(u) TV Wilcoxon |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
+    for name, v in study["versus"].items():
+        mc = v["success"]
+        wins = v["single_run_wins"]
+        m = v["metrics"]
+
+        def w(key):
+            x = m[key]
+            lower = f"lower {x['a_lower']} / {x['b_lower']} of {x['n']}"
+            return f"{lower}, p = {x['p_value']:.3g}" if x["n"] else "no pair"
+
+        L.append(f"| `{name}` | **{_dominance_outcome(name, v['outcome'])}** | "
+                 f"{mc['both_succeed'] + mc['a_only']} / {mc['both_succeed'] + mc['b_only']} | "
+                 f"{mc['a_only']}-{mc['b_only']} discordant, p = {mc['p_value']:.3g} | "
+                 f"{wins['a']} / {wins['b']} / {wins['trade-off']}"
+                 + (f" ({wins['not both completed']} not both completed)" if wins["not both completed"] else "")
+                 + f" | {_spread(m['iae']['spread_a'])} | {_spread(m['iae']['spread_b'])} | {w('iae')} | "
+                 f"{w('control_energy')} | {w('total_variation_u')} |")
+    return L
+
+
+def _draws_table(study) -> list[str]:
+    L = ["| draw | phase (rad) | z0 pitch / yaw (rad) | " + " | ".join(f"IAE {n}" for n in study["per"]) + " |",
+         "|" + "---|" * (3 + len(study["per"]))]
+    for i, d in enumerate(study["draws"]):
+        cells = [str(d["k"]), f"{d['phase']:.4g}", f"{d['z0'][0]:+.4g} / {d['z0'][1]:+.4g}"]
+        for n, runs in study["per"].items():
+            x = runs[i]
+            cells.append(x["status"] if x["metrics"] is None else f"{sum(x['metrics']['iae']):.3g}")
+        L.append("| " + " | ".join(cells) + " |")
+    return L
+
+
 # ----------------------------------------------------------------------------- document
-def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
-    """Run every comparison, write results into ``out/compare_*`` and ``docs/COMPARISON.md``."""
+def _runner(out: Path, fig_dir: Path, log):
+    """``run(sc, names, tag, figure=True)``: run, write ``out/compare_<tag>/`` and the overlay figure."""
     import matplotlib.pyplot as plt
 
-    from ..analysis.tuning import matched_lqr, matched_pid, proposed_bandwidth
-    from ..controllers.approximators import fls_width
-    from ..scenario import files as scenario
     from .plots import save
 
-    fig_dir = docs / "figures"
-    fig_dir.mkdir(parents=True, exist_ok=True)
-
-    def run(sc, names, tag, figure=True):
+    def run(sc, names, tag, figure=True, title=None):
         rows = run_all(sc, list(names), log=lambda s: None)
         d = out / f"compare_{tag}"
         d.mkdir(parents=True, exist_ok=True)
         write_csv(rows, d / "comparison.csv")
         if figure:
-            fig = plot_overlay(rows, d / "tracking", title=f"{sc.name}: {', '.join(names)}")
+            fig = plot_overlay(rows, d / "tracking", title=title or f"{sc.name}: {', '.join(names)}")
             save(fig, fig_dir / f"compare_{tag}", formats=("png",), dpi=70)
             plt.close(fig)
         log(f"compare {tag}: wrote {d}")
         return rows
 
+    return run
+
+
+def fig7_case(rows, name) -> tuple[str, str]:
+    """Fig. 7 on one start (the scenario's own): rule ``fig7`` on both axes, with ``no_barrier`` as the
+    yardstick of the barriers' inertness."""
+    p, a = _row(rows, "proposed"), _row(rows, name)
+    if a["result"] is None:
+        return "undecided", f"{name} cannot start: {a['message']}"
+    pm, am = _ok(p), _ok(a)
+    if pm is None or am is None:
+        return "undecided", f"proposed: {p['status']}, {name}: {a['status']}: no completed runs of both"
+    nb = next((_ok(r) for r in rows if r["controller"] == "no_barrier"), None)
+    per = [rules.fig7_start(pm, am, ax, nb) for ax in (0, 1)]
+    v, ev = rules.fig7_verdict(per)
+    iae_nb = f", no_barrier {_f(nb['iae'])}" if nb else ""
+    return v, (f"{ev.replace('starts', 'axes').replace('start', 'axis')} (the start perturbs both axes); IAE "
+               f"{_f(pm['iae'])} vs {_f(am['iae'])}{iae_nb}; settling {_f(pm['settling_time'])} vs "
+               f"{_f(am['settling_time'])} s, IAE [0, {rules.EARLY_WINDOW:g}] s {_f(pm['iae_early'])} vs "
+               f"{_f(am['iae_early'])}, error TV {_f(pm['error_total_variation'])} vs "
+               f"{_f(am['error_total_variation'])} rad")
+
+
+def run_comparisons(out: Path, fig_dir: Path, log, overrides=()) -> dict:
+    """Every run of docs/COMPARISON.md; returns the rows, grids and studies by key."""
+    from ..scenario import files as scenario
+
+    run = _runner(out, fig_dir, log)
     case1 = scenario.load("case1", overrides)
     fair1 = scenario.load("case1_fair", overrides)
-    fig6_names = ("proposed", "fls", "no_network")
-    fig7_names = ("proposed", "atvblf", "atvblf_wide", "atvblf_wide_p2")
-    res = {
-        "fig6_case1": run(case1, fig6_names, "fig6_case1"),
-        "fig6_fair": run(fair1, fig6_names, "fig6_case1_fair"),
-        "fig7_case1": run(case1, fig7_names, "fig7_case1"),
-        "fig7_fair": run(fair1, fig7_names, "fig7_case1_fair"),
-        "all_case1": run(case1, ABLATIONS + BASELINES[1:] + ("fls", "atvblf", "atvblf_wide"), "all_case1"),
-    }
+    tight = [c for c in TIGHT if c in scenario.shipped()]
+    res = {"tight": tight,
+           "fig6_case1": run(case1, FIG6_NAMES, "fig6_case1"),
+           "fig6_fair": run(fair1, FIG6_NAMES, "fig6_case1_fair"),
+           "fig7_case1": run(case1, FIG7_NAMES, "fig7_case1"),
+           "fig7_fair": run(fair1, FIG7_NAMES, "fig7_case1_fair"),
+           "all_case1": run(case1, ABLATIONS + BASELINES[1:] + ("fls", "atvblf", "atvblf_wide"), "all_case1")}
+    for c in tight:
+        sc = scenario.load(c, overrides)
+        res[f"fig6_{c}"] = run(sc, FIG6_NAMES, f"fig6_{c}", figure=False)
+        res[f"fig7_{c}"] = run(sc, FIG7_NAMES, f"fig7_{c}", figure=False)
     res["fig6_grid"] = sensitivity(fair1, log)
     res["fig6_extra"] = sensitivity(fair1, log, EXTRA)
-    active = next((g for g in res["fig6_grid"] if g["sigma"] == 0.02 and g["gain"] == 1500.0), None)
-    if active is not None:
-        res["fig6_active"] = active["rows"]
-        d = out / "compare_fig6_case1_fair_sigma0.02_gain1500"
-        d.mkdir(parents=True, exist_ok=True)
-        write_csv(active["rows"], d / "comparison.csv")
-        fig = plot_overlay(active["rows"], d / "tracking", title="case1_fair, sigma_W = 0.02, Lambda_W = 1500")
-        save(fig, fig_dir / "compare_fig6_case1_fair_active", formats=("png",), dpi=70)
-        plt.close(fig)
+    from ..scenario.files import override
+
+    act = override(fair1, {"network.sigma": ACTIVE[0], "network.gain": ACTIVE[1]})
+    res["fig6_active"] = run(act, FIG6_NAMES, "fig6_case1_fair_active",
+                             title=f"case1_fair, sigma_W = {ACTIVE[0]:g}, Lambda_W = {ACTIVE[1]:g}")
+    res["fig6_review_fls"] = run(override(fair1, {"network.sigma": REVIEW_FLS[0], "network.gain": REVIEW_FLS[1]}),
+                                 ("fls", "no_network"), "fig6_case1_fair_review_fls", figure=False)
     res["fig7_multi"] = multistart(fair1, log)
-    for c in ("case1", "case2", "case3"):
-        res[f"ablation_{c}"] = run(scenario.load(f"{c}_fair", overrides), ABLATIONS, f"ablation_{c}_fair")
-        res[f"baseline_{c}"] = run(scenario.load(f"{c}_fair", overrides), BASELINES, f"baseline_{c}_fair")
+    cases = [f"{c}_fair" for c in ("case1", "case2", "case3")] + tight
+    res["cases"] = cases
+    for c in cases:
+        sc = scenario.load(c, overrides)
+        res[f"ablation_{c}"] = run(sc, ABLATIONS, f"ablation_{c}")
+        res[f"baseline_{c}"] = run(sc, BASELINES, f"baseline_{c}")
+        res[f"dominance_{c}"] = dominance_study(sc, BASELINES, log)
+    return res
 
-    def fig7_case(rows, name):
-        """Fig. 7 on one start (the printed one): the wide-bound variant, if both complete."""
-        p, a = _row(rows, "proposed"), _row(rows, name)
-        if a["result"] is None:
-            return "undecided", f"{name} cannot start: {a['message']}"
-        pm, am = _ok(p), _ok(a)
-        if pm is None or am is None:
-            return "undecided", f"proposed: {p['status']}, {name}: {a['status']}: no completed runs of both"
-        per = [rules.fig7_start(pm, am, ax) for ax in (0, 1)]
-        v, ev = rules.fig7_verdict(per)
-        return v, (f"{ev.replace('starts', 'axes')} (the printed start perturbs both axes); settling "
-                   f"{_f(pm['settling_time'])} vs {_f(am['settling_time'])} s, IAE [0, {rules.EARLY_WINDOW:g}] s "
-                   f"{_f(pm['iae_early'])} vs {_f(am['iae_early'])}, error TV {_f(pm['error_total_variation'])} vs "
-                   f"{_f(am['error_total_variation'])} rad")
 
+def verdict_rows(res) -> tuple[list, list]:
+    """``(fig6, fig7)``: ``(setting, verdict, evidence)`` rows of the verdict table."""
     grid = res["fig6_grid"]
     counts = {v: sum(g["verdict"] == v for g in grid) for v in ("confirmed", "refuted", "undecided", "untestable")}
+    sig, gain = ACTIVE
     v6 = [("case1 as printed, sigma_W = 2, Lambda_W = 15", *fig6(res["fig6_case1"])),
-          ("case1_fair, sigma_W = 2, Lambda_W = 15 (printed)", *fig6(res["fig6_fair"]))]
-    if active is not None:
-        v6.append(("case1_fair, sigma_W = 0.02, Lambda_W = 1500", active["verdict"], active["evidence"]))
+          ("case1_fair, sigma_W = 2, Lambda_W = 15 (printed)", *fig6(res["fig6_fair"])),
+          (f"case1_fair, sigma_W = {sig:g}, Lambda_W = {gain:g}, FLS at the same gains", *fig6(res["fig6_active"])),
+          (f"case1_fair, RBF at sigma_W = {sig:g}, Lambda_W = {gain:g}; FLS at its own scale (`fls_scaled`)",
+           *fig6(res["fig6_active"], "fls_scaled"))]
+    for c in res["tight"]:
+        v6.append((f"{c}, printed gains, FLS at its own scale (`fls_scaled`)", *fig6(res[f"fig6_{c}"], "fls_scaled")))
     v6.append((f"case1_fair, {len(grid)} settings of sigma_W x Lambda_W", "see the grid",
                ", ".join(f"{n} {k}" for k, n in counts.items() if n)))
     ms = res["fig7_multi"]
@@ -336,22 +441,27 @@ def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
           ("case1 as printed, wide-bound ATVBLF (p = 1)", *fig7_case(res["fig7_case1"], "atvblf_wide")),
           ("case1_fair, printed start, wide-bound ATVBLF (p = 1)", *fig7_case(res["fig7_fair"], "atvblf_wide")),
           ("case1_fair, printed start, wide-bound ATVBLF (p = 2)", *fig7_case(res["fig7_fair"], "atvblf_wide_p2"))]
+    for c in res["tight"]:
+        v7.append((f"{c}, printed start, wide-bound ATVBLF (p = 1)", *fig7_case(res[f"fig7_{c}"], "atvblf_wide")))
     for name, p_ in (("atvblf", 1), ("atvblf_p2", 2)):
         v7.append((f"case1_fair, {len(ms['starts'])} admissible starts, ATVBLF p = {p_}", *ms["verdicts"][name]))
+    return v6, v7
 
-    n = scenario.load("case1_fair", overrides).network
-    width = fls_width(2, n.centre_min, n.centre_max)
-    L = ["# Comparisons: FLS, ATVBLF, ablations, PID and LQR", "",
+
+def _intro_and_rules(v6, v7) -> list[str]:
+    L = ["# Comparisons: FLS, ATVBLF, ablations, PID, LQR and sliding mode", "",
          "*Generated by `heli2dof reproduce` (`make reproduce`); do not edit by hand. Every number comes from the run "
          "that wrote this file. `heli2dof compare SCENARIO --controllers ... [--set KEY=VALUE]` reruns any table.*", "",
          "All controllers run on the same scenario: the same true plant (default uncertainty), disturbance, "
-         "reference, constraint and +-24 V saturation (`heli2dof/analysis/named_controllers.py` lists what each one changes). "
-         "The paper runs its comparisons \"with the same design parameters as case 1\", so Fig. 6 and 7 are "
+         "reference, constraint and +-24 V saturation (`heli2dof/analysis/named_controllers.py` lists what each one "
+         "changes). The paper runs its comparisons \"with the same design parameters as case 1\", so Fig. 6 and 7 are "
          "run on case 1 as printed first, then on its fair variant `case1_fair` (docs/REPRODUCTION.md), where the "
-         "proposed method completes.", "",
+         "proposed method completes. Every verdict below is from one deterministic run per controller and "
+         "setting unless it says otherwise; the dominance verdicts are also decided over "
+         f"{rules.DOMINANCE_DRAWS} paired draws (section 'Dominance over {rules.DOMINANCE_DRAWS} draws').", "",
          "## The rules", "",
-         "Stated once in `heli2dof/analysis/rules.py`, quoted here; each with when it was fixed relative to the results it "
-         "decides:", ""]
+         "Stated once in `heli2dof/analysis/rules.py`, quoted here; each with when it was fixed relative to the "
+         "results it decides:", ""]
     L += [f"- **{k}**: {v}." for k, v in rules.COMPARISON_RULES.items()]
     L += [""]
     L += [f"- *When fixed ({k})*: {v}." for k, v in rules.FIXED.items() if k != "C1-C5"]
@@ -364,107 +474,199 @@ def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
         L.append(f"| Fig. 6: proposed tracks better than FLS, with consistently smaller errors | {s_} | **{v}** | {e} |")
     for s_, v, e in v7:
         L.append(f"| Fig. 7: proposed converges faster, with smaller oscillations, than ATVBLF | {s_} | **{v}** | {e} |")
-    L += ["", "## Fig. 6: proposed vs FLS", "",
-          f"The FLS (`fls`, `heli2dof/controllers/approximators.py: fls_basis`) is a standard Wang fuzzy logic system on the same "
-          f"8 inputs X = [x1, x2, x_d, x_d']: 2 Gaussian membership functions per input, centred at the ends of the "
-          f"RBF network's centre range ({n.centre_min:g} and {n.centre_max:g}; |x_d| and |x_d'| stay below about 1.1), "
-          f"with standard deviation {width:g} (half their spacing); 2^8 = 256 rules (every combination), firing "
-          "strength the product of the memberships, normalised by the sum over the rules; centre-average "
-          "defuzzifier W^T xi(X) with the same adaptive law (46), the same Lambda_W, sigma_W and M_D. "
-          "(Before issue 13, `fls` meant the RBF network's 32 diagonal centres normalised, which was nearly "
-          "uniform; that basis is gone.) `no_network` leaves W^T H out: it is the yardstick of the inertness rule.",
-          "", "Case 1 as printed (`heli2dof compare case1 --controllers proposed,fls,no_network`):", "",
-          markdown_table(res["fig6_case1"]), "",
-          "`case1_fair` at the printed sigma_W = 2, Lambda_W = 15 "
-          "(`heli2dof compare case1_fair --controllers proposed,fls,no_network`):", "",
-          markdown_table(res["fig6_fair"]),
-          "At sigma_W = 2 the leakage term of (46) dominates: W settles near H e2 / (sigma_W M_D), so W^T H is a "
-          "small fraction of the k2 e2 term and the network is inert; the verdict is **untestable** there, not "
-          "refuted.", "", "![fig6 fair](figures/compare_fig6_case1_fair.png)", "",
-          "### Sensitivity: sigma_W x Lambda_W on `case1_fair`", "",
-          "Each row: `heli2dof compare case1_fair --controllers proposed,fls,no_network --set network.sigma=S "
-          "--set network.gain=G`. 'inert' / 'active' by the rule above (IAE within 5 % of `no_network` or not). "
-          "A run whose state becomes non-finite is `diverged`.", ""]
+    return L
+
+
+def _fig6_section(res, n, overrides) -> list[str]:
+    from ..analysis.named_controllers import fls_scale
+    from ..controllers.approximators import fls_width
+    from ..scenario import files as scenario
+
+    width = fls_width(2, n.centre_min, n.centre_max)
+    grid = res["fig6_grid"]
+    names = ",".join(FIG6_NAMES)
+    L = ["", "## Fig. 6: proposed vs FLS", "",
+         f"The FLS (`fls`, `heli2dof/controllers/approximators.py: fls_basis`) is a standard Wang fuzzy logic system on "
+         f"the same 8 inputs X = [x1, x2, x_d, x_d']: 2 Gaussian membership functions per input, centred at the ends "
+         f"of the RBF network's centre range ({n.centre_min:g} and {n.centre_max:g}; |x_d| and |x_d'| stay below about "
+         f"1.1), with standard deviation {width:g} (half their spacing); 2^8 = 256 rules (every combination), firing "
+         "strength the product of the memberships, normalised by the sum over the rules; centre-average "
+         "defuzzifier W^T xi(X) with the same adaptive law (46), the same Lambda_W, sigma_W and M_D. "
+         "(Before issue 13, `fls` meant the RBF network's 32 diagonal centres normalised, which was nearly "
+         "uniform; that basis is gone.) `no_network` leaves W^T H out: it is the yardstick of the inertness rule. "
+         "`fls_scaled` is the FLS at its own basis's scale (below).",
+         "", f"Case 1 as printed (`heli2dof compare case1 --controllers {names}`):", "",
+         markdown_table(res["fig6_case1"]), "",
+         f"`case1_fair` at the printed sigma_W = 2, Lambda_W = 15 (`heli2dof compare case1_fair --controllers {names}`):",
+         "", markdown_table(res["fig6_fair"]),
+         "At sigma_W = 2 the leakage term of (46) dominates: W settles near H e2 / (sigma_W M_D), so W^T H is a "
+         "small fraction of the k2 e2 term and the network is inert; the verdict is **untestable** there, not "
+         "refuted.", "", "![fig6 fair](figures/compare_fig6_case1_fair.png)", "",
+         "### Sensitivity: sigma_W x Lambda_W on `case1_fair`", "",
+         "Each row: `heli2dof compare case1_fair --controllers proposed,fls,no_network --set network.sigma=S "
+         "--set network.gain=G`. 'inert' / 'active' by the rule above (IAE within 5 % of `no_network` or not). "
+         "A run whose state becomes non-finite is `diverged`.", ""]
     L += _sensitivity_table(grid)
     L += ["", "Evidence per setting:", ""]
     L += [f"- sigma_W = {g['sigma']:g}, Lambda_W = {g['gain']:g}: **{g['verdict']}**: {g['evidence']}." for g in grid]
     L += ["", "Beyond the grid (added after the grid had shown the FLS inert at every setting, to ask whether any "
           "setting activates it; not part of any verdict):", ""]
     L += _sensitivity_table(res["fig6_extra"])
-    if active is not None:
-        L += ["", "sigma_W = 0.02, Lambda_W = 1500 (`heli2dof compare case1_fair --controllers proposed,fls,no_network "
-              "--set network.sigma=0.02 --set network.gain=1500`):", "", markdown_table(active["rows"]),
-              "![fig6 active](figures/compare_fig6_case1_fair_active.png)", ""]
     bn = basis_norms(_row(res["fig6_fair"], "proposed"))
-    L += ["Why: where W follows (46) quasi-statically, W ~ H e2 / (sigma_W M_D), and the network term "
-          "M_D^-1 W^T H of (45) adds about |H(X)|^2 / (sigma_W M_D^2) to the gain k2 on e2. At sigma_W = 2, "
-          "M_D = 10 that is |H|^2 / 200 against k2 = 15; at sigma_W = 0.02 it is |H|^2 / 2, but W follows that "
-          "fast only when Lambda_W sigma_W is (30 /s at Lambda_W = 1500; 0.3 and 3 /s at 15 and 150, where the "
-          "RBF network stays inert). The 256 normalised "
-          "firing strengths of the FLS sum to 1, so |xi(X)|^2 is small"
+    fair1 = scenario.load("case1_fair", overrides)
+    act = res["fig6_active"]
+    c = fls_scale(_row(act, "proposed")["result"].scenario) if _row(act, "proposed")["result"] is not None \
+        else fls_scale(fair1)
+    sig, gain = ACTIVE
+    L += ["", "Why the FLS is inert at every setting of the grid: where W follows (46) quasi-statically, "
+          "W ~ H e2 / (sigma_W M_D), and the network term M_D^-1 W^T H of (45) adds about |H(X)|^2 / (sigma_W M_D^2) to "
+          "the gain k2 on e2. At sigma_W = 2, M_D = 10 that is |H|^2 / 200 against k2 = 15; at sigma_W = 0.02 it is "
+          "|H|^2 / 2, but W follows that fast only when Lambda_W sigma_W is (30 /s at Lambda_W = 1500; 0.3 and 3 /s "
+          "at 15 and 150, where the RBF network stays inert). The 256 normalised firing strengths of the FLS sum to "
+          "1, so |xi(X)|^2 is small"
           + (f": along the proposed run on `case1_fair`, |xi(X)|^2 lies in [{bn['fls'][0]:.3g}, {bn['fls'][1]:.3g}] "
              f"against |H(X)|^2 in [{bn['rbf'][0]:.3g}, {bn['rbf'][1]:.3g}] for the RBF network (32 unnormalised "
              "Gaussians of variance 16)" if bn else "")
-          + ". With the same Lambda_W and sigma_W the FLS's output is that much weaker. The max |e| part of the rule is decided on the yaw axis by the "
-          "initial error (0.2 rad at t = 0), which no controller can change.", "",
-          "## Fig. 7: proposed vs ATVBLF", "",
-          "**Cannot start is a consequence of a choice.** The ATVBLF instance of NOTES (`atvblf`) keeps the bounds Q "
-          "active from t = 0, so an initial error outside (-Q_g(0), Q_f(0)) = (-0.09, 0.08) rad is not admissible; "
-          "case 1 starts 0.2 rad off in yaw. Tee, Ren and Ge allow any smooth time-varying bounds: `atvblf_wide` "
-          f"uses k(t) = Q(t) + {rules.ATVBLF_WIDE:g} (1 - omega(t)) (equal to Q on [T_x, T_y], wider by up to "
-          f"{rules.ATVBLF_WIDE:g} rad outside; its derivative is analytic and tested by finite differences), and "
-          "starts on case 1.", "",
-          "Case 1 as printed (`heli2dof compare case1 --controllers " + ",".join(fig7_names) + "`):", "",
-          markdown_table(res["fig7_case1"]), "",
-          "`case1_fair` from its printed start (`heli2dof compare case1_fair --controllers " + ",".join(fig7_names)
-          + "`):", "", markdown_table(res["fig7_fair"]), "![fig7 fair](figures/compare_fig7_case1_fair.png)", "",
-          "### Multi-start on `case1_fair`", "",
+          + ". With the same Lambda_W and sigma_W the FLS's output is that much weaker: its gains are scaled for "
+          "the RBF basis.", "",
+          "### Each approximator where it is active", "",
+          "**Scaling rule** (`heli2dof/analysis/named_controllers.py: fls_scale`, fixed before the scaled FLS was "
+          "run): c = mean |H(X)|^2 / mean |xi(X)|^2 along the reference (x on x_d, every "
+          "0.01 s of the run), and `fls_scaled` runs the FLS at sigma_W / c and Lambda_W c. Then its quasi-static "
+          "added gain |xi|^2 / (sigma_W M_D^2) equals the RBF network's at (sigma_W, Lambda_W) and its adaptation "
+          f"rate Lambda_W sigma_W is the same. On `case1_fair` c = {c:.4g}: at the RBF's active setting "
+          f"sigma_W = {sig:g}, Lambda_W = {gain:g} the FLS runs at sigma_W = {sig / c:.3g}, Lambda_W = {gain * c:.4g} "
+          f"(`heli2dof compare case1_fair --controllers {names} --set network.sigma={sig:g} --set "
+          f"network.gain={gain:g}`):", "", markdown_table(act),
+          "![fig6 active](figures/compare_fig6_case1_fair_active.png)", ""]
+    rf = res["fig6_review_fls"]
+    f_, nn = _row(rf, "fls"), _row(rf, "no_network")
+    if _ok(f_) and _ok(nn):
+        state = "active" if not rules.is_inert(_ok(f_)["iae"], _ok(nn)["iae"]) else "inert"
+        L += [f"The setting the review reported (sigma_W = {REVIEW_FLS[0]:g}, Lambda_W = {REVIEW_FLS[1]:g}; "
+              f"`heli2dof compare case1_fair --controllers fls,no_network --set network.sigma={REVIEW_FLS[0]:g} --set "
+              f"network.gain={REVIEW_FLS[1]:g}`): FLS IAE {_f(_ok(f_)['iae'])} against {_f(_ok(nn)['iae'])} without a "
+              f"network: **{state}** by the rule; it is near the rule's {sig / c:.3g}, {gain * c:.4g} "
+              f"(c = {c:.4g} against the review's about {sig / REVIEW_FLS[0]:.0f}).", ""]
+    return L
+
+
+def _fig7_section(res, fair1) -> list[str]:
+    ms = res["fig7_multi"]
+    names = ",".join(FIG7_NAMES)
+    L = ["## Fig. 7: proposed vs ATVBLF", "",
+         "**Cannot start is a consequence of a choice.** The ATVBLF instance of NOTES (`atvblf`) keeps the bounds Q "
+         "active from t = 0, so an initial error outside (-Q_g(0), Q_f(0)) = (-0.09, 0.08) rad is not admissible; "
+         "case 1 starts 0.2 rad off in yaw. Tee, Ren and Ge allow any smooth time-varying bounds: `atvblf_wide` "
+         f"uses k(t) = Q(t) + {rules.ATVBLF_WIDE:g} (1 - omega(t)) (equal to Q on [T_x, T_y], wider by up to "
+         f"{rules.ATVBLF_WIDE:g} rad outside; its derivative is analytic and tested by finite differences), and "
+         "starts on case 1. `no_barrier` (backstepping without a barrier) is the yardstick of the rule's "
+         "inertness test: where both barrier laws are within 5 % of it in IAE, the comparison is untestable.", "",
+         f"Case 1 as printed (`heli2dof compare case1 --controllers {names}`):", "",
+         markdown_table(res["fig7_case1"]), "",
+         f"`case1_fair` from its printed start (`heli2dof compare case1_fair --controllers {names}`):", "",
+         markdown_table(res["fig7_fair"]), "![fig7 fair](figures/compare_fig7_case1_fair.png)", ""]
+    for c in res["tight"]:
+        L += [f"`{c}` from its printed start (`heli2dof compare {c} --controllers {names}`):", "",
+              markdown_table(res[f"fig7_{c}"]), ""]
+    L += ["### Multi-start on `case1_fair`", "",
           "Convergence can only be judged from a non-zero initial error (from the reference, the settling times are "
           f"0 and 0). Starts: the error of one axis at {', '.join(f'{f:+g}' for f in rules.START_FRACTIONS)} times "
           "the bound at t = 0 on its side (Q_f(0) above, Q_g(0) below, so every start is admissible for ATVBLF with "
           "the bounds active), the other axis and both rates on the reference; metrics on the started axis. "
-          "Reproduce one: `heli2dof compare case1_fair --controllers proposed,atvblf,atvblf_p2 --set "
+          "Reproduce one: `heli2dof compare case1_fair --controllers proposed,atvblf,atvblf_p2,no_barrier --set "
           "'initial.x1=[THETA, PSI]' --set 'initial.x2=" + _x2(ms) + "'` with `initial.x1` from the table "
-          "(`heli2dof.comparison_report.starts` builds them).", ""]
+          "(`heli2dof.reports.comparison.starts` builds them).", ""]
     L += _multistart_table(ms)
-    L += ["", *(f"- vs `{k}`: **{v}**: {e}." for k, (v, e) in ms["verdicts"].items()), "",
-          _cross_term_note(fair1), "",
-          "## Ablations: what each component contributes", "",
-          "On the fair variants, where the proposed method meets its constraint (`heli2dof compare caseN_fair "
-          f"--controllers {','.join(ABLATIONS)}`). `commanded` restores the observer input as printed. "
-          "`no_network` is run at the printed sigma_W = 2, where the network is inert (see Fig. 6).", ""]
-    for c in ("case1", "case2", "case3"):
-        L += [f"### {c}_fair", "", markdown_table(res[f"ablation_{c}"])]
+    L += ["", *(f"- vs `{k}`: **{v}**: {e}." for k, (v, e) in ms["verdicts"].items()), "", _cross_term_note(fair1), ""]
+    return L
+
+
+def _ablation_section(res) -> list[str]:
+    L = ["## Ablations: what each component contributes", "",
+         "On the fair (and tight) variants (`heli2dof compare CASE --controllers "
+         f"{','.join(ABLATIONS)}`). `commanded` restores the observer input as printed. "
+         "`no_network` is run at the printed sigma_W = 2, where the network is inert (see Fig. 6).", ""]
+    for c in res["cases"]:
+        L += [f"### {c}", "", markdown_table(res[f"ablation_{c}"])]
         L += _ablation_lines(res[f"ablation_{c}"])
         L += [""]
-    L += ["## PID and LQR: the controllers rig owners already use", "",
-          "**Tuned at a matched bandwidth, per case** (`heli2dof/analysis/tuning.py`): the proposed controller's linearised "
-          "error dynamics have poles at -k1 and -k2, so its bandwidth is max(k1, k2) per axis (the paper's gains differ "
-          "per case; each section below states them). `pid` puts a triple pole there; `lqr` scales the trained LQR weights until "
-          "its largest closed-loop pole is there. The gains are computed from the scenario when the comparison runs. "
-          "`pid_trained`, `lqr_trained` are the gains of the training procedure (`heli2dof tune`, Nelder-Mead on "
-          "the ISE of the `train` scenario; its 60 rad/s pole bound never binds, the search without it returns the "
-          "same gains), the same for every case.", "",
-          "No winner is named where none dominates: the rule compares IAE, control energy and the total variation "
-          "of S(u); lower error bought with more effort or chattering is a trade-off.", ""]
-    for c in ("case1", "case2", "case3"):
-        sc_c = scenario.load(f"{c}_fair", overrides)
-        pid, lqr = matched_pid(sc_c), matched_lqr(sc_c)
-        L += [f"### {c}_fair (`heli2dof compare {c}_fair --controllers {','.join(BASELINES)}`)", "",
+    return L
+
+
+def _baseline_section(res, overrides) -> list[str]:
+    from ..analysis.tuning import matched_lqr, matched_pid, matched_smc, proposed_bandwidth
+    from ..scenario import files as scenario
+
+    train = scenario.load("train", overrides)
+    L = ["## PID, LQR and sliding mode: the controllers rig owners already use, and a model-based one", "",
+         "**Tuned at a matched bandwidth, per case** (`heli2dof/analysis/tuning.py`): the proposed controller's "
+         "linearised error dynamics have poles at -k1 and -k2, so its bandwidth is max(k1, k2) per axis (the paper's "
+         "gains differ per case; each section below states them). `pid` puts a triple pole there; `lqr` scales the "
+         "trained LQR weights until its largest closed-loop pole is there; `smc` (sliding mode on the nominal model: "
+         "s = e' + lam e, desired acceleration x_d'' - lam e' - k s - eta sat(s / phi), inverted through the nominal "
+         "B and N of (6)-(7)) puts a double pole there inside its boundary layer: lam = w, k = eta / phi = w / 2, "
+         "eta the disturbance's acceleration bound. The gains are computed from the scenario when the comparison "
+         "runs. `pid_trained`, `lqr_trained`, `smc_trained` are the gains of the training procedure (`heli2dof "
+         "tune`, Nelder-Mead on the ISE of the `train` scenario; its 60 rad/s pole bound never binds), the same for "
+         f"every case: SMC double poles {_f(list(train.smc.lam))} rad/s, eta {_f(list(train.smc.eta))} rad/s^2, "
+         f"phi {_f(list(train.smc.phi))} rad/s.", "",
+         "No winner is named where none dominates: the rule compares IAE, control energy and the total variation "
+         "of S(u); lower error bought with more effort or chattering is a trade-off. The single-run verdicts come "
+         "first; the many-run verdicts, which decide, follow in the next section.", ""]
+    for c in res["cases"]:
+        sc_c = scenario.load(c, overrides)
+        pid, lqr, smc = matched_pid(sc_c), matched_lqr(sc_c), matched_smc(sc_c)
+        L += [f"### {c} (`heli2dof compare {c} --controllers {','.join(BASELINES)}`)", "",
               f"Bandwidth {_f(list(proposed_bandwidth(sc_c)))} rad/s: PID kp {_f(list(pid.kp))}, ki {_f(list(pid.ki))}, "
               f"kd {_f(list(pid.kd))}; LQR q_angle {lqr.q_angle:.4g}, q_rate {lqr.q_rate:.4g}, q_integral "
-              f"{lqr.q_integral:.4g}.", "",
+              f"{lqr.q_integral:.4g}; SMC lam {_f(list(smc.lam))}, k {_f(list(smc.k))}, eta {_f(list(smc.eta))}, "
+              f"phi {_f(list(smc.phi))}.", "",
               markdown_table(res[f"baseline_{c}"], keys=BASELINE_KEYS)]
-        L += [f"- `{name}` vs proposed: **{o}**: {e}." for name, o, e in baseline_verdicts(res[f"baseline_{c}"])]
-        L += ["", f"![baseline {c}](figures/compare_baseline_{c}_fair.png)", ""]
+        L += [f"- `{name}` vs proposed (one run): **{o}**: {e}." for name, o, e in baseline_verdicts(res[f"baseline_{c}"])]
+        L += ["", f"![baseline {c}](figures/compare_baseline_{c}.png)", ""]
+    return L
+
+
+def _dominance_section(res) -> list[str]:
+    n = rules.DOMINANCE_DRAWS
+    L = [f"## Dominance over {n} draws", "",
+         f"Rule `dominance_runs` above: every controller of the baseline comparison on the same {n} draws of start "
+         "and disturbance phase (`heli2dof.reports.comparison.draw_scenarios` builds them; one is `heli2dof compare "
+         f"CASE --controllers {','.join(BASELINES)} --set 'initial.x1=[...]' --set 'initial.x2=[...]' --set "
+         "disturbance.phase=...` with the values of the draws table). 'successes': runs that complete with no "
+         "violation step; 'lower a / b of n': draws on which the proposed / the other has the lower value (summed "
+         "over both axes); p two-sided; IAE median [min, max] over the draws where the controller completes.", ""]
+    for c in res["cases"]:
+        st_ = res[f"dominance_{c}"]
+        L += [f"### {c}", ""] + _dominance_table(st_) + ["", "IAE (pitch + yaw) per draw:", ""] + _draws_table(st_) + [""]
+    return L
+
+
+def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
+    """Run every comparison, write results into ``out/compare_*`` and ``docs/COMPARISON.md``."""
+    from ..scenario import files as scenario
+
+    fig_dir = docs / "figures"
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    res = run_comparisons(out, fig_dir, log, overrides)
+    v6, v7 = verdict_rows(res)
+    fair1 = scenario.load("case1_fair", overrides)
+    L = _intro_and_rules(v6, v7)
+    L += _fig6_section(res, fair1.network, overrides)
+    L += _fig7_section(res, fair1)
+    L += _ablation_section(res)
+    L += _baseline_section(res, overrides)
+    L += _dominance_section(res)
     L += ["### Case 1 as printed, every controller", "",
           "(`heli2dof compare case1 --controllers " + ",".join(ABLATIONS + BASELINES[1:] + ("fls", "atvblf", "atvblf_wide"))
           + "`)", "", markdown_table(res["all_case1"]),
-          "Controllers without a barrier (`no_barrier`, `pid`, `lqr`) do not stop when they leave the band; their "
-          "violation steps count how long they stay outside.", ""]
+          "Controllers without a barrier (`no_barrier`, `pid`, `lqr`, `smc`) do not stop when they leave the band; "
+          "their violation steps count how long they stay outside.", ""]
     write_text(docs / "COMPARISON.md", "\n".join(L) + "\n")
     log(f"comparison: wrote {docs}/COMPARISON.md")
     return {"fig6": v6, "fig7": v7, **res}
 
 
-__all__ = ["write_comparison", "better", "MATERIAL", "starts", "multistart", "sensitivity", "fig6"]
+__all__ = ["write_comparison", "better", "MATERIAL", "starts", "start_scenario", "multistart", "sensitivity", "fig6",
+           "draw_scenarios", "dominance_study", "run_comparisons", "verdict_rows"]

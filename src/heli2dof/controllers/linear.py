@@ -119,6 +119,13 @@ def lqr_gain(p_nom: np.ndarray, q_angle: float, q_rate: float, q_integral: float
 
 
 @kernel
+def _errors(ctx):
+    """The tracking errors ``z1 = x1 - x_d`` and their rates ``x2 - x_d'`` at the measured state."""
+    return (ctx[C_THETA] - ctx[C_XD1], ctx[C_PSI] - ctx[C_XD2],
+            ctx[C_THETA_DOT] - ctx[C_XD_DOT1], ctx[C_PSI_DOT] - ctx[C_XD_DOT2])
+
+
+@kernel
 def _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig):
     """Conditional integration: the integrators hold while either input is saturated."""
     su1 = saturation(u1, ctx[C_UMIN1], ctx[C_UMAX1])
@@ -136,10 +143,7 @@ def _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig):
 def pid_law(ctx, p, xc, dxc, sig, work):
     """The PID law of this module as a controller component; ``p = [gains (12), nominal plant]``."""
     th = ctx[C_THETA]
-    z1 = th - ctx[C_XD1]
-    z2 = ctx[C_PSI] - ctx[C_XD2]
-    dz1 = ctx[C_THETA_DOT] - ctx[C_XD_DOT1]
-    dz2 = ctx[C_PSI_DOT] - ctx[C_XD_DOT2]
+    z1, z2, dz1, dz2 = _errors(ctx)
     p_nom = p[P_PLANT:]
     _, _, n11, n12, n21, n22 = plant_terms(p_nom, th, ctx[C_PSI], ctx[C_THETA_DOT], ctx[C_PSI_DOT])
     u1, u2 = pid_control(p_nom, th, n11, n12, n21, n22, z1, z2, dz1, dz2, xc[0], xc[1],
@@ -151,10 +155,7 @@ def pid_law(ctx, p, xc, dxc, sig, work):
 @njit(LAW_SIGNATURE, **OPTIONS)
 def lqr_law(ctx, p, xc, dxc, sig, work):
     """The LQR law of this module as a controller component; ``p = [K (12), nominal plant]``."""
-    z1 = ctx[C_THETA] - ctx[C_XD1]
-    z2 = ctx[C_PSI] - ctx[C_XD2]
-    dz1 = ctx[C_THETA_DOT] - ctx[C_XD_DOT1]
-    dz2 = ctx[C_PSI_DOT] - ctx[C_XD_DOT2]
+    z1, z2, dz1, dz2 = _errors(ctx)
     u1, u2 = lqr_control(p[P_PLANT:], ctx[C_XD1], ctx[C_XD2], ctx[C_XD_DOT1], ctx[C_XD_DOT2], ctx[C_XD_DDOT1],
                          ctx[C_XD_DDOT2], z1, z2, dz1, dz2, xc[0], xc[1], p)
     _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig)
@@ -165,10 +166,7 @@ def lqr_law(ctx, p, xc, dxc, sig, work):
 def smc_law(ctx, p, xc, dxc, sig, work):
     """The sliding-mode law of this module as a controller component; ``p = [gains (12), nominal plant]``."""
     th = ctx[C_THETA]
-    z1 = th - ctx[C_XD1]
-    z2 = ctx[C_PSI] - ctx[C_XD2]
-    dz1 = ctx[C_THETA_DOT] - ctx[C_XD_DOT1]
-    dz2 = ctx[C_PSI_DOT] - ctx[C_XD_DOT2]
+    z1, z2, dz1, dz2 = _errors(ctx)
     u1, u2, s1, s2 = smc_control(p[P_PLANT:], th, ctx[C_PSI], ctx[C_THETA_DOT], ctx[C_PSI_DOT], z1, z2, dz1, dz2,
                                  ctx[C_XD_DDOT1], ctx[C_XD_DDOT2], p)
     sig[S_U1] = u1

@@ -390,3 +390,23 @@ def test_dominance_over_runs_uses_paired_tests():
     # violation steps make a draw a failure too; 3 discordant draws are not significant
     out4, det4 = dominance_runs([_dm(2.0)] * n, [_dm(2.0, viol=5)] * 3 + [_dm(2.0)] * 5)
     assert det4["success"]["a_only"] == 3 and det4["success"]["p_value"] > ALPHA and out4 == "no difference"
+
+
+def test_dominance_over_runs_needs_material_differences():
+    from heli2dof.analysis.rules import dominance_runs
+
+    n = 8
+    # 1 % lower IAE on every draw: significant but not material, like the single-run rule
+    a = [_dm(0.99 * (1.0 + 0.01 * k)) for k in range(n)]
+    b = [_dm(1.0 + 0.01 * k) for k in range(n)]
+    out, det = dominance_runs(a, b)
+    assert det["metrics"]["iae"]["p_value"] < 0.05 and det["metrics"]["iae"]["median_ratio"] == pytest.approx(0.99)
+    assert out == "no difference"
+    a6 = [_dm(0.94 * (1.0 + 0.01 * k)) for k in range(n)]
+    assert dominance_runs(a6, b)[0] == "a" and dominance_runs(b, a6)[0] == "b"
+
+
+def test_fig6_says_when_one_approximator_is_inert():
+    nonet = _m([1.0, 1.0])
+    v, ev = fig6_verdict(_m([0.5, 0.5]), _m([1.0, 1.0]), nonet)
+    assert v == "confirmed" and "FLS inert" in ev

@@ -65,7 +65,9 @@ FIXED = {
     "DOMINANCE_RUNS": "issue 17, after the review had pointed out that every dominance verdict rested on one "
                       "deterministic run: DOMINANCE_DRAWS = 8 (the issue's minimum), the draw pattern and ALPHA = 0.05 "
                       "(the conventional level) fixed before any many-run comparison was run; the single-run rule is "
-                      "kept and reported beside it",
+                      "kept and reported beside it. The materiality part (median ratio beyond MATERIAL, the single-run "
+                      "rule's threshold) was added after the first full run, which found energy differences below "
+                      "1 % significant on all 8 draws and so called a trade-off what no single run calls material",
     "SMC": "issue 17: the sliding-mode baseline is parametrised like the PID (one pole per axis) and tuned by the same "
            "two procedures (matched bandwidth, Nelder-Mead on `train`) before any comparison with it was run; the "
            "review had reported a hand-written SMC beating the proposed controller on case1_fair",
@@ -129,8 +131,11 @@ COMPARISON_RULES = {
                       "controller run on every draw. A draw is a **success** for a controller when its run completes "
                       "with no violation step; exact McNemar on success, Wilcoxon signed-rank on IAE, control energy "
                       "and total variation of S(u) (each summed over both axes, over the draws where both complete), "
-                      f"two-sided at {ALPHA:g}. A **dominates** B when A is significantly better in at least one of "
-                      "the four (more successes, lower IAE, energy or variation) and B in none; **no difference** "
+                      f"two-sided at {ALPHA:g}; a metric is **better** for A when its test is significant and the "
+                      f"median per-draw ratio A / B is below {1 - MATERIAL:g} (material, as in `better`), for B when "
+                      f"it is significant and the ratio is above 1 / {1 - MATERIAL:g}. A **dominates** B when A is "
+                      "better in at least one of the four (more successes by McNemar, IAE, energy, variation) and B "
+                      "in none; **no difference** "
                       "when no test is significant; otherwise a **trade-off**. The four tests are not corrected for "
                       "multiplicity: a dominance verdict is numerical evidence from these draws, not a proof",
 }
@@ -321,10 +326,13 @@ def dominance_runs(ma: list, mb: list) -> tuple[str, dict]:
             v = [y for y in x if y is not None]
             return [float(np.min(v)), float(np.median(v)), float(np.max(v))] if v else None
 
-        detail["metrics"][key] = {**w, "spread_a": spread(xa), "spread_b": spread(xb)}
-        significant = w["p_value"] < ALPHA
-        sig_a.append(significant and w["better"] == "a")
-        sig_b.append(significant and w["better"] == "b")
+        ratios = [x / y for x, y in zip(xa, xb) if x is not None and y is not None and y > 0]
+        ratio = float(np.median(ratios)) if ratios else None
+        detail["metrics"][key] = {**w, "spread_a": spread(xa), "spread_b": spread(xb), "median_ratio": ratio}
+        # significant (paired test) and material (the median per-draw ratio at least MATERIAL from 1)
+        significant = w["p_value"] < ALPHA and ratio is not None
+        sig_a.append(significant and w["better"] == "a" and ratio < 1 - MATERIAL)
+        sig_b.append(significant and w["better"] == "b" and ratio > 1 / (1 - MATERIAL))
     wins = [dominance(a, b) if a is not None and b is not None else None for a, b in zip(ma, mb)]
     detail["single_run_wins"] = {"a": wins.count("a"), "b": wins.count("b"), "trade-off": wins.count("trade-off"),
                                  "not both completed": wins.count(None)}
@@ -349,6 +357,11 @@ def fig6_verdict(p: dict | None, f: dict | None, nonet: dict | None) -> tuple[st
     if nonet is not None and is_inert(p["iae"], nonet["iae"]) and is_inert(f["iae"], nonet["iae"]):
         return "untestable", ev + ": the approximator is inert at these parameters (both within " \
                                   f"{100 * INERT:g} % of no network)"
+    if nonet is not None:
+        for name, m, other in (("FLS", f, "RBF network"), ("RBF network", p, "FLS")):
+            if is_inert(m["iae"], nonet["iae"]):
+                ev += (f" ({name} inert: this compares the {other} against no approximator, not two approximators "
+                       "each at work)")
     iae = better(p["iae"], f["iae"])
     # max |e| over [T_x, T_y): over the whole run it is the initial error (rule fig6)
     mx = better(p["max_abs_error_constrained"], f["max_abs_error_constrained"])

@@ -318,7 +318,7 @@ def _dominance_table(study) -> list[str]:
         def w(key):
             x = m[key]
             lower = f"lower {x['a_lower']} / {x['b_lower']} of {x['n']}"
-            return f"{lower}, p = {x['p_value']:.3g}" if x["n"] else "no pair"
+            return f"{lower}, median ratio {x['median_ratio']:.3g}, p = {x['p_value']:.3g}" if x["n"] else "no pair"
 
         L.append(f"| `{name}` | **{_dominance_outcome(name, v['outcome'])}** | "
                  f"{mc['both_succeed'] + mc['a_only']} / {mc['both_succeed'] + mc['b_only']} | "
@@ -636,7 +636,8 @@ def _dominance_section(res) -> list[str]:
          f"CASE --controllers {','.join(BASELINES)} --set 'initial.x1=[...]' --set 'initial.x2=[...]' --set "
          "disturbance.phase=...` with the values of the draws table). 'successes': runs that complete with no "
          "violation step; 'lower a / b of n': draws on which the proposed / the other has the lower value (summed "
-         "over both axes); p two-sided; IAE median [min, max] over the draws where the controller completes.", ""]
+         "over both axes); 'median ratio': of proposed / the other per draw; p two-sided; IAE median [min, max] over the "
+         "draws where the controller completes.", ""]
     for c in res["cases"]:
         st_ = res[f"dominance_{c}"]
         L += [f"### {c}", ""] + _dominance_table(st_) + ["", "IAE (pitch + yaw) per draw:", ""] + _draws_table(st_) + [""]

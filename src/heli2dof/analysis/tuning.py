@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -90,16 +91,22 @@ def pid_gains(w) -> PID:
 
 def lqr_bandwidth(sc: Scenario) -> float:
     """Largest |pole| of the linearised closed loop with the scenario's LQR gain."""
-    from ..controllers.linear import linearise, lqr_gain
+    from ..controllers.linear import linearise
 
-    q = sc.lqr
     p = sc.plant.nominal.vector()
-    A, B = linearise(p, q.theta0)
+    return _bandwidth(p, *linearise(p, sc.lqr.theta0), sc.lqr)
+
+
+def _bandwidth(p, A, B, q) -> float:
+    """Largest |pole| of the closed loop with integral action of the linearisation ``(A, B)`` and
+    the LQR weights ``q`` (the linearisation does not depend on the weights: computed once)."""
+    from ..controllers.linear import lqr_gain
+
     Aa = np.zeros((6, 6))
     Aa[:4, :4] = A
     Aa[4:, :2] = np.eye(2)
     Ba = np.vstack([B, np.zeros((2, 2))])
-    K = lqr_gain(p, q.q_angle, q.q_rate, q.q_integral, q.r, q.theta0)
+    K = lqr_gain(p, q.q_angle, q.q_rate, q.q_integral, q.r, q.theta0, linear=(A, B))
     return float(np.abs(np.linalg.eigvals(Aa - Ba @ K)).max())
 
 
@@ -224,12 +231,22 @@ def matched_smc(sc: Scenario):
 def matched_lqr(sc: Scenario, rtol: float = 1e-6):
     """The scenario's LQR weights scaled so that the LQR bandwidth equals ``max`` of
     :func:`proposed_bandwidth`; returns the :class:`~heli2dof.config.LQR` section."""
-    target = max(proposed_bandwidth(sc))
-    q0 = sc.lqr
+    return _matched_lqr(max(proposed_bandwidth(sc)), sc.lqr, sc.plant.nominal, rtol)
+
+
+@lru_cache(maxsize=64)
+def _matched_lqr(target: float, q0, nominal, rtol: float):
+    """:func:`matched_lqr` on its inputs (hashable, frozen): the many-run comparisons configure the
+    same matched LQR once per draw, and the bisection is the same each time."""
+    from ..controllers.linear import linearise
+
+    p = nominal.vector()
+    A, B = linearise(p, q0.theta0)
 
     def bw(log_s):
         s = math.exp(log_s)
-        return lqr_bandwidth(with_lqr(sc, [q0.q_angle * s, q0.q_rate * s, q0.q_integral * s]))
+        return _bandwidth(p, A, B, replace(q0, q_angle=q0.q_angle * s, q_rate=q0.q_rate * s,
+                                          q_integral=q0.q_integral * s))
 
     lo, hi = math.log(1e-8), math.log(1e12)
     if not bw(lo) < target < bw(hi):

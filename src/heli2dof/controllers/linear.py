@@ -104,11 +104,12 @@ def linearise(p_nom: np.ndarray, theta0: float = 0.0) -> tuple[np.ndarray, np.nd
 
 
 def lqr_gain(p_nom: np.ndarray, q_angle: float, q_rate: float, q_integral: float, r: float,
-             theta0: float = 0.0) -> np.ndarray:
-    """K (2 x 6) of LQR with integral action: states ``[z1, x2 - x_d', int z1]``, ``control.lqr``."""
+             theta0: float = 0.0, linear=None) -> np.ndarray:
+    """K (2 x 6) of LQR with integral action: states ``[z1, x2 - x_d', int z1]``, ``control.lqr``;
+    ``linear``: the ``(A, B)`` of :func:`linearise` at ``theta0`` when the caller has it."""
     import control
 
-    A, B = linearise(p_nom, theta0)
+    A, B = linear if linear is not None else linearise(p_nom, theta0)
     Aa = np.zeros((6, 6))
     Aa[:4, :4] = A
     Aa[4:, :2] = np.eye(2)  # d/dt int z1 = z1

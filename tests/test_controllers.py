@@ -411,3 +411,12 @@ def test_scaled_fls_learns_where_the_unscaled_one_is_inert():
     rows = {r["controller"]: r["metrics"] for r in run_all(sc, ["fls", "fls_scaled", "no_network"], log=lambda s: None)}
     assert is_inert(rows["fls"]["iae"], rows["no_network"]["iae"])
     assert not is_inert(rows["fls_scaled"]["iae"], rows["no_network"]["iae"])
+
+
+def test_sliding_mode_section_rejects_bad_gains(capsys):
+    from heli2dof.cli import main
+
+    for bad in ("smc.phi=0", "smc.lam=-1", "smc.eta=-0.1", "smc.k=nan"):
+        assert main(["run", "case1_fair", "--set", 'controller.law="smc"', "--set", bad, "--out", "/nonexistent/x"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and bad.split("=")[0] in err and "Traceback" not in err

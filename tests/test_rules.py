@@ -390,6 +390,9 @@ def test_dominance_over_runs_uses_paired_tests():
     # violation steps make a draw a failure too; 3 discordant draws are not significant
     out4, det4 = dominance_runs([_dm(2.0)] * n, [_dm(2.0, viol=5)] * 3 + [_dm(2.0)] * 5)
     assert det4["success"]["a_only"] == 3 and det4["success"]["p_value"] > ALPHA and out4 == "no difference"
+    # both fail on every draw: no evidence either way, undecided (not "no difference")
+    assert dominance_runs([None] * n, [None] * n)[0] == "undecided"
+    assert dominance_runs([None] * n, [_dm(2.0, viol=4)] * n)[0] == "undecided"
 
 
 def test_dominance_over_runs_needs_material_differences():

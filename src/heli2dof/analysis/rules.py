@@ -135,9 +135,10 @@ COMPARISON_RULES = {
                       f"median per-draw ratio A / B is below {1 - MATERIAL:g} (material, as in `better`), for B when "
                       f"it is significant and the ratio is above 1 / {1 - MATERIAL:g}. A **dominates** B when A is "
                       "better in at least one of the four (more successes by McNemar, IAE, energy, variation) and B "
-                      "in none; **no difference** "
-                      "when no test is significant; otherwise a **trade-off**. The four tests are not corrected for "
-                      "multiplicity: a dominance verdict is numerical evidence from these draws, not a proof",
+                      "in none; **undecided** when no draw has both runs complete and none is won on success alone; "
+                      "**no difference** when no test is significant; otherwise a **trade-off**. The four tests are "
+                      "not corrected for multiplicity: a dominance verdict is numerical evidence from these draws, "
+                      "not a proof",
 }
 
 
@@ -339,6 +340,8 @@ def dominance_runs(ma: list, mb: list) -> tuple[str, dict]:
     # success counts like the three metrics: a significant McNemar is a win for the side it favours
     sig_a.append(mc["p_value"] < ALPHA and mc["better"] == "a")
     sig_b.append(mc["p_value"] < ALPHA and mc["better"] == "b")
+    if mc["n_discordant"] == 0 and all(m["n"] == 0 for m in detail["metrics"].values()):
+        return "undecided", detail  # no draw on which both complete and no discordant success: no evidence
     if any(sig_a) and not any(sig_b):
         return "a", detail
     if any(sig_b) and not any(sig_a):

@@ -73,7 +73,7 @@ def fig6(rows, fls: str = "fls") -> tuple[str, str]:
     nn = next((r for r in rows if r["controller"] == "no_network"), None)
     p, f = _row(rows, "proposed"), _row(rows, fls)
     if _ok(p) is None or _ok(f) is None:
-        return "undecided", f"proposed: {p['status']}, fls: {f['status']}: no completed runs of both to compare"
+        return "undecided", f"proposed: {p['status']}, {fls}: {f['status']}: no completed runs of both to compare"
     v, ev = rules.fig6_verdict(_ok(p), _ok(f), None if nn is None else _ok(nn))
     share = smaller_share(p, f)
     return v, ev.replace("FLS", fls) + f"; proposed |e| below {fls}'s at {_f([100 * s for s in share])} % of samples"

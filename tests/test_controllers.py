@@ -348,7 +348,7 @@ def test_comparison_document_short(tmp_path):
         assert all(len(v) == DOMINANCE_DRAWS for v in st_["per"].values()) and set(st_["per"]) == set(BASELINES)
         assert set(st_["versus"]) == set(BASELINES[1:]) and "smc" in st_["versus"]
         assert len({d["scenario"].disturbance.phase for d in st_["draws"]}) == DOMINANCE_DRAWS
-    assert f"## Dominance over {DOMINANCE_DRAWS} draws" in doc and "discordant, p = " in doc and "of 8, p = " in doc
+    assert f"## Dominance over {DOMINANCE_DRAWS} draws" in doc and "discordant, p = " in doc and "of 8, median ratio " in doc
     # the module paths and files the document names exist (no stale heli2dof.comparison_report and the like)
     import importlib
 

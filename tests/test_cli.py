@@ -95,11 +95,15 @@ def test_reproduce_short(tmp_path):
         for run in (case, f"{case}_applied", f"{case}_fair"):
             _check_run_dir(out / run)
         assert json.loads((out / case / "feasibility" / "feasibility.json").read_text())["scenario"] == case
+    _check_run_dir(out / "case1_tight")  # the tight variant is run and judged too
+    assert json.loads((out / "case1_tight" / "feasibility" / "feasibility.json").read_text())["scenario"] == "case1_tight"
     summary = (out / "summary.md").read_text()
-    assert summary.count("| case") == 9
+    assert summary.count("| case") == 10
     doc = (docs / "REPRODUCTION.md").read_text()
     for case in ("case1", "case2", "case3"):
         assert f"## {case}" in doc and f"heli2dof feasibility {case}" in doc
+    assert "### case1_tight" in doc and "| case1_tight | **" in doc  # its feasibility and its C1-C5 row
+    assert "Prescribed period [10, 30] s: feasible =" in doc
     for ref in re.findall(r"\]\((figures/[^)]+)\)", doc):
         assert (docs / ref).is_file(), ref
 

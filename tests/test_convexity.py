@@ -151,13 +151,15 @@ def test_feasibility_report_rests_on_a_window_certificate_when_there_is_one():
 
     rep = check(load_scenario("case1"), skip_optimal=True)
     assert rep.windows is None and rep.certificate is None and rep.feasible is None
-    window = {"transition": "T_y", "window": [29.0, 31.0], "certified": True, "proved_violation": 0.04,
-              "reason": None, "window_optimum": {"violation": 0.05, "solver_status": "solved"}}
+    window = {"transition": "T_y", "window": [29.0, 31.0], "inside_period": False, "certified": True,
+              "proved_violation": 0.04, "reason": None, "window_optimum": {"violation": 0.05, "solver_status": "solved"}}
     proved = replace(rep, windows=[{**window, "transition": "T_x", "certified": False, "proved_violation": None},
                                    window])
-    assert proved.feasible is False and proved.basis == "window certificate at T_y (proof)"
+    assert proved.feasible is False and proved.basis.startswith("window certificate on [29, 31] s (numerical certificate")
+    assert "proof" not in proved.basis  # the known functions of time are enclosed from a finer grid: not a proof
     j = proved.to_json()
-    assert j["windows"][1] == {"transition": "T_y", "window": [29.0, 31.0], "certified": True, "proved_violation": 0.04,
+    assert j["windows"][1] == {"transition": "T_y", "window": [29.0, 31.0], "inside_period": False, "certified": True,
+                               "proved_violation": 0.04,
                                "reason": None, "window_optimum_violation": 0.05,
                                "window_optimum_solver_status": "solved"}
     unproved = replace(rep, windows=[{**window, "certified": False, "proved_violation": None}])
@@ -171,10 +173,18 @@ def test_feasibility_command_proves_case1_infeasible_with_windows(tmp_path, caps
 
     assert main(["feasibility", "case1", "--skip-optimal", "--windows", "--out", str(tmp_path / "f")]) == 0
     out = capsys.readouterr().out
-    assert "case1: feasible = False (window certificate at T_y (proof))" in out
-    assert "window [29, 31] s around T_y: every admissible input violates the constraint by more than 0.039" in out
+    assert "case1, for the scenario's true plant (nominal model times 1 + plant.uncertainty):" in out
+    # the certified window reaches into the decay after T_y: it decides the full tube, not [T_x, T_y]
+    assert ("full tube [0, 32.11] s (with the rise before T_x and the decay after T_y): feasible = False (window "
+            "certificate on [29, 31] s (numerical certificate") in out
+    assert ("prescribed period [10, 30] s: feasible = undecided (no certificate, and the optimal-control bound was "
+            "skipped)") in out
+    assert ("window [29, 31] s (T_y): every admissible input violates the constraint by more than 0.039") in out
+    assert "window [28, 30] s (before T_y): no certificate" in out
     j = json.loads((tmp_path / "f" / "feasibility.json").read_text())
-    assert j["feasible"] is False and [w["certified"] for w in j["windows"]] == [False, True]
+    assert j["feasible"] is False and [w["certified"] for w in j["windows"]] == [False, True, False]
+    assert [w["inside_period"] for w in j["windows"]] == [False, False, True]
+    assert j["periods"]["full_tube"]["feasible"] is False and j["periods"]["prescribed"]["feasible"] is None
 
 
 def test_feasibility_command_says_undecided_and_why(tmp_path, capsys):
@@ -183,5 +193,8 @@ def test_feasibility_command_says_undecided_and_why(tmp_path, capsys):
     assert main(["feasibility", "case1", "--skip-optimal", "--windows", "--set", "duration=1",
                  "--out", str(tmp_path / "f")]) == 0
     out = capsys.readouterr().out
-    assert "case1: feasible = undecided (no certificate, and the optimal-control bound was skipped)" in out
+    assert "full tube [0, 1] s (with the rise before T_x and the decay after T_y): feasible = undecided" not in out
+    assert "prescribed period: none" not in out
+    assert ("full tube (with the rise before T_x and the decay after T_y): feasible = undecided (no certificate, and "
+            "the optimal-control bound was skipped)") in out
     assert "note: no transition window [T - 1, T + 1] lies inside (0, duration)" in out

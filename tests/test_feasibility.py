@@ -129,7 +129,8 @@ def test_certificate_closed_form_double_integrator():
 def test_certificate_agrees_with_simulated_case2_violation():
     sc = load_scenario("case2")
     cert, _ = certificate(sc)
-    assert cert == {"earliest_violation_time": pytest.approx(0.0146, abs=2e-4), "axis": "yaw"}
+    assert cert == {"earliest_violation_time": pytest.approx(0.0146, abs=2e-4), "axis": "yaw",
+                    "earliest_in_period": pytest.approx(0.0146, abs=2e-4), "axis_in_period": "yaw"}
 
 
 def test_no_certificate_without_saturation():

@@ -114,6 +114,53 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def _print_feasibility(name: str, j: dict) -> None:
+    """The verdicts of one feasibility.json block (one plant), each period with its basis, then the details."""
+    per = j["periods"]
+    _print(f"{name}, for {j['plant']}:")
+    undecided = ("undecided (no certificate, and " + ("the optimal-control bound was skipped)" if j["optimal_skipped"]
+                                                      else "the optimal-control solve did not converge)"))
+    p, f = per["prescribed"], per["full_tube"]
+    if p["window"] is None:
+        _print(f"  prescribed period: none ({p['basis']})")
+    else:
+        _print(f"  prescribed period [{p['window'][0]:g}, {p['window'][1]:g}] s: feasible = "
+               + (undecided if p["feasible"] is None else f"{p['feasible']} ({p['basis']})"))
+    _print("  full tube" + ("" if f["window"] is None else f" [{f['window'][0]:g}, {f['window'][1]:.4g}] s")
+           + " (with the rise before T_x and the decay after T_y): feasible = "
+           + (undecided if f["feasible"] is None else f"{f['feasible']} ({f['basis']})"))
+    _print(f"  feed-forward input leaves the saturation box on {len(j['feedforward_exceeds'])} interval(s)"
+           + (": " + ", ".join(f"[{a:.3f}, {b:.3f}]" for a, b in j["feedforward_exceeds"]) if j["feedforward_exceeds"] else ""))
+    cert = j["certificate"]
+    _print("  reachability certificate: " + ("none found" if cert is None else
+                                             f"every admissible input violates the {cert['axis']} constraint at t = "
+                                             f"{cert['earliest_violation_time']:.4f} s"))
+    if j["best_achievable_signed_violation"] is not None:
+        oc = j["optimal_control"]
+        sv, fine = j["best_achievable_signed_violation"], j["best_achievable_signed_violation_fine_grid"]
+        _print(f"  achievable worst violation over the full tube (optimal control; an upper bound on the best "
+               f"achievable): {j['best_achievable_violation']:.4g} rad (signed, > 0 outside the constraint: "
+               f"{sv:+.4g} on the grid, " + ("-" if fine is None else f"{fine:+.4g}") + " replayed 20x finer; "
+               f"worst at t = {oc['worst_time']:.2f} s, {oc['worst_axis']}; IPOPT {oc['solver_status']})")
+    op = j.get("optimal_control_prescribed_period")
+    if op is not None:
+        _print(f"  achievable worst violation over [{op['period'][0]:g}, {op['period'][1]:g}] s only: signed "
+               f"{op['violation']:+.4g} rad on the grid, "
+               + ("-" if op["violation_fine"] is None else f"{op['violation_fine']:+.4g}")
+               + f" replayed 20x finer (worst at t = {op['worst_time']:.2f} s, {op['worst_axis']}; "
+               f"IPOPT {op['solver_status']})")
+    for w in j["windows"] or ():
+        a, b = w["window"]
+        _print(f"  window [{a:g}, {b:g}] s ({w['transition']}): "
+               + (f"every admissible input violates the constraint by more than {w['proved_violation']:.4g} rad "
+                  "(numerical certificate)" if w["certified"] else "no certificate")
+               + f" (window optimum {w['window_optimum_violation']:+.4g})")
+    for n in j["notes"]:
+        _print(f"  note: {n}")
+    if j["windows"] is None and j["feasible"] is False and cert is None:
+        _print("  (numerical evidence only: --windows tries a certificate on windows around T_x and T_y)")
+
+
 def cmd_feasibility(args) -> int:
     import matplotlib.pyplot as plt
 
@@ -129,37 +176,13 @@ def cmd_feasibility(args) -> int:
     if not args.skip_optimal:
         check_ocp_step(args.ocp_step, sc)
     with storage.OutputFolder(out, FEASIBILITY_FILES, what=what):
-        rep = check(sc, skip_optimal=args.skip_optimal, ocp_step=args.ocp_step, windows=args.windows)
+        rep = check(sc, skip_optimal=args.skip_optimal, ocp_step=args.ocp_step, windows=args.windows,
+                    nominal=args.nominal)
         j, fig = write_feasibility(rep, out)
         plt.close(fig)
-    cert = j["certificate"]
-    if j["feasible"] is None:
-        _print(f"{sc.name}: feasible = undecided (no certificate, and "
-               + ("the optimal-control bound was skipped)" if j["optimal_skipped"] else "the optimal-control solve did "
-                  "not converge)"))
-    else:
-        _print(f"{sc.name}: feasible = {j['feasible']} ({j['basis']})")
-    _print(f"  feed-forward input leaves the saturation box on {len(j['feedforward_exceeds'])} interval(s)"
-           + (": " + ", ".join(f"[{a:.3f}, {b:.3f}]" for a, b in j["feedforward_exceeds"]) if j["feedforward_exceeds"] else ""))
-    _print("  certificate: " + ("none found" if cert is None else
-                                f"every admissible input violates the {cert['axis']} constraint by t = "
-                                f"{cert['earliest_violation_time']:.4f} s"))
-    if j["best_achievable_signed_violation"] is not None:
-        oc = j["optimal_control"]
-        sv, fine = j["best_achievable_signed_violation"], j["best_achievable_signed_violation_fine_grid"]
-        _print(f"  best achievable worst violation: {j['best_achievable_violation']:.4g} rad (signed violation, "
-               f"> 0 outside the constraint: {sv:+.4g} on the grid, "
-               + ("-" if fine is None else f"{fine:+.4g}") + " replayed 20x finer; "
-               f"worst at t = {oc['worst_time']:.2f} s, {oc['worst_axis']}; IPOPT {oc['solver_status']})")
-    for w in j["windows"] or ():
-        a, b = w["window"]
-        _print(f"  window [{a:g}, {b:g}] s around {w['transition']}: "
-               + (f"every admissible input violates the constraint by more than {w['proved_violation']:.4g} rad"
-                  if w["certified"] else "no certificate") + f" (window optimum {w['window_optimum_violation']:+.4g})")
-    for n in j["notes"]:
-        _print(f"  note: {n}")
-    if j["windows"] is None and j["feasible"] is False and cert is None:
-        _print("  (numerical evidence only: --windows tries a proof on [T - 1, T + 1] around T_x and T_y)")
+    _print_feasibility(sc.name, j)
+    if j.get("nominal") is not None:
+        _print_feasibility(sc.name, j["nominal"])
     _print(f"  wrote {out}")
     return 0
 
@@ -292,7 +315,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--set", **setter)
     s.add_argument("--skip-optimal", action="store_true", help="leave out the optimal-control bound (quick check)")
     s.add_argument("--windows", action="store_true",
-                   help="also try the certificate on [T - 1, T + 1] around T_x and T_y (about 10 s a window)")
+                   help="also try the window certificates around T_x and T_y (about 10 s a window)")
+    s.add_argument("--nominal", action="store_true",
+                   help="also run every check for the nominal plant (no uncertainty), beside the true plant's")
     s.add_argument("--ocp-step", type=float, default=0.02,
                    help="grid step of the optimal-control problem, s (> 0; at most 20000 intervals)")
     s.set_defaults(func=cmd_feasibility)

@@ -23,7 +23,9 @@ state. It argues by contradiction over a window ``[t_a, t_b]``:
    ``G >= 0`` of the interval, ``z(t_m) = l z(t_0) + (1 - l) z(t_1) - int G z''``, so
    ``z(t_m) <= l Up_0 + (1 - l) Up_1 - int G g_lo``. If that is ``<= Lo(t_m)`` (or the mirror
    bound ``>= Up(t_m)``) for some triple, H is false: **every admissible input violates the
-   constraint on some axis somewhere in the window**. Where ``g_lo > 0`` (the error is
+   constraint on some axis somewhere in the window**. A window that reaches past ``T_y`` (or
+   starts before ``T_x``) says nothing about the prescribed period ``[T_x, T_y]`` alone: the
+   violation may lie in the decay (or the rise) of omega. Where ``g_lo > 0`` (the error is
    forced convex) this is the statement that a convex function cannot stay long in a band.
 
 Assumptions (as the reachability certificate, plus one): the scenario's true plant is exact;
@@ -32,8 +34,10 @@ the applied input lies in the saturation box; the disturbance is the scenario's 
 bounded by its amplitude (``"bounded"``, the assumption of the reachability certificate).
 Known functions of time (``x_d``, ``x_d'``, ``x_d''``, ``omega``, ``Q_f``, ``Q_g``, ``d``) are
 enclosed on a cell by their values on a 10 times finer grid, widened by a curvature term
-``h_fine^2 M / 8`` with ``M`` twice the largest second difference seen: this is the one step
-that is not interval arithmetic.
+``h_fine^2 M / 8`` with ``M`` twice the largest second difference seen, and the interval
+arithmetic is in floating point without outward rounding. So the result is a **numerical
+certificate**, not a proof: sound if those enclosures hold, which is checked numerically (the
+tests), not proved.
 """
 
 from __future__ import annotations
@@ -345,20 +349,33 @@ def window_optimum(sc, t_a: float, t_b: float, step: float = 0.01) -> dict:
 HALF_WINDOW = 1.0
 
 
-def transition_certificates(sc, tol: float = 1e-3) -> list[dict]:
-    """The certificate on ``[T - 1, T + 1]`` for each transition ``T`` in {T_x, T_y} with the whole
-    window inside ``(0, duration)``, with the largest violation it proves and the window's
-    optimum (:func:`window_optimum`) beside it; for the scenario's true plant, as the
-    reachability certificate."""
+def transition_windows(sc) -> list[tuple[str, float, float]]:
+    """``(name, t_a, t_b)`` of the windows :func:`transition_certificates` tries: ``[T - 1, T + 1]``
+    around each transition ``T`` in {T_x, T_y} (they cross into the rise or the decay of omega),
+    and ``[T_y - 2, T_y]``, which lies inside the prescribed period (named ``"before T_y"``); each
+    only when it lies inside ``(0, duration)`` and, for the last two, ``T_y > T_x``."""
     c = sc.constraint
     out = []
     for name, T in (("T_x", c.T_x), ("T_y", c.T_y)):
-        if not (HALF_WINDOW < T < sc.duration - HALF_WINDOW) or (name == "T_y" and c.T_y <= c.T_x):
-            continue
-        t_a, t_b = T - HALF_WINDOW, T + HALF_WINDOW
+        if HALF_WINDOW < T < sc.duration - HALF_WINDOW and not (name == "T_y" and c.T_y <= c.T_x):
+            out.append((name, T - HALF_WINDOW, T + HALF_WINDOW))
+    if c.T_y > c.T_x and c.T_y - 2 * HALF_WINDOW >= c.T_x and c.T_y - 2 * HALF_WINDOW > 0 and c.T_y <= sc.duration:
+        out.append(("before T_y", c.T_y - 2 * HALF_WINDOW, c.T_y))
+    return out
+
+
+def transition_certificates(sc, tol: float = 1e-3) -> list[dict]:
+    """The certificate on each window of :func:`transition_windows`, with the largest violation it
+    certifies and the window's optimum (:func:`window_optimum`) beside it; for the scenario's true
+    plant, as the reachability certificate. Each entry says whether its window lies inside the
+    prescribed period (``inside_period``): only such a window speaks about ``[T_x, T_y]`` alone."""
+    c = sc.constraint
+    out = []
+    for name, t_a, t_b in transition_windows(sc):
         r = window_certificate(sc, t_a, t_b)
         proved = largest_certified_violation(sc, t_a, t_b, tol=tol) if r["certified"] else None
         out.append({"transition": name, "window": [t_a, t_b], "certified": r["certified"],
+                    "inside_period": bool(c.T_x <= t_a and t_b <= c.T_y),
                     "proved_violation": proved, "reason": r.get("reason"),
                     "axes": r.get("axes"), "empty": r.get("empty"), "grid_step": r.get("grid_step"),
                     "velocity_box_global": r["velocity_box_global"], "xdd_max": r["xdd_max"],

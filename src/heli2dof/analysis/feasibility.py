@@ -1,11 +1,20 @@
 """Can *any* admissible input meet a scenario's constraint? Three controller-free checks.
 
+Every verdict is given twice (:meth:`FeasibilityReport.periods`): over the **prescribed period**
+``[T_x, T_y]``, where the paper claims the constraint, and over the **full tube**, which also
+includes the rise of omega before ``T_x`` and its decay after ``T_y`` (where the barrier (18) still
+bounds the error by ``Q / omega``, so a controller that keeps the barrier finite must keep it too).
+Each verdict is for one plant, the scenario's true plant (nominal model times
+``1 + plant.uncertainty``), and names its basis.
+
 1. **Feed-forward check.** The input that makes the true plant follow ``x_d`` exactly,
    ``u_ff = N^-1 (x_d'' - B(x_d, x_d') - d)``, against the saturation box, and the
    intervals where it leaves the box. If it does, exact tracking is impossible there;
    tracking *within the band* may still be possible.
 
-2. **Certificate** (a proof, under the assumptions below). From the scenario's initial
+2. **Certificate** (a numerical certificate, under the assumptions below: the interval
+   arithmetic is in floating point without outward rounding, so it is not called a proof).
+   From the scenario's initial
    state, each axis obeys ``x'' in [a_lo, a_hi]``, where the bounds hold over the
    saturation box, every disturbance with ``|d_l| <= max |d_l(t)|`` and a state box
    that is verified to contain every reachable state up to a horizon ``T`` (a fixpoint
@@ -26,7 +35,10 @@
    worst constraint violation ``s = max_k max(omega z - Q_f, -Q_g - omega z)`` over the
    grid. ``s < 0`` means that an input keeps a margin ``-s`` everywhere on the grid. The
    optimal input is then replayed on a 20 times finer grid and its violation there is
-   reported as well.
+   reported as well. The value IPOPT returns is the violation of *one* admissible input, an
+   **achievable** violation: an *upper* bound on the best achievable (a local optimiser may
+   miss a better input). Only a certificate gives a lower bound. With ``period`` the
+   constraint is imposed only on the nodes in that period (the prescribed period's check).
 
 The dynamics used by all three are :func:`heli2dof.plant.plant_terms`; the CasADi
 problem evaluates its plain-Python form on symbols, so there is no second copy.
@@ -35,7 +47,7 @@ problem evaluates its plain-Python form on symbols, so there is no second copy.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -206,8 +218,11 @@ def certificate(sc: Scenario, dt: float = 1e-4):
     """Earliest grid time at which every admissible input has violated the constraint.
 
     Returns ``(certificate or None, reach)`` where ``certificate`` is
-    ``{"earliest_violation_time": t, "axis": "pitch"|"yaw"}`` and ``reach`` holds the
-    tightest verified intervals of ``omega z1`` (``t``, ``lo``, ``hi``, ``horizon``).
+    ``{"earliest_violation_time": t, "axis": "pitch"|"yaw", "earliest_in_period": t or None,
+    "axis_in_period": ...}`` (the first grid time inside the prescribed period ``[T_x, T_y]`` at
+    which every input violates, None when there is none within the verified horizon) and
+    ``reach`` holds the tightest verified intervals of ``omega z1`` (``t``, ``lo``, ``hi``,
+    ``horizon``).
     """
     best = None
     for T in HORIZONS:
@@ -236,7 +251,11 @@ def certificate(sc: Scenario, dt: float = 1e-4):
         return None, reach
     k = int(np.argmax(hit))
     axis = AXES[int(np.argmax(certain[k]))]
-    return {"earliest_violation_time": float(t[k]), "axis": axis}, reach
+    in_period = hit & (t >= sc.constraint.T_x) & (t <= sc.constraint.T_y)
+    kp = int(np.argmax(in_period)) if in_period.any() else None
+    return {"earliest_violation_time": float(t[k]), "axis": axis,
+            "earliest_in_period": None if kp is None else float(t[kp]),
+            "axis_in_period": None if kp is None else AXES[int(np.argmax(certain[kp]))]}, reach
 
 
 # ---------------------------------------------------------------- 3. best achievable
@@ -259,10 +278,15 @@ def solve_opti(opti):
         return opti.debug, str(opti.stats().get("return_status", "failed"))
 
 
-def best_achievable(sc: Scenario, step: float = 0.02, max_iter: int = 3000, verbose: bool = False) -> dict | None:
-    """Minimal worst violation over all admissible inputs with full preview (CasADi + IPOPT).
+def best_achievable(sc: Scenario, step: float = 0.02, max_iter: int = 3000, verbose: bool = False,
+                    period: tuple[float, float] | None = None) -> dict | None:
+    """Smallest worst violation IPOPT finds over admissible inputs with full preview (CasADi + IPOPT).
 
-    Returns ``None`` when no constraint is active at any time, else a dict with
+    The value is achieved by the input returned: an achievable violation, an *upper* bound on the
+    best achievable (numerical evidence, not a proof). With ``period = (t_a, t_b)`` the constraint
+    is imposed only at the nodes with ``t_a <= t <= t_b`` (and the problem ends at ``t_b``).
+
+    Returns ``None`` when no constraint is active at any time (in the period), else a dict with
     ``violation`` (s on the grid, rad; negative is a margin), ``violation_fine`` (the
     optimal input replayed on a 20x finer grid), ``t``, ``x`` (n+1, 4), ``u`` (n, 2),
     ``solver_status``, ``step``, ``horizon`` and where the optimal trajectory comes
@@ -275,6 +299,8 @@ def best_achievable(sc: Scenario, step: float = 0.02, max_iter: int = 3000, verb
     except AttributeError:  # pragma: no cover - older casadi
         pass
     horizon = _constraint_horizon(sc, step / 10)
+    if period is not None:
+        horizon = min(horizon, float(period[1]))
     if horizon <= 0:
         return None
     n = max(1, int(math.ceil(horizon / step)))
@@ -315,7 +341,11 @@ def best_achievable(sc: Scenario, step: float = 0.02, max_iter: int = 3000, verb
             opti.subject_to(U[i, :] >= lo[i])
         if math.isfinite(hi[i]):
             opti.subject_to(U[i, :] <= hi[i])
-    act = np.flatnonzero(om > 1e-12)
+    in_period = (np.ones(t.size, bool) if period is None
+                 else (t >= period[0] - 1e-9 * step) & (t <= period[1] + 1e-9 * step))
+    act = np.flatnonzero((om > 1e-12) & in_period)
+    if act.size == 0:
+        return None
     for i in (0, 1):
         th = (X[i, act] - xd[act, i].reshape(1, -1)) * om[act].reshape(1, -1)
         opti.subject_to(th - qf[act, i].reshape(1, -1) <= s)
@@ -349,19 +379,43 @@ def best_achievable(sc: Scenario, step: float = 0.02, max_iter: int = 3000, verb
             x = np.array(fine(x, us[:, k], dist(tj, step / sub))).ravel()
             tt = tj + step / sub
             o, f_, g_ = _constraint_arrays(sc, np.array([tt]))
-            if o[0] > 1e-12:
+            if o[0] > 1e-12 and (period is None or period[0] <= tt <= period[1]):
                 xdt = _reference_arrays(sc, np.array([tt]))[0, :2]
                 th = o[0] * (x[:2] - xdt)
                 worst = max(worst, float(np.max(np.maximum(th - f_[0], -g_[0] - th))))
     return {"violation": sv, "violation_fine": worst if math.isfinite(worst) else None, "t": t,
             "x": xs.T, "u": us.T, "solver_status": status, "step": step, "horizon": horizon,
-            "worst_time": worst_time, "worst_axis": worst_axis}
+            "worst_time": worst_time, "worst_axis": worst_axis,
+            "period": None if period is None else [float(period[0]), float(period[1])]}
 
 
 # ------------------------------------------------------------------------- together
+#: The plant every verdict is for, in words (the certificate and the optimum hold for this plant only).
+TRUE_PLANT = "the scenario's true plant (nominal model times 1 + plant.uncertainty)"
+NOMINAL_PLANT = "the nominal plant (no uncertainty)"
+
+
+def _signed(o: dict | None) -> float | None:
+    """The worse of the grid and the fine-grid signed violation of an optimal-control result."""
+    if o is None:
+        return None
+    return max(o["violation"], o["violation_fine"]) if o["violation_fine"] is not None else o["violation"]
+
+
+def _certificate_basis(cert: dict) -> str:
+    del cert  # one basis for every reachability certificate: its interval bounds are not outward-rounded
+    return "reachability certificate (numerical certificate: floating-point interval bounds)"
+
+
+def _window_basis(w: dict) -> str:
+    a, b = w["window"]
+    return (f"window certificate on [{a:g}, {b:g}] s (numerical certificate: the known functions of time are "
+            "enclosed from a finer grid)")
+
+
 @dataclass(frozen=True)
 class FeasibilityReport:
-    """All three checks for one scenario (see the module docstring)."""
+    """All three checks for one scenario and one plant (see the module docstring)."""
 
     scenario: Scenario
     feedforward: dict
@@ -373,36 +427,75 @@ class FeasibilityReport:
     #: The certificates on [T - 1, T + 1] around T_x and T_y (:func:`heli2dof.analysis.convexity.
     #: transition_certificates`), None when not asked for.
     windows: list | None = None
+    #: The optimal-control check over the prescribed period alone, when the full tube's was not
+    #: feasible (a feasible full tube is feasible in the period with the same input).
+    optimal_period: dict | None = None
+    #: The same checks for the nominal plant (:func:`check` with ``nominal``), else None.
+    nominal: "FeasibilityReport | None" = None
+    plant: str = TRUE_PLANT
 
     @property
-    def _window_proof(self) -> dict | None:
-        return next((w for w in self.windows or () if w["certified"]), None)
+    def prescribed_period(self) -> tuple[float, float] | None:
+        """``(T_x, T_y)``, or None when the scenario has none (``T_y <= T_x``, case 3)."""
+        c = self.scenario.constraint
+        return (float(c.T_x), float(c.T_y)) if c.T_y > c.T_x else None
+
+    def _optimum_verdict(self, o: dict | None, what: str) -> tuple[bool | None, str | None]:
+        if o is None or o["solver_status"] != "solved":
+            return None, None
+        v = _signed(o)
+        return bool(v < 0 and o["violation"] < 0), f"optimal control over {what} (numerical evidence)"
+
+    def _full_tube(self) -> tuple[bool | None, str | None]:
+        if self.certificate is not None:
+            return False, _certificate_basis(self.certificate)
+        w = next((w for w in self.windows or () if w["certified"]), None)
+        if w is not None:
+            return False, _window_basis(w)
+        if self.optimal is None:
+            if not self.optimal_skipped and not self._constrained:
+                return True, "no constraint is active at any time"
+            return None, None
+        return self._optimum_verdict(self.optimal, "the full tube")
+
+    def _prescribed(self) -> tuple[bool | None, str | None]:
+        p = self.prescribed_period
+        if p is None:
+            return None, "no prescribed period (T_y <= T_x)"
+        if self.certificate is not None and self.certificate.get("earliest_in_period") is not None:
+            return False, _certificate_basis(self.certificate)
+        w = next((w for w in self.windows or () if w["certified"] and p[0] <= w["window"][0]
+                  and w["window"][1] <= p[1]), None)
+        if w is not None:
+            return False, _window_basis(w)
+        full, basis = self._optimum_verdict(self.optimal, "the full tube")
+        if full:  # the input that keeps the whole tube keeps the period
+            return True, basis
+        if self.optimal_period is not None:
+            return self._optimum_verdict(self.optimal_period, f"[{p[0]:g}, {p[1]:g}] s only")
+        return None, None
+
+    def periods(self) -> dict:
+        """The two verdicts, each with the window it covers and its basis: ``prescribed`` ([T_x, T_y],
+        where the paper claims the constraint) and ``full_tube`` (wherever omega > 0, including the
+        rise before T_x and the decay after T_y)."""
+        pf, pb = self._prescribed()
+        ff, fb = self._full_tube()
+        h = _constraint_horizon(self.scenario, 1e-3)
+        return {"prescribed": {"window": None if self.prescribed_period is None else list(self.prescribed_period),
+                               "feasible": pf, "basis": pb},
+                "full_tube": {"window": [0.0, h] if h > 0 else None, "feasible": ff, "basis": fb}}
 
     @property
     def feasible(self) -> bool | None:
-        """False when proven (a certificate from t = 0 or at a transition) or shown numerically
-        (optimal violation > 0)."""
-        if self.certificate is not None or self._window_proof is not None:
-            return False
-        if self.optimal is None:
-            return True if (not self.optimal_skipped and not self._constrained) else None
-        v = self.optimal["violation_fine"] if self.optimal["violation_fine"] is not None else self.optimal["violation"]
-        if self.optimal["solver_status"] != "solved":
-            return None
-        return bool(v < 0 and self.optimal["violation"] < 0)
+        """The full tube's verdict (see :meth:`periods` for the prescribed period's): False when a
+        certificate or the optimal-control check (violation > 0) says so, True when an input keeps it."""
+        return self._full_tube()[0]
 
     @property
     def basis(self) -> str | None:
-        """What ``feasible`` rests on: the certificate (proof) or optimal control (evidence)."""
-        if self.certificate is not None:
-            return "certificate (proof)"
-        if self._window_proof is not None:
-            return f"window certificate at {self._window_proof['transition']} (proof)"
-        if self.optimal is not None and self.feasible is not None:
-            return "optimal control (numerical evidence)"
-        if self.feasible is True:
-            return "no constraint is active at any time"
-        return None
+        """What ``feasible`` rests on (a certificate, or optimal control as numerical evidence)."""
+        return self._full_tube()[1]
 
     @property
     def _constrained(self) -> bool:
@@ -411,45 +504,70 @@ class FeasibilityReport:
     def to_json(self) -> dict:
         """The content of feasibility.json (no arrays; None where a check was not run)."""
         o = self.optimal
-        return {
+        op = self.optimal_period
+        out = {
             "scenario": self.scenario.name,
+            "plant": self.plant,
             "feasible": self.feasible,
             "basis": self.basis,
+            "periods": self.periods(),
             "certificate": self.certificate,
             "certificate_horizon": None if self.reach is None else self.reach["horizon"],
             "feedforward_exceeds": self.feedforward["exceeds"],
             "feedforward_max_abs_u": self.feedforward["max_abs_u"],
             # one sign convention throughout: a signed violation is > 0 outside the constraint and < 0
-            # inside it (then -value is the margin kept); best_achievable_violation is its positive part
+            # inside it (then -value is the margin kept); best_achievable_violation is its positive part.
+            # It is the violation of the input IPOPT returned: achievable, an upper bound on the best.
             "best_achievable_violation": None if o is None else max(o["violation"], 0.0),
             "best_achievable_signed_violation": None if o is None else o["violation"],
             "best_achievable_signed_violation_fine_grid": None if o is None else o["violation_fine"],
             "optimal_control": None if o is None else {"step": o["step"], "horizon": o["horizon"],
                                                        "solver_status": o["solver_status"],
                                                        "worst_time": o["worst_time"], "worst_axis": o["worst_axis"]},
+            "optimal_control_prescribed_period": None if op is None else {
+                k: op[k] for k in ("period", "step", "horizon", "solver_status", "worst_time", "worst_axis",
+                                   "violation", "violation_fine")},
             "optimal_skipped": self.optimal_skipped,
             "windows": None if self.windows is None else [
-                {k: w[k] for k in ("transition", "window", "certified", "proved_violation", "reason")}
+                {k: w[k] for k in ("transition", "window", "inside_period", "certified", "proved_violation", "reason")}
                 | {"window_optimum_violation": w["window_optimum"]["violation"],
                    "window_optimum_solver_status": w["window_optimum"]["solver_status"]} for w in self.windows],
             "notes": self.notes,
         }
+        if self.nominal is not None:
+            out["nominal"] = {k: v for k, v in self.nominal.to_json().items() if k not in ("scenario", "nominal")}
+        return out
 
 
-def check(sc: Scenario, skip_optimal: bool = False, ocp_step: float = 0.02, windows: bool = False
-          ) -> FeasibilityReport:
-    """Run the feed-forward check, the certificate, (unless skipped) the optimal-control bound and,
-    with ``windows``, the certificates around the transitions (about 10 s a window)."""
+def check(sc: Scenario, skip_optimal: bool = False, ocp_step: float = 0.02, windows: bool = False,
+          nominal: bool = False) -> FeasibilityReport:
+    """Run the feed-forward check, the certificate, (unless skipped) the optimal-control check (and,
+    when the full tube is not shown feasible, the same over the prescribed period alone) and, with
+    ``windows``, the certificates around the transitions (about 10 s a window); with ``nominal``
+    all of it once more for the nominal plant (``report.nominal``)."""
+    rep = _check(sc, skip_optimal, ocp_step, windows)
+    if nominal:
+        from ..scenario.variants import nominal_plant
+
+        rep = replace(rep, nominal=replace(_check(nominal_plant(sc), skip_optimal, ocp_step, windows),
+                                           plant=NOMINAL_PLANT))
+    return rep
+
+
+def _check(sc: Scenario, skip_optimal: bool, ocp_step: float, windows: bool) -> FeasibilityReport:
     notes = []
     ff = feedforward(sc)
     cert, reach = certificate(sc)
     if reach is None:
         notes.append("certificate not computed: the input is unbounded (no saturation), so no acceleration bound exists")
-    opt = None
+    opt = opt_period = None
+    c = sc.constraint
     if not skip_optimal:
         opt = best_achievable(sc, step=ocp_step)
         if opt is None:
             notes.append("no constraint is active at any time (omega = 0 throughout): nothing to optimise")
+        elif c.T_y > c.T_x and not (opt["solver_status"] == "solved" and _signed(opt) < 0 and opt["violation"] < 0):
+            opt_period = best_achievable(sc, step=ocp_step, period=(c.T_x, c.T_y))
     wins = None
     if windows:
         from .convexity import transition_certificates
@@ -457,4 +575,4 @@ def check(sc: Scenario, skip_optimal: bool = False, ocp_step: float = 0.02, wind
         wins = transition_certificates(sc)
         if not wins:
             notes.append("no transition window [T - 1, T + 1] lies inside (0, duration): no window certificate tried")
-    return FeasibilityReport(sc, ff, cert, reach, opt, skip_optimal, notes, wins)
+    return FeasibilityReport(sc, ff, cert, reach, opt, skip_optimal, notes, wins, opt_period)

@@ -331,7 +331,7 @@ def plot_feasibility(report, path: str | Path | None = None):
         if report.certificate is not None:
             tc = report.certificate["earliest_violation_time"]
             ax.axvline(tc, color=C_EVENT, ls=":", lw=1.2)
-            ax.annotate(f"every input violates ({report.certificate['axis']})\nby t = {tc:.4f} s", (tc, 1.0),
+            ax.annotate(f"every input violates ({report.certificate['axis']})\nat t = {tc:.4f} s", (tc, 1.0),
                         xycoords=("data", "axes fraction"), xytext=(3, -3), textcoords="offset points",
                         va="top", fontsize=7, color=C_EVENT)
         ax.set_title(f"({'ab'[col]}) {name}: reachable error, first "
@@ -371,7 +371,12 @@ def plot_feasibility(report, path: str | Path | None = None):
         legend(ax, fontsize=7)
     for ax in axes.flat:
         ax.grid(alpha=0.3)
-    fig.suptitle(f"{sc.name}: feasible = {report.feasible} ({report.basis})", fontsize=11)
+    per = report.periods()
+    p = per["prescribed"]
+    fig.suptitle(f"{sc.name}, {report.plant}: prescribed period "
+                 + ("none" if p["window"] is None else f"[{p['window'][0]:g}, {p['window'][1]:g}] s feasible = "
+                    f"{p['feasible']}") + f"; full tube feasible = {per['full_tube']['feasible']}\n"
+                 f"({per['full_tube']['basis']})", fontsize=9)
     fig.tight_layout()
     if path is not None:
         save(fig, path)

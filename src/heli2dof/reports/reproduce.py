@@ -3,7 +3,7 @@
 Writes into ``out`` (default ``results/``): ``fig2_time_shift.png/.pdf`` (Fig. 2); one
 folder per case as printed (``case1/`` ... with the files of ``heli2dof run`` and a
 ``feasibility/`` folder with the files of ``heli2dof feasibility``); the variants
-``case1_applied/``, ``case1_fair/`` ...; the second rig's ``quanser_case1_fair/``; and
+``case1_applied/``, ``case1_fair/`` ..., the tight variants ``case1_tight/`` ...; the second rig's ``quanser_case1_fair/``; and
 ``summary.md`` with one metrics row per run. Into ``docs`` (default ``docs/``):
 ``REPRODUCTION.md``, ``COMPARISON.md`` (Fig. 6 and 7, ablations, PID and LQR; its runs go
 to ``out/compare_*``), ``REALISM.md`` (the rig-realism study; ``out/realism/``) and
@@ -27,7 +27,15 @@ def _save_doc_figure(fig, path: Path) -> Path:
     return path.with_suffix(".png")
 
 
-def _feasibility(sc, out: Path, log):
+def tight_names() -> list[str]:
+    """The shipped tight variants (``<case>_tight``) of :data:`CASES`, in order."""
+    from ..scenario import files as scenario
+
+    have = scenario.shipped()
+    return [f"{n}_tight" for n in CASES if f"{n}_tight" in have]
+
+
+def _feasibility(sc, out: Path, log, nominal: bool = False):
     import matplotlib.pyplot as plt
 
     from ..analysis.feasibility import check
@@ -35,7 +43,7 @@ def _feasibility(sc, out: Path, log):
     from ..storage import OutputFolder
 
     with OutputFolder(out, FEASIBILITY_FILES, what="output folder"):
-        rep = check(sc)
+        rep = check(sc, nominal=nominal)
         j, fig = write_feasibility(rep, out)
     log(f"{sc.name}: feasible = {j['feasible']} ({j['basis']}); wrote {out}")
     return rep, j, fig, plt
@@ -53,7 +61,8 @@ def check_request(out: Path, docs: Path | None, overrides=()) -> list:
     from ..storage import check_creatable
 
     scs = []
-    for variant in (*(v for name in CASES for v in (name, f"{name}_applied", f"{name}_fair")), "quanser_case1_fair"):
+    for variant in (*(v for name in CASES for v in (name, f"{name}_applied", f"{name}_fair")), *tight_names(),
+                    "quanser_case1_fair"):
         sc = scenario.load(variant, overrides)
         check_resources(sc)
         check_feasibility_request(sc)
@@ -112,7 +121,8 @@ def _reproduce(out: Path, overrides, log, docs, write_text) -> dict:
         log(f"{name}: numerics (smaller steps, adaptive solver) ...")
         c["numerics"] = study.numerics(sc)
         c["controller"] = study.controller_table(sc)
-        rep, j, f, _ = _feasibility(sc, out / name / "feasibility", log)
+        # the nominal plant beside the true one where the true plant's full tube is out of reach
+        rep, j, f, _ = _feasibility(sc, out / name / "feasibility", log, nominal=name == "case1")
         if j["feasible"] is False and j["certificate"] is None:
             # the verdict rests on the optimal-control bound alone: check it does not depend on the grid
             from ..analysis.feasibility import best_achievable
@@ -122,6 +132,15 @@ def _reproduce(out: Path, overrides, log, docs, write_text) -> dict:
                                            "violation_fine": half["violation_fine"]}}
             log(f"{name}: optimal-control bound at step {half['step']:g} s: {half['violation']:.5g} rad")
         c["feasibility"] = j
+        c["T_y"], c["mu_2"] = sc.constraint.T_y, sc.constraint.mu_2
+        if name == "case1":  # the nominal plant beside the true one: its window certificates and its run
+            from ..analysis.convexity import transition_certificates
+            from ..sim.simulate import simulate
+
+            nom = variants.nominal_plant(sc)
+            c["nominal_windows"] = transition_certificates(nom)
+            rn = simulate(nom)
+            c["nominal_run"] = {"status": rn.status, "event_time": rn.event_time}
         if fig_dir:
             c["fig_feasibility"] = _save_doc_figure(f, fig_dir / f"{name}_feasibility")
         plt.close(f)
@@ -150,6 +169,41 @@ def _reproduce(out: Path, overrides, log, docs, write_text) -> dict:
         c["short"] = short_verdict(c)
         cases.append(c)
 
+    # The tight variants: the paper's reference, the constraint binding, mu_2 by rule 4 (variants.tight_variant).
+    from ..analysis.feasibility import best_achievable
+
+    tight = []
+    for name in CASES:
+        t = {"case": name, "name": f"{name}_tight"}
+        if not overrides:
+            rule = variants.tight_variant(scenario.load(name), best_achievable)
+            shipped = f"{name}_tight" in tight_names()
+            if (rule is None) == shipped or (rule is not None and rule[0] != scenario.load(f"{name}_tight")):
+                raise RuntimeError(f"the shipped {name}_tight.toml differs from what variants.tight_variant gives; "
+                                   "regenerate it")
+            t["changes"] = None if rule is None else rule[1]
+        con = scenario.load(name, overrides).constraint
+        t["no_period"] = not con.T_y > con.T_x
+        if f"{name}_tight" in tight_names():
+            tv = scenario.load(f"{name}_tight", overrides)
+            rt, mt = run_scenario(tv, out / tv.name)
+            rows.append(mt)
+            t["claims"] = study.claims(rt)
+            t["metrics"] = mt
+            _, t["feasibility"], f, _ = _feasibility(tv, out / tv.name / "feasibility", log)
+            if fig_dir:
+                t["fig_feasibility"] = _save_doc_figure(f, fig_dir / f"{tv.name}_feasibility")
+            plt.close(f)
+            if fig_dir:
+                f = plots.plot_run(rt)
+                t["fig_run"] = _save_doc_figure(f, fig_dir / tv.name)
+                plt.close(f)
+        tight.append(t)
+    for c in cases:
+        tv = next((t for t in tight if t["case"] == c["name"] and "claims" in t), None)
+        if tv is not None:
+            c["tight_name"], c["tight_mu_2"] = tv["name"], scenario.load(tv["name"], overrides).constraint.mu_2
+
     # The second rig: case 1 on the Quanser 2-DOF Helicopter, by the rules of variants.quanser_fair.
     quanser = scenario.load("quanser_case1_fair", overrides)
     if not overrides and quanser != variants.quanser_fair(scenario.load("case1"))[0]:
@@ -168,7 +222,7 @@ def _reproduce(out: Path, overrides, log, docs, write_text) -> dict:
     write_text(out / "summary.md", "\n".join(lines))
     log(f"summary: wrote {out}/summary.md")
     if docs is not None:
-        write_reproduction(docs / "REPRODUCTION.md", fig_dir, cases, fig2)
+        write_reproduction(docs / "REPRODUCTION.md", fig_dir, cases, fig2, tight=tight)
         log(f"study: wrote {docs}/REPRODUCTION.md")
         from .comparison import write_comparison
 

@@ -87,38 +87,104 @@ def _controller_text(rows: list[dict]) -> list[str]:
     return lines
 
 
+def _period_lines(j: dict) -> list[str]:
+    """The two verdicts of a feasibility.json block, each over its own period and with its basis."""
+    p, f = j["periods"]["prescribed"], j["periods"]["full_tube"]
+    out = []
+    if p["window"] is None:
+        out.append(f"- Prescribed period: none ({p['basis']}).")
+    else:
+        out.append(f"- Prescribed period [{p['window'][0]:g}, {p['window'][1]:g}] s: feasible = **{p['feasible']}**"
+                   + (f" ({p['basis']})." if p["basis"] else "."))
+    out.append("- Full tube" + ("" if f["window"] is None else f" [{f['window'][0]:g}, {f['window'][1]:.4g}] s")
+               + f" (the rise of omega before T_x and its decay after T_y included): feasible = **{f['feasible']}**"
+               + (f" ({f['basis']})." if f["basis"] else "."))
+    return out
+
+
 def _feasibility_text(j: dict) -> list[str]:
     cert = j["certificate"]
-    lines = [f"- Feed-forward input for exact tracking: max |u_ff| = {_f(j['feedforward_max_abs_u'], 4)} V; it leaves "
+    lines = [f"- Plant: {j['plant']}; every statement below is for this one plant.",
+             f"- Feed-forward input for exact tracking: max |u_ff| = {_f(j['feedforward_max_abs_u'], 4)} V; it leaves "
              f"the +-24 V box on " + (", ".join(f"[{a:.3f}, {b:.3f}] s" for a, b in j["feedforward_exceeds"])
                                       or "no interval") + "."]
     if cert is not None:
-        lines.append(f"- Certificate (proof under the stated assumptions, for the scenario's true plant, i.e. with its uncertainty): **every admissible input violates the "
-                     f"{cert['axis']} constraint by t = {cert['earliest_violation_time']:.4f} s**.")
+        lines.append("- Reachability certificate (numerical certificate: floating-point interval bounds, under the "
+                     "stated assumptions): **every admissible input "
+                     f"violates the {cert['axis']} constraint at t = {cert['earliest_violation_time']:.4f} s**.")
     else:
-        lines.append(f"- Certificate: none found (the reachable sets, verified for {_f(j['certificate_horizon'])} s, "
-                     "do not lie outside the constraint; this proves nothing either way).")
+        lines.append(f"- Reachability certificate: none found (the reachable sets, verified for "
+                     f"{_f(j['certificate_horizon'])} s, do not lie outside the constraint; this shows nothing either "
+                     "way).")
     if j["best_achievable_signed_violation"] is not None:
         oc = j["optimal_control"]
         m = j["best_achievable_signed_violation"]
         fine = j["best_achievable_signed_violation_fine_grid"]
-        lines.append(f"- Best achievable with full preview (CasADi/IPOPT, step {oc['step']:g} s, horizon "
+        lines.append(f"- Achievable with full preview over the full tube (CasADi/IPOPT, step {oc['step']:g} s, horizon "
                      f"{oc['horizon']:.4g} s, {oc['solver_status']}): worst signed violation (> 0: outside the "
                      f"constraint) **{m:+.4g} rad** on the grid, {_f(fine, 4) if fine is None else f'{fine:+.4g}'} "
                      "replayed on a 20x finer grid"
                      + (" (an input exists that keeps this margin)" if m < 0 else "")
-                     + f"; tightest at t = {oc['worst_time']:.2f} s ({oc['worst_axis']}).")
+                     + f"; tightest at t = {oc['worst_time']:.2f} s ({oc['worst_axis']}). This is the violation of "
+                     "the input IPOPT found, an upper bound on the best achievable; only a certificate bounds it "
+                     "from below.")
+    op = j.get("optimal_control_prescribed_period")
+    if op is not None:
+        lines.append(f"- The same over the prescribed period [{op['period'][0]:g}, {op['period'][1]:g}] s alone: "
+                     f"worst signed violation **{op['violation']:+.4g} rad** on the grid, "
+                     + ("-" if op["violation_fine"] is None else f"{op['violation_fine']:+.4g}")
+                     + f" replayed 20x finer; tightest at t = {op['worst_time']:.2f} s ({op['worst_axis']}).")
     if j.get("half_step_check"):
         h = j["half_step_check"]
         lines.append(f"- The same problem on a grid twice as fine (step {h['step']:g} s): worst signed violation "
                      f"{h['violation']:+.4g} rad ({h['violation_fine']:+.4g} replayed 20x finer): the bound does not "
                      "come from the grid.")
-    lines.append(f"- Verdict: feasible = **{j['feasible']}** ({j['basis']}).")
+    lines += _period_lines(j)
+    if j.get("nominal") is not None:
+        lines.append(f"- The same checks for the nominal plant (`heli2dof feasibility {j['scenario']} --nominal`):")
+        lines += ["  " + x for x in _feasibility_text(j["nominal"])]
     return lines
 
 
-def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str) -> None:
-    """Write docs/REPRODUCTION.md from the study's results (see :func:`heli2dof.reproduce.reproduce`)."""
+def _tight_section(tight: list[dict], rel) -> list[str]:
+    """The tight variants: the rule, what it gave for each case, their feasibility and C1-C5."""
+    from ..scenario.variants import MU2_LADDER, TIGHT_MARGIN
+
+    L = ["## Tight variants: the constraint binds, and some input keeps it", "",
+         "`case1_fair` never comes close to its constraint, so it cannot test what the paper is about. A tight "
+         "variant keeps the paper's reference, initial state and bounds, feeds the observer S(u) (rule 1), and "
+         f"shortens the decay after T_y to the largest mu_2 of {', '.join(f'{m:g}' for m in MU2_LADDER)} (the "
+         "paper's own 0.7 to its 0.03) at which the optimal-control check of the whole tube keeps a margin of "
+         f"{TIGHT_MARGIN:g} rad on its grid and on the 20x finer replay (rule 4, "
+         "`heli2dof.scenario.variants.tight_variant`; numerical evidence; no controller is run to choose it).", ""]
+    for t in tight:
+        if "claims" not in t:
+            L += [f"- {t['case']}: the rule gives no tight variant ("
+                  + ("no prescribed period: T_x = T_y" if t.get("no_period") else
+                     "no mu_2 of the ladder keeps the margin: the constraint is out of reach before T_y already")
+                  + ")."]
+    for t in tight:
+        if "claims" not in t:
+            continue
+        m = t["metrics"]
+        L += ["", f"### {t['name']}", ""]
+        L += [f"- {ch}" for ch in t.get("changes") or ()]
+        L += ["", f"Feasibility (`heli2dof feasibility {t['name']}`):", ""]
+        L += _feasibility_text(t["feasibility"])
+        L += ["", f"`heli2dof run {t['name']}`: status {m['status']}"
+              + ("" if m.get("first_violation_time") is None else
+                 f", the barrier's domain left at t = {m['first_violation_time']:.4g} s ({m['violation_axis']})")
+              + ":", ""]
+        L += _evidence(t["claims"])
+        if t.get("fig_run"):
+            L += ["", f"![{t['name']}]({rel(t['fig_run'])})"]
+        L.append("")
+    return L
+
+
+def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str, tight: list[dict] = ()) -> None:
+    """Write docs/REPRODUCTION.md from the study's results (see :func:`heli2dof.reproduce.reproduce`);
+    ``tight``: the tight variants (one entry per case; those the rule gives carry their claims)."""
     rel = lambda p: Path(p).relative_to(path.parent).as_posix()  # noqa: E731
     L = ["# Reproduction study: what the paper's experiments show, and why", "",
          "*Generated by `heli2dof reproduce` (`make reproduce`); do not edit by hand. Every number below comes from "
@@ -132,6 +198,7 @@ def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str) 
     for c in cases:
         rows += [(f"{c['name']} as printed", c["literal_claims"]), (f"{c['name']}_applied", c["applied_claims"]),
                  (f"{c['name']}_fair", c["fair_claims"])]
+    rows += [(t["name"], t["claims"]) for t in tight if "claims" in t]
     L += _claims_table(rows)
     L += ["", "How a verdict is decided (the same rule for every run, stated once in `heli2dof/analysis/rules.py`, every "
           "branch and threshold held by `tests/test_rules.py`):", ""]
@@ -207,6 +274,8 @@ def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str) 
         L += ["", f"`heli2dof run {name}_fair`:", ""]
         L += _evidence(c["fair_claims"])
         L += ["", f"![{name} fair]({rel(c['fig_fair'])})", ""]
+    if tight:
+        L += _tight_section(list(tight), rel)
     if all("theory" in c for c in cases):
         L += theory_section(cases)
     write_text(path, "\n".join(L) + "\n")
@@ -288,51 +357,97 @@ def theory_section(cases: list[dict]) -> list[str]:
             cert = c["feasibility"]["certificate"]
             parts.append(f"{c['name']} as printed meets (57), yet its run ends {j['bounds']['run_status']} at t = "
                          f"{j['bounds']['run_event_time']:.4g} s"
-                         + (f", and the reachability certificate proves that every admissible input violates its "
-                            f"constraint by t = {cert['earliest_violation_time']:.4g} s" if cert else ""))
+                         + (", and the reachability certificate (numerical certificate) "
+                            f"shows that every admissible input violates its constraint at t = "
+                            f"{cert['earliest_violation_time']:.4g} s" if cert else ""))
         L += ["", "; ".join(parts) + ". The theorem's conclusion (a bounded e1 = xi, hence the constraint) cannot hold "
               "there, so a premise fails: the boundedness the proof asserts and never establishes, ||D'|| <= D_bar with "
               "D = N delta(u) + ... (21) and ||Y|| <= Y_bar 'on a compact set', both taken for granted along a "
               "trajectory that the saturation makes impossible.", ""]
     L += ["Where (57) holds and the run stays bounded, compare the radii with the measured errors above: the theorem "
           "is a boundedness statement, not a performance bound.", ""]
-    # window certificates
-    L += ["## A sound certificate at the transitions (case 1 and the others)", "",
+    return L + windows_section(cases)
+
+
+def windows_section(cases: list[dict]) -> list[str]:
+    """The section on the window certificates: the table, what case 1's shows over which period, the nominal plant."""
+    L = ["## A numerical certificate at the transitions (case 1 and the others)", "",
           "`heli2dof.analysis.convexity.window_certificate`. The reachability certificate starts from t = 0 and is "
           "useless after half a second. This one argues by contradiction over a window [T - 1, T + 1] around each "
-          "transition T: *suppose* -Q_g < omega z < Q_f holds there on both axes. Then (i) the rates lie in a box "
+          "transition T, and over [T_y - 2, T_y], which lies inside the prescribed period: *suppose* "
+          "-Q_g < omega z < Q_f holds there on both axes. Then (i) the rates lie in a box "
           "that damping makes invariant from rest; (ii) interval arithmetic over (6)-(7) on every 2 ms cell, over "
           "the positions the tube allows, those rates, the saturation box and the scenario's d(t), bounds z'' = "
           "x'' - x_d''; (iii) Taylor's formula between any two grid times inside the tube bounds z' tighter, which "
           "tightens (ii), iterated; (iv) a Green's-function (convexity) test on every triple t0 < tm < t1. An empty "
           "velocity bound or a failed test contradicts the supposition. With the tube widened by delta, a "
-          "contradiction proves that *every* admissible input violates the constraint by more than delta; the "
+          "contradiction shows that *every* admissible input violates the constraint by more than delta; the "
           "largest such delta is found by bisection. Beside it, the window's optimum (numerical): the smallest worst "
           "violation over admissible inputs *and* every start in the tube at T - 1. `heli2dof feasibility SCENARIO "
           "--windows` runs the same certificates from the command line and then rests its verdict on them.", "",
-          "| case | transition | window (s) | certified | proved: every admissible input violates by more than | "
-          "window optimum (evidence) |", "|---|---|---|---|---|---|"]
+          "A window that reaches past T_y (or starts before T_x) speaks about the full tube only: the violation it "
+          "finds may lie in the decay (or the rise) of omega. It is a numerical certificate, not a proof (see the "
+          "assumptions below).", "",
+          "| case | window | window (s) | inside [T_x, T_y] | certified | certified: every admissible input violates "
+          "by more than | window optimum (evidence) |", "|---|---|---|---|---|---|---|"]
     for c in cases:
         for w in c["theory"]["windows"]:
             pv = w["proved_violation"]
             L.append(f"| {c['name']} | {w['transition']} | [{w['window'][0]:g}, {w['window'][1]:g}] | "
+                     f"{'yes' if w['inside_period'] else 'no'} | "
                      f"{'**yes**' if w['certified'] else 'no'} | " + ("-" if pv is None else f"**{pv:.4g} rad**")
                      + f" | {w['window_optimum']['violation']:+.4g} rad ({w['window_optimum']['solver_status']}) |")
     c1 = next((c for c in cases if c["name"] == "case1"), None)
     if c1 is not None:
         ws = {w["transition"]: w for w in c1["theory"]["windows"]}
         ty, tx = ws.get("T_y"), ws.get("T_x")
+        inside = ws.get("before T_y")
+        per = c1["feasibility"]["periods"]
         if ty is not None and ty["certified"]:
-            L += ["", f"**Case 1 is now infeasible by proof**, not only by the optimal-control bound: every admissible "
-                  f"input, for the scenario's true plant and d(t), leaves -Q_g < omega z < Q_f by more than "
-                  f"{ty['proved_violation']:.4g} rad somewhere in [{ty['window'][0]:g}, {ty['window'][1]:g}] s (the "
-                  f"optimal-control bound over the whole run is {c1['feasibility']['best_achievable_violation']:.3g} "
-                  f"rad, at t = {c1['feasibility']['optimal_control']['worst_time']:.4g} s; over this window alone "
+            L += ["", f"**What the case-1 certificate shows, and what it does not.** Every admissible input, for the "
+                  f"scenario's true plant and d(t), leaves -Q_g < omega z < Q_f by more than "
+                  f"{ty['proved_violation']:.4g} rad somewhere in [{ty['window'][0]:g}, {ty['window'][1]:g}] s "
+                  f"(numerical certificate). That window reaches past T_y = {c1['T_y']:g} s "
+                  f"into the decay of omega (mu_2 = {c1['mu_2']:g}), and the optimal-control check puts the worst "
+                  f"point there too: achievable {c1['feasibility']['best_achievable_violation']:.3g} rad at t = "
+                  f"{c1['feasibility']['optimal_control']['worst_time']:.4g} s (over this window alone "
                   f"{ty['window_optimum']['violation']:.4g} rad). The physics: in the window the reference "
                   f"accelerates at up to {ty['xdd_max'][0]:.3g} / {ty['xdd_max'][1]:.3g} rad/s^2 (pitch / yaw) while "
                   f"the input box moves the plant's acceleration over a half-range of at most "
                   f"{ty['authority'][0]:.3g} / {ty['authority'][1]:.3g} rad/s^2, and the tube, at least "
-                  f"{ty['tube_width_min']:.3g} rad wide, bounds how far ahead of the reference the plant may start."]
+                  f"{ty['tube_width_min']:.3g} rad wide, bounds how far ahead of the reference the plant may start."
+                  + ("" if inside is None else
+                     f" The window [{inside['window'][0]:g}, {inside['window'][1]:g}] s, which ends at T_y, is "
+                     + ("certified as well." if inside["certified"] else
+                        f"not certified, and its optimum is {inside['window_optimum']['violation']:+.4g} rad "
+                        "(< 0: an input keeps the constraint there)."))
+                  + f" Over the prescribed period the verdict is feasible = **{per['prescribed']['feasible']}** "
+                  f"({per['prescribed']['basis']}); over the full tube **{per['full_tube']['feasible']}** "
+                  f"({per['full_tube']['basis']}). So what is shown is not that the paper's claim over "
+                  f"[{per['prescribed']['window'][0]:g}, {per['prescribed']['window'][1]:g}] s is physically "
+                  "impossible, but that no controller that keeps the barrier finite (which needs the tube wherever "
+                  "omega > 0) can run case 1 as printed through the decay after T_y."
+                  + (f" With a shorter decay the whole tube is feasible: `{c1['tight_name']}` (mu_2 = "
+                     f"{c1['tight_mu_2']:g}, section \"Tight variants\")." if c1.get("tight_name") else "")]
+            nw = c1.get("nominal_windows")
+            nf = c1["feasibility"].get("nominal")
+            if nf is not None:
+                nty = next((w for w in nw or () if w["transition"] == "T_y"), None)
+                nrun = c1.get("nominal_run")
+                L += ["", "**The nominal plant** (no uncertainty; `heli2dof feasibility case1 --nominal --windows`): "
+                      f"achievable worst violation over the full tube {nf['best_achievable_violation']:.3g} rad (at t = "
+                      f"{nf['optimal_control']['worst_time']:.4g} s)"
+                      + ("" if nty is None else
+                         (f"; the window certificate on [{nty['window'][0]:g}, {nty['window'][1]:g}] s: every "
+                          f"admissible input violates by more than {nty['proved_violation']:.4g} rad (numerical "
+                          "certificate)" if nty["certified"] else
+                          f"; no window certificate on [{nty['window'][0]:g}, {nty['window'][1]:g}] s"))
+                      + f"; prescribed period: feasible = **{nf['periods']['prescribed']['feasible']}** "
+                      f"({nf['periods']['prescribed']['basis']}); full tube: "
+                      f"**{nf['periods']['full_tube']['feasible']}** ({nf['periods']['full_tube']['basis']})"
+                      + ("" if nrun is None else
+                         f". The proposed controller on the nominal plant: status {nrun['status']}"
+                         + ("" if nrun["event_time"] is None else f" at t = {nrun['event_time']:.4g} s")) + "."]
         if tx is not None and not tx["certified"]:
             m = tx["axes"]
             L += ["", f"At T_x no certificate of this kind can exist for this window (numerical evidence): the window "
@@ -345,9 +460,11 @@ def theory_section(cases: list[dict]) -> list[str]:
           "by its amplitude, as the reachability certificate assumes, "
           "`window_certificate(..., disturbance_model=\"bounded\")`). The known functions of time (x_d and its "
           "derivatives, omega, Q_f, Q_g, d) are enclosed on each cell from a 10 times finer grid widened by a "
-          "curvature term: the one step that is not interval arithmetic. Tests: `tests/test_convexity.py` (closed "
+          "curvature term, and the interval arithmetic is in floating point without outward rounding: so this is a "
+          "numerical certificate, not a proof. Each verdict is for the plant named (the scenario's true plant, "
+          "or the nominal plant where it is said). Tests: `tests/test_convexity.py` (closed "
           "forms of steps (iii) and (iv), the invariant box, random and tracking admissible inputs all violating "
-          "by more than the proved amount, the proved amount below the window optimum).", ""]
+          "by more than the certified amount, the certified amount below the window optimum).", ""]
     return L
 
 
@@ -368,9 +485,10 @@ def short_verdict(c: dict) -> str:
                       f"{c['windup_event'][0]:.4g} s; with S(u) the run lasts to {_f(c['windup_event'][1])} s"
                       + (", where the physical limit stops it" if c["feasibility"]["feasible"] is False else ""))
     if c["feasibility"]["feasible"] is False:
-        causes.append("physics: " + ("no admissible input can meet the constraint (proof)" if c["feasibility"]["certificate"]
-                                     else "no admissible input found that meets the constraint (optimal control: "
-                                          f"best achievable worst violation {c['feasibility']['best_achievable_violation']:.3g} rad)"))
+        per = c["feasibility"]["periods"]
+        causes.append(f"physics: no admissible input keeps the full tube, rise and decay included "
+                      f"({per['full_tube']['basis']}); over the prescribed period alone feasible = "
+                      f"{per['prescribed']['feasible']} ({per['prescribed']['basis']})")
     if causes:
         parts.append("causes: " + "; ".join(causes))
     if c["numerics_excluded"]:

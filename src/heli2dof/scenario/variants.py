@@ -11,7 +11,7 @@ running the controller. The rules, applied in this order to a case as printed:
 2. **Reference steepness**: the largest value in :data:`STEEPNESS_LADDER` for which the
    feed-forward input that tracks x_d exactly stays inside the saturation box wherever
    ``omega(t) >= 0.01`` (where the barrier bounds the error by at most ``100 Q``).
-3. **Initial state**: if the certificate proves that *no* admissible input can meet the
+3. **Initial state**: if the certificate (numerical) shows that *no* admissible input can meet the
    constraint from the printed initial state, the plant starts on the reference:
    ``x1(0) = x_d(0)``, ``x2(0) = x_d'(0)``.
 

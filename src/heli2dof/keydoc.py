@@ -30,6 +30,11 @@ MEANINGS: dict[str, str] = {
     "initial.x2": "initial angular rates [Theta', Psi'], rad/s",
     "plant.u_min": "lower saturation limit of the input voltage per axis, V (< 0; -inf: none)",
     "plant.u_max": "upper saturation limit of the input voltage per axis, V (> 0; inf: none)",
+    "plant.thrust": "true plant's torque against rotor voltage: linear (the paper) or quadratic (sign kept; "
+                    "heli2dof/model/thrust.py); the controllers' model stays linear",
+    "plant.thrust_gain": "quadratic thrust: k_q of f(v) = sign(v) k_q max(|v| - dead_zone, 0)^2, 1/V (> 0; "
+                         "default 0.0664 from the AERO data)",
+    "plant.dead_zone": "true plant: rotor voltage per axis below which the rotor makes no torque, V (>= 0; 0: none)",
     "disturbance.scale": "factor on the disturbance d(t) of Section IV (0: none)",
     "disturbance.phase": "phase added to the argument of every sinusoid of d(t), rad (0: as printed)",
     "reference.T_x": "reference x_d: start of its transition window, s (>= 0)",
@@ -106,6 +111,12 @@ MEANINGS: dict[str, str] = {
     "sensor.delay": "sampled loop: whole samples between measuring and acting (integer >= 0)",
     "actuator.time_constant": "first-order lag of the voltage per axis, s (>= 0; 0: none)",
     "actuator.dac_step": "DAC quantisation step of the voltage, V (>= 0; 0: none)",
+    "rig.voltage_limit": "heli2dof rig: largest |voltage| written to the rig per axis, V (> 0; commands are "
+                         "clipped to it; Quanser's wrapper uses 15, the AERO 2 amplifier allows 24)",
+    "rig.angle_limit": "heli2dof rig: safety stop when a measured |angle| exceeds this, rad (> 0; inf: none)",
+    "rig.rate_limit": "heli2dof rig: safety stop when a measured |rate| exceeds this, rad/s (> 0; inf: none)",
+    "rig.watchdog": "heli2dof rig: safety stop after this many missed deadlines in a row (integer >= 1)",
+    "rig.twin_timeout": "heli2dof twin: the twin process stops after this many seconds without a packet (> 0)",
     **{f"plant.nominal.{k}": f"nominal model (what the controller knows): {v}" for k, v in _PLANT.items()},
     **{f"plant.uncertainty.{k}": f"true plant = nominal * (1 + this): relative deviation of {k} (> -1)"
        for k in _PLANT},

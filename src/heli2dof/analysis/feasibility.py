@@ -544,7 +544,11 @@ def check(sc: Scenario, skip_optimal: bool = False, ocp_step: float = 0.02, wind
     """Run the feed-forward check, the certificate, (unless skipped) the optimal-control check (and,
     when the full tube is not shown feasible, the same over the prescribed period alone) and, with
     ``windows``, the certificates around the transitions (about 10 s a window); with ``nominal``
-    all of it once more for the nominal plant (``report.nominal``)."""
+    all of it once more for the nominal plant (``report.nominal``). A true plant with a nonlinear
+    thrust map is refused (InputError): every check here models the torque as linear."""
+    from ..model.thrust import require_linear
+
+    require_linear(sc.plant, "feasibility")
     rep = _check(sc, skip_optimal, ocp_step, windows)
     if nominal:
         from ..scenario.variants import nominal_plant

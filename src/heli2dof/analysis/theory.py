@@ -76,7 +76,11 @@ class TheoryError(ScenarioError):
 
 
 def check_scope(sc) -> None:
-    """Refuse a scenario whose controller is not the paper's law (TheoryError, names the key)."""
+    """Refuse a scenario whose controller is not the paper's law (TheoryError, names the key), or whose
+    true plant's thrust is not linear (InputError: the bounds on Delta N assume it)."""
+    from ..model.thrust import require_linear
+
+    require_linear(sc.plant, "theory")
     c = sc.controller
     if c.law != "backstepping":
         raise TheoryError(f"controller.law = {c.law!r}: Theorem 1 is about the paper's law (45), "

@@ -92,8 +92,17 @@ QUANSER_2DOF_HELICOPTER = PlantParameters(
     L_ff=0.204, L_fd=0.0068, L_df=0.0219, L_dd=0.072,
 )
 
+#: The Quanser AERO 2 (NOTES 6): the user manual's body inertias J_p = 0.0232 and J_y = 0.0238
+#: kg m^2 (Table 2.2, as quoted by public lab code); every other value is the paper's set, which is
+#: the AERO's identified model (mass, centre-of-mass offset, damping, thrust constants): the
+#: manual quotes no thrust constants, and the AERO 2 shares the AERO's rotors and 0.168 m arm.
+#: Readings adopted: ``T_pp``, ``T_yy`` are the manual's J (to which (1)-(2) add ``m_v l_a^2``,
+#: 7e-6 kg m^2 here). Its scenarios drive the true plant with the quadratic thrust and the dead
+#: zone of :mod:`heli2dof.model.thrust`.
+QUANSER_AERO2 = PlantParameters(T_pp=0.0232, T_yy=0.0238)
+
 #: Named presets usable from scenario files (``plant.preset``).
-PRESETS = {"paper": PAPER, "quanser_2dof_helicopter": QUANSER_2DOF_HELICOPTER}
+PRESETS = {"paper": PAPER, "quanser_2dof_helicopter": QUANSER_2DOF_HELICOPTER, "quanser_aero2": QUANSER_AERO2}
 
 #: Default relative deviation of the true plant from the nominal model,
 #: ``true = nominal * (1 + delta)``. The paper leaves Delta B and Delta N unspecified;

@@ -23,6 +23,7 @@ from ..controllers.observer import DO_INPUT_CODES
 from ..errors import ConfigError
 from ..model.plant import DEFAULT_UNCERTAINTY, PAPER, PRESETS, PlantParameters, perturbed
 from ..model.reference import N_REF_PARAMS
+from ..model.thrust import QUADRATIC_GAIN, THRUST_MODES
 from ..model.time_shift import N_CON_PARAMS
 
 Pair = tuple[float, float]
@@ -150,7 +151,9 @@ class Plant:
     """Nominal model, true-plant uncertainty and input saturation (8).
 
     ``preset`` names the parameter set (:data:`heli2dof.model.plant.PRESETS`) that the
-    keys of ``[plant.nominal]`` not given in a scenario file default to.
+    keys of ``[plant.nominal]`` not given in a scenario file default to. ``thrust``,
+    ``thrust_gain`` and ``dead_zone`` shape the true plant's torque against the rotor voltage
+    (:mod:`heli2dof.model.thrust`); the controllers' nominal model stays linear.
     """
 
     preset: str = "paper"
@@ -158,6 +161,9 @@ class Plant:
     uncertainty: PlantUncertainty = PlantUncertainty(**DEFAULT_UNCERTAINTY)
     u_min: Pair = (-24.0, -24.0)
     u_max: Pair = (24.0, 24.0)
+    thrust: str = "linear"
+    thrust_gain: float = QUADRATIC_GAIN
+    dead_zone: Pair = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         _normalise(self)
@@ -165,6 +171,10 @@ class Plant:
         for lo, hi in zip(self.u_min, self.u_max):
             _check(lo < 0.0 and not math.isnan(lo), "u_min", f"must be < 0 (-inf allowed), got {self.u_min!r}")
             _check(hi > 0.0 and not math.isnan(hi), "u_max", f"must be > 0 (inf allowed), got {self.u_max!r}")
+        _check(self.thrust in THRUST_MODES, "thrust", f"must be one of {', '.join(THRUST_MODES)}, got {self.thrust!r}")
+        _positive(self, "thrust_gain")
+        _finite(self, "dead_zone")
+        _check(all(v >= 0 for v in self.dead_zone), "dead_zone", f"must be >= 0 V (0: none), got {self.dead_zone!r}")
 
     @property
     def true(self) -> PlantParameters:
@@ -530,6 +540,35 @@ class Actuator:
 
 
 @dataclass(frozen=True)
+class Rig:
+    """The real-time runner's safety supervisor and the digital twin (``heli2dof rig``,
+    :mod:`heli2dof.rig`); unused by the simulator.
+
+    ``voltage_limit``: the largest |voltage| written to the rig per axis, V (Quanser's own AERO 2
+    wrapper clips at 15 V; the amplifier allows 24 V): a command beyond it is clipped, not a trip.
+    Trips (zero volts, motors disabled, status ``safety_stop``): a measured angle beyond
+    ``angle_limit`` or a measured rate beyond ``rate_limit`` (per axis, absolute, inf: none),
+    ``watchdog`` deadlines missed in a row, a non-finite command. ``twin_timeout``: the twin
+    process stops by itself after this many seconds without a packet.
+    """
+
+    voltage_limit: Pair = (15.0, 15.0)
+    angle_limit: Pair = (1.5, 6.3)
+    rate_limit: Pair = (20.0, 20.0)
+    watchdog: int = 10
+    twin_timeout: float = 2.0
+
+    def __post_init__(self) -> None:
+        _normalise(self)
+        _positive(self, "voltage_limit", "twin_timeout")
+        for name in ("angle_limit", "rate_limit"):
+            v = getattr(self, name)
+            _check(all(x > 0 for x in v), name, f"must be > 0 (inf: none), got {v!r}")
+        _check(self.watchdog >= 1, "watchdog", f"must be an integer >= 1 (missed deadlines in a row), "
+               f"got {self.watchdog!r}")
+
+
+@dataclass(frozen=True)
 class Scenario:
     """Complete configuration of one run; defaults are case 1 of Section IV.
 
@@ -559,6 +598,7 @@ class Scenario:
     loop: Loop = Loop()
     sensor: Sensor = Sensor()
     actuator: Actuator = Actuator()
+    rig: Rig = Rig()
 
     def __post_init__(self) -> None:
         _normalise(self)

@@ -45,11 +45,14 @@ from ..controllers.base import (
 from ..model.barrier import barrier_margin
 from ..model.plant import disturbance, plant_terms, saturation
 from ..model.reference import reference
+from ..model.thrust import thrust
 from ..model.time_shift import CON_MU1, CON_MU2, CON_ORDER, CON_TX, CON_TY, constraint_bounds, time_shift
 
-# Environment vector: actuator limits, disturbance scale and phase.
-ENV_UMIN1, ENV_UMIN2, ENV_UMAX1, ENV_UMAX2, ENV_DIST_SCALE, ENV_DIST_PHASE = range(6)
-N_ENV_PARAMS = 6
+# Environment vector: actuator limits, disturbance scale and phase, the true plant's thrust map
+# (mode code, gain k_q, dead zone per axis; heli2dof.model.thrust).
+(ENV_UMIN1, ENV_UMIN2, ENV_UMAX1, ENV_UMAX2, ENV_DIST_SCALE, ENV_DIST_PHASE,
+ ENV_THRUST, ENV_THRUST_GAIN, ENV_DZ1, ENV_DZ2) = range(10)
+N_ENV_PARAMS = 10
 #: Size of the plant component's state.
 N_PLANT_STATE = 6
 
@@ -141,17 +144,21 @@ def observe(t, xp, ref, con, env, row, ctx):
 
 @inlined_kernel
 def plant_rhs(t, xp, u1, u2, plant_true, env, ap, dxp, row):
-    """True plant (3)-(4) with actuator: saturation (8), DAC, lag, disturbance; writes ``dxp[0:6]``
-    and the input signals of ``row``."""
+    """True plant (3)-(4) with actuator: saturation (8), DAC, lag, thrust map, disturbance; writes
+    ``dxp[0:6]`` and the input signals of ``row`` (``v1``, ``v2``: the rotor voltages, before the
+    thrust map)."""
     su1 = saturation(u1, env[ENV_UMIN1], env[ENV_UMAX1])  # (8)
     su2 = saturation(u2, env[ENV_UMIN2], env[ENV_UMAX2])
     v1, v2 = lag_input(xp, dac(su1, ap[A_DAC1]), dac(su2, ap[A_DAC2]), ap, dxp)
+    mode, gain = env[ENV_THRUST], env[ENV_THRUST_GAIN]
+    f1 = thrust(v1, mode, gain, env[ENV_DZ1])  # the identity in the linear mode without dead zone
+    f2 = thrust(v2, mode, gain, env[ENV_DZ2])
     tb1, tb2, tn11, tn12, tn21, tn22 = plant_terms(plant_true, xp[0], xp[1], xp[2], xp[3])
     d1, d2 = disturbance(t, env[ENV_DIST_SCALE], env[ENV_DIST_PHASE])
     dxp[0] = xp[2]
     dxp[1] = xp[3]
-    dxp[2] = tb1 + tn11 * v1 + tn12 * v2 + d1
-    dxp[3] = tb2 + tn21 * v1 + tn22 * v2 + d2
+    dxp[2] = tb1 + tn11 * f1 + tn12 * f2 + d1
+    dxp[3] = tb2 + tn21 * f1 + tn22 * f2 + d2
     row[O_U1] = u1
     row[O_U2] = u2
     row[O_SU1] = su1

@@ -30,6 +30,7 @@ from ..controllers.base import (
 from ..controllers.base import ControllerSpec
 from ..controllers.registry import LAWS
 from ..errors import InfeasibleInitialCondition
+from ..model.thrust import THRUST_MODES
 from ..scenario.config import Scenario
 from .loop import (
     LOOP_SIGNALS, N_LOOP, N_PLANT_STATE, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2,
@@ -181,7 +182,8 @@ def compose(scenario: Scenario) -> Loop:
     sc = scenario
     spec = LAWS[sc.controller.law]
     pl = sc.plant
-    env = np.array([*pl.u_min, *pl.u_max, sc.disturbance.scale, sc.disturbance.phase], dtype=np.float64)
+    env = np.array([*pl.u_min, *pl.u_max, sc.disturbance.scale, sc.disturbance.phase,
+                    float(THRUST_MODES.index(pl.thrust)), pl.thrust_gain, *pl.dead_zone], dtype=np.float64)
     h = 1.0 / sc.loop.rate if sc.loop.mode == "sampled" else sc.dt
     return Loop(scenario=sc, spec=spec, p=np.ascontiguousarray(spec.parameters(sc), dtype=np.float64),
                 work=np.zeros(max(1, spec.work_size(sc))), plant_true=pl.true.vector(), env=env,

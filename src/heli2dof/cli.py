@@ -1,4 +1,4 @@
-"""Command line: ``heli2dof list | run | show | feasibility | compare | tune | reproduce``
+"""Command line: ``heli2dof list | run | rig | twin | show | feasibility | compare | tune | reproduce``
 (also ``python -m heli2dof``).
 
 Exit status: 0 for every completed simulation whatever its status (the status is the
@@ -94,6 +94,48 @@ def cmd_run(args) -> int:
     out, what = _folder(args, sc)
     run_scenario(sc, out, what=what, controller=controller)
     return 0
+
+
+def cmd_rig(args) -> int:
+    from . import storage
+    from .limits import check_resources
+    from .rig import io as rig_io
+    from .rig import runtime
+    from .scenario import files as scenario
+    from .sim import results
+
+    sc = scenario.load(args.scenario, args.set or [])
+    controller = (None, None)
+    if args.controller:
+        from .controllers.user import load_controller
+
+        controller = load_controller(args.controller)
+    interface = rig_io.make(args.io, sc)  # bad input (no Quanser SDK) before any work
+    check_resources(sc)
+    out, what = _folder(args, sc, "rig")
+    with storage.OutputFolder(out, results.RUN_FILES, what=what):
+        rr = runtime.run(sc, interface, controller=controller[0], label=controller[1])
+        m = results.write_run(rr.result, out, extra=rr.timing)
+    t = rr.timing
+    pct = "n/a" if t["deadline_miss_fraction"] is None else f"{100 * t['deadline_miss_fraction']:.3g} %"
+    jit = "n/a" if t["jitter_p99_s"] is None else f"{1e6 * t['jitter_p99_s']:.0f} us"
+    _print(f"{sc.name} on {args.io} at {sc.loop.rate:g} Hz: {m['summary']}; status {rr.result.status}; "
+           f"deadline misses {pct}, jitter p99 {jit}; wrote {out}")
+    if rr.interrupt is not None:
+        raise rr.interrupt
+    return 0
+
+
+def cmd_twin(args) -> int:
+    from .rig import twin
+    from .scenario import files as scenario
+
+    sc = scenario.load(args.scenario, args.set or [])
+    if not 0 <= args.port <= 65535:
+        from .errors import InputError
+
+        raise InputError(f"--port {args.port}: expected a UDP port 0-65535 (0: any free port)")
+    return twin.main(sc, args.port, args.wait)
 
 
 def cmd_show(args) -> int:
@@ -305,6 +347,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="your own Python controller (a class or factory called with the scenario; "
                         "also package.module:NAME), run in the sampled loop at loop.rate")
     s.set_defaults(func=cmd_run)
+    s = sub.add_parser("rig", help="run a controller in real time against a rig: the digital twin or a Quanser AERO 2")
+    s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
+    s.add_argument("--io", choices=("twin", "quanser", "virtual"), default="twin",
+                   help="twin: the digital twin in its own process (default); quanser: an AERO 2 on USB (board 0); "
+                        "virtual: Quanser Interactive Labs' virtual AERO 2 (needs Quanser's HIL SDK)")
+    s.add_argument("--out", help="output folder (default results/<name>/rig/)")
+    s.add_argument("--set", **setter)
+    s.add_argument("--controller", metavar="PATH.py:NAME", help="your own Python controller (as for run)")
+    s.set_defaults(func=cmd_rig)
+    s = sub.add_parser("twin", help="serve the digital twin of a scenario on 127.0.0.1 (UDP; protocol in heli2dof/rig/protocol.py)")
+    s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
+    s.add_argument("--port", type=int, default=0, help="UDP port (default 0: any free port, printed)")
+    s.add_argument("--wait", type=float, default=None,
+                   help="seconds to wait for the first packet (default rig.twin_timeout)")
+    s.add_argument("--set", **setter)
+    s.set_defaults(func=cmd_twin)
     s = sub.add_parser("show", help="print a scenario with every key's value, type and meaning (a valid TOML file)")
     s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
     s.add_argument("--set", **setter)

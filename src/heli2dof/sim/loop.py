@@ -497,3 +497,48 @@ def evaluate_continuous(law, t, y, plant_true, env, ap, ref, con, p, work, sig, 
     code; ``dy``, ``row``, ``sig`` and ``ctx`` are written."""
     ctx[C_RECORD] = 1.0
     return continuous_rhs(t, y, law, plant_true, env, ap, ref, con, p, ctx, sig, work, dy, row)
+
+
+#: Length of the ``ws`` buffer of :func:`advance_plant`.
+ADVANCE_WORKSPACE = N_LOOP + 5 * N_PLANT_STATE
+
+
+@njit(types.int64(_A, types.float64, types.float64, types.float64, types.float64, types.float64, _A, _A, _A, _A),
+      **OPTIONS)
+def advance_plant(xp, t0, t1, dt, u1, u2, plant_true, env, ap, ws):
+    """The true plant alone (with actuator and thrust map) from ``t0`` to ``t1`` with ``(u1, u2)`` held:
+    RK4 in ``ceil((t1 - t0) / dt)`` equal steps of at most ``dt``, ``xp`` advanced in place. For a
+    plant clocked from outside (the digital twin of :mod:`heli2dof.rig.twin`, which advances by the
+    wall-clock time that passed); the same :func:`plant_rhs` as both loops. ``ws`` is scratch of
+    :data:`ADVANCE_WORKSPACE`. Returns ``EV_OK``, or ``EV_DIVERGED`` (``xp`` then unchanged)."""
+    if not t1 > t0:
+        return EV_OK
+    n = int(math.ceil((t1 - t0) / dt - 1e-9))
+    if n < 1:
+        n = 1
+    h = (t1 - t0) / n
+    row = ws[0:N_LOOP]
+    b = N_LOOP
+    k1 = ws[b:b + N_PLANT_STATE]
+    k2 = ws[b + N_PLANT_STATE:b + 2 * N_PLANT_STATE]
+    k3 = ws[b + 2 * N_PLANT_STATE:b + 3 * N_PLANT_STATE]
+    k4 = ws[b + 3 * N_PLANT_STATE:b + 4 * N_PLANT_STATE]
+    xt = ws[b + 4 * N_PLANT_STATE:b + 5 * N_PLANT_STATE]
+    for s in range(n):
+        ts = t0 + s * h
+        plant_rhs(ts, xp, u1, u2, plant_true, env, ap, k1, row)
+        for j in range(N_PLANT_STATE):
+            xt[j] = xp[j] + 0.5 * h * k1[j]
+        plant_rhs(ts + 0.5 * h, xt, u1, u2, plant_true, env, ap, k2, row)
+        for j in range(N_PLANT_STATE):
+            xt[j] = xp[j] + 0.5 * h * k2[j]
+        plant_rhs(ts + 0.5 * h, xt, u1, u2, plant_true, env, ap, k3, row)
+        for j in range(N_PLANT_STATE):
+            xt[j] = xp[j] + h * k3[j]
+        plant_rhs(ts + h, xt, u1, u2, plant_true, env, ap, k4, row)
+        for j in range(N_PLANT_STATE):
+            xt[j] = xp[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        if not _all_finite(xt):
+            return EV_DIVERGED
+        _copy(xt, xp)
+    return EV_OK

@@ -81,6 +81,9 @@ def headline(result: SimulationResult, m: dict | None = None) -> str:
                  f"{result.violation_axis} constraint violated{amount}"]
     elif st == "diverged":
         parts = [f"stopped at t = {result.event_time:.4g} s of {sc.duration:g} s: diverged (non-finite state)"]
+    elif st == "safety_stop":
+        when = "" if result.event_time is None else f" at t = {result.event_time:.4g} s of {sc.duration:g} s"
+        parts = [f"safety stop{when}: {result.message or 'no reason recorded'}"]
     elif st == "controller_error":
         when = "" if result.event_time is None else f"at t = {result.event_time:.4g} s of {sc.duration:g} s"
         msg = getattr(result, "message", None)
@@ -106,8 +109,10 @@ def headline(result: SimulationResult, m: dict | None = None) -> str:
     return "; ".join(parts)
 
 
-def write_run(result: SimulationResult, out_dir: str | Path, figure: bool = True) -> dict:
+def write_run(result: SimulationResult, out_dir: str | Path, figure: bool = True, extra: dict | None = None) -> dict:
     """Write every result file of ``result`` into ``out_dir``; returns the metrics.
+
+    ``extra``: keys added to metrics.json (the timing of a real-time run, :mod:`heli2dof.rig`).
 
     The folder is locked and marked ``.incomplete`` while the set is written (see
     :mod:`heli2dof.storage`); the previous set in it is replaced as a whole.
@@ -116,6 +121,7 @@ def write_run(result: SimulationResult, out_dir: str | Path, figure: bool = True
     with storage.OutputFolder(out, RUN_FILES, what="output folder") as folder:
         m = _metrics.compute(result)
         m["summary"] = headline(result, m)
+        m.update(extra or {})
         toml = _scenario.dumps(_scenario.to_dict(result.scenario))
         fig = None
         if figure:

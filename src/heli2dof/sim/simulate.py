@@ -38,7 +38,7 @@ from .loop import (
 )
 
 AXES = ("pitch", "yaw")
-STATUSES = ("ok", "constraint_violated", "diverged", "controller_error")
+STATUSES = ("ok", "constraint_violated", "diverged", "controller_error", "safety_stop")
 _STATUS = {EV_OK: "ok", EV_VIOLATED_PITCH: "constraint_violated", EV_VIOLATED_YAW: "constraint_violated",
            EV_DIVERGED: "diverged", EV_CONTROLLER_ERROR: "controller_error"}
 

@@ -157,6 +157,7 @@ def run(scenario: Scenario, io, controller=None, label: str | None = None, clock
     late = np.zeros(n_periods)
     comp = np.zeros(n_periods)
     miss = np.zeros(n_periods)
+    index = np.zeros(n_periods, dtype=np.int64)  # the period of each row (skipped periods have none)
     rows = None
     names: tuple = ()
     ss = None
@@ -252,6 +253,7 @@ def run(scenario: Scenario, io, controller=None, label: str | None = None, clock
             late[done] = la
             comp[done] = co
             miss[done] = mi
+            index[done] = k
             r[-3] = la
             r[-2] = co
             r[-1] = mi
@@ -284,7 +286,7 @@ def run(scenario: Scenario, io, controller=None, label: str | None = None, clock
     if not good.all():  # a NaN never reaches a result file (a rig does not send one; be sure)
         data = data[:int(np.argmin(good))]
     res = SimulationResult(
-        scenario=sc, t=np.arange(data.shape[0]) * h, signals=data.copy(),
+        scenario=sc, t=index[:data.shape[0]] * h, signals=data.copy(),
         status="ok" if reason is None else SAFETY_STOP, event_time=event_time, message=reason,
         wall_time=float(comp[:done].sum()), names=(*LOOP_SIGNALS, *names, *TIMING_COLUMNS),
         controller=label,

@@ -11,6 +11,9 @@ def test_ladder_is_cumulative():
     assert keys["loop.rate"] == 500.0 and keys["actuator.time_constant"] == [0.15, 0.15]
     assert realism.ladder_overrides("ideal") == {}
     assert "sensor.noise_std" not in realism.ladder_overrides("velocity")
+    top = realism.ladder_overrides(realism.LADDER[-1][0])
+    assert top["plant.thrust"] == "quadratic" and top["plant.dead_zone"] == [2.0, 2.0] and top["loop.rate"] == 500.0
+    assert "plant.dead_zone" not in realism.ladder_overrides("thrust")
 
 
 def test_first_lost_finds_the_first_failing_step():

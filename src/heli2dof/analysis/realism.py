@@ -5,7 +5,9 @@ paper's cases, for the proposed controller and the PID and LQR baselines; every 
 a scenario override anyone can rerun with ``heli2dof run CASE --set ...``. The values are
 those of the public rig documentation (NOTES 3): AERO encoders 2048 / 4096 counts per
 revolution, Quanser's filtered derivative (20 Hz, damping 0.85), the AERO 2 thruster's
-lag of about 0.15 s, 1 kHz (AERO) and 500 Hz (AERO 2 labs) control rates. The noise level
+lag of about 0.15 s, 1 kHz (AERO) and 500 Hz (AERO 2 labs) control rates; then the true plant's
+thrust quadratic in the voltage and the rotors' dead zone (:mod:`heli2dof.model.thrust`, from the
+published AERO identification data). The noise level
 (1 mrad, a third of a pitch count) is this study's choice; the noise steps run
 :data:`SEEDS` and report the spread.
 
@@ -15,6 +17,7 @@ values of :data:`LAGS`, and the claims C1-C3 (:func:`heli2dof.analysis.study.cla
 
 from __future__ import annotations
 
+from ..model.thrust import AERO_DEAD_ZONE
 from .named_controllers import configure
 from ..scenario import load, override
 from .metrics import compute
@@ -29,6 +32,9 @@ LADDER = (
     ("noise", "+ angle noise, 1 mrad", {"sensor.noise_std": [1e-3, 1e-3]}),
     ("lag", "+ actuator lag 0.15 s (AERO 2 thruster)", {"actuator.time_constant": [0.15, 0.15]}),
     ("rate_500", "500 Hz instead of 1 kHz (AERO 2 labs)", {"loop.rate": 500.0}),
+    ("thrust", "+ thrust quadratic in the voltage, sign kept (AERO data; the controllers keep the linear model)",
+     {"plant.thrust": "quadratic"}),
+    ("dead_zone", "+ 2 V dead zone of the rotors (NTNU AERO data)", {"plant.dead_zone": [AERO_DEAD_ZONE, AERO_DEAD_ZONE]}),
 )
 #: Seeds of every step with noise.
 SEEDS = (0, 1, 2, 3, 4)

@@ -234,6 +234,9 @@ def _reproduce(out: Path, overrides, log, docs, write_text) -> dict:
             from .beyond import write_beyond
 
             write_beyond(docs, out, log=log)
+            from .rig import write_rig
+
+            write_rig(docs, out / "rig", log=log)
         from .robustness import write_robustness
 
         write_robustness(docs, out, log=log, overrides=overrides)

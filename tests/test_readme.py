@@ -38,6 +38,10 @@ def test_cli_quick_start_commands_parse_and_run(tmp_path):
             args += ["--out", str(tmp_path / f"o{len(list(tmp_path.iterdir()))}")]
         if args[0] in ("run", "compare"):
             args += ["--set", "duration=1"]
+        if args[0] == "rig":  # real time: a short run
+            args += ["--set", "duration=0.5", "--out", str(tmp_path / "rig")]
+        if args[0] == "twin":  # waits rig.twin_timeout for a first packet, then stops by itself
+            args += ["--port", "0", "--set", "rig.twin_timeout=0.5"]
         if args[0] == "feasibility":
             args += ["--set", "duration=1", "--ocp-step", "0.05"]
         r = subprocess.run([sys.executable, "-m", "heli2dof", *args], capture_output=True, text=True, cwd=tmp_path)

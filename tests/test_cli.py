@@ -21,7 +21,8 @@ def test_list(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
     names = [line.split()[0] for line in out.splitlines()]
-    assert names == ["case1", "case1_applied", "case1_fair", "case1_tight", "case2", "case2_applied", "case2_fair",
+    assert names == ["aero2_case1_fair", "aero2_case3_fair", "case1", "case1_applied", "case1_fair", "case1_tight",
+                     "case2", "case2_applied", "case2_fair",
                      "case3", "case3_applied", "case3_fair", "quanser_case1_fair", "train"]
 
 

@@ -310,6 +310,23 @@ def _record(t, xp, i, record_every, rec, row0, row, hold, n_sig, plant_true, env
     _copy(row, rec[i // record_every - row0])
 
 
+@inlined_kernel
+def _plant_rk4(ts, h, xp, u1, u2, plant_true, env, ap, k1, k2, k3, k4, xt, row):
+    """One RK4 step of the plant alone from ``(ts, xp)`` over ``h`` with ``(u1, u2)`` held, into ``xt``."""
+    plant_rhs(ts, xp, u1, u2, plant_true, env, ap, k1, row)
+    for j in range(N_PLANT_STATE):
+        xt[j] = xp[j] + 0.5 * h * k1[j]
+    plant_rhs(ts + 0.5 * h, xt, u1, u2, plant_true, env, ap, k2, row)
+    for j in range(N_PLANT_STATE):
+        xt[j] = xp[j] + 0.5 * h * k2[j]
+    plant_rhs(ts + 0.5 * h, xt, u1, u2, plant_true, env, ap, k3, row)
+    for j in range(N_PLANT_STATE):
+        xt[j] = xp[j] + h * k3[j]
+    plant_rhs(ts + h, xt, u1, u2, plant_true, env, ap, k4, row)
+    for j in range(N_PLANT_STATE):
+        xt[j] = xp[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
 # Layout of the workspace of the sampled loop: the row, then W_FIXED entries (ctx, the plant's
 # RK4 stages, the measurement), then the controller's state rate.
 W_ROW = 0
@@ -349,18 +366,7 @@ def _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold,
         if not _all_finite(row):
             return EV_DIVERGED, i
         # RK4 of the plant with the held command.
-        plant_rhs(ts, xp, u1, u2, plant_true, env, ap, k1, row)
-        for j in range(N_PLANT_STATE):
-            xt[j] = xp[j] + 0.5 * dt * k1[j]
-        plant_rhs(ts + 0.5 * dt, xt, u1, u2, plant_true, env, ap, k2, row)
-        for j in range(N_PLANT_STATE):
-            xt[j] = xp[j] + 0.5 * dt * k2[j]
-        plant_rhs(ts + 0.5 * dt, xt, u1, u2, plant_true, env, ap, k3, row)
-        for j in range(N_PLANT_STATE):
-            xt[j] = xp[j] + dt * k3[j]
-        plant_rhs(ts + dt, xt, u1, u2, plant_true, env, ap, k4, row)
-        for j in range(N_PLANT_STATE):
-            xt[j] = xp[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        _plant_rk4(ts, dt, xp, u1, u2, plant_true, env, ap, k1, k2, k3, k4, xt, row)
         if not _all_finite(xt):
             return EV_DIVERGED, i + 1
         for j in range(N_PLANT_STATE):
@@ -525,19 +531,7 @@ def advance_plant(xp, t0, t1, dt, u1, u2, plant_true, env, ap, ws):
     k4 = ws[b + 3 * N_PLANT_STATE:b + 4 * N_PLANT_STATE]
     xt = ws[b + 4 * N_PLANT_STATE:b + 5 * N_PLANT_STATE]
     for s in range(n):
-        ts = t0 + s * h
-        plant_rhs(ts, xp, u1, u2, plant_true, env, ap, k1, row)
-        for j in range(N_PLANT_STATE):
-            xt[j] = xp[j] + 0.5 * h * k1[j]
-        plant_rhs(ts + 0.5 * h, xt, u1, u2, plant_true, env, ap, k2, row)
-        for j in range(N_PLANT_STATE):
-            xt[j] = xp[j] + 0.5 * h * k2[j]
-        plant_rhs(ts + 0.5 * h, xt, u1, u2, plant_true, env, ap, k3, row)
-        for j in range(N_PLANT_STATE):
-            xt[j] = xp[j] + h * k3[j]
-        plant_rhs(ts + h, xt, u1, u2, plant_true, env, ap, k4, row)
-        for j in range(N_PLANT_STATE):
-            xt[j] = xp[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        _plant_rk4(t0 + s * h, h, xp, u1, u2, plant_true, env, ap, k1, k2, k3, k4, xt, row)
         if not _all_finite(xt):
             return EV_DIVERGED
         _copy(xt, xp)

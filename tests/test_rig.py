@@ -413,3 +413,18 @@ def test_io_virtual_uses_the_interactive_labs_board(hw, tmp_path, monkeypatch):
     monkeypatch.setattr(rig_io, "load_sdk", lambda module=rig_io.SDK_MODULE: hw)
     rc = main(["rig", "case1_fair", "--io", "virtual", "--out", str(tmp_path / "v")] + sum((["--set", s] for s in FAST + ["duration=0.02"]), []))
     assert rc == 0 and hw.CALLS[0] == ("open", ("quanser_aero2_usb", "0@tcpip://localhost:18950"))
+
+
+def test_rig_report_runs_a_short_configuration_and_writes_its_sections(tmp_path):
+    from heli2dof.reports.rig import write_rig
+
+    res = write_rig(tmp_path / "docs", tmp_path / "out", log=lambda s: None, duration=0.5, controllers=("pid",),
+                    rates=(500.0,))
+    text = (tmp_path / "docs" / "RIG.md").read_text()
+    for heading in ("## Deadlines, jitter and compute time", "## The twin against the sampled simulation",
+                    "## The safety supervisor", "bare sleep-then-spin UDP round trip (anchor)", "| pid | 500 Hz | 250 |"):
+        assert heading in text, heading
+    assert "not been run on hardware" in text and "load average" in text
+    assert "pitch angle" in res["trip"]  # the live trip: the angle limit below what case 1 reaches
+    assert (tmp_path / "docs" / "figures" / "rig_twin_vs_sim.png").stat().st_size > 1000
+    assert json.loads((tmp_path / "out" / "pid_500hz" / "metrics.json").read_text())["periods"] == 250

@@ -181,13 +181,22 @@ class BuiltinController:
         return c
 
     def reset(self, obs: Observation) -> None:
-        self.xc = np.ascontiguousarray(self.spec.initial_state(self.scenario, self._ctx(obs), self.p), dtype=np.float64)
+        self.reset_ctx(self._ctx(obs))
+
+    def reset_ctx(self, ctx: np.ndarray) -> None:
+        """:meth:`reset` from the loop's context vector itself (the real-time runner's path)."""
+        self.xc = np.ascontiguousarray(self.spec.initial_state(self.scenario, ctx, self.p), dtype=np.float64)
         self.dxc = np.zeros_like(self.xc)
 
     def step(self, obs: Observation):
-        ev = self.spec.law(self._ctx(obs), self.p, self.xc, self.dxc, self.sig, self.work)
+        return self.step_ctx(self._ctx(obs))
+
+    def step_ctx(self, ctx: np.ndarray):
+        """:meth:`step` from the loop's context vector itself (no Observation: the real-time runner
+        saves its ~30 us a period); the signals are then ``sig[S_OWN:]``."""
+        ev = self.spec.law(ctx, self.p, self.xc, self.dxc, self.sig, self.work)
         if ev != EV_OK:
-            raise ControllerError(f"the {self.spec.name} law left its barrier's domain at t = {obs.t:.6g} s")
+            raise ControllerError(f"the {self.spec.name} law left its barrier's domain at t = {ctx[C_T]:.6g} s")
         for j in range(self.xc.shape[0]):
             self.xc[j] += self.h * self.dxc[j]
         return float(self.sig[S_U1]), float(self.sig[S_U2])

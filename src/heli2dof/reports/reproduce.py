@@ -7,7 +7,8 @@ folder per case as printed (``case1/`` ... with the files of ``heli2dof run`` an
 ``summary.md`` with one metrics row per run. Into ``docs`` (default ``docs/``):
 ``REPRODUCTION.md``, ``COMPARISON.md`` (Fig. 6 and 7, ablations, PID and LQR; its runs go
 to ``out/compare_*``), ``REALISM.md`` (the rig-realism study; ``out/realism/``) and
-``BEYOND.md`` (optimal-control bound, proposed, MPC, PID, LQR; ``out/beyond.json``), with
+``BEYOND.md`` (optimal-control bound, proposed, MPC, PID, LQR; ``out/beyond.json``) and
+``RIG.md`` (the controllers in real time on the digital twin; ``out/rig/``), with
 the figures they show (``docs/figures/``), regenerated from these runs.
 """
 

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..components.sensor import SP_Q1, SP_Q2, SP_STD1, SP_STD2, initial_state, sense
-from ..controllers.base import N_CTX, C_PSI, C_PSI_DOT, C_THETA, C_THETA_DOT, C_RECORD
+from ..controllers.base import C_PSI, C_PSI_DOT, C_RECORD, C_THETA, C_THETA_DOT, N_CTX, S_OWN
 from ..controllers.registry import LAWS
 from ..controllers.user import BuiltinController, ControllerError, Observation, instantiate
 from ..model.plant import saturation
@@ -146,6 +146,10 @@ def run(scenario: Scenario, io, controller=None, label: str | None = None, clock
     loop = compose(sc)
     obj, label = _controller(sc, controller, label)
     signals_of = getattr(obj, "signals", None)
+    builtin = isinstance(obj, BuiltinController)
+    if builtin:
+        own = obj.sig[S_OWN:]
+        extra = dict.fromkeys(obj.spec.signals, 0.0)
     sp = loop.sp.copy()
     sp[[SP_Q1, SP_Q2, SP_STD1, SP_STD2]] = 0.0  # quantisation and noise are the rig's own
     sup = Supervisor(sc.rig)
@@ -220,12 +224,17 @@ def run(scenario: Scenario, io, controller=None, label: str | None = None, clock
             ctx[C_THETA_DOT] = meas[2]
             ctx[C_PSI_DOT] = meas[3]
             ctx[C_RECORD] = 1.0
-            obs = Observation(ctx, preview)
             try:
-                if k == 0 and callable(getattr(obj, "reset", None)):
-                    obj.reset(obs)
-                u1, u2 = _pair(obj.step(obs), tk)
-                extra = {} if signals_of is None else {str(a): float(b) for a, b in dict(signals_of()).items()}
+                if builtin:  # a compiled law: straight from ctx (the same law and Euler update)
+                    if k == 0:
+                        obj.reset_ctx(ctx)
+                    u1, u2 = obj.step_ctx(ctx)
+                else:
+                    obs = Observation(ctx, preview)
+                    if k == 0 and callable(getattr(obj, "reset", None)):
+                        obj.reset(obs)
+                    u1, u2 = _pair(obj.step(obs), tk)
+                    extra = {} if signals_of is None else {str(a): float(b) for a, b in dict(signals_of()).items()}
             except ControllerError as exc:
                 raise SafetyTrip(f"controller error: {exc}") from None
             except Exception as exc:  # the controller's own code raised: stop safely, say what
@@ -247,8 +256,11 @@ def run(scenario: Scenario, io, controller=None, label: str | None = None, clock
             r[O_Y2] = meas[1]
             r[O_Y1_DOT] = meas[2]
             r[O_Y2_DOT] = meas[3]
-            for j, v in enumerate(extra.values()):
-                r[N_LOOP + j] = v
+            if builtin:
+                r[N_LOOP:N_LOOP + own.shape[0]] = own
+            else:
+                for j, v in enumerate(extra.values()):
+                    r[N_LOOP + j] = v
             la, co, mi = start - deadline, end - start, 1.0 if end > deadline + h else 0.0
             late[done] = la
             comp[done] = co

@@ -57,7 +57,8 @@ class SimulationResult:
         Shape ``(n_samples, len(names))``, columns named by :attr:`names`.
     status : str
         ``"ok"``, ``"constraint_violated"``, ``"diverged"`` or ``"controller_error"`` (a Python
-        controller raised or returned an invalid command; :attr:`message` says what).
+        controller raised or returned an invalid command; :attr:`message` says what); a real-time
+        run (:mod:`heli2dof.rig`) also ``"safety_stop"`` (:attr:`message` the reason).
     event_time : float or None
         Time of the violation or divergence.
     violation_axis : str or None

@@ -332,7 +332,8 @@ def hw(monkeypatch):
         del sys.modules[name]  # the stand-in must not be found by a later test
 
 
-START = ["open", "set_encoder_counts", "write_analog", "write_digital", "task_create_reader", "task_start"]
+START = ["open", "set_encoder_counts", "write_analog", "write_digital", "task_create_reader",
+         "task_set_buffer_overflow_mode", "task_start"]
 EXIT = ["write_analog", "write_digital", "task_stop", "task_delete", "close"]
 
 
@@ -348,23 +349,24 @@ def _names(hw):
 def test_quanser_start_zeroes_encoders_before_enabling_then_reads_and_writes_every_period(hw):
     rr, sc = _quanser(hw)
     names = _names(hw)
-    assert names[:6] == START and names[-5:] == EXIT
-    calls = dict((n, a) for n, a in hw.CALLS[:6])
+    assert names[:7] == START and names[-5:] == EXIT
+    calls = dict((n, a) for n, a in hw.CALLS[:7])
     assert calls["open"] == ("quanser_aero2_usb", "0")
     assert calls["set_encoder_counts"] == ([0, 1, 2, 3], 4, [0, 0, 0, 0])
     assert hw.CALLS[2] == ("write_analog", ([0, 1], 2, [0.0, 0.0]))  # 0 V before the enable
     assert hw.CALLS[3] == ("write_digital", ([0, 1], 2, [1, 1]))
     assert calls["task_create_reader"] == (500, [0, 1], 2, [0, 1, 2, 3], 4, None, 0, [14002, 14003], 2)
+    assert calls["task_set_buffer_overflow_mode"] == (hw.BufferOverflowMode.OVERWRITE_ON_OVERFLOW,)
     assert calls["task_start"] == (hw.Clock.HARDWARE_CLOCK_0, 500.0, hw.HIL.INFINITE)
-    assert names[6:-5] == ["task_read", "write_analog"] * 10  # 0.02 s at 500 Hz
-    assert all(abs(v) <= 24 for n, a in hw.CALLS[6:-5] if n == "write_analog" for v in a[2])
+    assert names[7:-5] == ["task_read", "write_analog"] * 10  # 0.02 s at 500 Hz
+    assert all(abs(v) <= 24 for n, a in hw.CALLS[7:-5] if n == "write_analog" for v in a[2])
     assert hw.CALLS[-5] == ("write_analog", ([0, 1], 2, [0.0, 0.0])) and hw.CALLS[-4] == ("write_digital", ([0, 1], 2, [0, 0]))
     assert rr.result.status == "ok"
 
 
 def test_quanser_clips_the_written_voltage_to_the_rig_limit(hw):
     _quanser(hw, ["rig.voltage_limit=5"])
-    written = [v for n, a in hw.CALLS[6:-5] if n == "write_analog" for v in a[2]]
+    written = [v for n, a in hw.CALLS[7:-5] if n == "write_analog" for v in a[2]]
     assert max(abs(v) for v in written) == 5.0
 
 
@@ -389,7 +391,7 @@ def test_quanser_every_exit_writes_zero_volts_disables_stops_and_closes(hw, fail
     hw.SCRIPT["fail"] = fail
     rr, sc = _quanser(hw)
     assert rr.result.status == "safety_stop" and reason in rr.reason
-    assert _names(hw)[:6] == START and _names(hw)[-5:] == EXIT
+    assert _names(hw)[:7] == START and _names(hw)[-5:] == EXIT
     assert hw.CALLS[-5][1][2] == [0.0, 0.0] and hw.CALLS[-4][1][2] == [0, 0]
 
 
@@ -397,7 +399,9 @@ def test_quanser_hilerror_on_open_is_reported_and_nothing_is_enabled(hw):
     hw.SCRIPT["fail"] = {"open": (None, hw.HILError(message="no board"))}
     rr, sc = _quanser(hw)
     assert rr.result.status == "safety_stop" and rr.reason.startswith("quanser: open('quanser_aero2_usb', '0'): no board")
-    assert "write_digital" not in _names(hw) or _names(hw).count("write_digital") == 1
+    # never enabled; the exit still writes 0 V and the disable, then closes
+    assert hw.CALLS == [("open", ("quanser_aero2_usb", "0")), ("write_analog", ([0, 1], 2, [0.0, 0.0])),
+                        ("write_digital", ([0, 1], 2, [0, 0])), ("close", ())]
 
 
 def test_io_quanser_without_the_sdk_is_bad_input(capsys):
@@ -413,6 +417,7 @@ def test_io_virtual_uses_the_interactive_labs_board(hw, tmp_path, monkeypatch):
     monkeypatch.setattr(rig_io, "load_sdk", lambda module=rig_io.SDK_MODULE: hw)
     rc = main(["rig", "case1_fair", "--io", "virtual", "--out", str(tmp_path / "v")] + sum((["--set", s] for s in FAST + ["duration=0.02"]), []))
     assert rc == 0 and hw.CALLS[0] == ("open", ("quanser_aero2_usb", "0@tcpip://localhost:18950"))
+    assert ("task_set_buffer_overflow_mode", (hw.BufferOverflowMode.WAIT_ON_OVERFLOW,)) in hw.CALLS
 
 
 def test_rig_report_runs_a_short_configuration_and_writes_its_sections(tmp_path):

@@ -192,7 +192,8 @@ class QuanserIO:
     The sequence follows Quanser's own wrapper: ``HIL().open("quanser_aero2_usb", board)``;
     on start the encoders are zeroed (``set_encoder_counts`` on channels 0-3), 0 V written, then
     the motors enabled (``write_digital`` 1 on channels 0, 1), and a task-based reader created at
-    the loop rate (analog inputs 0, 1, encoders 0-3, other channels 14002, 14003) and started on
+    the loop rate (analog inputs 0, 1, encoders 0-3, other channels 14002, 14003; buffer overflow
+    mode overwrite on the hardware, wait on the virtual AERO 2) and started on
     ``Clock.HARDWARE_CLOCK_0``; ``read`` is one ``task_read`` (it waits for the board's sample:
     ``paced``); ``write`` one ``write_analog`` on channels 0, 1. On every exit: 0 V, motors
     disabled, ``task_stop``, ``task_delete``, ``close``, each attempted whatever the others did;
@@ -241,6 +242,11 @@ class QuanserIO:
         self._hil("write_digital", c.write_digital, self._dout, len(self._dout), np.ones(2, dtype=np.int8))
         self.task = self._hil("task_create_reader", c.task_create_reader, int(round(rate)), self._ain, len(self._ain),
                               self._enc, len(self._enc), None, 0, self._oth, len(self._oth))
+        # As Quanser's wrapper: the hardware overwrites old samples when the reader falls behind (the
+        # loop reads the newest, not a backlog); the virtual AERO 2 waits instead.
+        modes = importlib.import_module(self.hw.__name__ + ".enumerations").BufferOverflowMode
+        mode = modes.OVERWRITE_ON_OVERFLOW if self.board == BOARDS["quanser"] else modes.WAIT_ON_OVERFLOW
+        self._hil("task_set_buffer_overflow_mode", c.task_set_buffer_overflow_mode, self.task, mode)
         self._hil("task_start", c.task_start, self.task, self.hw.Clock.HARDWARE_CLOCK_0, float(rate),
                   self.hw.HIL.INFINITE)
 

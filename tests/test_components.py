@@ -206,8 +206,15 @@ def test_noise_stream_does_not_depend_on_chunking():
 # --------------------------------------------------------------------------- every controller, both modes
 @pytest.mark.parametrize("name", sorted(shipped()))
 def test_every_controller_runs_in_both_modes(name):
+    from dataclasses import replace
+
+    from heli2dof.scenario.config import Sensor
+
     for mode in ("continuous", "sampled"):
-        sc = override(load_scenario(name), {"duration": 0.2, "loop.mode": mode})
+        base = load_scenario(name)
+        if mode == "continuous" and not base.sensor.ideal:  # a sensor model needs the sampled loop (aero2_*)
+            base = replace(base, sensor=Sensor())
+        sc = override(base, {"duration": 0.2, "loop.mode": mode})
         for c in CONTROLLERS:
             if c == "mpc":  # builds an NLP per run (seconds): tests/test_mpc.py runs it
                 continue

@@ -104,7 +104,7 @@ def test_runner_on_a_simulated_clock_reproduces_the_sampled_simulation():
     idx = np.searchsorted(s.t, rr.result.t - 1e-12)
     for name in ("theta", "psi", "e11", "e12"):
         assert np.abs(s[name][idx] - rr.result[name]).max() < 1e-5, name
-    assert rr.result.status == "ok" and rr.timing["deadline_misses"] == 0
+    assert rr.result.status == runtime.COMPLETED and rr.timing["deadline_misses"] == 0
     _safe(io)
 
 
@@ -288,7 +288,7 @@ def test_twin_in_two_processes_at_500_hz_keeps_time_and_tracks_the_simulation(tm
         args += ["--set", s]
     assert main(args) == 0
     m = json.loads((out / "metrics.json").read_text())
-    assert m["status"] == "ok" and m["io"] == "twin" and m["periods"] == 1500
+    assert m["status"] == runtime.COMPLETED and m["io"] == "twin" and m["periods"] == 1500
     assert m["deadline_miss_fraction"] <= 0.75 and 0 <= m["jitter_p50_s"] <= m["jitter_p99_s"] <= m["jitter_max_s"]
     assert 0 < m["compute_p99_s"] <= m["compute_max_s"]
     sc = heli2dof.load_scenario("case1_fair", sets + ["sensor.delay=1"])
@@ -361,7 +361,7 @@ def test_quanser_start_zeroes_encoders_before_enabling_then_reads_and_writes_eve
     assert names[7:-5] == ["task_read", "write_analog"] * 10  # 0.02 s at 500 Hz
     assert all(abs(v) <= 24 for n, a in hw.CALLS[7:-5] if n == "write_analog" for v in a[2])
     assert hw.CALLS[-5] == ("write_analog", ([0, 1], 2, [0.0, 0.0])) and hw.CALLS[-4] == ("write_digital", ([0, 1], 2, [0, 0]))
-    assert rr.result.status == "ok"
+    assert rr.result.status == runtime.COMPLETED
 
 
 def test_quanser_clips_the_written_voltage_to_the_rig_limit(hw):

@@ -44,7 +44,7 @@ from ..scenario.config import Scenario
 from ..scenario.files import override
 from ..sim.loop import (LOOP_SIGNALS, N_LOOP, N_PLANT_STATE, O_D1, O_D2, O_SU1, O_SU2, O_U1, O_U2, O_V1, O_V2, O_Y1,
                         O_Y1_DOT, O_Y2, O_Y2_DOT, observe)
-from ..sim.simulate import SimulationResult, as_sampled, compose
+from ..sim.simulate import STATUSES, SimulationResult, as_sampled, compose
 from .io import RigError
 from .supervisor import SafetyTrip, Supervisor
 
@@ -54,6 +54,8 @@ SPIN_S = 3e-4
 TIMING_COLUMNS = ("rt_late", "rt_compute", "rt_miss")
 #: Status of a run the supervisor (or an interrupt, or a failure) stopped.
 SAFETY_STOP = "safety_stop"
+#: Status of a run that ran its whole duration: the simulator's own name for it.
+COMPLETED = STATUSES[0]
 
 
 @dataclass
@@ -299,7 +301,7 @@ def run(scenario: Scenario, io, controller=None, label: str | None = None, clock
         data = data[:int(np.argmin(good))]
     res = SimulationResult(
         scenario=sc, t=index[:data.shape[0]] * h, signals=data.copy(),
-        status="ok" if reason is None else SAFETY_STOP, event_time=event_time, message=reason,
+        status=COMPLETED if reason is None else SAFETY_STOP, event_time=event_time, message=reason,
         wall_time=float(comp[:done].sum()), names=(*LOOP_SIGNALS, *names, *TIMING_COLUMNS),
         controller=label,
         controller_times=tuple(float(x) for x in (getattr(obj, "solve_times", None) or ())),

@@ -14,7 +14,8 @@ Overrun policy: the last command stays on the rig (the DAC holds it) until the n
 written, and a period whose deadline is already a full period past when the runner gets to it is
 skipped, not run late: the runner resumes at the latest deadline that has passed, counts every
 skipped period as a miss (``skipped_periods``), and keeps the absolute grid (no catching up, no
-drift). ``rig.watchdog`` misses in a row stop the run. With a rig interface whose read waits for
+drift); a compiled law's state is carried over the skipped time (forward Euler with its last
+rate, as each step). ``rig.watchdog`` misses in a row stop the run. With a rig interface whose read waits for
 the board's own sample clock (``paced``: Quanser's task-based reader) the runner does not sleep
 and never skips (the board paces the loop); it only times.
 
@@ -168,7 +169,7 @@ def run(scenario: Scenario, io, controller=None, label: str | None = None, clock
     names: tuple = ()
     ss = None
     done = skipped = 0
-    k = 0
+    k = k_last = 0
     reason = interrupt = None
     event_time = None
     errors: list[str] = []
@@ -230,6 +231,9 @@ def run(scenario: Scenario, io, controller=None, label: str | None = None, clock
                 if builtin:  # a compiled law: straight from ctx (the same law and Euler update)
                     if k == 0:
                         obj.reset_ctx(ctx)
+                    elif k - k_last > 1:  # skipped periods: its state goes on over the time that passed
+                        obj.xc += (k - k_last - 1) * h * obj.dxc  # (forward Euler, as each step; a Python
+                        #                                            controller sees obs.t and does its own)
                     u1, u2 = obj.step_ctx(ctx)
                 else:
                     obs = Observation(ctx, preview)
@@ -268,6 +272,7 @@ def run(scenario: Scenario, io, controller=None, label: str | None = None, clock
             comp[done] = co
             miss[done] = mi
             index[done] = k
+            k_last = k
             r[-3] = la
             r[-2] = co
             r[-1] = mi

@@ -239,7 +239,9 @@ def test_plant_nlsys_open_loop_matches_the_simulator_plant():
     x0 = [0.3, -0.8, 0.0, 0.0]
     resp = control.input_output_response(plant, t, u, x0, solve_ivp_kwargs={"rtol": 1e-10, "atol": 1e-12})
     # heli2dof's plant_rhs (saturation, actuator, disturbance), RK4 at 1e-4 with the input interpolated
-    env = np.array([*sc.plant.u_min, *sc.plant.u_max, sc.disturbance.scale])
+    from heli2dof.sim.simulate import compose
+
+    env = compose(sc).env  # the simulator's own environment vector (limits, disturbance, thrust map)
     p, ap, row = sc.plant.true.vector(), np.zeros(4), np.zeros(64)
     x, dt = np.array([*x0, 0.0, 0.0]), 1e-4
     out = [x[:4].copy()]

@@ -99,3 +99,19 @@ def test_aero2_preset_has_the_user_manuals_inertias():
     sc = heli2dof.load_scenario("aero2_case1_fair")
     assert sc.plant.preset == "quanser_aero2" and sc.plant.nominal.T_pp == 0.0232 and sc.plant.nominal.T_yy == 0.0238
     assert sc.plant.thrust == "quadratic" and sc.plant.dead_zone == (2.0, 2.0)
+
+
+def test_python_control_true_plant_carries_the_thrust_map():
+    pytest.importorskip("control")
+    from heli2dof.interop import plant_nlsys
+    from heli2dof.sim.loop import plant_rhs
+    from heli2dof.sim.simulate import compose
+
+    sc = heli2dof.load_scenario("aero2_case1_fair")
+    x = np.array([0.3, -0.8, 0.1, 0.2, 0.0, 0.0])
+    dx, row = np.zeros(6), np.zeros(64)
+    L = compose(sc)
+    for u in ((1.0, -1.5), (9.0, -12.0)):  # inside and beyond the 2 V dead zone
+        plant_rhs(0.0, x, u[0], u[1], L.plant_true, L.env, L.ap, dx, row)
+        f = plant_nlsys(sc, "true", saturation=True, disturbance_on=True).updfcn(0.0, x[:4], np.array(u), {})
+        np.testing.assert_allclose(f, dx[:4], rtol=1e-12, atol=1e-15)

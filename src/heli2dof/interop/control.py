@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.plant import disturbance, plant_terms
+from ..model.thrust import THRUST_MODES, thrust
 
 STATES = ("theta", "psi", "theta_dot", "psi_dot")
 INPUTS = ("u1", "u2")
@@ -25,7 +26,8 @@ def plant_nlsys(scenario, which: str = "true", *, saturation: bool = False, dist
     scenario : Scenario
         Its ``plant`` gives the parameters (and the limits, the disturbance scale).
     which : {"true", "nominal"}
-        The simulated (perturbed) plant or the controller's nominal model.
+        The simulated (perturbed) plant, with its thrust map (plant.thrust, plant.dead_zone), or the
+        controller's nominal model (linear in the voltage).
     saturation : bool
         Apply the input saturation (8) inside the system (off: the inputs are the voltages).
     disturbance_on : bool
@@ -46,9 +48,14 @@ def plant_nlsys(scenario, which: str = "true", *, saturation: bool = False, dist
     lo, hi = np.array(scenario.plant.u_min), np.array(scenario.plant.u_max)
     scale, phase = scenario.disturbance.scale, scenario.disturbance.phase
     idx = [STATES.index(o) for o in outputs]
+    pl = scenario.plant
+    shaped = which == "true" and (pl.thrust != "linear" or any(pl.dead_zone))  # the true plant's thrust map
+    mode = THRUST_MODES.index(pl.thrust)
 
     def updfcn(t, x, u, params):
         v = np.clip(u, lo, hi) if saturation else np.asarray(u, dtype=float)
+        if shaped:
+            v = np.array([thrust(float(v[i]), mode, pl.thrust_gain, pl.dead_zone[i]) for i in range(2)])
         b1, b2, n11, n12, n21, n22 = plant_terms(p, float(x[0]), float(x[1]), float(x[2]), float(x[3]))
         d1, d2 = disturbance(float(t), scale, phase) if disturbance_on else (0.0, 0.0)
         return np.array([x[2], x[3], b1 + n11 * v[0] + n12 * v[1] + d1, b2 + n21 * v[0] + n22 * v[1] + d2])

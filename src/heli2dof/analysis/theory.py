@@ -222,7 +222,7 @@ def analyse(sc, res=None, run: bool = True) -> dict:
         notes.append("the proof is written for the observer fed the commanded input ((21), (26)); with do_input = "
                      "\"applied\" its (27) gains M_D N delta(u) whenever the input saturates, which the proof does not "
                      "cover: (57) is reported, but the theorem's conclusion is not established for this observer")
-    out = {"scenario": sc.name, "theorem": "Theorem 1 (Section III): (57) => closed-loop signals SGUUB, errors in "
+    out = {"scenario": sc.name, "theorem": "Theorem 1 (Section III): (57) => closed-loop signals semiglobally uniformly bounded, errors in "
                                           "(58)-(62)",
            "conditions": conds, "guaranteed": guaranteed,
            "free_constants": {"Xi": xi, "Upsilon": ups, "Upsilon_squared": ups ** 2,

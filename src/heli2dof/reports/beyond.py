@@ -68,7 +68,7 @@ HEAD = ["controller", "status", "worst violation (rad)", "IAE (pitch / yaw)", "f
 def run(out: Path, log=print, scenarios=SCENARIOS, base_overrides: dict | None = None,
         realism_steps=REALISM_STEPS, case1_variants=CASE1_VARIANTS) -> dict:
     """Every (scenario, controller) of the table, the MPC variants on case 1, and the MPC's realism ladder."""
-    res: dict = {"table": {}, "bounds": {}, "realism": [], "variants": []}
+    res: dict = {"table": {}, "bounds": {}, "realism": [], "variants": [], "load_average": {"start": _load()}}
     for name in scenarios:
         base = load(name)
         if base_overrides:
@@ -92,7 +92,29 @@ def run(out: Path, log=print, scenarios=SCENARIOS, base_overrides: dict | None =
         for seed in seeds:
             res["realism"].append({"step": step, "seed": seed, **_row(override(base, {**keys, "seed": seed}))})
     log("beyond: MPC realism ladder done")
+    res["load_average"]["end"] = _load()
     return res
+
+
+def _load() -> float | None:
+    """The 1-minute load average (the solve times depend on what else runs), None where unknown."""
+    import os
+
+    try:
+        return round(os.getloadavg()[0], 2)
+    except (AttributeError, OSError):
+        return None
+
+
+def _load_text(res: dict) -> str:
+    import os
+
+    la = res.get("load_average") or {}
+    a, b, n = la.get("start"), la.get("end"), os.cpu_count() or 1
+    if a is None or b is None:
+        return f"measured on a {n}-core machine whose load was not recorded"
+    return (f"measured on this {n}-core machine with a 1-minute load average of {a:g} when these runs started and "
+            f"{b:g} when they ended: a load near or above the core count means other jobs shared it")
 
 
 def _goals(res: dict) -> list[str]:
@@ -122,8 +144,7 @@ def _goals(res: dict) -> list[str]:
                      f"against the {1e3 * period:.0f} ms period at {MPC().rate:g} Hz: "
                      f"**{'met' if max(times) < period else 'not met'}** on average; the longest single solve took "
                      f"{1e3 * max(maxes):.1f} ms, so a hard real-time deadline would "
-                     f"{'hold' if max(maxes) < period else 'be missed by some solves'} (measured on this 2-core "
-                     "machine while other jobs ran).")
+                     f"{'hold' if max(maxes) < period else 'be missed by some solves'} ({_load_text(res)}).")
     return lines
 
 

@@ -293,7 +293,7 @@ def theory_section(cases: list[dict]) -> list[str]:
     fc = runs[0][1]["free_constants"]
     L = ["## What Theorem 1 guarantees", "",
          f"`heli2dof theory <scenario>` (`heli2dof.analysis.theory`). Theorem 1 states that under the gain "
-         "conditions (57) the closed-loop signals are semiglobally uniformly ultimately bounded and the errors enter "
+         "conditions (57) the closed-loop signals are semiglobally uniformly bounded and the errors enter "
          "the sets (58)-(62) of radius sqrt(N), N = 2 (V3(0) + C/a). The conditions are derived here from the proof "
          "(47)-(56), not copied; the readings adopted where the print is garbled:", "",
          "- (a) e1: lambda_min(k1) > 0.",

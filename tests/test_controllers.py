@@ -165,7 +165,7 @@ def test_lqr_gain_stabilises_the_linearised_model():
 def test_registry_covers_the_issue():
     assert set(CONTROLLERS) == {"proposed", "fls", "atvblf", "atvblf_p2", "atvblf_wide", "atvblf_wide_p2",
                                 "no_observer", "no_network", "no_barrier", "commanded", "applied", "pid", "lqr",
-                                "pid_trained", "lqr_trained", "mpc"}
+                                "pid_trained", "lqr_trained", "mpc", "smc", "smc_trained", "fls_scaled"}
     sc = load_scenario("case1")
     assert configure(sc, "proposed") == sc
     assert configure(sc, "no_observer").controller.observer is False
@@ -211,6 +211,84 @@ def test_shipped_tuned_gains_are_a_local_minimum():
     assert lqr_bandwidth(with_lqr(train, [q.q_angle, q.q_rate, q.q_integral])) <= MAX_BANDWIDTH
 
 
+def test_shipped_sliding_mode_gains_come_from_the_procedure_and_are_a_local_minimum():
+    from heli2dof.analysis.tuning import MAX_BANDWIDTH, is_local_minimum, smc_gains, with_smc
+
+    train = load_scenario("train")
+    w = list(train.smc.lam)
+    # the shipped section is what the parametrisation gives for its poles: nothing pasted beside it
+    assert train.smc == smc_gains(w, train) and max(w) <= MAX_BANDWIDTH
+    for name in scenario_mod.shipped():
+        assert load_scenario(name).smc == train.smc, name
+    ok, base, worse = is_local_minimum(with_smc(train, w), "smc")
+    assert ok, (base, worse)
+
+
+def test_sliding_mode_gains_place_a_double_pole_inside_the_layer():
+    from heli2dof.analysis.tuning import matched_smc, proposed_bandwidth, smc_gains
+    from heli2dof.model.plant import DISTURBANCE_BOUND
+
+    sc = load_scenario("case2_fair")
+    g = matched_smc(sc)
+    w = proposed_bandwidth(sc)
+    for i in range(2):
+        # inside the layer e'' = -lam e' - (k + eta/phi)(e' + lam e): poles -lam and -(k + eta/phi)
+        assert g.lam[i] == w[i] and g.k[i] + g.eta[i] / g.phi[i] == pytest.approx(w[i], rel=1e-12)
+        assert g.eta[i] == pytest.approx(DISTURBANCE_BOUND[i] * sc.disturbance.scale)
+    half = replace(sc, disturbance=replace(sc.disturbance, scale=0.5))
+    assert smc_gains(w, half).eta == pytest.approx((0.1, 0.15))
+    assert smc_gains(w, replace(sc, disturbance=replace(sc.disturbance, scale=0.0))).eta == (0.0, 0.0)
+
+
+def test_sliding_mode_command_is_the_formula():
+    """The compiled law against a direct evaluation of s = e' + lam e, v = x_d'' - lam e' - k s - eta sat(s/phi),
+    u = N(x)^-1 (v - B(x)) with the nominal (6)-(7), both inside and outside the boundary layer."""
+    from heli2dof.controllers.linear import P_PLANT, smc_control, smc_parameters
+    from heli2dof.model.plant import plant_terms
+
+    sc = load_scenario("case1_fair")
+    p = smc_parameters(sc)
+    g = sc.smc
+    pn = sc.plant.nominal
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        th, ps, thd, psd = rng.uniform(-1, 1, 4)
+        z, dz, xdd = rng.uniform(-0.05, 0.05, 2), rng.uniform(-0.3, 0.3, 2), rng.uniform(-1, 1, 2)
+        u1, u2, s1, s2 = smc_control(p[P_PLANT:], th, ps, thd, psd, z[0], z[1], dz[0], dz[1], xdd[0], xdd[1], p)
+        s = dz + np.array(g.lam) * z
+        v = xdd - np.array(g.lam) * dz - np.array(g.k) * s - np.array(g.eta) * np.clip(s / np.array(g.phi), -1, 1)
+        # B and N written out from (6)-(7) here rather than through plant_terms
+        ml2 = pn.m_v * pn.l_a ** 2
+        jp, jy = pn.T_pp + ml2, pn.T_yy + ml2 * np.cos(th) ** 2
+        B = np.array([(-pn.m_v * pn.g_v * pn.l_a * np.cos(th) - pn.D_pp * thd - ml2 * psd ** 2 * np.sin(th) * np.cos(th)) / jp,
+                      (-pn.D_yy * psd + 2 * ml2 * thd * psd * np.sin(th) * np.cos(th)) / jy])
+        N = np.array([[pn.L_ff / jp, pn.L_fd / jp], [pn.L_df / jy, pn.L_dd / jy]])
+        u = np.linalg.solve(N, v - B)
+        np.testing.assert_allclose([u1, u2], u, rtol=1e-10, atol=1e-9)
+        np.testing.assert_allclose([s1, s2], s, rtol=1e-12, atol=1e-15)
+        assert plant_terms(pn.vector(), th, ps, thd, psd)[0] == pytest.approx(B[0])
+
+
+def test_sliding_mode_in_the_loop_records_its_formula():
+    """The law as the loop runs it: the recorded command equals the formula on the recorded state."""
+    from heli2dof import simulate
+
+    sc = configure(load_scenario("case1_fair", ["duration=1"]), "smc")
+    r = simulate(sc)
+    assert r.status == "completed" and sc.controller.law == "smc"
+    g = sc.smc
+    z = np.column_stack([r["e11"], r["e12"]])
+    dz = np.column_stack([r["theta_dot"] - r["theta_d_dot"], r["psi_dot"] - r["psi_d_dot"]])
+    np.testing.assert_allclose(np.column_stack([r["s1"], r["s2"]]), dz + np.array(g.lam) * z, rtol=1e-9, atol=1e-12)
+    from heli2dof.controllers.linear import P_PLANT, smc_control, smc_parameters
+
+    p = smc_parameters(sc)
+    for i in range(0, r.t.size, 7):
+        u = smc_control(p[P_PLANT:], r["theta"][i], r["psi"][i], r["theta_dot"][i], r["psi_dot"][i], z[i, 0], z[i, 1],
+                        dz[i, 0], dz[i, 1], r["theta_d_ddot"][i], r["psi_d_ddot"][i], p)[:2]
+        np.testing.assert_allclose([r["u1"][i], r["u2"][i]], u, rtol=1e-9, atol=1e-9)
+
+
 @pytest.mark.slow
 def test_tuning_procedure_reproduces_the_shipped_gains():
     from heli2dof.analysis.tuning import tune
@@ -221,6 +299,7 @@ def test_tuning_procedure_reproduces_the_shipped_gains():
                                rtol=1e-3)
     np.testing.assert_allclose([r["lqr"].q_angle, r["lqr"].q_rate, r["lqr"].q_integral],
                                [sc.lqr.q_angle, sc.lqr.q_rate, sc.lqr.q_integral], rtol=1e-3)
+    np.testing.assert_allclose([*r["smc"].lam, *r["smc"].phi], [*sc.smc.lam, *sc.smc.phi], rtol=1e-3)
 
 
 def test_better_rule():
@@ -252,16 +331,92 @@ def test_compare_command_writes_table_and_figure(tmp_path, capsys):
 
 
 def test_comparison_document_short(tmp_path):
+    import re
+    from pathlib import Path
+
     from heli2dof.reports.comparison import write_comparison
 
     res = write_comparison(tmp_path / "docs", tmp_path / "out", log=lambda s: None, overrides=["duration=1"])
     doc = (tmp_path / "docs" / "COMPARISON.md").read_text()
-    assert "## Verdicts on the paper's claims" in doc and doc.count("| Fig. 6") >= 3 and doc.count("| Fig. 7") == 6
+    assert "## Verdicts on the paper's claims" in doc and doc.count("| Fig. 6") >= 5 and doc.count("| Fig. 7") >= 6
+    # every controller of the dominance study ran on every draw, and the paired tests are reported with n
+    from heli2dof.analysis.rules import DOMINANCE_DRAWS
+    from heli2dof.reports.comparison import BASELINES
+
+    for c in res["cases"]:
+        st_ = res[f"dominance_{c}"]
+        assert all(len(v) == DOMINANCE_DRAWS for v in st_["per"].values()) and set(st_["per"]) == set(BASELINES)
+        assert set(st_["versus"]) == set(BASELINES[1:]) and "smc" in st_["versus"]
+        assert len({d["scenario"].disturbance.phase for d in st_["draws"]}) == DOMINANCE_DRAWS
+    assert f"## Dominance over {DOMINANCE_DRAWS} draws" in doc and "discordant, p = " in doc and "of 8, median ratio " in doc
+    # the module paths and files the document names exist (no stale heli2dof.comparison_report and the like)
+    import importlib
+
+    for dotted in set(re.findall(r"`(heli2dof(?:\.[a-z_]+)+)`", doc)):
+        parts = dotted.split(".")
+        for i in range(len(parts), 0, -1):
+            try:
+                obj = importlib.import_module(".".join(parts[:i]))
+            except ModuleNotFoundError:
+                continue
+            for attr in parts[i:]:
+                obj = getattr(obj, attr)
+            break
+        else:
+            raise AssertionError(dotted)
+    root = Path(__file__).resolve().parents[1]
+    for path in set(re.findall(r"`((?:heli2dof|tests)/[A-Za-z0-9_/]+\.py)", doc)):
+        full = root / ("src/" + path if path.startswith("heli2dof/") else path)
+        assert full.is_file(), path
     assert all(v in ("confirmed", "refuted", "undecided", "untestable", "see the grid") for _, v, _ in res["fig6"] + res["fig7"])
-    for k in ("C1-C5", "INERT", "FIG7", "BASELINE"):
+    for k in ("C1-C5", "INERT", "FIG7", "BASELINE", "FIG6_WINDOW", "FIG7_INERT", "DOMINANCE_RUNS", "SMC", "FLS_SCALED"):
         assert k in doc or k == "C1-C5"
     assert "heli2dof/analysis/rules.py" in doc
-    import re
 
     for ref in re.findall(r"\]\((figures/[^)]+)\)", doc):
         assert (tmp_path / "docs" / ref).is_file(), ref
+
+
+def test_fls_scale_is_the_basis_norm_ratio_along_the_reference():
+    from heli2dof.analysis.named_controllers import fls_scale
+    from heli2dof.controllers.approximators import fls_basis, fls_width, grid_centres, rbf_basis
+    from heli2dof.model.reference import reference
+
+    sc = load_scenario("case1_fair", ["duration=4"])
+    n = sc.network
+    c_rbf, c_fls = n.centres(), grid_centres(2, n.centre_min, n.centre_max)
+    var = 2.0 * fls_width(2, n.centre_min, n.centre_max) ** 2
+    h, xi = np.empty(c_rbf.shape[0]), np.empty(c_fls.shape[0])
+    a = b = 0.0
+    for t in np.arange(0.0, 4.0 + 1e-12, 0.01):
+        th, ps, thd, psd, _, _ = reference(float(t), sc.reference.vector())
+        x = np.array([th, ps, thd, psd, th, ps, thd, psd])
+        rbf_basis(x, c_rbf, n.variance, h)
+        fls_basis(x, c_fls, var, xi)
+        a += h @ h
+        b += xi @ xi
+    c = fls_scale(sc)
+    assert c == pytest.approx(a / b, rel=1e-12) and c > 100
+    v = configure(sc, "fls_scaled")
+    # the quasi-static added gain |basis|^2 / sigma_W and the adaptation rate Lambda_W sigma_W are the RBF's
+    assert v.controller.basis == "fls" and v.network.nodes == 256
+    assert v.network.sigma == pytest.approx(n.sigma / c) and v.network.gain == pytest.approx(n.gain * c)
+    assert v.network.gain * v.network.sigma == pytest.approx(n.gain * n.sigma)
+
+
+def test_scaled_fls_learns_where_the_unscaled_one_is_inert():
+    from heli2dof.analysis.rules import is_inert
+
+    sc = load_scenario("case1_fair", ["duration=5", "network.sigma=0.02", "network.gain=1500"])
+    rows = {r["controller"]: r["metrics"] for r in run_all(sc, ["fls", "fls_scaled", "no_network"], log=lambda s: None)}
+    assert is_inert(rows["fls"]["iae"], rows["no_network"]["iae"])
+    assert not is_inert(rows["fls_scaled"]["iae"], rows["no_network"]["iae"])
+
+
+def test_sliding_mode_section_rejects_bad_gains(capsys):
+    from heli2dof.cli import main
+
+    for bad in ("smc.phi=0", "smc.lam=-1", "smc.eta=-0.1", "smc.k=nan"):
+        assert main(["run", "case1_fair", "--set", 'controller.law="smc"', "--set", bad, "--out", "/nonexistent/x"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and bad.split("=")[0] in err and "Traceback" not in err

@@ -1,4 +1,4 @@
-"""Command line: ``heli2dof list | run | show | feasibility | compare | tune | reproduce``
+"""Command line: ``heli2dof list | run | rig | twin | show | feasibility | compare | tune | reproduce``
 (also ``python -m heli2dof``).
 
 Exit status: 0 for every completed simulation whatever its status (the status is the
@@ -96,6 +96,48 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_rig(args) -> int:
+    from . import storage
+    from .limits import check_resources
+    from .rig import io as rig_io
+    from .rig import runtime
+    from .scenario import files as scenario
+    from .sim import results
+
+    sc = scenario.load(args.scenario, args.set or [])
+    controller = (None, None)
+    if args.controller:
+        from .controllers.user import load_controller
+
+        controller = load_controller(args.controller)
+    interface = rig_io.make(args.io, sc)  # bad input (no Quanser SDK) before any work
+    check_resources(sc)
+    out, what = _folder(args, sc, "rig")
+    with storage.OutputFolder(out, results.RUN_FILES, what=what):
+        rr = runtime.run(sc, interface, controller=controller[0], label=controller[1])
+        m = results.write_run(rr.result, out, extra=rr.timing)
+    t = rr.timing
+    pct = "n/a" if t["deadline_miss_fraction"] is None else f"{100 * t['deadline_miss_fraction']:.3g} %"
+    jit = "n/a" if t["jitter_p99_s"] is None else f"{1e6 * t['jitter_p99_s']:.0f} us"
+    _print(f"{sc.name} on {args.io} at {sc.loop.rate:g} Hz: {m['summary']}; status {rr.result.status}; "
+           f"deadline misses {pct}, jitter p99 {jit}; wrote {out}")
+    if rr.interrupt is not None:
+        raise rr.interrupt
+    return 0
+
+
+def cmd_twin(args) -> int:
+    from .rig import twin
+    from .scenario import files as scenario
+
+    sc = scenario.load(args.scenario, args.set or [])
+    if not 0 <= args.port <= 65535:
+        from .errors import InputError
+
+        raise InputError(f"--port {args.port}: expected a UDP port 0-65535 (0: any free port)")
+    return twin.main(sc, args.port, args.wait)
+
+
 def cmd_show(args) -> int:
     from .scenario import files as scenario
     from .keydoc import show
@@ -114,6 +156,53 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def _print_feasibility(name: str, j: dict) -> None:
+    """The verdicts of one feasibility.json block (one plant), each period with its basis, then the details."""
+    per = j["periods"]
+    _print(f"{name}, for {j['plant']}:")
+    undecided = ("undecided (no certificate, and " + ("the optimal-control bound was skipped)" if j["optimal_skipped"]
+                                                      else "the optimal-control solve did not converge)"))
+    p, f = per["prescribed"], per["full_tube"]
+    if p["window"] is None:
+        _print(f"  prescribed period: none ({p['basis']})")
+    else:
+        _print(f"  prescribed period [{p['window'][0]:g}, {p['window'][1]:g}] s: feasible = "
+               + (undecided if p["feasible"] is None else f"{p['feasible']} ({p['basis']})"))
+    _print("  full tube" + ("" if f["window"] is None else f" [{f['window'][0]:g}, {f['window'][1]:.4g}] s")
+           + " (with the rise before T_x and the decay after T_y): feasible = "
+           + (undecided if f["feasible"] is None else f"{f['feasible']} ({f['basis']})"))
+    _print(f"  feed-forward input leaves the saturation box on {len(j['feedforward_exceeds'])} interval(s)"
+           + (": " + ", ".join(f"[{a:.3f}, {b:.3f}]" for a, b in j["feedforward_exceeds"]) if j["feedforward_exceeds"] else ""))
+    cert = j["certificate"]
+    _print("  reachability certificate: " + ("none found" if cert is None else
+                                             f"every admissible input violates the {cert['axis']} constraint at t = "
+                                             f"{cert['earliest_violation_time']:.4f} s"))
+    if j["best_achievable_signed_violation"] is not None:
+        oc = j["optimal_control"]
+        sv, fine = j["best_achievable_signed_violation"], j["best_achievable_signed_violation_fine_grid"]
+        _print(f"  achievable worst violation over the full tube (optimal control; an upper bound on the best "
+               f"achievable): {j['best_achievable_violation']:.4g} rad (signed, > 0 outside the constraint: "
+               f"{sv:+.4g} on the grid, " + ("-" if fine is None else f"{fine:+.4g}") + " replayed 20x finer; "
+               f"worst at t = {oc['worst_time']:.2f} s, {oc['worst_axis']}; IPOPT {oc['solver_status']})")
+    op = j.get("optimal_control_prescribed_period")
+    if op is not None:
+        _print(f"  achievable worst violation over [{op['period'][0]:g}, {op['period'][1]:g}] s only: signed "
+               f"{op['violation']:+.4g} rad on the grid, "
+               + ("-" if op["violation_fine"] is None else f"{op['violation_fine']:+.4g}")
+               + f" replayed 20x finer (worst at t = {op['worst_time']:.2f} s, {op['worst_axis']}; "
+               f"IPOPT {op['solver_status']})")
+    for w in j["windows"] or ():
+        a, b = w["window"]
+        _print(f"  window [{a:g}, {b:g}] s ({w['transition']}): "
+               + (f"every admissible input violates the constraint by more than {w['proved_violation']:.4g} rad "
+                  "(numerical certificate)" if w["certified"] else "no certificate")
+               + f" (window optimum {w['window_optimum_violation']:+.4g})")
+    for n in j["notes"]:
+        _print(f"  note: {n}")
+    if j["windows"] is None and j["feasible"] is False and cert is None:
+        _print("  (numerical evidence only: --windows tries a certificate on windows around T_x and T_y)")
+
+
 def cmd_feasibility(args) -> int:
     import matplotlib.pyplot as plt
 
@@ -129,37 +218,13 @@ def cmd_feasibility(args) -> int:
     if not args.skip_optimal:
         check_ocp_step(args.ocp_step, sc)
     with storage.OutputFolder(out, FEASIBILITY_FILES, what=what):
-        rep = check(sc, skip_optimal=args.skip_optimal, ocp_step=args.ocp_step, windows=args.windows)
+        rep = check(sc, skip_optimal=args.skip_optimal, ocp_step=args.ocp_step, windows=args.windows,
+                    nominal=args.nominal)
         j, fig = write_feasibility(rep, out)
         plt.close(fig)
-    cert = j["certificate"]
-    if j["feasible"] is None:
-        _print(f"{sc.name}: feasible = undecided (no certificate, and "
-               + ("the optimal-control bound was skipped)" if j["optimal_skipped"] else "the optimal-control solve did "
-                  "not converge)"))
-    else:
-        _print(f"{sc.name}: feasible = {j['feasible']} ({j['basis']})")
-    _print(f"  feed-forward input leaves the saturation box on {len(j['feedforward_exceeds'])} interval(s)"
-           + (": " + ", ".join(f"[{a:.3f}, {b:.3f}]" for a, b in j["feedforward_exceeds"]) if j["feedforward_exceeds"] else ""))
-    _print("  certificate: " + ("none found" if cert is None else
-                                f"every admissible input violates the {cert['axis']} constraint by t = "
-                                f"{cert['earliest_violation_time']:.4f} s"))
-    if j["best_achievable_signed_violation"] is not None:
-        oc = j["optimal_control"]
-        sv, fine = j["best_achievable_signed_violation"], j["best_achievable_signed_violation_fine_grid"]
-        _print(f"  best achievable worst violation: {j['best_achievable_violation']:.4g} rad (signed violation, "
-               f"> 0 outside the constraint: {sv:+.4g} on the grid, "
-               + ("-" if fine is None else f"{fine:+.4g}") + " replayed 20x finer; "
-               f"worst at t = {oc['worst_time']:.2f} s, {oc['worst_axis']}; IPOPT {oc['solver_status']})")
-    for w in j["windows"] or ():
-        a, b = w["window"]
-        _print(f"  window [{a:g}, {b:g}] s around {w['transition']}: "
-               + (f"every admissible input violates the constraint by more than {w['proved_violation']:.4g} rad"
-                  if w["certified"] else "no certificate") + f" (window optimum {w['window_optimum_violation']:+.4g})")
-    for n in j["notes"]:
-        _print(f"  note: {n}")
-    if j["windows"] is None and j["feasible"] is False and cert is None:
-        _print("  (numerical evidence only: --windows tries a proof on [T - 1, T + 1] around T_x and T_y)")
+    _print_feasibility(sc.name, j)
+    if j.get("nominal") is not None:
+        _print_feasibility(sc.name, j["nominal"])
     _print(f"  wrote {out}")
     return 0
 
@@ -215,11 +280,16 @@ def cmd_tune(args) -> int:
                    "start_cost": r["start_pid_cost"]},
            "lqr": {"q_angle": r["lqr"].q_angle, "q_rate": r["lqr"].q_rate, "q_integral": r["lqr"].q_integral,
                    "r": r["lqr"].r, "bandwidth": r["lqr_bandwidth"], "cost": r["lqr_cost"],
-                   "evaluations": r["lqr_evaluations"], "start_cost": r["start_lqr_cost"]}}
+                   "evaluations": r["lqr_evaluations"], "start_cost": r["start_lqr_cost"]},
+           "smc": {"lam": list(r["smc"].lam), "k": list(r["smc"].k), "eta": list(r["smc"].eta),
+                   "phi": list(r["smc"].phi), "poles": r["smc_poles"], "cost": r["smc_cost"],
+                   "evaluations": r["smc_evaluations"], "start_cost": r["start_smc_cost"]}}
     write_json(out, path)
     _print(f"PID: kp = {out['pid']['kp']}, ki = {out['pid']['ki']}, kd = {out['pid']['kd']} (poles {r['pid_poles']})")
     _print(f"LQR: q = ({r['lqr'].q_angle}, {r['lqr'].q_rate}, {r['lqr'].q_integral}), r = {r['lqr'].r}")
-    _print(f"wrote {path}; the shipped scenarios' [pid] and [lqr] hold these values")
+    _print(f"SMC: lam = {out['smc']['lam']}, k = {out['smc']['k']}, eta = {out['smc']['eta']}, "
+           f"phi = {out['smc']['phi']} (double poles {r['smc_poles']})")
+    _print(f"wrote {path}; the shipped scenarios' [pid], [lqr] and [smc] hold these values")
     return 0
 
 
@@ -277,6 +347,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="your own Python controller (a class or factory called with the scenario; "
                         "also package.module:NAME), run in the sampled loop at loop.rate")
     s.set_defaults(func=cmd_run)
+    s = sub.add_parser("rig", help="run a controller in real time against a rig: the digital twin or a Quanser AERO 2")
+    s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
+    s.add_argument("--io", choices=("twin", "quanser", "virtual"), default="twin",
+                   help="twin: the digital twin in its own process (default); quanser: an AERO 2 on USB (board 0); "
+                        "virtual: Quanser Interactive Labs' virtual AERO 2 (needs Quanser's HIL SDK)")
+    s.add_argument("--out", help="output folder (default results/<name>/rig/)")
+    s.add_argument("--set", **setter)
+    s.add_argument("--controller", metavar="PATH.py:NAME", help="your own Python controller (as for run)")
+    s.set_defaults(func=cmd_rig)
+    s = sub.add_parser("twin", help="serve the digital twin of a scenario on 127.0.0.1 (UDP; protocol in heli2dof/rig/protocol.py)")
+    s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
+    s.add_argument("--port", type=int, default=0, help="UDP port (default 0: any free port, printed)")
+    s.add_argument("--wait", type=float, default=None,
+                   help="seconds to wait for the first packet (default rig.twin_timeout)")
+    s.add_argument("--set", **setter)
+    s.set_defaults(func=cmd_twin)
     s = sub.add_parser("show", help="print a scenario with every key's value, type and meaning (a valid TOML file)")
     s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
     s.add_argument("--set", **setter)
@@ -287,7 +373,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--set", **setter)
     s.add_argument("--skip-optimal", action="store_true", help="leave out the optimal-control bound (quick check)")
     s.add_argument("--windows", action="store_true",
-                   help="also try the certificate on [T - 1, T + 1] around T_x and T_y (about 10 s a window)")
+                   help="also try the window certificates around T_x and T_y (about 10 s a window)")
+    s.add_argument("--nominal", action="store_true",
+                   help="also run every check for the nominal plant (no uncertainty), beside the true plant's")
     s.add_argument("--ocp-step", type=float, default=0.02,
                    help="grid step of the optimal-control problem, s (> 0; at most 20000 intervals)")
     s.set_defaults(func=cmd_feasibility)
@@ -306,7 +394,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="output folder (default results/<scenario>/compare/)")
     s.add_argument("--set", **setter)
     s.set_defaults(func=cmd_compare)
-    s = sub.add_parser("tune", help="rerun the PID/LQR tuning procedure on the training scenario")
+    s = sub.add_parser("tune", help="rerun the PID/LQR/SMC tuning procedure on the training scenario")
     s.add_argument("--out", default="results/tuning.json", help="where to write the tuned gains")
     s.set_defaults(func=cmd_tune)
     s = sub.add_parser("sweep", help="Monte Carlo / grid sweep of a spec (TOML) on all cores or a Dask cluster")

@@ -35,6 +35,11 @@ MEANINGS: dict[str, str] = {
     "plant.yaw_range": "yaw angles a run may reach [low, high], rad (default +-2 pi: one full turn; the AERO's yaw "
                        "has no stop, past a turn it is spinning, not tracking; -inf, inf: none): beyond it the run "
                        "stops with status out_of_range",
+    "plant.thrust": "true plant's torque against rotor voltage: linear (the paper) or quadratic (sign kept; "
+                    "heli2dof/model/thrust.py); the controllers' model stays linear",
+    "plant.thrust_gain": "quadratic thrust: k_q of f(v) = sign(v) k_q max(|v| - dead_zone, 0)^2, 1/V (> 0; "
+                         "default 0.0664 from the AERO data)",
+    "plant.dead_zone": "true plant: rotor voltage per axis below which the rotor makes no torque, V (>= 0; 0: none)",
     "disturbance.scale": "factor on the disturbance d(t) of Section IV (0: none)",
     "disturbance.phase": "phase added to the argument of every sinusoid of d(t), rad (0: as printed)",
     "reference.T_x": "reference x_d: start of its transition window, s (>= 0)",
@@ -57,7 +62,7 @@ MEANINGS: dict[str, str] = {
     "controller.k2": "gain k2 of the control law (45) (> 0)",
     "controller.tau": "time constant of the DSC filter (40), s (> 0)",
     "controller.do_input": "what the observer (26) sees: commanded u (the paper) or applied S(u)",
-    "controller.law": "backstepping (the paper's design), pid or lqr",
+    "controller.law": "backstepping (the paper's design), pid, lqr, smc (sliding mode on the nominal model) or mpc",
     "controller.basis": "approximator basis: rbf (the paper) or fuzzy (FLS comparison)",
     "controller.barrier": "time_shift (the paper), atvblf (comparison) or none",
     "controller.observer": "use the disturbance estimate D_hat in the law (45)",
@@ -94,6 +99,10 @@ MEANINGS: dict[str, str] = {
     "lqr.q_integral": "LQR: weight on the integrated errors (> 0)",
     "lqr.r": "LQR: weight on the input (> 0)",
     "lqr.theta0": "LQR: pitch angle of the linearisation point, rad",
+    "smc.lam": "sliding mode (law = smc): slope lam of the surface s = e' + lam e, 1/s (> 0)",
+    "smc.k": "sliding mode: proportional reaching gain, 1/s (> 0)",
+    "smc.eta": "sliding mode: switching gain, rad/s^2 (>= 0)",
+    "smc.phi": "sliding mode: boundary-layer width on s, rad/s (> 0)",
     "seed": "seed of every random draw of a run (sensor noise); integer >= 0",
     "plant.preset": "parameter set that missing [plant.nominal] keys take: paper or quanser_2dof_helicopter",
     "loop.mode": "continuous (controller in the RK4 loop, the paper) or sampled (controller at loop.rate, "
@@ -107,6 +116,12 @@ MEANINGS: dict[str, str] = {
     "sensor.delay": "sampled loop: whole samples between measuring and acting (integer >= 0)",
     "actuator.time_constant": "first-order lag of the voltage per axis, s (>= 0; 0: none)",
     "actuator.dac_step": "DAC quantisation step of the voltage, V (>= 0; 0: none)",
+    "rig.voltage_limit": "heli2dof rig: largest |voltage| written to the rig per axis, V (> 0; commands are "
+                         "clipped to it; Quanser's wrapper uses 15, the AERO 2 amplifier allows 24)",
+    "rig.angle_limit": "heli2dof rig: safety stop when a measured |angle| exceeds this, rad (> 0; inf: none)",
+    "rig.rate_limit": "heli2dof rig: safety stop when a measured |rate| exceeds this, rad/s (> 0; inf: none)",
+    "rig.watchdog": "heli2dof rig: safety stop after this many missed deadlines in a row (integer >= 1)",
+    "rig.twin_timeout": "heli2dof twin: the twin process stops after this many seconds without a packet (> 0)",
     **{f"plant.nominal.{k}": f"nominal model (what the controller knows): {v}" for k, v in _PLANT.items()},
     **{f"plant.uncertainty.{k}": f"true plant = nominal * (1 + this): relative deviation of {k} (> -1)"
        for k in _PLANT},

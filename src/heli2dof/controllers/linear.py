@@ -1,4 +1,5 @@
-"""The controllers rig owners already use: per-axis PID and LQR with integral action.
+"""The controllers rig owners already use: per-axis PID and LQR with integral action, and a
+model-based classical baseline, sliding-mode control on the nominal model.
 
 Both act on the same measured state and saturated actuators as the proposed controller.
 Each has its own state, one integrator per axis (``xc[0:2]``, the integral of the tracking
@@ -15,7 +16,15 @@ integrators advance by forward Euler at the control period.
   and ``K`` from ``control.lqr`` on the nominal model linearised about
   ``Theta = theta0`` at rest (:func:`lqr_gain`).
 
-The gains are tuned by :mod:`heli2dof.tuning`, not by hand.
+* **Sliding mode** (:func:`smc_control`): per axis the sliding variable
+  ``s = (x2 - x_d') + lam z1``, the desired acceleration
+  ``v = x_d'' - lam (x2 - x_d') - k s - eta sat(s / phi)`` (exponential reaching law with a
+  boundary layer of width ``phi``; ``sat`` clips to [-1, 1]), inverted through the nominal drift
+  and input matrix of (6)-(7) at the measured state: ``u = N(x)^-1 (v - B(x))`` (computed
+  torque). Inside the layer the error dynamics are linear with poles ``-lam`` and
+  ``-(k + eta / phi)``. No state of its own.
+
+The gains are tuned by :mod:`heli2dof.analysis.tuning`, not by hand.
 """
 
 from __future__ import annotations
@@ -64,6 +73,19 @@ def lqr_control(p_nom, xd1, xd2, xd_dot1, xd_dot2, xd_ddot1, xd_ddot2, z1, z2, d
     return u1, u2
 
 
+@kernel
+def smc_control(p_nom, th, psi, th_dot, psi_dot, z1, z2, dz1, dz2, xd_ddot1, xd_ddot2, gains):
+    """Sliding-mode voltages and the sliding variables ``(u1, u2, s1, s2)``;
+    ``gains = [lam1, lam2, k1, k2, eta1, eta2, phi1, phi2, ...]``."""
+    s1 = dz1 + gains[0] * z1
+    s2 = dz2 + gains[1] * z2
+    v1 = xd_ddot1 - gains[0] * dz1 - gains[2] * s1 - gains[4] * min(1.0, max(-1.0, s1 / gains[6]))
+    v2 = xd_ddot2 - gains[1] * dz2 - gains[3] * s2 - gains[5] * min(1.0, max(-1.0, s2 / gains[7]))
+    b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, th, psi, th_dot, psi_dot)
+    u1, u2 = solve2(n11, n12, n21, n22, v1 - b1, v2 - b2)
+    return u1, u2, s1, s2
+
+
 def linearise(p_nom: np.ndarray, theta0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """``(A, B)`` of x' = f(x, u) = [x2, B(x) + N(x) u] about ``Theta = theta0`` at rest, with the
     input ``u0`` that holds it there, by ``control.linearize`` of the plant as a python-control
@@ -82,11 +104,12 @@ def linearise(p_nom: np.ndarray, theta0: float = 0.0) -> tuple[np.ndarray, np.nd
 
 
 def lqr_gain(p_nom: np.ndarray, q_angle: float, q_rate: float, q_integral: float, r: float,
-             theta0: float = 0.0) -> np.ndarray:
-    """K (2 x 6) of LQR with integral action: states ``[z1, x2 - x_d', int z1]``, ``control.lqr``."""
+             theta0: float = 0.0, linear=None) -> np.ndarray:
+    """K (2 x 6) of LQR with integral action: states ``[z1, x2 - x_d', int z1]``, ``control.lqr``;
+    ``linear``: the ``(A, B)`` of :func:`linearise` at ``theta0`` when the caller has it."""
     import control
 
-    A, B = linearise(p_nom, theta0)
+    A, B = linear if linear is not None else linearise(p_nom, theta0)
     Aa = np.zeros((6, 6))
     Aa[:4, :4] = A
     Aa[4:, :2] = np.eye(2)  # d/dt int z1 = z1
@@ -94,6 +117,13 @@ def lqr_gain(p_nom: np.ndarray, q_angle: float, q_rate: float, q_integral: float
     Q = np.diag([q_angle, q_angle, q_rate, q_rate, q_integral, q_integral])
     K, _, _ = control.lqr(Aa, Ba, Q, r * np.eye(2))
     return np.asarray(K)
+
+
+@kernel
+def _errors(ctx):
+    """The tracking errors ``z1 = x1 - x_d`` and their rates ``x2 - x_d'`` at the measured state."""
+    return (ctx[C_THETA] - ctx[C_XD1], ctx[C_PSI] - ctx[C_XD2],
+            ctx[C_THETA_DOT] - ctx[C_XD_DOT1], ctx[C_PSI_DOT] - ctx[C_XD_DOT2])
 
 
 @kernel
@@ -114,10 +144,7 @@ def _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig):
 def pid_law(ctx, p, xc, dxc, sig, work):
     """The PID law of this module as a controller component; ``p = [gains (12), nominal plant]``."""
     th = ctx[C_THETA]
-    z1 = th - ctx[C_XD1]
-    z2 = ctx[C_PSI] - ctx[C_XD2]
-    dz1 = ctx[C_THETA_DOT] - ctx[C_XD_DOT1]
-    dz2 = ctx[C_PSI_DOT] - ctx[C_XD_DOT2]
+    z1, z2, dz1, dz2 = _errors(ctx)
     p_nom = p[P_PLANT:]
     _, _, n11, n12, n21, n22 = plant_terms(p_nom, th, ctx[C_PSI], ctx[C_THETA_DOT], ctx[C_PSI_DOT])
     u1, u2 = pid_control(p_nom, th, n11, n12, n21, n22, z1, z2, dz1, dz2, xc[0], xc[1],
@@ -129,14 +156,32 @@ def pid_law(ctx, p, xc, dxc, sig, work):
 @njit(LAW_SIGNATURE, **OPTIONS)
 def lqr_law(ctx, p, xc, dxc, sig, work):
     """The LQR law of this module as a controller component; ``p = [K (12), nominal plant]``."""
-    z1 = ctx[C_THETA] - ctx[C_XD1]
-    z2 = ctx[C_PSI] - ctx[C_XD2]
-    dz1 = ctx[C_THETA_DOT] - ctx[C_XD_DOT1]
-    dz2 = ctx[C_PSI_DOT] - ctx[C_XD_DOT2]
+    z1, z2, dz1, dz2 = _errors(ctx)
     u1, u2 = lqr_control(p[P_PLANT:], ctx[C_XD1], ctx[C_XD2], ctx[C_XD_DOT1], ctx[C_XD_DOT2], ctx[C_XD_DDOT1],
                          ctx[C_XD_DDOT2], z1, z2, dz1, dz2, xc[0], xc[1], p)
     _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig)
     return EV_OK
+
+
+@njit(LAW_SIGNATURE, **OPTIONS)
+def smc_law(ctx, p, xc, dxc, sig, work):
+    """The sliding-mode law of this module as a controller component; ``p = [gains (12), nominal plant]``."""
+    th = ctx[C_THETA]
+    z1, z2, dz1, dz2 = _errors(ctx)
+    u1, u2, s1, s2 = smc_control(p[P_PLANT:], th, ctx[C_PSI], ctx[C_THETA_DOT], ctx[C_PSI_DOT], z1, z2, dz1, dz2,
+                                 ctx[C_XD_DDOT1], ctx[C_XD_DDOT2], p)
+    sig[S_U1] = u1
+    sig[S_U2] = u2
+    sig[S_OWN] = s1
+    sig[S_OWN + 1] = s2
+    return EV_OK
+
+
+def smc_parameters(sc) -> np.ndarray:
+    gains = np.zeros(P_PLANT)
+    g = sc.smc
+    gains[:8] = [*g.lam, *g.k, *g.eta, *g.phi]
+    return np.concatenate([gains, sc.plant.nominal.vector()])
 
 
 def pid_parameters(sc) -> np.ndarray:
@@ -161,4 +206,8 @@ def _spec(name, law, parameters) -> ControllerSpec:
 
 
 PID_SPEC = _spec("pid", pid_law, pid_parameters)
+#: The sliding-mode law has no state; its recorded signals are the sliding variables s1, s2.
+SMC_SPEC = ControllerSpec(name="smc", law=smc_law, signals=("s1", "s2"), parameters=smc_parameters,
+                          n_states=lambda sc: 0, initial_state=lambda sc, ctx0, p: np.zeros(0),
+                          work_size=lambda sc: 1, barrier=lambda sc: False)
 LQR_SPEC = _spec("lqr", lqr_law, lqr_parameters)

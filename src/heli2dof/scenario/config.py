@@ -23,6 +23,7 @@ from ..controllers.observer import DO_INPUT_CODES
 from ..errors import ConfigError
 from ..model.plant import DEFAULT_UNCERTAINTY, PAPER, PRESETS, PlantParameters, perturbed
 from ..model.reference import N_REF_PARAMS
+from ..model.thrust import QUADRATIC_GAIN, THRUST_MODES
 from ..model.time_shift import N_CON_PARAMS
 
 Pair = tuple[float, float]
@@ -162,7 +163,9 @@ class Plant:
     """Nominal model, true-plant uncertainty and input saturation (8).
 
     ``preset`` names the parameter set (:data:`heli2dof.model.plant.PRESETS`) that the
-    keys of ``[plant.nominal]`` not given in a scenario file default to.
+    keys of ``[plant.nominal]`` not given in a scenario file default to. ``thrust``,
+    ``thrust_gain`` and ``dead_zone`` shape the true plant's torque against the rotor voltage
+    (:mod:`heli2dof.model.thrust`); the controllers' nominal model stays linear.
     """
 
     preset: str = "paper"
@@ -174,6 +177,9 @@ class Plant:
     #: leaves them stops there (status ``out_of_range``). See :data:`PITCH_RANGE`, :data:`YAW_RANGE`.
     pitch_range: Pair = PITCH_RANGE
     yaw_range: Pair = YAW_RANGE
+    thrust: str = "linear"
+    thrust_gain: float = QUADRATIC_GAIN
+    dead_zone: Pair = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         _normalise(self)
@@ -185,6 +191,10 @@ class Plant:
             lo, hi = getattr(self, key)
             _check(not (math.isnan(lo) or math.isnan(hi)) and lo < 0.0 < hi, key,
                    f"must be [low, high] with low < 0 < high (rad; -inf, inf allowed), got {getattr(self, key)!r}")
+        _check(self.thrust in THRUST_MODES, "thrust", f"must be one of {', '.join(THRUST_MODES)}, got {self.thrust!r}")
+        _positive(self, "thrust_gain")
+        _finite(self, "dead_zone")
+        _check(all(v >= 0 for v in self.dead_zone), "dead_zone", f"must be >= 0 V (0: none), got {self.dead_zone!r}")
 
     @property
     def true(self) -> PlantParameters:
@@ -283,7 +293,8 @@ class Controller:
     ATVBLF comparison (``atvblf_beta``, ``atvblf_p``: its constants; ``atvblf_wide`` > 0 widens
     its bounds by ``atvblf_wide (1 - omega(t))`` outside the constrained period), ``barrier = "none"``
     plain backstepping on z1; ``observer = false`` / ``network = false`` drop D_hat /
-    W^T H from the law. ``law = "pid"`` / ``"lqr"`` use the sections ``[pid]`` / ``[lqr]``.
+    W^T H from the law. ``law = "pid"`` / ``"lqr"`` / ``"smc"`` use the sections ``[pid]`` /
+    ``[lqr]`` / ``[smc]``.
     """
 
     k1: Pair = (15.0, 15.0)
@@ -351,6 +362,28 @@ class LQR:
         _normalise(self)
         _positive(self, "q_angle", "q_rate", "q_integral", "r")
         _finite(self, "theta0")
+
+
+@dataclass(frozen=True)
+class SMC:
+    """Sliding-mode control on the nominal model (:mod:`heli2dof.controllers.linear`, law ``smc``):
+    per axis ``lam`` (1/s, the sliding surface s = e' + lam e), ``k`` (1/s, the proportional
+    reaching gain), ``eta`` (rad/s^2, the switching gain) and ``phi`` (rad/s, the boundary layer).
+
+    Defaults: the result of the tuning procedure of :mod:`heli2dof.analysis.tuning`
+    (``heli2dof tune``; double poles at 22.1924 and 29.8695 rad/s, switching gain the disturbance bound).
+    """
+
+    lam: Pair = (22.1924, 29.8695)
+    k: Pair = (11.0962, 14.93475)
+    eta: Pair = (0.2, 0.3)
+    phi: Pair = (0.01802418846091455, 0.020087380103450007)
+
+    def __post_init__(self) -> None:
+        _normalise(self)
+        _positive(self, "lam", "k", "phi")
+        _finite(self, "eta")
+        _check(all(v >= 0 for v in self.eta), "eta", f"must be >= 0, got {self.eta!r}")
 
 
 @dataclass(frozen=True)
@@ -527,6 +560,35 @@ class Actuator:
 
 
 @dataclass(frozen=True)
+class Rig:
+    """The real-time runner's safety supervisor and the digital twin (``heli2dof rig``,
+    :mod:`heli2dof.rig`); unused by the simulator.
+
+    ``voltage_limit``: the largest |voltage| written to the rig per axis, V (Quanser's own AERO 2
+    wrapper clips at 15 V; the amplifier allows 24 V): a command beyond it is clipped, not a trip.
+    Trips (zero volts, motors disabled, status ``safety_stop``): a measured angle beyond
+    ``angle_limit`` or a measured rate beyond ``rate_limit`` (per axis, absolute, inf: none),
+    ``watchdog`` deadlines missed in a row, a non-finite command. ``twin_timeout``: the twin
+    process stops by itself after this many seconds without a packet.
+    """
+
+    voltage_limit: Pair = (15.0, 15.0)
+    angle_limit: Pair = (1.5, 6.3)
+    rate_limit: Pair = (20.0, 20.0)
+    watchdog: int = 10
+    twin_timeout: float = 2.0
+
+    def __post_init__(self) -> None:
+        _normalise(self)
+        _positive(self, "voltage_limit", "twin_timeout")
+        for name in ("angle_limit", "rate_limit"):
+            v = getattr(self, name)
+            _check(all(x > 0 for x in v), name, f"must be > 0 (inf: none), got {v!r}")
+        _check(self.watchdog >= 1, "watchdog", f"must be an integer >= 1 (missed deadlines in a row), "
+               f"got {self.watchdog!r}")
+
+
+@dataclass(frozen=True)
 class Scenario:
     """Complete configuration of one run; defaults are case 1 of Section IV.
 
@@ -551,10 +613,12 @@ class Scenario:
     network: Network = Network()
     pid: PID = PID()
     lqr: LQR = LQR()
+    smc: SMC = SMC()
     mpc: MPC = MPC()
     loop: Loop = Loop()
     sensor: Sensor = Sensor()
     actuator: Actuator = Actuator()
+    rig: Rig = Rig()
 
     def __post_init__(self) -> None:
         _normalise(self)

@@ -49,12 +49,15 @@ from ..controllers.base import (
 from ..model.barrier import barrier_margin
 from ..model.plant import disturbance, plant_terms, saturation
 from ..model.reference import reference
+from ..model.thrust import thrust
 from ..model.time_shift import CON_MU1, CON_MU2, CON_ORDER, CON_TX, CON_TY, constraint_bounds, time_shift
 
-# Environment vector: actuator limits, disturbance scale and phase, the rig's angle ranges.
+# Environment vector: actuator limits, disturbance scale and phase, the true plant's thrust map
+# (mode code, gain k_q, dead zone per axis; heli2dof.model.thrust), the rig's angle ranges.
 (ENV_UMIN1, ENV_UMIN2, ENV_UMAX1, ENV_UMAX2, ENV_DIST_SCALE, ENV_DIST_PHASE,
- ENV_PITCH_MIN, ENV_PITCH_MAX, ENV_YAW_MIN, ENV_YAW_MAX) = range(10)
-N_ENV_PARAMS = 10
+ ENV_THRUST, ENV_THRUST_GAIN, ENV_DZ1, ENV_DZ2,
+ ENV_PITCH_MIN, ENV_PITCH_MAX, ENV_YAW_MIN, ENV_YAW_MAX) = range(14)
+N_ENV_PARAMS = 14
 
 # Layout of the accumulator ``acc`` the kernels update at every plant step: per axis the worst
 # amount by which omega z1 left (-Q_g, Q_f) over the run (0 if never), the worst -margin over
@@ -164,17 +167,21 @@ def observe(t, xp, ref, con, env, row, ctx):
 
 @inlined_kernel
 def plant_rhs(t, xp, u1, u2, plant_true, env, ap, dxp, row):
-    """True plant (3)-(4) with actuator: saturation (8), DAC, lag, disturbance; writes ``dxp[0:6]``
-    and the input signals of ``row``."""
+    """True plant (3)-(4) with actuator: saturation (8), DAC, lag, thrust map, disturbance; writes
+    ``dxp[0:6]`` and the input signals of ``row`` (``v1``, ``v2``: the rotor voltages, before the
+    thrust map)."""
     su1 = saturation(u1, env[ENV_UMIN1], env[ENV_UMAX1])  # (8)
     su2 = saturation(u2, env[ENV_UMIN2], env[ENV_UMAX2])
     v1, v2 = lag_input(xp, dac(su1, ap[A_DAC1]), dac(su2, ap[A_DAC2]), ap, dxp)
+    mode, gain = env[ENV_THRUST], env[ENV_THRUST_GAIN]
+    f1 = thrust(v1, mode, gain, env[ENV_DZ1])  # the identity in the linear mode without dead zone
+    f2 = thrust(v2, mode, gain, env[ENV_DZ2])
     tb1, tb2, tn11, tn12, tn21, tn22 = plant_terms(plant_true, xp[0], xp[1], xp[2], xp[3])
     d1, d2 = disturbance(t, env[ENV_DIST_SCALE], env[ENV_DIST_PHASE])
     dxp[0] = xp[2]
     dxp[1] = xp[3]
-    dxp[2] = tb1 + tn11 * v1 + tn12 * v2 + d1
-    dxp[3] = tb2 + tn21 * v1 + tn22 * v2 + d2
+    dxp[2] = tb1 + tn11 * f1 + tn12 * f2 + d1
+    dxp[3] = tb2 + tn21 * f1 + tn22 * f2 + d2
     row[O_U1] = u1
     row[O_U2] = u2
     row[O_SU1] = su1
@@ -349,6 +356,23 @@ def _record(t, xp, i, record_every, rec, row0, row, hold, n_sig, plant_true, env
     _copy(row, rec[i // record_every - row0])
 
 
+@inlined_kernel
+def _plant_rk4(ts, h, xp, u1, u2, plant_true, env, ap, k1, k2, k3, k4, xt, row):
+    """One RK4 step of the plant alone from ``(ts, xp)`` over ``h`` with ``(u1, u2)`` held, into ``xt``."""
+    plant_rhs(ts, xp, u1, u2, plant_true, env, ap, k1, row)
+    for j in range(N_PLANT_STATE):
+        xt[j] = xp[j] + 0.5 * h * k1[j]
+    plant_rhs(ts + 0.5 * h, xt, u1, u2, plant_true, env, ap, k2, row)
+    for j in range(N_PLANT_STATE):
+        xt[j] = xp[j] + 0.5 * h * k2[j]
+    plant_rhs(ts + 0.5 * h, xt, u1, u2, plant_true, env, ap, k3, row)
+    for j in range(N_PLANT_STATE):
+        xt[j] = xp[j] + h * k3[j]
+    plant_rhs(ts + h, xt, u1, u2, plant_true, env, ap, k4, row)
+    for j in range(N_PLANT_STATE):
+        xt[j] = xp[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
 # Layout of the workspace of the sampled loop: the row, then W_FIXED entries (ctx, the plant's
 # RK4 stages, the measurement), then the controller's state rate.
 W_ROW = 0
@@ -392,18 +416,7 @@ def _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold,
         if not _all_finite(row):
             return EV_DIVERGED, i
         # RK4 of the plant with the held command.
-        plant_rhs(ts, xp, u1, u2, plant_true, env, ap, k1, row)
-        for j in range(N_PLANT_STATE):
-            xt[j] = xp[j] + 0.5 * dt * k1[j]
-        plant_rhs(ts + 0.5 * dt, xt, u1, u2, plant_true, env, ap, k2, row)
-        for j in range(N_PLANT_STATE):
-            xt[j] = xp[j] + 0.5 * dt * k2[j]
-        plant_rhs(ts + 0.5 * dt, xt, u1, u2, plant_true, env, ap, k3, row)
-        for j in range(N_PLANT_STATE):
-            xt[j] = xp[j] + dt * k3[j]
-        plant_rhs(ts + dt, xt, u1, u2, plant_true, env, ap, k4, row)
-        for j in range(N_PLANT_STATE):
-            xt[j] = xp[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        _plant_rk4(ts, dt, xp, u1, u2, plant_true, env, ap, k1, k2, k3, k4, xt, row)
         if not _all_finite(xt):
             return EV_DIVERGED, i + 1
         for j in range(N_PLANT_STATE):
@@ -555,3 +568,36 @@ def evaluate_continuous(law, t, y, plant_true, env, ap, ref, con, p, work, sig, 
     code; ``dy``, ``row``, ``sig`` and ``ctx`` are written."""
     ctx[C_RECORD] = 1.0
     return continuous_rhs(t, y, law, plant_true, env, ap, ref, con, p, ctx, sig, work, dy, row)
+
+
+#: Length of the ``ws`` buffer of :func:`advance_plant`.
+ADVANCE_WORKSPACE = N_LOOP + 5 * N_PLANT_STATE
+
+
+@njit(types.int64(_A, types.float64, types.float64, types.float64, types.float64, types.float64, _A, _A, _A, _A),
+      **OPTIONS)
+def advance_plant(xp, t0, t1, dt, u1, u2, plant_true, env, ap, ws):
+    """The true plant alone (with actuator and thrust map) from ``t0`` to ``t1`` with ``(u1, u2)`` held:
+    RK4 in ``ceil((t1 - t0) / dt)`` equal steps of at most ``dt``, ``xp`` advanced in place. For a
+    plant clocked from outside (the digital twin of :mod:`heli2dof.rig.twin`, which advances by the
+    wall-clock time that passed); the same :func:`plant_rhs` as both loops. ``ws`` is scratch of
+    :data:`ADVANCE_WORKSPACE`. Returns ``EV_OK``, or ``EV_DIVERGED`` (``xp`` then unchanged)."""
+    if not t1 > t0:
+        return EV_OK
+    n = int(math.ceil((t1 - t0) / dt - 1e-9))
+    if n < 1:
+        n = 1
+    h = (t1 - t0) / n
+    row = ws[0:N_LOOP]
+    b = N_LOOP
+    k1 = ws[b:b + N_PLANT_STATE]
+    k2 = ws[b + N_PLANT_STATE:b + 2 * N_PLANT_STATE]
+    k3 = ws[b + 2 * N_PLANT_STATE:b + 3 * N_PLANT_STATE]
+    k4 = ws[b + 3 * N_PLANT_STATE:b + 4 * N_PLANT_STATE]
+    xt = ws[b + 4 * N_PLANT_STATE:b + 5 * N_PLANT_STATE]
+    for s in range(n):
+        _plant_rk4(t0 + s * h, h, xp, u1, u2, plant_true, env, ap, k1, k2, k3, k4, xt, row)
+        if not _all_finite(xt):
+            return EV_DIVERGED
+        _copy(xt, xp)
+    return EV_OK

@@ -38,6 +38,7 @@ from ..controllers.base import (
 from ..controllers.base import ControllerSpec
 from ..controllers.registry import LAWS
 from ..errors import InfeasibleInitialCondition
+from ..model.thrust import THRUST_MODES
 from ..scenario.config import Scenario
 from .loop import (
     ACC_FIRST, ACC_TUBE, ACC_WINDOW, ACC_WINDOW_NONE, LOOP_SIGNALS, N_LOOP, N_PLANT_STATE, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2,
@@ -47,7 +48,7 @@ from .loop import (
 
 AXES = ("pitch", "yaw")
 #: How a run ended (README, "Statuses"). Every one but ``completed`` stopped the run early.
-STATUSES = ("completed", "barrier_singular", "out_of_range", "diverged", "controller_error")
+STATUSES = ("completed", "barrier_singular", "out_of_range", "diverged", "controller_error", "safety_stop")
 #: The statuses of a run that stopped before its duration: not a completed run, whatever its scores.
 STOPPED = STATUSES[1:]
 #: Names written before these statuses (files of older versions): ``ok`` is ``completed``, and
@@ -92,7 +93,8 @@ class SimulationResult:
         barrier became singular: its state left the barrier's domain), ``"out_of_range"`` (a
         plant angle left ``plant.pitch_range`` / ``plant.yaw_range``), ``"diverged"`` or
         ``"controller_error"`` (a Python controller raised or returned an invalid command;
-        :attr:`message` says what). Not whether the output constraint held: see
+        :attr:`message` says what); a real-time run (:mod:`heli2dof.rig`) also ``"safety_stop"``
+        (:attr:`message` the reason). Not whether the output constraint held: see
         :attr:`constraint_met`.
     event_time : float or None
         When a run that did not complete stopped, s.
@@ -263,8 +265,9 @@ def compose(scenario: Scenario) -> Loop:
     sc = scenario
     spec = LAWS[sc.controller.law]
     pl = sc.plant
-    env = np.array([*pl.u_min, *pl.u_max, sc.disturbance.scale, sc.disturbance.phase, *pl.pitch_range, *pl.yaw_range],
-                   dtype=np.float64)
+    env = np.array([*pl.u_min, *pl.u_max, sc.disturbance.scale, sc.disturbance.phase,
+                    float(THRUST_MODES.index(pl.thrust)), pl.thrust_gain, *pl.dead_zone,
+                    *pl.pitch_range, *pl.yaw_range], dtype=np.float64)
     h = 1.0 / sc.loop.rate if sc.loop.mode == "sampled" else sc.dt
     return Loop(scenario=sc, spec=spec, p=np.ascontiguousarray(spec.parameters(sc), dtype=np.float64),
                 work=np.zeros(max(1, spec.work_size(sc))), plant_true=pl.true.vector(), env=env,

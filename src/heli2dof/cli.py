@@ -2,7 +2,8 @@
 (also ``python -m heli2dof``).
 
 Exit status: 0 for every completed simulation whatever its status (the status is the
-result, in metrics.json); 2 for bad input (including an output folder that cannot be used
+result, in metrics.json: a run that ends ``controller_error`` exits 0 too), unless ``run --strict``
+asks for exit 3 for any status but a completed run; 2 for bad input (including an output folder that cannot be used
 or is locked by another run, and a run above the resource limits), with the message on
 stderr; 130 after Ctrl-C (143 after SIGTERM), with one line saying what was kept; 1 for a system error
 (disk full, out of memory).
@@ -35,8 +36,9 @@ def cmd_list(args) -> int:
     return 0
 
 
-def _folder(args, sc, sub: str = "") -> tuple[Path, str]:
-    """The output folder of a command and how it was given (for messages)."""
+def _folder(args, sc, sub: str = "", controller: str | None = None) -> tuple[Path, str]:
+    """The output folder of a command and how it was given (for messages); a run with a Python
+    ``controller`` defaults to its own folder, named after the controller too."""
     from .scenario.files import default_folder
 
     if args.out is not None:
@@ -45,14 +47,21 @@ def _folder(args, sc, sub: str = "") -> tuple[Path, str]:
 
             raise OutputError("--out '': expected a folder path")
         return Path(args.out), "--out"
-    out = Path("results") / default_folder(args.scenario, sc)
+    name = default_folder(args.scenario, sc)
+    if controller is not None:
+        from .controllers.user import folder_label
+
+        name += "+" + folder_label(controller)
+    out = Path("results") / name
     return (out / sub if sub else out), "output folder"
 
 
-def run_scenario(sc, out: Path, quiet: bool = False, what: str = "output folder", controller=None) -> tuple:
+def run_scenario(sc, out: Path, quiet: bool = False, what: str = "output folder", controller=None,
+                 record: dict | None = None) -> tuple:
     """Simulate one scenario with a progress bar and write its result files; returns (result, metrics).
 
     ``controller``: ``(factory, label)`` of a Python controller (``--controller``), or None.
+    ``record``: what metrics.json also says (:func:`heli2dof.sim.results.write_run`).
     The resource limits and the output folder are checked, and the folder locked, before the
     simulation starts (:mod:`heli2dof.storage`).
     """
@@ -72,27 +81,45 @@ def run_scenario(sc, out: Path, quiet: bool = False, what: str = "output folder"
                 res = simulate_python(sc, controller[0], progress=bar, name=controller[1])
         finally:
             bar.close()
-        m = results.write_run(res, out)
+        m = results.write_run(res, out, extra=record)
     if not quiet:
         _print(f"{sc.name}: {m['summary']}; status {res.status}; wrote {out}")
     return res, m
 
 
+def rerun_command(command: str, target: str, out: Path, options: list[str]) -> str:
+    """``heli2dof COMMAND TARGET --out OUT OPTIONS...``, quoted for a POSIX shell: what a folder
+    records as the command that reruns it."""
+    import shlex
+
+    return " ".join(["heli2dof", command, shlex.quote(target), "--out", shlex.quote(str(out)),
+                     *map(shlex.quote, options)])
+
+
 def cmd_run(args) -> int:
     from .scenario import files as scenario
+    from .sim.simulate import COMPLETED
 
-    sc = scenario.load(args.scenario, args.set or [])
-    controller = None
+    sets = list(args.set or [])
+    controller = record = None
     if args.controller:
-        from .controllers.user import load_controller
+        from .controllers.user import describe, load_controller
 
         factory, label = load_controller(args.controller)
         controller = (factory, label)
-        if sc.loop.mode == "continuous":
-            _print(f"{sc.name}: {label} is a Python controller: running the sampled loop at {sc.loop.rate:g} Hz "
-                   "(the scenario's loop.mode is continuous)")
-    out, what = _folder(args, sc)
-    run_scenario(sc, out, what=what, controller=controller)
+        if scenario.load(args.scenario).loop.mode == "continuous":
+            _print(f"{label} is a Python controller: running the sampled loop (the scenario's loop.mode is continuous)")
+        # the switch comes first, so that --set sensor.* (valid in the sampled loop only) is checked after it
+        sets = ['loop.mode="sampled"', *sets]
+        record = describe(args.controller)
+    sc = scenario.load(args.scenario, sets)
+    out, what = _folder(args, sc, controller=args.controller)
+    options = [] if record is None else ["--controller", record["controller_resolved"]]
+    record = {**(record or {}), "command": rerun_command("run", str(out / "scenario.toml"), out, options)}
+    res, _ = run_scenario(sc, out, what=what, controller=controller, record=record)
+    if args.strict and res.status != COMPLETED:
+        print(f"heli2dof: --strict: {sc.name} ended with status {res.status}, not {COMPLETED}", file=sys.stderr)
+        return 3
     return 0
 
 
@@ -345,7 +372,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--set", **setter)
     s.add_argument("--controller", metavar="PATH.py:NAME",
                    help="your own Python controller (a class or factory called with the scenario; "
-                        "also package.module:NAME), run in the sampled loop at loop.rate")
+                        "also package.module:NAME), run in the sampled loop at loop.rate; "
+                        "default folder results/<scenario>+<file>.<NAME>/")
+    s.add_argument("--strict", action="store_true",
+                   help="exit 3 unless the run completed (any other status: constraint violated, diverged, "
+                        "controller error); without it every finished simulation exits 0")
     s.set_defaults(func=cmd_run)
     s = sub.add_parser("rig", help="run a controller in real time against a rig: the digital twin or a Quanser AERO 2")
     s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
@@ -423,36 +454,14 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, handled like Ctrl-C (the folders are left as described), exit status 143."""
-
-
-@contextlib.contextmanager
-def _sigterm_as_interrupt():
-    import signal
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum, frame):
-        raise Terminated()
-
-    previous = signal.signal(signal.SIGTERM, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
 def main(argv=None) -> int:
     """Run one command; returns the exit status (0 done, 2 bad input, 130 interrupted, 1 system error)."""
     from . import storage
+    from .interrupts import Terminated, handling_signals
 
     storage.reset_outcomes()
     try:
-        with _sigterm_as_interrupt():
+        with handling_signals():  # a KeyboardInterrupt is a real Ctrl-C only if the handler saw the signal
             args = build_parser().parse_args(argv)  # inside: the parser imports the controllers (numba)
             return args.func(args)
     except (InputError, ConfigError, InfeasibleInitialCondition) as exc:

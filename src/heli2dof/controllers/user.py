@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ScenarioError
+from ..interrupts import format_user_error, from_user, handling_signals
 from .base import (
     C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF2, C_QG1, C_QG2, C_T, C_THETA, C_THETA_DOT, C_UMAX1,
     C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2, C_XD_DDOT1, C_XD_DDOT2, C_XD_DOT1, C_XD_DOT2, EV_OK, N_CTX,
@@ -89,7 +90,18 @@ class Observation:
 
 
 def load_controller(spec: str):
-    """The factory named by ``PATH.py:NAME`` or ``package.module:NAME``; ScenarioError if it cannot be had."""
+    """The factory named by ``PATH.py:NAME`` or ``package.module:NAME``; ScenarioError if it cannot be had.
+
+    Whatever the module raises while it is imported or its attribute looked up (``SystemExit``,
+    a ``KeyboardInterrupt`` of its own, ``RecursionError``, ...) is bad input naming the file and
+    the object; only a Ctrl-C or SIGTERM delivered to this process goes through
+    (:func:`heli2dof.interrupts.from_user`).
+    """
+    with handling_signals():
+        return _load_controller(spec)
+
+
+def _load_controller(spec: str):
     path_or_module, sep, name = spec.rpartition(":")
     if not sep or not path_or_module or not name:
         raise ScenarioError(f"--controller {spec!r}: expected PATH.py:NAME or package.module:NAME")
@@ -103,30 +115,76 @@ def load_controller(spec: str):
             module = importlib.util.module_from_spec(loader)
             sys.modules[mod_name] = module
             loader.loader.exec_module(module)
-        except Exception as exc:  # the user's code: any failure is bad input, with its message
-            raise ScenarioError(f"{path}: importing it failed: {type(exc).__name__}: {exc}") from None
+        except BaseException as exc:  # the user's code: any failure is bad input, with its message
+            sys.modules.pop(mod_name, None)
+            if not from_user(exc):
+                raise
+            raise ScenarioError(f"{path}: importing it (for {name!r}) failed: {format_user_error(exc)[0]}") from None
         where = str(path)
     else:
         try:
             module = importlib.import_module(path_or_module)
-        except Exception as exc:
+        except BaseException as exc:
+            if not from_user(exc):
+                raise
             raise ScenarioError(f"--controller {spec!r}: cannot import module {path_or_module!r}: "
-                                f"{type(exc).__name__}: {exc}") from None
+                                f"{format_user_error(exc)[0]}") from None
         where = path_or_module
-    if not hasattr(module, name):
-        raise ScenarioError(f"{where}: has no {name!r} (from --controller {spec!r})")
-    return getattr(module, name), f"{where}:{name}"
+    try:
+        factory = getattr(module, name)
+    except AttributeError:
+        raise ScenarioError(f"{where}: has no {name!r} (from --controller {spec!r})") from None
+    except BaseException as exc:  # a module __getattr__ of the user's
+        if not from_user(exc):
+            raise
+        raise ScenarioError(f"{where}: looking up {name!r} failed: {format_user_error(exc)[0]}") from None
+    return factory, f"{where}:{name}"
 
 
 def instantiate(factory, scenario, where: str = "controller"):
-    """Call the factory with the scenario and check the result has ``step``; ScenarioError otherwise."""
-    try:
-        obj = factory(scenario)
-    except Exception as exc:
-        raise ScenarioError(f"{where}: constructing it with the scenario failed: {type(exc).__name__}: {exc}") from None
-    if not callable(getattr(obj, "step", None)):
+    """Call the factory with the scenario and check the result has ``step``; ScenarioError otherwise
+    (whatever the user's code raises, as for :func:`load_controller`)."""
+    with handling_signals():
+        try:
+            obj = factory(scenario)
+            has_step = callable(getattr(obj, "step", None))
+        except BaseException as exc:
+            if not from_user(exc):
+                raise
+            raise ScenarioError(f"{where}: constructing it with the scenario failed: {format_user_error(exc)[0]}") \
+                from None
+    if not has_step:
         raise ScenarioError(f"{where}: the object it returns has no step(obs) method")
     return obj
+
+
+def describe(spec: str) -> dict:
+    """What a record says of the Python controller ``spec`` (``PATH.py:NAME`` or ``module:NAME``):
+    ``controller`` as given, ``controller_name``, ``controller_path`` (the resolved file) and
+    ``controller_sha256`` (of that file: a rerun with a changed file is told apart) and
+    ``controller_resolved`` (what reruns it from any folder: the resolved path of a file)."""
+    import hashlib
+
+    target, _, name = spec.rpartition(":")
+    is_file = target.endswith(".py") or "/" in target
+    if is_file:
+        path = Path(target).resolve()
+    else:
+        found = importlib.util.find_spec(target)
+        path = Path(found.origin).resolve() if found is not None and found.origin else None
+    try:
+        digest = hashlib.sha256(path.read_bytes()).hexdigest() if path is not None else None
+    except OSError:
+        digest = None
+    return {"controller": spec, "controller_name": name, "controller_path": None if path is None else str(path),
+            "controller_sha256": digest, "controller_resolved": f"{path}:{name}" if is_file else spec}
+
+
+def folder_label(spec: str) -> str:
+    """A folder-name part for the Python controller ``spec``: ``<file stem or module>.<NAME>``."""
+    target, _, name = spec.rpartition(":")
+    stem = Path(target).stem if (target.endswith(".py") or "/" in target) else target
+    return "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in f"{stem}.{name}")
 
 
 class ControllerError(RuntimeError):
@@ -138,7 +196,9 @@ def command(u, t: float) -> tuple[float, float]:
     try:
         u1, u2 = u
         u1, u2 = float(u1), float(u2)
-    except Exception:
+    except BaseException as exc:  # the user's object may raise anything while it is unpacked
+        if not from_user(exc):
+            raise
         raise ControllerError(f"step() at t = {t:.6g} s returned {u!r}; expected a sequence of two numbers") from None
     if not (math.isfinite(u1) and math.isfinite(u2)):
         raise ControllerError(f"step() at t = {t:.6g} s returned a non-finite command [{u1!r}, {u2!r}]")

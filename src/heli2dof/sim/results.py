@@ -112,7 +112,9 @@ def headline(result: SimulationResult, m: dict | None = None) -> str:
 def write_run(result: SimulationResult, out_dir: str | Path, figure: bool = True, extra: dict | None = None) -> dict:
     """Write every result file of ``result`` into ``out_dir``; returns the metrics.
 
-    ``extra``: keys added to metrics.json (the timing of a real-time run, :mod:`heli2dof.rig`).
+    ``extra``: keys added to metrics.json (the timing of a real-time run, :mod:`heli2dof.rig`; the
+    command that reruns the run, the Python controller's path and hash); its ``command`` also heads
+    scenario.toml as a comment, so the scenario file says which controller ran on it.
 
     The folder is locked and marked ``.incomplete`` while the set is written (see
     :mod:`heli2dof.storage`); the previous set in it is replaced as a whole.
@@ -121,8 +123,14 @@ def write_run(result: SimulationResult, out_dir: str | Path, figure: bool = True
     with storage.OutputFolder(out, RUN_FILES, what="output folder") as folder:
         m = _metrics.compute(result)
         m["summary"] = headline(result, m)
+        if result.traceback:  # the user's controller raised: where, for its author
+            m["controller_traceback"] = result.traceback
         m.update(extra or {})
         toml = _scenario.dumps(_scenario.to_dict(result.scenario))
+        if result.controller is not None:
+            toml = (f"# run with the Python controller {result.controller} (not controller.law)"
+                    + (f", sha256 {m['controller_sha256']}" if m.get("controller_sha256") else "")
+                    + (f":\n# {m['command']}" if m.get("command") else "") + "\n" + toml)
         fig = None
         if figure:
             from ..reports import plots

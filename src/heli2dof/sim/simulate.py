@@ -39,6 +39,8 @@ from .loop import (
 
 AXES = ("pitch", "yaw")
 STATUSES = ("ok", "constraint_violated", "diverged", "controller_error", "safety_stop")
+#: The status of a run that ran to its end (the others say why it stopped early): what ``--strict`` asks for.
+COMPLETED = STATUSES[0]
 _STATUS = {EV_OK: "ok", EV_VIOLATED_PITCH: "constraint_violated", EV_VIOLATED_YAW: "constraint_violated",
            EV_DIVERGED: "diverged", EV_CONTROLLER_ERROR: "controller_error"}
 
@@ -80,6 +82,8 @@ class SimulationResult:
         Seconds per solve of a controller that times its work (the MPC).
     controller_fallbacks : int
         Solves that did not converge, where the previous solution shifted was applied.
+    traceback : str or None
+        For ``controller_error`` raised by the user's code: its full traceback (file and line).
     streamed_end_time : float or None
         When the samples were streamed (``simulate(..., on_rows=...)``) and not kept: the time
         of the last one (None if there was none).
@@ -99,6 +103,7 @@ class SimulationResult:
     controller: str | None = None
     controller_times: tuple = ()
     controller_fallbacks: int = 0
+    traceback: str | None = None
     streamed_end_time: float | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
@@ -397,25 +402,46 @@ def as_sampled(scenario: Scenario) -> Scenario:
 def simulate_python(scenario: Scenario, controller, *, progress=None, chunk_seconds: float = 1.0,
                     name: str | None = None, on_rows=None) -> SimulationResult:
     """:func:`simulate` with a Python controller (see there); ``name`` labels it in the result."""
-    from ..controllers.user import ControllerError, Observation, command, instantiate
-    from .loop import N_LOOP
-    from .stepper import Stepper
+    from ..controllers.user import instantiate
+    from ..errors import ScenarioError
+    from ..interrupts import handling_signals
 
     if not isinstance(scenario, Scenario):
         raise TypeError(f"expected a heli2dof.Scenario (see heli2dof.load_scenario), got {type(scenario).__name__}")
     sc = as_sampled(scenario)
     label = name or getattr(controller, "__name__", type(controller).__name__)
-    obj = controller if callable(getattr(controller, "step", None)) and not isinstance(controller, type) \
-        else instantiate(controller, sc, label)
-    signals_of = getattr(obj, "signals", None)
+    with handling_signals():  # a KeyboardInterrupt the user's code raises is its failure, not a Ctrl-C
+        try:
+            is_object = callable(getattr(controller, "step", None)) and not isinstance(controller, type)
+        except BaseException as exc:
+            from ..interrupts import format_user_error, from_user
+
+            if not from_user(exc):
+                raise
+            raise ScenarioError(f"{label}: looking up its step method failed: {format_user_error(exc)[0]}") from None
+        obj = controller if is_object else instantiate(controller, sc, label)
+        return _run_python(sc, obj, label, progress, chunk_seconds, on_rows)
+
+
+def _run_python(sc: Scenario, obj, label: str, progress, chunk_seconds: float, on_rows) -> SimulationResult:
+    """The sampled loop driven by the Python controller ``obj``: a failure of the user's code at any
+    call (any ``BaseException`` but a delivered signal) ends the run as ``controller_error`` with
+    the samples before it, its message naming the last frame and its traceback in the result."""
+    from ..controllers.user import ControllerError, Observation, command
+    from ..interrupts import format_user_error, from_user
+    from .loop import N_LOOP
+    from .stepper import Stepper
+
     start = _time.perf_counter()
     stepper = Stepper(sc, n_sig=0, on_rows=on_rows)  # measures at t = 0; rebuilt below if it has signals
     preview = _previewer(stepper)
     obs = Observation(stepper.ctx, preview)
-    message, names = None, ()
+    message, names, trace = None, (), None
     try:
-        if callable(getattr(obj, "reset", None)):
-            obj.reset(obs)
+        signals_of = getattr(obj, "signals", None)
+        reset = getattr(obj, "reset", None)
+        if callable(reset):
+            reset(obs)
         u1, u2 = command(obj.step(obs), 0.0)
         extra = _signals(signals_of, 0.0)
         names = tuple(extra)
@@ -435,8 +461,13 @@ def simulate_python(scenario: Scenario, controller, *, progress=None, chunk_seco
         status = None
     except ControllerError as exc:
         message, status = str(exc), "controller_error"
-    except Exception as exc:  # the user's code raised: the run stops there, the samples before it are kept
-        message, status = f"{type(exc).__name__} at t = {obs.t:.6g} s: {exc}", "controller_error"
+        if exc.__cause__ is not None:
+            trace = format_user_error(exc.__cause__)[1]
+    except BaseException as exc:  # the user's code raised: the run stops there, the samples before it are kept
+        if not from_user(exc):
+            raise
+        line, trace = format_user_error(exc)
+        message, status = f"at t = {obs.t:.6g} s: {line}", "controller_error"
     st = stepper
     if status == "controller_error":
         st.event, st.step_index = EV_CONTROLLER_ERROR, st.k * st.sub
@@ -445,12 +476,20 @@ def simulate_python(scenario: Scenario, controller, *, progress=None, chunk_seco
     all_names = (*st.loop.names[:N_LOOP], *names)
     r = st.result(status=status, wall_time=_time.perf_counter() - start, names=all_names, message=message,
                   controller=label)
-    times = getattr(obj, "solve_times", None)  # a controller that times its own work (the MPC)
-    if times:
+    if trace is not None:
         from dataclasses import replace
 
-        r = replace(r, controller_times=tuple(float(x) for x in times),
-                    controller_fallbacks=int(getattr(obj, "fallbacks", 0)))
+        r = replace(r, traceback=trace)
+    try:
+        times = getattr(obj, "solve_times", None)  # a controller that times its own work (the MPC)
+        if times:
+            from dataclasses import replace
+
+            r = replace(r, controller_times=tuple(float(x) for x in times),
+                        controller_fallbacks=int(getattr(obj, "fallbacks", 0)))
+    except BaseException as exc:  # not part of the run: ignore a user's attribute that cannot be read
+        if not from_user(exc):
+            raise
     return r
 
 
@@ -462,8 +501,12 @@ def _signals(signals_of, t: float, names: tuple | None = None) -> dict:
     try:
         out = dict(signals_of())
         out = {str(k): float(v) for k, v in out.items()}
-    except Exception as exc:
-        raise ControllerError(f"signals() at t = {t:.6g} s: {type(exc).__name__}: {exc}") from None
+    except BaseException as exc:
+        from ..interrupts import format_user_error, from_user
+
+        if not from_user(exc):
+            raise
+        raise ControllerError(f"signals() at t = {t:.6g} s: {format_user_error(exc)[0]}") from exc
     if names is not None and tuple(out) != names:
         raise ControllerError(f"signals() at t = {t:.6g} s returned keys {list(out)}, expected {list(names)}")
     if not all(math.isfinite(v) for v in out.values()):

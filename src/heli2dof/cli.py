@@ -330,7 +330,7 @@ def cmd_sweep(args) -> int:
     try:
         summary = execute(spec, out, backend=args.backend, workers=args.workers, scheduler=args.scheduler,
                           keep_trajectories=args.keep_trajectories, max_runs=args.max_runs,
-                          chunk_rows=args.chunk_rows, connect_timeout=args.connect_timeout)
+                          chunk_rows=args.chunk_rows, connect_timeout=args.connect_timeout, log=_print)
     except KeyboardInterrupt:
         print(f"heli2dof: interrupted; the finished runs are stored in {out}: run the same command to resume",
               file=sys.stderr)
@@ -438,7 +438,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--connect-timeout", type=float, default=5.0, help="seconds to wait for --scheduler (default 5)")
     s.add_argument("--keep-trajectories", type=int, default=0, metavar="K",
                    help="also write the result files of the first K runs to DIR/trajectories/")
-    s.add_argument("--max-runs", type=int, help="stop after this many new runs (resume later)")
+    s.add_argument("--max-runs", type=int, metavar="N",
+                   help="run at most N new runs in this session (resume later); also what allows a session above "
+                        "the limit of 1e6 runs or a day of estimated work (README, Limits)")
     s.add_argument("--chunk-rows", type=int, default=256, help="rows per Parquet chunk file (default 256)")
     s.set_defaults(func=cmd_sweep)
     s = sub.add_parser("sweep-report", help="summary.md and figures of a sweep folder")

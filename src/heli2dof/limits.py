@@ -7,7 +7,9 @@ The limits (stated in the README, "Limits"):
   samples are streamed (``simulate(..., on_rows=...)``, the sweeps) keeps none and is exempt;
 * :data:`MAX_STEP_WORK` RK4 steps, where a network of more than 32 nodes counts
   ``nodes / 32`` per step: 2e8, about 8 minutes at the measured speed;
-* :data:`MAX_NODES` network nodes: 4096.
+* :data:`MAX_NODES` network nodes: 4096;
+* :data:`MAX_SWEEP_RUNS` runs, or :data:`MAX_SWEEP_SECONDS` (a day) of estimated work, in one
+  session of ``heli2dof sweep`` unless ``--max-runs`` allows more.
 
 Above them :class:`~heli2dof.errors.ResourceLimitError` names the key and the limit.
 """
@@ -23,6 +25,12 @@ from .errors import RequestError, ResourceLimitError
 MAX_RECORDED_VALUES = 50_000_000
 MAX_STEP_WORK = 200_000_000
 MAX_NODES = 4096
+#: Runs one session of ``heli2dof sweep`` does without ``--max-runs`` (README, Limits).
+MAX_SWEEP_RUNS = 1_000_000
+#: Estimated wall time of one session of ``heli2dof sweep`` without ``--max-runs``, s (a day).
+MAX_SWEEP_SECONDS = 86_400.0
+#: Largest run index a sweep table stores (its ``run`` column is a signed 64-bit integer).
+MAX_SWEEP_INDEX = 2 ** 63 - 1
 #: Nodes whose cost per step is the unit of :data:`MAX_STEP_WORK`.
 REFERENCE_NODES = 32
 

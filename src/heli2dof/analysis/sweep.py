@@ -57,12 +57,14 @@ import tomllib
 import uuid
 import zlib
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
 
 from ..errors import ScenarioError
 from ..storage import atomic_path, write_text
+from .sweep_plan import check_plan, check_size, done_indices, estimate, pending
+from .sweep_store import DamagedStore, read_json, read_store, set_aside
 
 FORMAT = "heli2dof-sweep/1"
 DISTRIBUTIONS = ("uniform", "normal", "grid", "list")
@@ -139,7 +141,7 @@ class Spec:
 
     @property
     def n_points(self) -> int:
-        return int(np.prod([len(v) for _, v in self.grid_axes])) if self.grid_axes else 1
+        return math.prod(len(v) for _, v in self.grid_axes)  # exact (Python int) however large
 
     @property
     def n_runs(self) -> int:
@@ -155,8 +157,11 @@ class Spec:
         axes = self.grid_axes
         if not axes:
             return {}
-        idx = np.unravel_index(point, [len(v) for _, v in axes])
-        return {name: vals[int(i)] for (name, vals), i in zip(axes, idx)}
+        idx = []
+        for _, vals in reversed(axes):  # mixed radix in Python ints: no overflow for any grid size
+            point, i = divmod(point, len(vals))
+            idx.append(i)
+        return {name: vals[i] for (name, vals), i in zip(axes, reversed(idx))}
 
     def parameters(self, point: int, sample: int) -> tuple[dict, dict]:
         """``(scale values, scenario overrides)`` of one (point, sample); depends on nothing else."""
@@ -582,20 +587,27 @@ def _parts(out: Path) -> list[Path]:
 
 
 def load_table(out: str | Path, dedupe: bool = True):
-    """Every row of the sweep in ``out`` as a ``pyarrow.Table`` sorted by ``run``.
+    """Every row of the sweep in ``out`` as a ``pyarrow.Table`` sorted by ``run`` (None without rows).
 
-    Reads ``runs.parquet`` and the chunk files; with ``dedupe`` a run held twice (possible
+    Reads ``runs.parquet`` and the chunk files, each verified against the manifest
+    (:mod:`heli2dof.analysis.sweep_store`): a damaged file is a :class:`DamagedStore` naming it,
+    never a table with its rows silently missing. With ``dedupe`` a run held twice (possible
     only if a process died between writing ``runs.parquet`` and removing the chunks) is kept once.
     """
     import pyarrow as pa
     import pyarrow.compute as pc
-    import pyarrow.parquet as pq
 
     out = Path(out)
-    files = ([out / "runs.parquet"] if (out / "runs.parquet").is_file() else []) + _parts(out)
-    if not files:
+    columns = n_runs = None
+    if (out / "manifest.json").is_file():
+        m = read_json(out / "manifest.json", "the sweep's manifest")
+        columns, n_runs = m.get("columns"), m.get("n_runs")
+    good, damaged = read_store(out, columns, n_runs if isinstance(n_runs, int) else None)
+    if damaged:
+        raise DamagedStore(out, damaged)
+    if not good:
         return None
-    tables = [pq.read_table(f) for f in files]
+    tables = [t for _, t in good]
     t = pa.concat_tables(tables, promote_options="default") if len(tables) > 1 else tables[0]
     t = t.take(pc.sort_indices(t, [("run", "ascending")]))
     if dedupe and t.num_rows:
@@ -607,10 +619,11 @@ def load_table(out: str | Path, dedupe: bool = True):
     return t
 
 
-def done_runs(out: Path) -> set[int]:
-    """Run indices already stored in ``out``."""
-    t = load_table(out)
-    return set() if t is None else set(t.column("run").to_pylist())
+def recover(spec: Spec, out: Path, log=None) -> None:
+    """Set aside every damaged file of the store in ``out`` (its runs are then run again)."""
+    good, damaged = read_store(out, schema(spec).names, spec.n_runs)
+    if damaged:
+        set_aside(out, damaged, log)
 
 
 def _check_folder(spec: Spec, out: Path) -> dict | None:
@@ -618,9 +631,9 @@ def _check_folder(spec: Spec, out: Path) -> dict | None:
     man = out / "manifest.json"
     if man.is_file():
         try:
-            m = json.loads(man.read_text())
-        except json.JSONDecodeError:
-            raise SweepError(f"{out}: manifest.json is not valid JSON; not a sweep folder heli2dof can resume") from None
+            m = read_json(man, "the sweep's manifest")
+        except ScenarioError as exc:
+            raise SweepError(f"{exc}; heli2dof cannot resume this folder") from None
         if m.get("spec_sha256") != spec.sha256:
             raise SweepError(
                 f"{out}: made from a different spec ({m.get('spec_file')}, sha256 {str(m.get('spec_sha256'))[:12]}) "
@@ -715,7 +728,7 @@ def default_workers() -> int:
 POOL_RESTARTS = 3
 
 
-def _local_runner(payload: dict, todo: list[int], workers: int) -> Iterable[dict]:
+def _local_runner(payload: dict, todo: Iterable[int], workers: int) -> Iterable[dict]:
     """Rows of ``todo`` as they finish, from a pool of ``workers`` spawned processes (or this one).
 
     A worker that dies (killed, out of memory) breaks the pool: the runs it had not returned
@@ -730,29 +743,30 @@ def _local_runner(payload: dict, todo: list[int], workers: int) -> Iterable[dict
         for run in todo:
             yield _local_task(run)
         return
-    finished_runs: set[int] = set()
+    source: Iterator[int] = iter(todo)
     restarts = 0
     while True:
-        remaining = [r for r in todo if r not in finished_runs]
-        if not remaining:
-            return
         ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                  initializer=_worker_init, initargs=(payload,))
+        pending: dict = {}
+        taken: list[int] = []  # a run taken from the plan whose submission has not returned yet
+
+        def submit(run: int) -> None:
+            taken.append(run)
+            pending[ex.submit(_local_task, run)] = run
+            taken.clear()
         try:
-            it = iter(remaining)
-            pending = {}
-            for run in itertools.islice(it, 8 * workers):
-                pending[ex.submit(_local_task, run)] = run
+            for run in itertools.islice(source, 8 * workers):
+                submit(run)
             while pending:
                 finished, _ = wait(set(pending), return_when=FIRST_COMPLETED)
                 for f in finished:
-                    run = pending.pop(f)
                     row = f.result()
-                    finished_runs.add(run)
+                    del pending[f]
                     yield row
-                    nxt = next(it, None)
+                    nxt = next(source, None)
                     if nxt is not None:
-                        pending[ex.submit(_local_task, nxt)] = nxt
+                        submit(nxt)
             return
         except BrokenProcessPool:
             restarts += 1
@@ -760,6 +774,8 @@ def _local_runner(payload: dict, todo: list[int], workers: int) -> Iterable[dict
                 raise
             print(f"heli2dof: a worker process died; restarting the pool ({restarts}/{POOL_RESTARTS})",
                   file=sys.stderr, flush=True)
+            # the runs the pool had not returned go first, then the rest of the plan (still lazy)
+            source = itertools.chain(sorted([*pending.values(), *taken]), source)
         finally:
             ex.shutdown(wait=True, cancel_futures=True)
 
@@ -785,7 +801,7 @@ def connect_dask(scheduler: str | None, workers: int, timeout: float = 5.0):
     return Client(cluster), cluster
 
 
-def _dask_runner(client, payload: dict, todo: list[int]) -> Iterable[dict]:
+def _dask_runner(client, payload: dict, todo: Iterable[int]) -> Iterable[dict]:
     from distributed import as_completed
 
     nworkers = max(1, len(client.scheduler_info().get("workers", {})))
@@ -828,10 +844,15 @@ class SweepSummary:
 def execute(spec: Spec, out: str | Path, backend: str = "local", workers: int | None = None,
             scheduler: str | None = None, keep_trajectories: int = 0, max_runs: int | None = None,
             chunk_rows: int = 256, flush_seconds: float = 5.0, progress: bool = True,
-            connect_timeout: float = 5.0) -> SweepSummary:
+            connect_timeout: float = 5.0, log: Callable[[str], None] | None = None) -> SweepSummary:
     """Run every run of ``spec`` not yet stored in ``out``; see the module docstring.
 
-    ``max_runs`` stops after that many new runs (an interruption on purpose, for tests).
+    Before any work the session is planned (:mod:`heli2dof.analysis.sweep_plan`): the number of
+    runs and an estimate of their wall time from a short timed probe go to ``log``, and a
+    session above :data:`heli2dof.limits.MAX_SWEEP_RUNS` runs or a day of estimated work is
+    refused (:class:`SweepError`) unless ``max_runs`` is given. ``max_runs`` stops after that
+    many new runs (resume later). A damaged chunk or table is set aside and its runs run again
+    (:mod:`heli2dof.analysis.sweep_store`).
     Rows are written as chunk files of at most ``chunk_rows`` rows, at least every
     ``flush_seconds`` while runs finish. Raises :class:`SweepError` before writing anything
     for a folder of another spec or an unreachable scheduler.
@@ -846,6 +867,7 @@ def execute(spec: Spec, out: str | Path, backend: str = "local", workers: int | 
         if v is not None and v < least:
             raise SweepError(f"{spec.path}: {name} {v}: expected an integer >= {least}")
     workers = workers or default_workers()
+    check_size(spec, spec.path)
     manifest = _check_folder(spec, out)
     client = cluster = None
     if backend == "dask":
@@ -854,11 +876,19 @@ def execute(spec: Spec, out: str | Path, backend: str = "local", workers: int | 
         except SweepError as exc:
             raise SweepError(f"{spec.path}: {exc}") from None
     try:
+        n_workers = workers if client is None else max(1, len(client.scheduler_info().get("workers", {})))
+        done = stored_runs(spec, out) if manifest is not None else np.zeros(0, dtype=np.int64)
+        left = spec.n_runs - int(done.size)
+        plan = estimate(spec, _prober(spec), int(done.size), left if max_runs is None else min(left, max_runs),
+                        n_workers)
+        if log is not None:
+            log(plan.line(Path(spec.path).name))
+        check_plan(plan, spec.path, max_runs)
         out.mkdir(parents=True, exist_ok=True)
         lock = _Lock(out)
         try:
             return _execute(spec, out, manifest, backend, workers, client, keep_trajectories, max_runs,
-                            chunk_rows, flush_seconds, progress)
+                            chunk_rows, flush_seconds, progress, log)
         finally:
             lock.release()
     finally:
@@ -868,7 +898,38 @@ def execute(spec: Spec, out: str | Path, backend: str = "local", workers: int | 
             cluster.close()
 
 
-def _execute(spec, out, manifest, backend, workers, client, keep, max_runs, chunk_rows, flush_seconds, progress):
+def stored_runs(spec: Spec, out: Path) -> np.ndarray:
+    """The sorted run indices the readable files of ``out`` hold (a damaged file holds none:
+    a session sets it aside and runs its runs again)."""
+    good, _ = read_store(out, schema(spec).names, spec.n_runs)
+    runs = [t.column("run").to_numpy() for _, t in good]
+    return np.unique(np.concatenate(runs)) if runs else np.zeros(0, dtype=np.int64)
+
+
+def _prober(spec: Spec):
+    """``probe(controller index) -> seconds`` a run of that controller takes: one run of
+    :data:`~heli2dof.analysis.sweep_plan.PROBE_DURATION` simulated seconds in this process after
+    the kernels are loaded, scaled to the scenario's duration."""
+    from .sweep_plan import PROBE_DURATION
+
+    payload = {"path": spec.path, "text": spec.text, "sha": spec.sha256, "out": None, "keep": 0}
+
+    def probe(ci: int) -> float:
+        from .. import override
+
+        _worker_init(payload)
+        ctx = _context(payload)
+        c = ctx.spec.controllers[ci]
+        base = ctx.bases[c]
+        varied = any(d.key == "duration" for d in ctx.spec.vary)
+        short = base if varied else override(base, {"duration": min(base.duration, PROBE_DURATION)})
+        row = run_one(ctx.spec, short, ci, factory=ctx.factories.get(c))  # run ci: point 0, sample 0
+        return row["wall_time"] * (1.0 if varied else max(1.0, base.duration / PROBE_DURATION))
+    return probe
+
+
+def _execute(spec, out, manifest, backend, workers, client, keep, max_runs, chunk_rows, flush_seconds, progress,
+             log=None):
     from .. import __version__
 
     for tmp in list(out.glob(".*.tmp")) + list((out / "runs").glob(".*.tmp") if (out / "runs").is_dir() else []):
@@ -883,13 +944,14 @@ def _execute(spec, out, manifest, backend, workers, client, keep, max_runs, chun
                     "state": "running", "runs_done": 0, "sessions": []}
         _write_json(manifest, out / "manifest.json")
     (out / "runs").mkdir(exist_ok=True)
-    done = done_runs(out)
-    todo = [r for r in range(spec.n_runs) if r not in done]
-    if max_runs is not None:
-        todo = todo[:max_runs]
+    recover(spec, out, log if log is not None else lambda m: print(m, file=sys.stderr, flush=True))
+    done = done_indices(load_table(out))
+    left = spec.n_runs - int(done.size)
+    n_todo = left if max_runs is None else min(left, max_runs)
+    todo = pending(spec.n_runs, done, max_runs)  # lazy: the plan is never held in memory
     sch = schema(spec)
     payload = {"path": spec.path, "text": spec.text, "sha": spec.sha256, "out": str(out.resolve()), "keep": keep}
-    bar = SweepProgress(len(todo), f"sweep {Path(spec.path).stem}") if progress else None
+    bar = SweepProgress(n_todo, f"sweep {Path(spec.path).stem}") if progress else None
     buf: list[dict] = []
     statuses: dict[str, int] = {}
     n_new = 0
@@ -907,7 +969,7 @@ def _execute(spec, out, manifest, backend, workers, client, keep, max_runs, chun
     session = {"backend": backend, "workers": workers if backend == "local" else
                len(client.scheduler_info().get("workers", {})), "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     try:
-        if todo:
+        if n_todo:
             rows = (_local_runner(payload, todo, workers) if backend == "local" else _dask_runner(client, payload, todo))
             for row in rows:
                 buf.append(row)

@@ -131,6 +131,12 @@ class Spec:
     controller_keys: dict = dataclasses.field(default_factory=dict)
     #: whether each sample sets the scenario's ``seed`` (sensor noise) to its own value
     noise_seed: bool = False
+    #: Python controller as the spec wrote it -> as resolved (a relative PATH.py made absolute from the spec's folder)
+    controller_paths: dict = dataclasses.field(default_factory=dict)
+
+    def resolved(self, controller: str) -> str:
+        """What loads ``controller`` from any working directory (a built-in name is itself)."""
+        return self.controller_paths.get(controller, controller)
 
     @property
     def grid_axes(self) -> list[tuple[str, tuple]]:
@@ -186,7 +192,8 @@ class Spec:
                 "vary": [{"key": d.key, d.kind: list(d.args), **({"scale": d.scale} if d.scale else {})}
                          for d in self.vary],
                 "base_scenario": self.base_scenario, "controller_keys": self.controller_keys,
-                "noise_seed": self.noise_seed}
+                "noise_seed": self.noise_seed, **({"controller_paths": self.controller_paths}
+                                                   if self.controller_paths else {})}
 
     @property
     def sha256(self) -> str:
@@ -194,23 +201,22 @@ class Spec:
 
     def run_command(self, controller: str, overrides: dict) -> str:
         """The ``heli2dof run`` command that reproduces one run of this sweep."""
-        cmd = run_command(self.scenario, self.set, self.controller_keys[controller], overrides)
-        if ":" in controller:
-            import shlex
-
-            cmd += " --controller " + shlex.quote(controller)
-        return cmd
+        return run_command(self.scenario, self.set, self.controller_keys[controller], overrides,
+                           self.resolved(controller) if ":" in controller else None)
 
 
-def run_command(scenario: str, sets: dict, controller_keys: dict, overrides: dict) -> str:
+def run_command(scenario: str, sets: dict, controller_keys: dict, overrides: dict, controller: str | None = None) -> str:
     """``heli2dof run SCENARIO --set ...``: the [set] keys, the keys the controller changes (as
-    :func:`controller_keys` gives them), then the drawn values (the order in which a sweep applies them)."""
+    :func:`controller_keys` gives them), then the drawn values (the order in which a sweep applies them);
+    with ``--controller`` for a Python ``controller`` (its resolved ``PATH.py:NAME``)."""
     import shlex
 
     items = [*sets.items(), *controller_keys.items(), *overrides.items()]
     parts = ["heli2dof", "run", shlex.quote(scenario)]
     for k, v in items:
         parts += ["--set", shlex.quote(f"{k}={toml_value(v)}")]
+    if controller is not None:
+        parts += ["--controller", shlex.quote(controller)]
     return " ".join(parts)
 
 
@@ -293,24 +299,23 @@ def parse_spec(path: str | Path, text: str | None = None) -> Spec:
         ctrls = [ctrls]
     if not isinstance(ctrls, list) or not ctrls or not all(isinstance(c, str) for c in ctrls):
         fail("controllers", f"expected a non-empty list of names from {', '.join(CONTROLLERS)}")
-    resolved = []
+    paths = {}
     for c in ctrls:
         if ":" in c:  # a Python controller, PATH.py:NAME (relative to the spec file) or package.module:NAME
             target, _, attr = c.rpartition(":")
+            full = c
             if target.endswith(".py") and not Path(target).is_absolute():
-                c = f"{(path.parent / target).resolve()}:{attr}"
+                full = f"{(path.parent / target).resolve()}:{attr}"
             from ..controllers.user import load_controller
 
             try:
-                load_controller(c)
+                load_controller(full)
             except ScenarioError as exc:
                 fail("controllers", str(exc))
-            resolved.append(c)
+            paths[c] = full  # the table keeps the name as written, and this in its controller_path column
             continue
-        resolved.append(c)
         if c not in CONTROLLERS:
             fail("controllers", f"unknown controller {c!r}; expected one of {', '.join(CONTROLLERS)}")
-    ctrls = resolved
     if len(set(ctrls)) != len(ctrls):
         fail("controllers", f"each controller may appear once, got {ctrls}")
     seed = data.get("seed", 0)
@@ -450,7 +455,8 @@ def parse_spec(path: str | Path, text: str | None = None) -> Spec:
     noise_seed = "seed" in flat_base and "seed" not in sets and all(d.key != "seed" for d in dists)
     if noise_seed:
         cols.append(("seed", "seed", None, "int"))
-    return Spec(path=src, text=text, scenario=name, controller_keys=ckeys, noise_seed=noise_seed, controllers=tuple(ctrls), samples=samples, seed=seed,
+    return Spec(path=src, text=text, scenario=name, controller_keys=ckeys, noise_seed=noise_seed,
+                controller_paths=paths, controllers=tuple(ctrls), samples=samples, seed=seed,
                 description=desc, set=sets, scale=scales, vary=tuple(dists),
                 base_scenario=to_dict(base), param_columns=tuple(cols), base=base)
 
@@ -470,7 +476,7 @@ class _Context:
 
         self.spec = parse_spec(payload["path"], payload["text"])
         self.bases = {c: self.spec.base if ":" in c else configure(self.spec.base, c) for c in self.spec.controllers}
-        self.factories = {c: load_controller(c)[0] for c in self.spec.controllers if ":" in c}
+        self.factories = {c: load_controller(self.spec.resolved(c))[0] for c in self.spec.controllers if ":" in c}
         self.out = payload.get("out")
         self.keep = payload.get("keep", 0)
 
@@ -495,6 +501,8 @@ def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0, f
     point, sample, ci = spec.split(run)
     scales, over = spec.parameters(point, sample)
     row: dict[str, Any] = {"run": run, "point": point, "sample": sample, "controller": spec.controllers[ci]}
+    if spec.controller_paths:
+        row["controller_path"] = spec.controller_paths.get(spec.controllers[ci])
     for col, src, idx, _ in spec.param_columns:
         v = scales[col] if src == "scale" else over[src]
         row[col] = v[idx] if idx is not None else v
@@ -563,6 +571,8 @@ def schema(spec: Spec):
     types = {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(), "string": pa.string()}
     fields = [pa.field("run", pa.int64()), pa.field("point", pa.int64()), pa.field("sample", pa.int64()),
               pa.field("controller", pa.string())]
+    if spec.controller_paths:  # only a sweep with a Python controller has it: the tables of the others are unchanged
+        fields.append(pa.field("controller_path", pa.string()))
     fields += [pa.field(c, types[t]) for c, _, _, t in spec.param_columns]
     fields += [pa.field("status", pa.string()), pa.field("end_time", pa.float64()),
                pa.field("first_violation_time", pa.float64()), pa.field("worst_violation", pa.float64())]

@@ -11,7 +11,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Iterable
@@ -19,6 +18,7 @@ from typing import Iterable
 import numpy as np
 
 from ..analysis.sweep import AXES, CLAIMS, SweepError, load_table, run_command
+from ..analysis.sweep_store import read_json
 from ..storage import write_text
 
 #: Quantile bins for a continuous (uniform/normal) key.
@@ -55,11 +55,15 @@ def load(out: str | Path) -> tuple[dict, dict, dict]:
     out = Path(out)
     if not (out / "manifest.json").is_file() or not (out / "spec.json").is_file():
         raise SweepError(f"{out}: not a sweep folder (no manifest.json / spec.json); run 'heli2dof sweep' first")
-    spec = json.loads((out / "spec.json").read_text())
-    man = json.loads((out / "manifest.json").read_text())
-    t = load_table(out)
+    spec = read_json(out / "spec.json", "the sweep's resolved spec")
+    man = read_json(out / "manifest.json", "the sweep's manifest")
+    t = load_table(out)  # every file verified: a damaged one is an error naming it
     if t is None or t.num_rows == 0:
         raise SweepError(f"{out}: holds no runs yet")
+    if man.get("state") == "complete" and t.num_rows != man.get("n_runs"):
+        raise SweepError(f"{out}: the manifest says the sweep is complete with {man.get('n_runs')} runs, but the "
+                         f"store holds {t.num_rows}: files are missing; run 'heli2dof sweep SPEC --out {out}' again "
+                         "to rerun the missing runs")
     cols = {}
     for name in t.column_names:
         c = t.column(name)
@@ -178,7 +182,8 @@ def summarise(out: str | Path) -> dict:
                            "worst_violation": float(cols["worst_violation"][worst]),
                            "final_max_abs_error": float(_max_axes(cols, "final_max_abs_error")[worst]),
                            "overrides": over,
-                           "command": run_command(spec["scenario"], spec["set"], spec["controller_keys"][c], over)}
+                           "command": run_command(spec["scenario"], spec["set"], spec["controller_keys"][c], over,
+                                                  spec.get("controller_paths", {}).get(c))}
     for col, key, kind in varied_columns(spec, cols):
         entry = {"column": col, "key": key, "kind": kind, "rows": []}
         for label, bm in _bins(cols[col], kind):

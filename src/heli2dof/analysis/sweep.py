@@ -523,7 +523,7 @@ def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0, f
         row["message"] = str(exc) if row["status"] != "error" else f"{type(exc).__name__}: {exc}"
         row["wall_time"] = time.perf_counter() - t0
         return row
-    row.update(status=res.status, end_time=m["end_time"], first_violation_time=m["first_violation_time"],
+    row.update(status=res.status, message=res.message, end_time=m["end_time"], first_violation_time=m["first_violation_time"],
                worst_violation=float(max(m["worst_violation"])), violation_steps=m["violation_steps"])
     for name in PAIR_METRICS:
         v = m[name]

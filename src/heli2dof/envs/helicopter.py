@@ -22,6 +22,9 @@ at ``dt``, and the observation is the sensor's output at the next sampling insta
 * **Episode**: terminates on leaving the constraint when ``terminate_on_violation=True``
   (default), or when the plant diverges; truncates at the scenario's duration.
   ``reset(seed=...)`` sets the scenario's ``seed`` (sensor noise), so it is deterministic.
+* **Errors** (gymnasium's conventions): an action that is not two finite numbers (NaN, inf, wrong
+  shape) is a ``ValueError`` naming it, and ``step`` before ``reset`` or after the episode ended
+  a ``RuntimeError``; nothing non-finite ever reaches the plant.
 """
 
 from __future__ import annotations
@@ -78,10 +81,21 @@ class Heli2DOFEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = spaces.Box(-OBS_LIMITS, OBS_LIMITS, dtype=np.float32)
         self._stepper: Stepper | None = None
+        self._ended = False
 
     # ------------------------------------------------------------------ helpers
     def _scale(self, action) -> tuple[float, float]:
-        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action {action!r}: expected 2 finite numbers in [-1, 1] "
+                             f"(pitch, yaw), the action space {self.action_space}") from None
+        if a.shape != (2,):
+            raise ValueError(f"action of shape {a.shape}: expected shape (2,) (pitch, yaw), "
+                             f"the action space {self.action_space}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action {a.tolist()}: not finite; expected 2 finite numbers in [-1, 1]")
+        a = np.clip(a, -1.0, 1.0)  # the box is the saturation: a finite value outside it saturates
         u = self._lo + (a + 1.0) * 0.5 * (self._hi - self._lo)
         return float(u[0]), float(u[1])
 
@@ -116,11 +130,14 @@ class Heli2DOFEnv(gym.Env):
         sc = self.scenario if seed is None else override(self.scenario, {"seed": int(seed)})
         self._stepper = Stepper(sc)
         self._started = False
+        self._ended = False
         return self._obs(), self._info()
 
     def step(self, action):
         if self._stepper is None:
             raise RuntimeError("call reset() before step()")
+        if self._ended:
+            raise RuntimeError("step() after the episode ended (terminated or truncated): call reset() first")
         st = self._stepper
         u1, u2 = self._scale(action)
         if not self._started:
@@ -135,6 +152,7 @@ class Heli2DOFEnv(gym.Env):
         info = self._info((u1, u2))
         terminated = ev != EV_OK or (self.terminate_on_violation and info["constraint_violation"] > 0)
         truncated = (not terminated) and st.k >= st.n_periods
+        self._ended = bool(terminated or truncated)
         return self._obs(), reward, bool(terminated), bool(truncated), info
 
     def result(self):

@@ -107,12 +107,14 @@ def cmd_run(args) -> int:
 
         factory, label = load_controller(args.controller)
         controller = (factory, label)
-        if scenario.load(args.scenario).loop.mode == "continuous":
-            _print(f"{label} is a Python controller: running the sampled loop (the scenario's loop.mode is continuous)")
+        switched = scenario.load(args.scenario).loop.mode == "continuous"
         # the switch comes first, so that --set sensor.* (valid in the sampled loop only) is checked after it
         sets = ['loop.mode="sampled"', *sets]
         record = describe(args.controller)
     sc = scenario.load(args.scenario, sets)
+    if controller is not None and switched:
+        _print(f"{sc.name}: {controller[1]} is a Python controller: running the sampled loop at {sc.loop.rate:g} Hz "
+               "(the scenario's loop.mode is continuous)")
     out, what = _folder(args, sc, controller=args.controller)
     options = [] if record is None else ["--controller", record["controller_resolved"]]
     record = {**(record or {}), "command": rerun_command("run", str(out / "scenario.toml"), out, options)}

@@ -56,10 +56,10 @@ MEANINGS: dict[str, str] = {
     "controller.k1": "gain k1 of the virtual control (38) (> 0)",
     "controller.k2": "gain k2 of the control law (45) (> 0)",
     "controller.tau": "time constant of the DSC filter (40), s (> 0)",
-    "controller.do_input": "what the observer (26) sees: commanded u (the paper) or applied S(u)",
-    "controller.law": "backstepping (the paper's design), pid, lqr, smc (sliding mode on the nominal model) or mpc",
-    "controller.basis": "approximator basis: rbf (the paper) or fuzzy (FLS comparison)",
-    "controller.barrier": "time_shift (the paper), atvblf (comparison) or none",
+    "controller.do_input": "what the observer (26) sees",
+    "controller.law": "the control law",
+    "controller.basis": "approximator basis",
+    "controller.barrier": "barrier of the first step",
     "controller.observer": "use the disturbance estimate D_hat in the law (45)",
     "controller.network": "use the network term W^T H in the law (45)",
     "controller.atvblf_beta": "ATVBLF comparison: its constant beta (> 0)",
@@ -99,13 +99,12 @@ MEANINGS: dict[str, str] = {
     "smc.eta": "sliding mode: switching gain, rad/s^2 (>= 0)",
     "smc.phi": "sliding mode: boundary-layer width on s, rad/s (> 0)",
     "seed": "seed of every random draw of a run (sensor noise); integer >= 0",
-    "plant.preset": "parameter set that missing [plant.nominal] keys take: paper or quanser_2dof_helicopter",
-    "loop.mode": "continuous (controller in the RK4 loop, the paper) or sampled (controller at loop.rate, "
-                 "command held between samples)",
+    "plant.preset": "parameter set that missing [plant.nominal] keys take",
+    "loop.mode": "how the controller runs",
     "loop.rate": "controller rate of the sampled loop, Hz (> 0; 1/rate a whole multiple of dt)",
     "sensor.counts_per_rev": "sampled loop: encoder counts per revolution per axis (integers; 0: no quantisation)",
     "sensor.noise_std": "sampled loop: Gaussian noise on the measured angles, rad (>= 0)",
-    "sensor.velocity": "sampled loop: exact rates, or filter (second-order filtered derivative of the angles)",
+    "sensor.velocity": "sampled loop: the velocity the controller sees",
     "sensor.velocity_cutoff": "sampled loop: cutoff of the velocity filter, Hz (> 0)",
     "sensor.velocity_damping": "sampled loop: damping of the velocity filter (> 0)",
     "sensor.delay": "sampled loop: whole samples between measuring and acting (integer >= 0)",
@@ -121,6 +120,31 @@ MEANINGS: dict[str, str] = {
     **{f"plant.uncertainty.{k}": f"true plant = nominal * (1 + this): relative deviation of {k} (> -1)"
        for k in _PLANT},
 }
+
+
+#: What some allowed values mean; the values themselves come from :func:`heli2dof.scenario.config.choices`.
+VALUE_NOTES: dict[str, dict[str, str]] = {
+    "controller.do_input": {"commanded": "u, the paper", "applied": "S(u)"},
+    "controller.law": {"backstepping": "the paper's design", "smc": "sliding mode on the nominal model",
+                       "mpc": "nonlinear MPC, [mpc] table"},
+    "controller.basis": {"rbf": "the paper", "fls": "FLS comparison; needs network.nodes = m^8, e.g. 256"},
+    "controller.barrier": {"time_shift": "the paper", "atvblf": "comparison", "none": "ablation"},
+    "loop.mode": {"continuous": "controller in the RK4 loop, the paper",
+                  "sampled": "controller at loop.rate, command held between samples"},
+    "sensor.velocity": {"exact": "true rates", "filter": "second-order filtered derivative of the angles"},
+}
+
+
+def meaning(key: str) -> str:
+    """The meaning of ``key`` as ``heli2dof show`` prints it, with its allowed values if it has a set of them."""
+    from .scenario.config import choices
+
+    text = MEANINGS.get(key, "(undocumented)")
+    allowed = choices().get(key)
+    if allowed is None:
+        return text
+    notes = VALUE_NOTES.get(key, {})
+    return text + ": one of " + ", ".join(f'"{v}"' + (f" ({notes[v]})" if v in notes else "") for v in allowed)
 
 
 def type_name(hint) -> str:
@@ -176,7 +200,7 @@ def show(scenario, source: str) -> str:
         for k, v in scalars.items():
             dotted = ".".join([*path, k])
             lines.append(f"{_toml_key(k)} = {_toml_value(v)}  # {types.get(dotted, '?')}: "
-                         f"{MEANINGS.get(dotted, '(undocumented)')}")
+                         f"{meaning(dotted)}")
         for k, v in tables.items():
             table(v, path + [k])
 

@@ -119,7 +119,7 @@ def _load_controller(spec: str):
             sys.modules.pop(mod_name, None)
             if not from_user(exc):
                 raise
-            raise ScenarioError(f"{path}: importing it (for {name!r}) failed: {format_user_error(exc)[0]}") from None
+            raise ScenarioError(f"{path}: importing it failed (for {name!r}): {format_user_error(exc)[0]}") from None
         where = str(path)
     else:
         try:

@@ -21,6 +21,23 @@ from ..controllers.approximators import INPUT_DIM, diagonal_centres
 from ..controllers.backstepping import BARRIER_CODES, BASIS_CODES
 from ..controllers.observer import DO_INPUT_CODES
 from ..errors import ConfigError
+
+#: The largest step count ``duration / dt`` a scenario may have: beyond 2^53 a float no longer counts
+#: steps exactly (and 1e308 / 1e-3 overflows); every count derived from it (periods, rows) is then exact.
+MAX_STEP_COUNT = 2 ** 53
+#: ``loop.mode``: the controller in the RK4 loop (the paper), or sampled at ``loop.rate``.
+LOOP_MODES = ("continuous", "sampled")
+
+
+def choices() -> dict[str, tuple[str, ...]]:
+    """The allowed values of every enumerated key, from the very tables the checks below use
+    (``heli2dof show`` prints these: the documentation cannot drift from the validator)."""
+    from ..controllers.registry import LAWS
+
+    return {"plant.preset": tuple(PRESETS), "controller.do_input": tuple(DO_INPUT_CODES),
+            "controller.law": tuple(LAWS), "controller.basis": tuple(BASIS_CODES),
+            "controller.barrier": tuple(BARRIER_CODES), "loop.mode": LOOP_MODES,
+            "sensor.velocity": tuple(VELOCITY_MODES)}
 from ..model.plant import DEFAULT_UNCERTAINTY, PAPER, PRESETS, PlantParameters, perturbed
 from ..model.reference import N_REF_PARAMS
 from ..model.thrust import QUADRATIC_GAIN, THRUST_MODES
@@ -483,7 +500,7 @@ class Loop:
 
     def __post_init__(self) -> None:
         _normalise(self)
-        _check(self.mode in ("continuous", "sampled"), "mode",
+        _check(self.mode in LOOP_MODES, "mode",
                f"must be 'continuous' or 'sampled', got {self.mode!r}")
         _positive(self, "rate")
 
@@ -614,20 +631,31 @@ class Scenario:
                       f"({self.duration:g} s), or nothing after t = 0 is recorded; got dt = {self.dt:g}",
                 "duration": f"must be >= record_every * dt = {self.record_every * self.dt:g} s, or nothing after "
                             f"t = 0 is recorded; got {self.duration:g}"})
+        steps = self.duration / self.dt  # inf for duration = 1e308, dt = 1e-3: checked before any int() of it
+        _check(math.isfinite(steps) and steps <= MAX_STEP_COUNT, "duration",
+               f"duration / dt = {steps:.3g} steps exceeds {MAX_STEP_COUNT:.3g}, the most any run can count "
+               f"(the run limit is far lower: README, Limits); got duration = {self.duration:g} s, dt = {self.dt:g} s",
+               {"dt": f"duration / dt = {steps:.3g} steps exceeds {MAX_STEP_COUNT:.3g}, the most any run can "
+                      f"count (README, Limits); got dt = {self.dt:g} s for duration = {self.duration:g} s"})
         if self.controller.law == "mpc":
             ratio = self.loop.rate / self.mpc.rate
-            _check(abs(ratio - round(ratio)) <= 1e-9 * ratio and round(ratio) >= 1, "mpc.rate",
+            _check(math.isfinite(ratio) and abs(ratio - round(ratio)) <= 1e-9 * ratio and round(ratio) >= 1,
+                   "mpc.rate",
                    f"must divide loop.rate ({self.loop.rate:g} Hz), got {self.mpc.rate:g} Hz")
         if self.controller.basis == "fls":
             m = self.fls_per_input
             _check(m ** INPUT_DIM == self.network.nodes, "network.nodes",
                    f"must be m^{INPUT_DIM} (m membership functions per input, m >= 2) for controller.basis = "
-                   f"\"fls\", e.g. 256 for m = 2; got {self.network.nodes}")
+                   f"\"fls\", e.g. 256 for m = 2; got {self.network.nodes}",
+                   {"controller.basis": f"= \"fls\" forces network.nodes = m^{INPUT_DIM} (m membership functions per "
+                                        f"input, m >= 2), but network.nodes is {self.network.nodes}: give "
+                                        f"--set network.nodes=256 (m = 2) with it"})
         _check(isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0, "seed",
                f"must be an integer >= 0, got {self.seed!r}")
         if self.loop.mode == "sampled":
             ratio = 1.0 / (self.loop.rate * self.dt)
-            _check(ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) <= 1e-6 * ratio, "loop.rate",
+            _check(math.isfinite(ratio) and ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) <= 1e-6 * ratio,
+                   "loop.rate",
                    f"the control period 1/rate = {1.0 / self.loop.rate:g} s must be an integer multiple of dt = "
                    f"{self.dt:g} s, got rate {self.loop.rate:g} Hz")
             sub = int(round(ratio))

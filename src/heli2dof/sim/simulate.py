@@ -428,7 +428,7 @@ def _run_python(sc: Scenario, obj, label: str, progress, chunk_seconds: float, o
     call (any ``BaseException`` but a delivered signal) ends the run as ``controller_error`` with
     the samples before it, its message naming the last frame and its traceback in the result."""
     from ..controllers.user import ControllerError, Observation, command
-    from ..interrupts import format_user_error, from_user
+    from ..interrupts import format_user_error, from_user, last_frame
     from .loop import N_LOOP
     from .stepper import Stepper
 
@@ -466,8 +466,9 @@ def _run_python(sc: Scenario, obj, label: str, progress, chunk_seconds: float, o
     except BaseException as exc:  # the user's code raised: the run stops there, the samples before it are kept
         if not from_user(exc):
             raise
-        line, trace = format_user_error(exc)
-        message, status = f"at t = {obs.t:.6g} s: {line}", "controller_error"
+        trace, where = format_user_error(exc)[1], last_frame(exc)
+        message = f"{type(exc).__name__} at t = {obs.t:.6g} s: {exc}" + (f" ({where})" if where else "")
+        status = "controller_error"
     st = stepper
     if status == "controller_error":
         st.event, st.step_index = EV_CONTROLLER_ERROR, st.k * st.sub

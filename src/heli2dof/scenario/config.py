@@ -74,6 +74,20 @@ def _kind(v) -> str:
     return f"{type(v).__name__} {r if len(r) <= 60 else r[:57] + '...'}"
 
 
+def as_float(name: str, v) -> float:
+    """``v`` as a float, refusing an integer that a float cannot hold exactly (10**23, 10**400):
+    the run would otherwise use a different value than the one given."""
+    try:
+        f = float(v)
+    except OverflowError:
+        f = math.inf
+    if isinstance(v, numbers.Integral) and not (math.isfinite(f) and int(f) == int(v)):
+        _check(False, name, f"the integer {v} has no exact float value; give it as a float (e.g. {float(f):.6g}) "
+                            "or as a smaller integer" if math.isfinite(f) else
+               f"the integer {str(v)[:20]}... is beyond the float range")
+    return f
+
+
 def _normalise(obj) -> None:
     """Check every field of the frozen dataclass ``obj`` against its type, and normalise it.
 
@@ -85,7 +99,7 @@ def _normalise(obj) -> None:
         v = getattr(obj, name)
         if hint is float:
             _check(_is_real(v), name, f"expected a number, got {_kind(v)}")
-            v = float(v)
+            v = as_float(name, v)
         elif hint is int:
             ok = isinstance(v, numbers.Integral) and not isinstance(v, (bool, np.bool_))
             _check(ok, name, f"expected an integer, got {_kind(v)}")
@@ -101,12 +115,12 @@ def _normalise(obj) -> None:
                 _check(False, name, f"must be valid Unicode text (no lone surrogates), got {v!r:.60}")
         elif hint == Pair:
             if _is_real(v):
-                v = (float(v), float(v))
+                v = (as_float(name, v),) * 2
             elif isinstance(v, np.ndarray):
                 v = tuple(v.tolist()) if v.ndim == 1 else v
             _check(isinstance(v, (tuple, list)) and len(v) == 2 and all(_is_real(x) for x in v), name,
                    f"expected a number or 2 numbers (pitch, yaw), got {_kind(v)}")
-            v = (float(v[0]), float(v[1]))
+            v = (as_float(name, v[0]), as_float(name, v[1]))
         elif hint == tuple[int, int]:
             def _int(x):
                 return isinstance(x, numbers.Integral) and not isinstance(x, (bool, np.bool_))
@@ -267,7 +281,8 @@ class Constraint:
         _order(self)
         for a, b, name in ((self.Qf_a, self.Qf_b, "Qf_b"), (self.Qg_a, self.Qg_b, "Qg_b")):
             _check(all(abs(bi) < ai for ai, bi in zip(a, b)), name,
-                   f"|{name}| must be < {name[:2]}_a so the bound stays > 0, got {b!r} with {a!r}")
+                   f"|{name}| must be < {name[:2]}_a so the bound stays > 0, got {b!r} with {a!r}",
+                   {f"{name[:2]}_a": f"must exceed |{name}| = {b!r} so the bound stays > 0, got {a!r}"})
 
     def vector(self) -> np.ndarray:
         """The float64 vector the time-shift and bound kernels read (``CON_*`` order)."""
@@ -416,7 +431,8 @@ class MPC:
         _check(math.isfinite(self.gain_margin) and 0.0 <= self.gain_margin < 1.0, "gain_margin",
                f"must be in [0, 1), got {self.gain_margin!r}")
         _check(self.horizon >= self.step - 1e-12, "horizon",
-               f"must be at least one step ({self.step:g} s), got {self.horizon!r}")
+               f"must be at least one step ({self.step:g} s), got {self.horizon!r}",
+               {"step": f"must be at most the horizon ({self.horizon:g} s), got {self.step!r}"})
         _check(isinstance(self.max_iter, int) and not isinstance(self.max_iter, bool) and self.max_iter >= 1,
                "max_iter", f"must be an integer >= 1, got {self.max_iter!r}")
 
@@ -453,7 +469,8 @@ class Network:
         _finite(self, "centre_min", "centre_max", "W0", "sigma")
         _check(self.sigma >= 0.0, "sigma", f"must be >= 0, got {self.sigma}")
         _check(self.centre_max > self.centre_min, "centre_max",
-               f"must exceed centre_min ({self.centre_min}), got {self.centre_max}")
+               f"must exceed centre_min ({self.centre_min}), got {self.centre_max}",
+               {"centre_min": f"must be below centre_max ({self.centre_max}), got {self.centre_min}"})
 
     def centres(self) -> np.ndarray:
         """The RBF centres, shape ``(nodes, 8)`` (NOTES 1.7)."""
@@ -653,7 +670,8 @@ class Scenario:
         _check(isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0, "seed",
                f"must be an integer >= 0, got {self.seed!r}")
         if self.loop.mode == "sampled":
-            ratio = 1.0 / (self.loop.rate * self.dt)
+            period_steps = self.loop.rate * self.dt  # 0.0 when it underflows (rate = 5e-324)
+            ratio = 1.0 / period_steps if period_steps > 0.0 else math.inf
             _check(math.isfinite(ratio) and ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) <= 1e-6 * ratio,
                    "loop.rate",
                    f"the control period 1/rate = {1.0 / self.loop.rate:g} s must be an integer multiple of dt = "

@@ -20,7 +20,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Iterable
 
-from .config import Scenario, field_types
+from .config import Scenario, as_float, field_types
 from ..errors import ConfigError, ScenarioError
 
 _PAIR = tuple[float, float]
@@ -252,7 +252,7 @@ def _coerce(value: Any, hint: Any, key: str) -> Any:
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(key, f"expected a number, got {type(value).__name__} {value!r}")
-        return float(value)
+        return as_float(key, value)
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(key, f"expected an integer, got {type(value).__name__} {value!r}")
@@ -263,10 +263,10 @@ def _coerce(value: Any, hint: Any, key: str) -> Any:
         return value
     if hint == _PAIR:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return (float(value), float(value))
+            return (as_float(key, value),) * 2
         if (isinstance(value, list) and len(value) == 2
                 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
-            return (float(value[0]), float(value[1]))
+            return (as_float(key, value[0]), as_float(key, value[1]))
         got = f"a list of length {len(value)}" if isinstance(value, list) else f"{type(value).__name__} {value!r}"
         raise ConfigError(key, f"expected a number or a list of 2 numbers [pitch, yaw], got {got}")
     if hint == _INT_PAIR:

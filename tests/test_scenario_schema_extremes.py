@@ -1,0 +1,96 @@
+"""Every key of the scenario schema against values of the wrong type, NaN, +-inf, huge, tiny,
+negative and empty: each is either accepted with its documented meaning (the scenario then holds
+exactly that value, and every derived count is computed) or refused with exit 2 and a one-line
+message naming the key; never a traceback, never a silently different value."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from heli2dof import cli, keydoc
+from heli2dof.errors import ResourceLimitError, ScenarioError
+from heli2dof.scenario import files
+
+KEYS = [k for k, _ in keydoc.keys()]
+SAMPLED = 'loop.mode="sampled"'  # the sensor keys are only valid in the sampled loop
+
+VALUES = ['"text"', '""', "true", "[]", "[1.0, 2.0, 3.0]", "{ a = 1 }", "nan", "inf", "-inf", "1e308", "-1e308",
+          "1e-308", "5e-324", "-1", "0", "-0.0", "99999999999999999999999", "-99999999999999999999999",
+          "[nan, 0.0]", "[1e308, 1e308]", "[-inf, inf]", "[5e-324, 1e-308]", "[-1, -1]", "[0, 0]"]
+
+
+def _flat(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _same(given_value, held) -> bool:
+    """Is ``held`` exactly ``given_value`` (a number for both axes is a pair; an int a float)?"""
+    if isinstance(held, (list, tuple)) and not isinstance(given_value, list):
+        return all(_same(given_value, h) for h in held)
+    if isinstance(given_value, list):
+        return isinstance(held, (list, tuple)) and len(held) == len(given_value) and \
+            all(_same(g, h) for g, h in zip(given_value, held))
+    if isinstance(given_value, bool) or isinstance(held, bool):
+        return given_value is held
+    if isinstance(given_value, (int, float)) and isinstance(held, (int, float)):
+        return (math.isnan(given_value) and math.isnan(held)) or given_value == held
+    return given_value == held
+
+
+def check(capsys, key: str, text: str) -> None:
+    sets = [SAMPLED, f"{key}={text}"]
+    argv = ["show", "case1_fair"] + [a for s in sets for a in ("--set", s)]
+    code = cli.main(argv)
+    cap = capsys.readouterr()
+    assert code in (0, 2), (key, text, code, cap.err)
+    assert "Traceback" not in cap.err
+    if code == 2:
+        lines = cap.err.strip().splitlines()
+        assert len(lines) == 1 and key in lines[0], (key, text, cap.err)
+        return
+    value = tomllib.loads(f"v = {text}")["v"]
+    sc = files.load("case1_fair", sets)
+    held = _flat(files.to_dict(sc))[key]
+    assert _same(value, held), f"--set {key}={text} ran as {held!r}"
+    nan = any(isinstance(x, float) and math.isnan(x) for x in (value if isinstance(value, list) else [value]))
+    assert not nan, f"--set {key}={text}: NaN accepted"
+    # every derived count is computed, and the run limits name a key
+    assert sc.n_steps >= 1 and sc.substeps >= 1
+    from heli2dof.limits import check_resources
+
+    try:
+        check_resources(sc)
+    except ResourceLimitError as exc:
+        assert any(k in str(exc) for k in ("duration", "record_every", "network.nodes")), str(exc)
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_every_key_against_extreme_and_wrong_values(capsys, key):
+    for text in VALUES:
+        check(capsys, key, text)
+
+
+NUMERIC = [k for k, t in keydoc.keys() if t in ("number", "integer", "[pitch, yaw] (or one number for both)")]
+
+
+@given(key=st.sampled_from(NUMERIC), x=st.floats(allow_nan=True, allow_infinity=True, width=64))
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+def test_any_float_for_any_numeric_key(capsys, key, x):
+    text = "nan" if math.isnan(x) else ("inf" if x == math.inf else "-inf" if x == -math.inf else repr(x))
+    check(capsys, key, text)
+
+
+def test_the_python_loader_refuses_the_same_way():
+    with pytest.raises(ScenarioError, match="duration"):
+        files.load("case1_fair", ["duration=1e308"])

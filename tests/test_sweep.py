@@ -338,7 +338,8 @@ def test_sweep_runs_a_python_controller(tmp_path):
     p = tmp_path / "spec.toml"
     p.write_text(SPEC.replace('controllers = ["proposed", "pid"]', 'controllers = ["pid", "pd.py:PDController"]'))
     spec = parse_spec(p)
-    assert spec.controllers[1] == f"{(tmp_path / 'pd.py').resolve()}:PDController"
+    assert spec.controllers[1] == "pd.py:PDController"  # as the spec wrote it; resolved for loading and commands
+    assert spec.resolved(spec.controllers[1]) == f"{(tmp_path / 'pd.py').resolve()}:PDController"
     s = execute(spec, tmp_path / "out", workers=2, progress=False)
     assert s.complete and s.ran == 12
     rows = load_table(tmp_path / "out").to_pylist()

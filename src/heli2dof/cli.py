@@ -87,17 +87,9 @@ def run_scenario(sc, out: Path, quiet: bool = False, what: str = "output folder"
     return res, m
 
 
-def rerun_command(command: str, target: str, out: Path, options: list[str]) -> str:
-    """``heli2dof COMMAND TARGET --out OUT OPTIONS...``, quoted for a POSIX shell: what a folder
-    records as the command that reruns it."""
-    import shlex
-
-    return " ".join(["heli2dof", command, shlex.quote(target), "--out", shlex.quote(str(out)),
-                     *map(shlex.quote, options)])
-
-
 def cmd_run(args) -> int:
     from .scenario import files as scenario
+    from .sim.results import rerun_command
     from .sim.simulate import COMPLETED
 
     sets = list(args.set or [])
@@ -293,7 +285,7 @@ def cmd_compare(args) -> int:
     names = parse_names(args.controllers)
     sc = scenario.load(args.scenario, args.set or [])
     out, what = _folder(args, sc, "compare")
-    compare(sc, names, out, log=_print, what=what)
+    compare(sc, names, out, log=_print, what=what, given=(args.scenario, list(args.set or [])))
     return 0
 
 

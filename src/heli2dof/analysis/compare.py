@@ -44,8 +44,12 @@ def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
     from ..sim.results import headline
     from ..sim.simulate import InfeasibleInitialCondition, simulate
 
+    from ..sim.results import loop_text
+    from ..sim.simulate import as_sampled
+
     rows = []
     for name in names:
+        loop = loop_text(as_sampled(sc) if is_user_controller(name) else configure(sc, name))
         try:
             if is_user_controller(name):
                 from ..controllers.user import load_controller
@@ -57,19 +61,19 @@ def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
                 r = simulate(configure(sc, name))
         except InfeasibleInitialCondition as exc:
             rows.append({"controller": name, "status": "infeasible_initial_condition", "message": str(exc),
-                         "result": None, "metrics": None})
+                         "result": None, "metrics": None, "loop": loop})
             log(f"{sc.name} / {name}: cannot start: {exc}")
             continue
         m = compute(r)
         m["iae_early"] = early_iae(r)
-        rows.append({"controller": name, "status": r.status, "result": r, "metrics": m})
+        rows.append({"controller": name, "status": r.status, "result": r, "metrics": m, "loop": loop})
         log(f"{sc.name} / {name}: {headline(r, m)}; status {r.status}")
     return rows
 
 
 def _flat(row: dict) -> dict:
     m = row["metrics"]
-    out = {"controller": row["controller"], "status": row["status"],
+    out = {"controller": row["controller"], "status": row["status"], "loop": row.get("loop"),
            "first_violation_time": None if m is None else m["first_violation_time"],
            "violation_axis": None if m is None else m["violation_axis"]}
     for k in SCALAR_METRICS:
@@ -192,11 +196,17 @@ def plot_overlay(rows: list[dict], path: Path | None = None, title: str = ""):
 
 
 #: The files of ``heli2dof compare``, in the order they are written.
-COMPARE_FILES = ("tracking.png", "tracking.pdf", "comparison.md", "comparison.csv")
+COMPARE_FILES = ("tracking.png", "tracking.pdf", "scenario.toml", "comparison.md", "comparison.csv")
 
 
-def compare(sc: Scenario, names: list[str], out: Path, log=print, what: str = "output folder") -> list[dict]:
+def compare(sc: Scenario, names: list[str], out: Path, log=print, what: str = "output folder",
+            given: tuple[str, list[str]] | None = None) -> list[dict]:
     """Run, tabulate and plot; returns the rows.
+
+    The folder holds what reruns it: ``scenario.toml`` (the scenario after every ``--set``) and,
+    in comparison.md, the command as given (``given``: the scenario argument and the ``--set``
+    options) and the command that reruns it from the folder's own scenario.toml. The table's
+    ``loop`` column says in which loop each controller ran (a Python controller: sampled).
 
     The names are checked (known, no duplicates), the resource limits (all runs together)
     and the output folder before the first run; the folder is locked throughout and the
@@ -214,8 +224,23 @@ def compare(sc: Scenario, names: list[str], out: Path, log=print, what: str = "o
     out = Path(out)
     with storage.OutputFolder(out, COMPARE_FILES, what=what) as folder:
         rows = run_all(sc, names, log)
-        md = [f"# Comparison on {sc.name}", "",
-              f"Command: `heli2dof compare {sc.name} --controllers {','.join(names)}`", "", markdown_table(rows), ""]
+        import shlex
+
+        from ..scenario.files import dumps, to_dict
+        from ..sim.results import rerun_command
+
+        target, sets = given if given is not None else (sc.name, [])
+        command = " ".join(["heli2dof", "compare", shlex.quote(target), "--controllers", shlex.quote(",".join(names)),
+                            *(a for s in sets for a in ("--set", shlex.quote(s)))])
+        rerun = rerun_command("compare", str(out / "scenario.toml"), out,
+                              ["--controllers", ",".join(_resolved(n) for n in names)])
+        md = [f"# Comparison on {sc.name}", "", f"Command: `{command}`", "",
+              f"Rerun from this folder: `{rerun}`", "", markdown_table(rows), ""]
+        loops = {r["loop"] for r in rows}
+        if len(loops) > 1:
+            md += ["The controllers ran in different loops: " + "; ".join(
+                f"{r['controller']}: {r['loop']}" for r in rows) + " (a Python controller runs in the sampled "
+                "loop; the built-in laws in the scenario's loop.mode).", ""]
         for r in rows:
             if r["result"] is None:
                 md.append(f"- {r['controller']}: {r['message']}")
@@ -223,12 +248,22 @@ def compare(sc: Scenario, names: list[str], out: Path, log=print, what: str = "o
         try:
             with folder.writing():
                 save(fig, out / "tracking")
+                storage.write_text(out / "scenario.toml", dumps(to_dict(sc)))
                 storage.write_text(out / "comparison.md", "\n".join(md) + "\n")
                 write_csv(rows, out / "comparison.csv")
         finally:
             plt.close(fig)
     log(f"wrote {out}")
     return rows
+
+
+def _resolved(name: str) -> str:
+    """A Python controller's ``PATH.py:NAME`` with the path made absolute (reruns from any folder)."""
+    if not is_user_controller(name):
+        return name
+    from ..controllers.user import describe
+
+    return describe(name)["controller_resolved"]
 
 
 def is_user_controller(name: str) -> bool:

@@ -51,6 +51,20 @@ def write_json(obj, path: Path) -> None:
     storage.write_text(path, text)
 
 
+def rerun_command(command: str, target: str, out: Path, options: list[str]) -> str:
+    """``heli2dof COMMAND TARGET --out OUT OPTIONS...``, quoted for a POSIX shell: the command a
+    folder records as the one that reruns it (TARGET is usually the folder's own scenario.toml)."""
+    import shlex
+
+    return " ".join(["heli2dof", command, shlex.quote(target), "--out", shlex.quote(str(out)),
+                     *map(shlex.quote, options)])
+
+
+def loop_text(scenario) -> str:
+    """``continuous`` or ``sampled at 1000 Hz``: the loop a run of ``scenario`` ran in."""
+    return "continuous" if scenario.loop.mode == "continuous" else f"sampled at {scenario.loop.rate:g} Hz"
+
+
 #: The files of one run, in the order they are written; metrics.json last.
 RUN_FILES = ("trajectory.csv", "figure.png", "figure.pdf", "scenario.toml", "metrics.json")
 

@@ -112,3 +112,19 @@ def test_the_sweep_reports_commands_rerun_each_controllers_worst_run(tmp_path, m
         assert m["status"] == row["status"]
         for name in ("iae", "final_max_abs_error", "control_energy"):
             assert m[name] == [row[f"{name}_pitch"], row[f"{name}_yaw"]], (c, name)
+
+
+def test_simulate_accepts_every_name_compare_accepts(pd):
+    """``heli2dof.simulate(sc, controller=NAME)`` runs what ``compare`` runs under NAME (same metrics)."""
+    import heli2dof
+    from heli2dof.analysis.compare import run_all
+    from heli2dof.analysis.metrics import compute
+    from heli2dof.errors import RequestError
+
+    sc = heli2dof.override(heli2dof.load_scenario("case1_fair"), {"duration": 0.2})
+    names = ["proposed", "pid", "lqr_trained", "no_barrier", f"{pd}:PDController"]
+    for row in run_all(sc, names, log=lambda s: None):
+        r = heli2dof.simulate(sc, controller=row["controller"])
+        assert (r.status, compute(r)["iae"]) == (row["status"], row["metrics"]["iae"]), row["controller"]
+    with pytest.raises(RequestError, match="expected one of proposed"):
+        heli2dof.simulate(sc, controller="nope")

@@ -29,7 +29,7 @@ _PUBLIC = {
     "override": (".scenario.files", "override"),
     "save_scenario": (".scenario.files", "save"),
     "SimulationResult": (".sim.simulate", "SimulationResult"),
-    "simulate": (".sim.simulate", "simulate"),
+    "simulate": (".analysis.named_controllers", "simulate"),  # also takes the names compare accepts
 }
 
 

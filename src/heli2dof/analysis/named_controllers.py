@@ -158,3 +158,42 @@ def configure(scenario: Scenario, name: str) -> Scenario:
     if callable(how):
         return how(scenario)
     return override(scenario, how) if how else scenario
+
+
+def simulate(scenario, *, controller=None, **kwargs):
+    """:func:`heli2dof.simulate`: :func:`heli2dof.sim.simulate.simulate`, where ``controller`` may
+    also be any name ``heli2dof compare`` accepts.
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        As for :func:`heli2dof.sim.simulate.simulate`.
+    controller : str, callable or object, optional
+        A key of :data:`CONTROLLERS` (``"pid"``: the scenario configured as ``compare`` runs it),
+        ``"PATH.py:NAME"`` or ``"package.module:NAME"`` (a Python controller, loaded as
+        ``--controller`` loads it), or a Python controller class, factory or object.
+    **kwargs
+        ``progress``, ``chunk_seconds``, ``on_rows`` of :func:`heli2dof.sim.simulate.simulate`.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    from ..sim.simulate import simulate as _simulate
+
+    if not isinstance(controller, str):
+        return _simulate(scenario, controller=controller, **kwargs)
+    from ..errors import RequestError
+    from ..limits import check_simulation_request
+
+    sc = check_simulation_request(scenario, **kwargs)
+    if ":" in controller:
+        from ..controllers.user import load_controller
+        from ..sim.simulate import simulate_python
+
+        factory, label = load_controller(controller)
+        return simulate_python(sc, factory, name=label, **kwargs)
+    if controller not in CONTROLLERS:
+        raise RequestError(f"simulate(controller={controller!r}): expected one of {', '.join(CONTROLLERS)}, "
+                           "PATH.py:NAME, or a Python controller")
+    return _simulate(configure(sc, controller), **kwargs)

@@ -66,26 +66,26 @@ def test_a_4e8_run_spec_is_refused_at_once_with_the_count_and_an_estimate(tmp_pa
     assert not (tmp_path / "out").exists()  # refused before anything was written
 
 
+def _peak_python_memory(argv) -> float:
+    """Peak bytes of Python allocations while ``heli2dof ARGV`` runs (exit 0 asserted)."""
+    tracemalloc.start()
+    try:
+        assert cli.main(argv) == 0
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
 def test_with_max_runs_a_huge_spec_starts_and_its_plan_is_not_held_in_memory(tmp_path, capsys):
     """3e6 planned runs held as a list would take > 100 MB; the session's Python allocations stay small."""
     spec = tmp_path / "big.toml"
     spec.write_text(HUGE.replace("SAMPLES", "300"))
-    tracemalloc.start()
-    try:
-        assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1", "--max-runs", "2"]) == 0
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
+    argv = ["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1", "--max-runs"]
+    peak = _peak_python_memory(argv + ["2"])
     assert "3000000 runs planned" in capsys.readouterr().out
     assert peak < 40e6, f"peak {peak / 1e6:.0f} MB"
     assert load_table(tmp_path / "out").column("run").to_pylist() == [0, 1]
-    # resume does not materialise the plan either
-    tracemalloc.start()
-    try:
-        assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1", "--max-runs", "1"]) == 0
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
+    peak = _peak_python_memory(argv + ["1"])  # resume does not materialise the plan either
     assert peak < 40e6 and load_table(tmp_path / "out").column("run").to_pylist() == [0, 1, 2]
 
 

@@ -80,6 +80,8 @@ def test_with_max_runs_a_huge_spec_starts_and_its_plan_is_not_held_in_memory(tmp
     """3e6 planned runs held as a list would take > 100 MB; the session's Python allocations stay small."""
     spec = tmp_path / "big.toml"
     spec.write_text(HUGE.replace("SAMPLES", "300"))
+    assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "warm"), "--workers", "1", "--max-runs", "1"]) == 0
+    capsys.readouterr()  # the libraries are imported now: what is measured below is the session itself
     argv = ["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1", "--max-runs"]
     peak = _peak_python_memory(argv + ["2"])
     assert "3000000 runs planned" in capsys.readouterr().out

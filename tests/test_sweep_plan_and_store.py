@@ -185,3 +185,27 @@ def test_a_complete_sweep_with_a_file_missing_is_not_reported_with_rows_silently
     assert cli.main(["sweep-report", str(out)]) == 2
     assert "files are missing" in capsys.readouterr().err
     assert json.loads((out / "manifest.json").read_text())["state"] == "complete"
+
+
+SIZES = [  # (spec change, extra options, exit status, words in the message)
+    ("samples = 6", "samples = 1000000000000000000000000000000", [], 2, "largest run index"),
+    ("duration = 0.1", "duration = 1e308", [], 2, "duration"),
+    ("duration = 0.1", "dt = 1e-308", [], 2, "dt"),
+    ("seed = 3", "seed = 1000000000000000000000000000000", [], 0, ""),
+    ("", "", ["--max-runs", str(10 ** 30)], 0, ""),
+    ("", "", ["--workers", str(10 ** 9)], 2, "--workers"),
+    ("", "", ["--chunk-rows", str(10 ** 30)], 0, ""),
+    ("", "", ["--backend", "dask", "--connect-timeout", "nan"], 2, "--connect-timeout"),
+]
+
+
+@pytest.mark.parametrize("old,new,options,code,words", SIZES, ids=[f"{n or ' '.join(o)}" for _, n, o, _, _ in SIZES])
+def test_sizes_near_the_integer_and_float_range(tmp_path, capsys, old, new, options, code, words):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SMALL.replace(old, new) if old else SMALL)
+    got = cli.main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1", *options])
+    err = capsys.readouterr().err
+    assert got == code, err
+    assert "Traceback" not in err
+    if code == 2:
+        assert len(err.strip().splitlines()) == 1 and words in err and str(spec) in err

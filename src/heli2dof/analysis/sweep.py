@@ -734,6 +734,8 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+#: Most worker processes the local backend starts (each is ~170 MB of imported libraries).
+MAX_LOCAL_WORKERS = max(64, 8 * (os.cpu_count() or 1))
 #: How often the local backend replaces a pool whose worker process died before it gives up.
 POOL_RESTARTS = 3
 
@@ -876,6 +878,11 @@ def execute(spec: Spec, out: str | Path, backend: str = "local", workers: int | 
                            ("--keep-trajectories", keep_trajectories, 0)):
         if v is not None and v < least:
             raise SweepError(f"{spec.path}: {name} {v}: expected an integer >= {least}")
+    if backend == "local" and workers is not None and workers > MAX_LOCAL_WORKERS:
+        raise SweepError(f"{spec.path}: --workers {workers}: expected at most {MAX_LOCAL_WORKERS} processes on this "
+                         f"machine ({default_workers()} cores); use --backend dask for a cluster")
+    if not (isinstance(connect_timeout, (int, float)) and math.isfinite(connect_timeout) and connect_timeout > 0):
+        raise SweepError(f"{spec.path}: --connect-timeout {connect_timeout}: expected a finite number of seconds > 0")
     workers = workers or default_workers()
     check_size(spec, spec.path)
     manifest = _check_folder(spec, out)

@@ -36,7 +36,7 @@ def pending(n_runs: int, done: np.ndarray, limit: int | None = None) -> Iterator
                 continue
             yield r
     it = walk()
-    return it if limit is None else itertools.islice(it, limit)
+    return it if limit is None else itertools.islice(it, min(limit, n_runs))  # islice stops at sys.maxsize
 
 
 def done_indices(table) -> np.ndarray:

@@ -94,3 +94,36 @@ def test_any_float_for_any_numeric_key(capsys, key, x):
 def test_the_python_loader_refuses_the_same_way():
     with pytest.raises(ScenarioError, match="duration"):
         files.load("case1_fair", ["duration=1e308"])
+
+
+def test_show_lists_exactly_the_values_the_validator_accepts(capsys):
+    from heli2dof.scenario.config import choices
+
+    assert cli.main(["show", "case1_fair"]) == 0
+    shown = {line.split(" = ")[0]: line for line in capsys.readouterr().out.splitlines() if " = " in line}
+    for key, allowed in choices().items():
+        line = shown[key.rsplit(".", 1)[-1]] if key.rsplit(".", 1)[-1] in shown else None
+        assert line is not None and all(f'"{v}"' in line for v in allowed), (key, line)
+        for v in allowed:
+            extra = {"controller.basis": ["network.nodes=256"]}.get(key, []) if v == "fls" else []
+            extra += [SAMPLED] if key.startswith("sensor.") else []
+            files.load("case1_fair", [*extra, f'{key}="{v}"'])  # every listed value is accepted
+        with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
+            files.load("case1_fair", [f'{key}="not_a_choice"'])
+    assert '"mpc"' in shown["law"] and '"fls"' in shown["basis"] and "fuzzy" not in shown["basis"]
+
+
+def test_a_value_that_forces_another_key_blames_the_set(capsys):
+    assert cli.main(["show", "case1_fair", "--set", 'controller.basis="fls"']) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('heli2dof: error: --set controller.basis="fls": controller.basis:')
+    assert "forces network.nodes" in err and "case1_fair.toml" not in err
+
+
+def test_sensor_keys_are_checked_after_controller_switches_to_the_sampled_loop(tmp_path, capsys):
+    from pathlib import Path
+
+    pd = Path(__file__).resolve().parents[1] / "examples" / "pd_controller.py"
+    assert cli.main(["run", "case1_fair", "--controller", f"{pd}:PDController", "--set", "duration=0.1",
+                     "--set", "sensor.counts_per_rev=2048", "--out", str(tmp_path / "o")]) == 0
+    assert "counts_per_rev = [2048, 2048]" in (tmp_path / "o" / "scenario.toml").read_text()

@@ -98,11 +98,17 @@ def test_a_real_ctrl_c_during_step_still_interrupts(tmp_path, capsys):
     p.write_text("import os, signal\nclass C:\n    def __init__(self, sc):\n        self.n = 0\n"
                  "    def step(self, obs):\n        self.n += 1\n        if self.n == 3:\n"
                  "            os.kill(os.getpid(), signal.SIGINT)\n        return (0.0, 0.0)\n")
-    code = cli.main(["run", "case1_fair", "--set", "duration=0.05", "--controller", f"{p}:C",
-                     "--out", str(tmp_path / "out")])
+    before = signal.getsignal(signal.SIGINT)  # SIG_IGN in a background job, default_int_handler otherwise
+    if before is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        code = cli.main(["run", "case1_fair", "--set", "duration=0.05", "--controller", f"{p}:C",
+                         "--out", str(tmp_path / "out")])
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handlers are restored
+    finally:
+        signal.signal(signal.SIGINT, before)
     assert code == 130
     assert capsys.readouterr().err.startswith("heli2dof: interrupted")
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handlers are restored
 
 
 def test_the_python_api_treats_a_user_raised_keyboard_interrupt_as_the_controllers_failure():

@@ -679,7 +679,9 @@ class Scenario:
             sub = int(round(ratio))
             _check(self.n_steps % sub == 0, "duration",
                    f"must be a whole number of control periods (1/rate = {1.0 / self.loop.rate:g} s), "
-                   f"got {self.duration:g}")
+                   f"got {self.duration:g}",
+                   {"loop.rate": f"the control period 1/rate = {1.0 / self.loop.rate:g} s must divide duration "
+                                 f"({self.duration:g} s), got rate {self.loop.rate:g} Hz"})
         else:
             _check(self.sensor.ideal, "sensor",
                    "a sensor model (quantisation, noise, filtered velocity, delay) needs loop.mode = \"sampled\"")

@@ -21,6 +21,23 @@ from ..controllers.approximators import INPUT_DIM, diagonal_centres
 from ..controllers.backstepping import BARRIER_CODES, BASIS_CODES
 from ..controllers.observer import DO_INPUT_CODES
 from ..errors import ConfigError
+
+#: The largest step count ``duration / dt`` a scenario may have: beyond 2^53 a float no longer counts
+#: steps exactly (and 1e308 / 1e-3 overflows); every count derived from it (periods, rows) is then exact.
+MAX_STEP_COUNT = 2 ** 53
+#: ``loop.mode``: the controller in the RK4 loop (the paper), or sampled at ``loop.rate``.
+LOOP_MODES = ("continuous", "sampled")
+
+
+def choices() -> dict[str, tuple[str, ...]]:
+    """The allowed values of every enumerated key, from the very tables the checks below use
+    (``heli2dof show`` prints these: the documentation cannot drift from the validator)."""
+    from ..controllers.registry import LAWS
+
+    return {"plant.preset": tuple(PRESETS), "controller.do_input": tuple(DO_INPUT_CODES),
+            "controller.law": tuple(LAWS), "controller.basis": tuple(BASIS_CODES),
+            "controller.barrier": tuple(BARRIER_CODES), "loop.mode": LOOP_MODES,
+            "sensor.velocity": tuple(VELOCITY_MODES)}
 from ..model.plant import DEFAULT_UNCERTAINTY, PAPER, PRESETS, PlantParameters, perturbed
 from ..model.reference import N_REF_PARAMS
 from ..model.thrust import QUADRATIC_GAIN, THRUST_MODES
@@ -57,6 +74,20 @@ def _kind(v) -> str:
     return f"{type(v).__name__} {r if len(r) <= 60 else r[:57] + '...'}"
 
 
+def as_float(name: str, v) -> float:
+    """``v`` as a float, refusing an integer that a float cannot hold exactly (10**23, 10**400):
+    the run would otherwise use a different value than the one given."""
+    try:
+        f = float(v)
+    except OverflowError:
+        f = math.inf
+    if isinstance(v, numbers.Integral) and not (math.isfinite(f) and int(f) == int(v)):
+        _check(False, name, f"the integer {v} has no exact float value; give it as a float (e.g. {float(f):.6g}) "
+                            "or as a smaller integer" if math.isfinite(f) else
+               f"the integer {str(v)[:20]}... is beyond the float range")
+    return f
+
+
 def _normalise(obj) -> None:
     """Check every field of the frozen dataclass ``obj`` against its type, and normalise it.
 
@@ -68,7 +99,7 @@ def _normalise(obj) -> None:
         v = getattr(obj, name)
         if hint is float:
             _check(_is_real(v), name, f"expected a number, got {_kind(v)}")
-            v = float(v)
+            v = as_float(name, v)
         elif hint is int:
             ok = isinstance(v, numbers.Integral) and not isinstance(v, (bool, np.bool_))
             _check(ok, name, f"expected an integer, got {_kind(v)}")
@@ -84,12 +115,12 @@ def _normalise(obj) -> None:
                 _check(False, name, f"must be valid Unicode text (no lone surrogates), got {v!r:.60}")
         elif hint == Pair:
             if _is_real(v):
-                v = (float(v), float(v))
+                v = (as_float(name, v),) * 2
             elif isinstance(v, np.ndarray):
                 v = tuple(v.tolist()) if v.ndim == 1 else v
             _check(isinstance(v, (tuple, list)) and len(v) == 2 and all(_is_real(x) for x in v), name,
                    f"expected a number or 2 numbers (pitch, yaw), got {_kind(v)}")
-            v = (float(v[0]), float(v[1]))
+            v = (as_float(name, v[0]), as_float(name, v[1]))
         elif hint == tuple[int, int]:
             def _int(x):
                 return isinstance(x, numbers.Integral) and not isinstance(x, (bool, np.bool_))
@@ -270,7 +301,8 @@ class Constraint:
         _order(self)
         for a, b, name in ((self.Qf_a, self.Qf_b, "Qf_b"), (self.Qg_a, self.Qg_b, "Qg_b")):
             _check(all(abs(bi) < ai for ai, bi in zip(a, b)), name,
-                   f"|{name}| must be < {name[:2]}_a so the bound stays > 0, got {b!r} with {a!r}")
+                   f"|{name}| must be < {name[:2]}_a so the bound stays > 0, got {b!r} with {a!r}",
+                   {f"{name[:2]}_a": f"must exceed |{name}| = {b!r} so the bound stays > 0, got {a!r}"})
 
     def vector(self) -> np.ndarray:
         """The float64 vector the time-shift and bound kernels read (``CON_*`` order)."""
@@ -419,7 +451,8 @@ class MPC:
         _check(math.isfinite(self.gain_margin) and 0.0 <= self.gain_margin < 1.0, "gain_margin",
                f"must be in [0, 1), got {self.gain_margin!r}")
         _check(self.horizon >= self.step - 1e-12, "horizon",
-               f"must be at least one step ({self.step:g} s), got {self.horizon!r}")
+               f"must be at least one step ({self.step:g} s), got {self.horizon!r}",
+               {"step": f"must be at most the horizon ({self.horizon:g} s), got {self.step!r}"})
         _check(isinstance(self.max_iter, int) and not isinstance(self.max_iter, bool) and self.max_iter >= 1,
                "max_iter", f"must be an integer >= 1, got {self.max_iter!r}")
 
@@ -456,7 +489,8 @@ class Network:
         _finite(self, "centre_min", "centre_max", "W0", "sigma")
         _check(self.sigma >= 0.0, "sigma", f"must be >= 0, got {self.sigma}")
         _check(self.centre_max > self.centre_min, "centre_max",
-               f"must exceed centre_min ({self.centre_min}), got {self.centre_max}")
+               f"must exceed centre_min ({self.centre_min}), got {self.centre_max}",
+               {"centre_min": f"must be below centre_max ({self.centre_max}), got {self.centre_min}"})
 
     def centres(self) -> np.ndarray:
         """The RBF centres, shape ``(nodes, 8)`` (NOTES 1.7)."""
@@ -503,7 +537,7 @@ class Loop:
 
     def __post_init__(self) -> None:
         _normalise(self)
-        _check(self.mode in ("continuous", "sampled"), "mode",
+        _check(self.mode in LOOP_MODES, "mode",
                f"must be 'continuous' or 'sampled', got {self.mode!r}")
         _positive(self, "rate")
 
@@ -634,26 +668,40 @@ class Scenario:
                       f"({self.duration:g} s), or nothing after t = 0 is recorded; got dt = {self.dt:g}",
                 "duration": f"must be >= record_every * dt = {self.record_every * self.dt:g} s, or nothing after "
                             f"t = 0 is recorded; got {self.duration:g}"})
+        steps = self.duration / self.dt  # inf for duration = 1e308, dt = 1e-3: checked before any int() of it
+        _check(math.isfinite(steps) and steps <= MAX_STEP_COUNT, "duration",
+               f"duration / dt = {steps:.3g} steps exceeds {MAX_STEP_COUNT:.3g}, the most any run can count "
+               f"(the run limit is far lower: README, Limits); got duration = {self.duration:g} s, dt = {self.dt:g} s",
+               {"dt": f"duration / dt = {steps:.3g} steps exceeds {MAX_STEP_COUNT:.3g}, the most any run can "
+                      f"count (README, Limits); got dt = {self.dt:g} s for duration = {self.duration:g} s"})
         if self.controller.law == "mpc":
             ratio = self.loop.rate / self.mpc.rate
-            _check(abs(ratio - round(ratio)) <= 1e-9 * ratio and round(ratio) >= 1, "mpc.rate",
+            _check(math.isfinite(ratio) and abs(ratio - round(ratio)) <= 1e-9 * ratio and round(ratio) >= 1,
+                   "mpc.rate",
                    f"must divide loop.rate ({self.loop.rate:g} Hz), got {self.mpc.rate:g} Hz")
         if self.controller.basis == "fls":
             m = self.fls_per_input
             _check(m ** INPUT_DIM == self.network.nodes, "network.nodes",
                    f"must be m^{INPUT_DIM} (m membership functions per input, m >= 2) for controller.basis = "
-                   f"\"fls\", e.g. 256 for m = 2; got {self.network.nodes}")
+                   f"\"fls\", e.g. 256 for m = 2; got {self.network.nodes}",
+                   {"controller.basis": f"= \"fls\" forces network.nodes = m^{INPUT_DIM} (m membership functions per "
+                                        f"input, m >= 2), but network.nodes is {self.network.nodes}: give "
+                                        f"--set network.nodes=256 (m = 2) with it"})
         _check(isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0, "seed",
                f"must be an integer >= 0, got {self.seed!r}")
         if self.loop.mode == "sampled":
-            ratio = 1.0 / (self.loop.rate * self.dt)
-            _check(ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) <= 1e-6 * ratio, "loop.rate",
+            period_steps = self.loop.rate * self.dt  # 0.0 when it underflows (rate = 5e-324)
+            ratio = 1.0 / period_steps if period_steps > 0.0 else math.inf
+            _check(math.isfinite(ratio) and ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) <= 1e-6 * ratio,
+                   "loop.rate",
                    f"the control period 1/rate = {1.0 / self.loop.rate:g} s must be an integer multiple of dt = "
                    f"{self.dt:g} s, got rate {self.loop.rate:g} Hz")
             sub = int(round(ratio))
             _check(self.n_steps % sub == 0, "duration",
                    f"must be a whole number of control periods (1/rate = {1.0 / self.loop.rate:g} s), "
-                   f"got {self.duration:g}")
+                   f"got {self.duration:g}",
+                   {"loop.rate": f"the control period 1/rate = {1.0 / self.loop.rate:g} s must divide duration "
+                                 f"({self.duration:g} s), got rate {self.loop.rate:g} Hz"})
         else:
             _check(self.sensor.ideal, "sensor",
                    "a sensor model (quantisation, noise, filtered velocity, delay) needs loop.mode = \"sampled\"")

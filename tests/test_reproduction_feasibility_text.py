@@ -38,7 +38,7 @@ def test_tight_section_lists_the_rule_the_variant_and_why_other_cases_have_none(
     claims = {k: {"verdict": "undecided", "evidence": "stopped"} for k in ("C1", "C2", "C3", "C4", "C5")}
     tight = [{"case": "case1", "name": "case1_tight", "changes": ["constraint decay mu_2 0.7 -> 0.35 (rule 4)"],
               "claims": claims, "feasibility": j,
-              "metrics": {"status": "constraint_violated", "first_violation_time": 9.844, "violation_axis": "yaw"}},
+              "metrics": {"status": "barrier_singular", "first_violation_time": 9.844, "violation_axis": "yaw"}},
              {"case": "case2", "name": "case2_tight", "no_period": False},
              {"case": "case3", "name": "case3_tight", "no_period": True}]
     text = "\n".join(_tight_section(tight, rel=str))
@@ -65,7 +65,7 @@ def test_window_section_says_the_case1_certificate_is_about_the_decay_not_the_pe
             w("before T_y", 28, 30, False, -0.0298, True)]
     c1 = {"name": "case1", "theory": {"windows": wins}, "feasibility": j, "T_y": 30.0, "mu_2": 0.7,
           "tight_name": "case1_tight", "tight_mu_2": 0.35, "nominal_windows": [w("T_y", 29, 31, True, 0.029, False)],
-          "nominal_run": {"status": "constraint_violated", "event_time": 4.64}}
+          "nominal_run": {"status": "barrier_singular", "event_time": 4.64}}
     text = "\n".join(windows_section([c1]))
     assert "| case1 | before T_y | [28, 30] | yes | no | - |" in text
     assert "That window reaches past T_y = 30 s into the decay of omega (mu_2 = 0.7)" in text
@@ -73,5 +73,5 @@ def test_window_section_says_the_case1_certificate_is_about_the_decay_not_the_pe
     assert "Over the prescribed period the verdict is feasible = **True**" in text
     assert "no controller that keeps the barrier finite" in text and "physics rules out" not in text
     assert "`case1_tight` (mu_2 = 0.35" in text
-    assert "**The nominal plant**" in text and "status constraint_violated at t = 4.64 s" in text
+    assert "**The nominal plant**" in text and "status barrier_singular at t = 4.64 s" in text
     assert "numerical certificate, not a proof" in text and "(proof)" not in text

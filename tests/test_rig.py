@@ -308,7 +308,9 @@ def test_twin_in_two_processes_at_500_hz_keeps_time_and_tracks_the_simulation(tm
 def test_sigterm_stops_the_rig_with_zero_volts_files_kept_and_exit_143(tmp_path):
     out = tmp_path / "rig"
     proc = subprocess.Popen([sys.executable, "-m", "heli2dof", "rig", "case1_fair", "--io", "twin", "--out", str(out),
-                             "--set", "duration=60", "--set", "loop.mode=sampled", "--set", "rig.watchdog=100000"],
+                             "--set", "duration=60", "--set", "loop.mode=sampled", "--set", "rig.watchdog=100000",
+                             # the 15 V default clip makes case1_fair trip the angle limit at about 1.6 s
+                             "--set", "rig.voltage_limit=24"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env())
     try:
         end = time.monotonic() + 120

@@ -16,7 +16,7 @@ from heli2dof.sim.simulate import LEGACY_STATUSES, STATUSES, STOPPED, status_nam
 
 
 def test_status_names_and_the_legacy_ones():
-    assert STATUSES == ("completed", "barrier_singular", "out_of_range", "diverged", "controller_error")
+    assert STATUSES == ("completed", "barrier_singular", "out_of_range", "diverged", "controller_error", "safety_stop")
     assert set(STOPPED) == set(STATUSES) - {"completed"}
     assert status_name("ok") == "completed" and status_name("constraint_violated") == "barrier_singular"
     assert all(status_name(s) == s for s in STATUSES)

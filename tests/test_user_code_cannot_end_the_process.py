@@ -81,7 +81,7 @@ def test_compare_and_sweep_go_on_after_a_failing_controller(tmp_path, capsys, st
     assert cli.main(["compare", "case1_fair", "--controllers", f"proposed,{p}:C", "--set", "duration=0.05",
                      "--out", str(out)]) == 0
     csv = (out / "comparison.csv").read_text()
-    assert "controller_error" in csv and "ok" in csv
+    assert "controller_error" in csv and "completed" in csv
     spec = tmp_path / "spec.toml"
     spec.write_text(f'scenario = "case1_fair"\ncontrollers = ["proposed", "{p.name}:C"]\n[set]\nduration = 0.05\n')
     s = execute(parse_spec(spec), tmp_path / "sw", workers=1, progress=False)
@@ -89,7 +89,7 @@ def test_compare_and_sweep_go_on_after_a_failing_controller(tmp_path, capsys, st
     rows = {r["controller"]: r for r in load_table(tmp_path / "sw").to_pylist()}
     assert rows[f"{p.name}:C"]["status"] == "controller_error" and name in rows[f"{p.name}:C"]["message"]
     assert rows[f"{p.name}:C"]["controller_path"] == f"{p}:C"  # as written, and resolved in its own column
-    assert rows["proposed"]["status"] == "ok"
+    assert rows["proposed"]["status"] == "completed"
 
 
 def test_a_real_ctrl_c_during_step_still_interrupts(tmp_path, capsys):

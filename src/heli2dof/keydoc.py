@@ -66,6 +66,8 @@ MEANINGS: dict[str, str] = {
     "controller.atvblf_p": "ATVBLF comparison: its exponent p (>= 1)",
     "controller.atvblf_wide": "ATVBLF comparison: widens its bounds by atvblf_wide (1 - omega(t)) outside the "
                               "constrained period, rad (>= 0; 0: as published)",
+    "mpc.method": "MPC: solution method, \"ipopt\" (NLP solved to convergence) or \"rti\" (real-time "
+                  "iteration: one SQP step per sample on a condensed QP, DAQP)",
     "mpc.rate": "MPC (law = mpc): controller rate, Hz (a divisor of loop.rate)",
     "mpc.horizon": "MPC: prediction horizon, s (>= step)",
     "mpc.step": "MPC: node spacing of the prediction, s (> 0)",
@@ -75,7 +77,7 @@ MEANINGS: dict[str, str] = {
     "mpc.w_slack": "MPC: weight on the constraint slack, L1 per node (>= 0)",
     "mpc.w_slack_max": "MPC: weight on the constraint slack, L-infinity over the horizon (>= 0)",
     "mpc.gain_margin": "MPC: fraction of input authority the plan gives up (robust tightening, in [0, 1))",
-    "mpc.max_iter": "MPC: IPOPT iteration limit per solve (integer >= 1)",
+    "mpc.max_iter": "MPC: IPOPT iteration limit per solve; rti: SQP steps of the first solve (integer >= 1)",
     "mpc.tol": "MPC: IPOPT tolerance (> 0)",
     "observer.M_D": "observer gain M_D = diag(M_D) of (25)-(26) (> 0)",
     "observer.D_hat0": "initial disturbance estimate D_hat(0)",

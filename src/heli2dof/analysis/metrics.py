@@ -47,9 +47,21 @@ def compute(result: SimulationResult) -> dict:
     recorded samples, plus the one that ends a run), ``total_variation_u`` (sum of
     ``|S(u)|`` changes between samples, V: chattering), ``error_total_variation`` (rad:
     oscillation of e1), ``wall_time``, and for a controller that times its work (the MPC)
-    ``controller_time_mean``, ``controller_time_max`` (s per solve) and ``controller_fallbacks``.
+    ``controller_time_mean``, ``controller_time_p50``, ``controller_time_p99``,
+    ``controller_time_max`` (s per solve, over every solve of the run, the first included),
+    ``controller_solver_time_p50``, ``controller_solver_time_p99``, ``controller_solver_time_max``
+    (the solver's own share of each solve) and ``controller_fallbacks``.
     """
     return MetricsAccumulator.over(result).result(result)
+
+
+def _time_percentiles(prefix: str, times) -> dict:
+    """``{prefix}_p50``, ``_p99``, ``_max`` of per-solve times (None without any)."""
+    if not times:
+        return {f"{prefix}_p50": None, f"{prefix}_p99": None, f"{prefix}_max": None}
+    a = np.asarray(times, dtype=float)
+    return {f"{prefix}_p50": float(np.percentile(a, 50)), f"{prefix}_p99": float(np.percentile(a, 99)),
+            f"{prefix}_max": float(a.max())}
 
 
 def _trapezoid(y: np.ndarray, t: np.ndarray) -> float:
@@ -211,7 +223,8 @@ class MetricsAccumulator:
             "error_total_variation": _pair(*self._tv_e),
             "wall_time": result.wall_time,
             "controller_time_mean": (float(np.mean(result.controller_times)) if result.controller_times else None),
-            "controller_time_max": (float(np.max(result.controller_times)) if result.controller_times else None),
+            **_time_percentiles("controller_time", result.controller_times),
+            **_time_percentiles("controller_solver_time", result.controller_solver_times),
             "controller_fallbacks": result.controller_fallbacks if result.controller_times else None,
         }
         if out["first_violation_time"] is None and self._first_outside is not None:

@@ -23,8 +23,12 @@ an additive estimate cannot remove and which matters most under saturation: the 
 assumes the rotors deliver that fraction less torque than the nominal model says, so that
 the maneuvers it plans stay within what the true plant can do. Each solve is warm-started from the previous solution shifted by one MPC period;
 when IPOPT does not converge the previous solution shifted is applied instead, and the
-fallbacks are counted (``fallbacks``). Solve times are kept (``solve_times``) for the
-metrics ``controller_time_mean`` and ``controller_time_max``.
+fallbacks are counted (``fallbacks``). Solve times are kept (``solve_times``: the whole
+solve, the preview parameters included; ``solver_times``: IPOPT's own wall time) for the
+metrics ``controller_time_*`` and ``controller_solver_time_*``.
+
+``mpc.method = "rti"`` selects the real-time iteration of the same problem instead
+(:mod:`heli2dof.controllers.mpc_rti`): one Gauss-Newton step per sample on a condensed QP.
 """
 
 from __future__ import annotations
@@ -36,86 +40,89 @@ import numpy as np
 from ..model.plant import plant_terms
 
 
-class MPCController:
-    """The MPC as a Python controller of the sampled loop (:mod:`heli2dof.controllers.user`)."""
+def nominal_rk4(p_nom: np.ndarray, input_gain: float, h: float):
+    """The prediction model of both MPCs as a CasADi Function ``rk4(x, u, d) -> x+``.
+
+    One classical RK4 step of length ``h`` of the nominal dynamics (6)-(7) (``plant_terms``,
+    the same nominal model every controller uses) with the input gain matrix ``N`` scaled by
+    ``input_gain`` (``1 - gain_margin``: the plan's pessimistic input authority, robust
+    tightening) and the disturbance estimate ``d`` added to the accelerations.
+
+    Parameters
+    ----------
+    p_nom : numpy.ndarray
+        The nominal plant parameters (``scenario.plant.nominal.vector()``).
+    input_gain : float
+        Factor on ``N u``.
+    h : float
+        Step, s.
+
+    Returns
+    -------
+    casadi.Function
+        SX function of ``x`` (4: Theta, Psi, Theta', Psi'), ``u`` (2, V) and ``d`` (2, rad/s^2).
+    """
+    import casadi as ca
+
+    try:
+        ca.GlobalOptions.setNumpyMode(-1)  # numpy functions on casadi symbols (plant_terms), silently
+    except AttributeError:  # pragma: no cover - older casadi
+        pass
+    terms = plant_terms.py_func
+
+    def f(x, u, d):
+        b1, b2, n11, n12, n21, n22 = terms(p_nom, x[0], x[1], x[2], x[3])
+        return ca.vertcat(x[2], x[3], b1 + input_gain * (n11 * u[0] + n12 * u[1]) + d[0],
+                          b2 + input_gain * (n21 * u[0] + n22 * u[1]) + d[1])
+
+    x, u, d = ca.SX.sym("x", 4), ca.SX.sym("u", 2), ca.SX.sym("d", 2)
+    k1 = f(x, u, d)
+    k2 = f(x + h / 2 * k1, u, d)
+    k3 = f(x + h / 2 * k2, u, d)
+    k4 = f(x + h * k3, u, d)
+    return ca.Function("rk4", [x, u, d], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+
+
+class PreviewMPC:
+    """What both MPCs share: the sampling, the observer, the preview parameters, the timing.
+
+    Subclasses build their solver in ``_build()`` and implement ``_solve(obs)``, which sets
+    ``self.u`` (the command held until the next solve), appends the time of the whole solve
+    to ``solve_times`` and the solver's own share of it to ``solver_times`` (s), and counts
+    ``fallbacks``.
+    """
 
     def __init__(self, scenario):
-        import casadi as ca
-
-        try:
-            ca.GlobalOptions.setNumpyMode(-1)  # numpy functions on casadi symbols, silently
-        except AttributeError:  # pragma: no cover - older casadi
-            pass
         self.scenario = sc = scenario
         m = sc.mpc
         self.cfg = m
         self.every = int(round(sc.loop.rate / m.rate))
-        self.n = n = int(round(m.horizon / m.step))
+        self.n = int(round(m.horizon / m.step))
         self.h_loop = sc.substeps * sc.dt
         self.lo, self.hi = np.array(sc.plant.u_min, dtype=float), np.array(sc.plant.u_max, dtype=float)
-        self.p_nom = p = sc.plant.nominal.vector()
+        self.p_nom = sc.plant.nominal.vector()
         self.md = np.array(sc.observer.M_D, dtype=float)
-        terms = plant_terms.py_func
-
-        g_plan = 1.0 - m.gain_margin  # the plan's pessimistic input authority (robust tightening)
-
-        def f(x, u, d):
-            b1, b2, n11, n12, n21, n22 = terms(p, x[0], x[1], x[2], x[3])
-            return ca.vertcat(x[2], x[3], b1 + g_plan * (n11 * u[0] + n12 * u[1]) + d[0],
-                              b2 + g_plan * (n21 * u[0] + n22 * u[1]) + d[1])
-
-        x, u, d = ca.SX.sym("x", 4), ca.SX.sym("u", 2), ca.SX.sym("d", 2)
-        hs = m.step
-        k1 = f(x, u, d)
-        k2 = f(x + hs / 2 * k1, u, d)
-        k3 = f(x + hs / 2 * k2, u, d)
-        k4 = f(x + hs * k3, u, d)
-        step = ca.Function("rk4", [x, u, d], [x + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
-
-        X = ca.SX.sym("X", 4, n + 1)
-        U = ca.SX.sym("U", 2, n)
-        S = ca.SX.sym("S", 2, n)
-        smax = ca.SX.sym("smax")
-        # parameters: x0 (4), D_hat (2), per node j = 1..n: xd (2), xd' (2), omega, Qf (2), Qg (2)
-        P = ca.SX.sym("P", 6 + 9 * n)
-        x0, dh = P[0:4], P[4:6]
         umax = np.maximum(np.abs(self.lo), np.abs(self.hi))
-        umax = np.where(np.isfinite(umax), umax, 24.0)
-        cost = 0
-        g, self.lbg, self.ubg = [X[:, 0] - x0], [0.0] * 4, [0.0] * 4
-        for j in range(n):
-            g.append(X[:, j + 1] - step(X[:, j], U[:, j], dh))
-            self.lbg += [0.0] * 4
-            self.ubg += [0.0] * 4
-            q = P[6 + 9 * j:6 + 9 * (j + 1)]
-            xd, xdd, om, qf, qg = q[0:2], q[2:4], q[4], q[5:7], q[7:9]
-            e = X[0:2, j + 1] - xd
-            cost += m.w_error * ca.sumsqr(e) + m.w_rate * ca.sumsqr(X[2:4, j + 1] - xdd)
-            cost += m.w_input * ca.sumsqr(U[:, j] / umax)
-            cost += m.w_slack * (S[0, j] + S[1, j])
-            for i in range(2):
-                th = om * e[i]
-                g += [th - qf[i] - S[i, j], -qg[i] - th - S[i, j], S[i, j] - smax]
-                self.lbg += [-ca.inf, -ca.inf, -ca.inf]
-                self.ubg += [0.0, 0.0, 0.0]
-        cost += m.w_slack_max * smax
-        w = ca.vertcat(ca.vec(X), ca.vec(U), ca.vec(S), smax)
-        self.nx, self.nu, self.ns = 4 * (n + 1), 2 * n, 2 * n
-        opts = {"expand": True, "print_time": 0, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                "ipopt.max_iter": m.max_iter, "ipopt.tol": m.tol, "ipopt.acceptable_tol": 1e3 * m.tol,
-                "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-3}
-        self.solver = ca.nlpsol("mpc", "ipopt", {"x": w, "p": P, "f": cost, "g": ca.vertcat(*g)}, opts)
-        lbx = np.full(w.shape[0], -np.inf)
-        ubx = np.full(w.shape[0], np.inf)
-        lo_u = np.where(np.isfinite(self.lo), self.lo, -1e6)
-        hi_u = np.where(np.isfinite(self.hi), self.hi, 1e6)
-        lbx[self.nx:self.nx + self.nu] = np.tile(lo_u, n)
-        ubx[self.nx:self.nx + self.nu] = np.tile(hi_u, n)
-        lbx[self.nx + self.nu:] = 0.0
-        self.lbx, self.ubx = lbx, ubx
+        self.umax = np.where(np.isfinite(umax), umax, 24.0)  # the input weight's scale
+        # an unbounded input is boxed far outside any sensible command (solvers want finite bounds)
+        self.lo_u = np.where(np.isfinite(self.lo), self.lo, -1e6)
+        self.hi_u = np.where(np.isfinite(self.hi), self.hi, 1e6)
         self.solve_times: list[float] = []
+        self.solver_times: list[float] = []
         self.fallbacks = 0
         self.calls = 0
+        self._build()
+
+    def _build(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _solve(self, obs) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    @property
+    def shift(self) -> int:
+        """Whole prediction steps one MPC period moves the horizon on by (0 above 1 / step Hz)."""
+        return max(0, int(round((self.every * self.h_loop) / self.cfg.step)))
 
     # ------------------------------------------------------------------ pieces
     def _parameters(self, obs) -> np.ndarray:
@@ -148,10 +155,16 @@ class MPCController:
         self.rho = -self.md * obs.y_dot  # D_hat(0) = 0 (NOTES 1.4)
         self.dhat = np.zeros(2)
         self.u = np.zeros(2)
-        self.w0 = None
-        self.lam_g = None
         self.k = 0
         self.slack = 0.0
+        self._reset()
+
+    def _reset(self) -> None:
+        """The solver's own state at t = 0 (its warm start)."""
+
+    def signals(self) -> dict[str, float]:
+        return {"Dhat1": float(self.dhat[0]), "Dhat2": float(self.dhat[1]), "mpc_slack": self.slack,
+                "mpc_fallbacks": float(self.fallbacks)}
 
     def step(self, obs):
         self.dhat = self.rho + self.md * obs.y_dot  # (25)
@@ -161,7 +174,66 @@ class MPCController:
         self.k += 1
         return float(self.u[0]), float(self.u[1])
 
+
+class MPCController(PreviewMPC):
+    """The IPOPT MPC (``mpc.method = "ipopt"``) as a Python controller of the sampled loop
+    (:mod:`heli2dof.controllers.user`)."""
+
+    def _build(self) -> None:
+        import casadi as ca
+
+        m, n = self.cfg, self.n
+        step = nominal_rk4(self.p_nom, 1.0 - m.gain_margin, m.step)
+
+        X = ca.SX.sym("X", 4, n + 1)
+        U = ca.SX.sym("U", 2, n)
+        S = ca.SX.sym("S", 2, n)
+        smax = ca.SX.sym("smax")
+        # parameters: x0 (4), D_hat (2), per node j = 1..n: xd (2), xd' (2), omega, Qf (2), Qg (2)
+        P = ca.SX.sym("P", 6 + 9 * n)
+        x0, dh = P[0:4], P[4:6]
+        umax = self.umax
+        cost = 0
+        g, self.lbg, self.ubg = [X[:, 0] - x0], [0.0] * 4, [0.0] * 4
+        for j in range(n):
+            g.append(X[:, j + 1] - step(X[:, j], U[:, j], dh))
+            self.lbg += [0.0] * 4
+            self.ubg += [0.0] * 4
+            q = P[6 + 9 * j:6 + 9 * (j + 1)]
+            xd, xdd, om, qf, qg = q[0:2], q[2:4], q[4], q[5:7], q[7:9]
+            e = X[0:2, j + 1] - xd
+            cost += m.w_error * ca.sumsqr(e) + m.w_rate * ca.sumsqr(X[2:4, j + 1] - xdd)
+            cost += m.w_input * ca.sumsqr(U[:, j] / umax)
+            cost += m.w_slack * (S[0, j] + S[1, j])
+            for i in range(2):
+                th = om * e[i]
+                g += [th - qf[i] - S[i, j], -qg[i] - th - S[i, j], S[i, j] - smax]
+                self.lbg += [-ca.inf, -ca.inf, -ca.inf]
+                self.ubg += [0.0, 0.0, 0.0]
+        cost += m.w_slack_max * smax
+        w = ca.vertcat(ca.vec(X), ca.vec(U), ca.vec(S), smax)
+        self.nx, self.nu, self.ns = 4 * (n + 1), 2 * n, 2 * n
+        opts = {"expand": True, "print_time": 0, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                "ipopt.max_iter": m.max_iter, "ipopt.tol": m.tol, "ipopt.acceptable_tol": 1e3 * m.tol,
+                "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-3}
+        self.solver = ca.nlpsol("mpc", "ipopt", {"x": w, "p": P, "f": cost, "g": ca.vertcat(*g)}, opts)
+        lbx = np.full(w.shape[0], -np.inf)
+        ubx = np.full(w.shape[0], np.inf)
+        lbx[self.nx:self.nx + self.nu] = np.tile(self.lo_u, n)
+        ubx[self.nx:self.nx + self.nu] = np.tile(self.hi_u, n)
+        lbx[self.nx + self.nu:] = 0.0
+        self.lbx, self.ubx = lbx, ubx
+
+    def _reset(self) -> None:
+        self.w0 = None
+        self.lam_g = None
+
     def _solve(self, obs) -> None:
+        t0 = time.perf_counter()
+        self._solve_ipopt(obs)
+        self.solve_times.append(time.perf_counter() - t0)
+
+    def _solve_ipopt(self, obs) -> None:
         n, nx, nu = self.n, self.nx, self.nu
         P = self._parameters(obs)
         if self.w0 is None:
@@ -172,11 +244,11 @@ class MPCController:
         args = {"x0": w0, "p": P, "lbx": self.lbx, "ubx": self.ubx, "lbg": self.lbg, "ubg": self.ubg}
         if self.lam_g is not None:
             args["lam_g0"] = self.lam_g
-        t0 = time.perf_counter()
         sol = self.solver(**args)
-        self.solve_times.append(time.perf_counter() - t0)
+        stats = self.solver.stats()
+        self.solver_times.append(float(stats.get("t_wall_total", 0.0)))
         self.calls += 1
-        status = self.solver.stats()["return_status"]
+        status = stats["return_status"]
         w = np.asarray(sol["x"]).ravel()
         if status in ("Solve_Succeeded", "Solved_To_Acceptable_Level") and np.all(np.isfinite(w)):
             self.w0 = w
@@ -192,7 +264,7 @@ class MPCController:
     def _shifted(self, w: np.ndarray) -> np.ndarray:
         """The previous solution moved on by one MPC period (whole prediction steps, last repeated)."""
         n, nx, nu = self.n, self.nx, self.nu
-        shift = max(0, int(round((self.every * self.h_loop) / self.cfg.step)))
+        shift = self.shift
         X = w[:nx].reshape(n + 1, 4)
         U = w[nx:nx + nu].reshape(n, 2)
         S = w[nx + nu:nx + nu + self.ns].reshape(n, 2)
@@ -202,13 +274,19 @@ class MPCController:
             S = np.vstack([S[shift:], np.repeat(S[-1:], shift, axis=0)])
         return np.concatenate([X.ravel(), U.ravel(), S.ravel(), w[-1:]])
 
-    def signals(self) -> dict[str, float]:
-        return {"Dhat1": float(self.dhat[0]), "Dhat2": float(self.dhat[1]), "mpc_slack": self.slack,
-                "mpc_fallbacks": float(self.fallbacks)}
-
 
 def _none(sc):
     return np.zeros(1)
+
+
+def mpc_controller(scenario):
+    """The MPC of ``mpc.method``: :class:`MPCController` (IPOPT) or the real-time iteration
+    (:class:`heli2dof.controllers.mpc_rti.RTIController`)."""
+    if scenario.mpc.method == "rti":
+        from .mpc_rti import RTIController  # imported on use: it needs DAQP (the ``mpc`` extra)
+
+        return RTIController(scenario)
+    return MPCController(scenario)
 
 
 def spec():
@@ -218,4 +296,4 @@ def spec():
 
     return ControllerSpec(name="mpc", law=pid_law, signals=(), parameters=_none, n_states=lambda sc: 0,
                           initial_state=lambda sc, ctx0, p: np.zeros(0), work_size=lambda sc: 1,
-                          barrier=lambda sc: False, python=MPCController)
+                          barrier=lambda sc: False, python=mpc_controller)

@@ -376,6 +376,10 @@ class LQR:
         _finite(self, "theta0")
 
 
+#: The MPC's solution methods (``mpc.method``).
+MPC_METHODS = ("ipopt", "rti")
+
+
 @dataclass(frozen=True)
 class SMC:
     """Sliding-mode control on the nominal model (:mod:`heli2dof.controllers.linear`, law ``smc``):
@@ -407,9 +411,13 @@ class MPC:
     the constraint's slack (L1 per node, L-infinity over the horizon); ``gain_margin``: the
     fraction of input authority the plan gives up (robust tightening; the default 0.2 is the
     size of the default uncertainty's input-gain error, 18 %, rounded up: a stated bound,
-    not a fit); IPOPT's ``max_iter`` and ``tol``.
+    not a fit); IPOPT's ``max_iter`` and ``tol``. ``method``: ``"ipopt"`` (the NLP solved to
+    convergence at every sample) or ``"rti"`` (real-time iteration: one Gauss-Newton SQP step
+    per sample on a condensed QP solved by DAQP, :mod:`heli2dof.controllers.mpc_rti`; its
+    first solve iterates up to ``max_iter`` steps).
     """
 
+    method: str = "ipopt"
     rate: float = 50.0
     horizon: float = 1.2
     step: float = 0.04
@@ -424,6 +432,8 @@ class MPC:
 
     def __post_init__(self) -> None:
         _normalise(self)
+        _check(self.method in MPC_METHODS, "method",
+               f"must be one of {', '.join(repr(x) for x in MPC_METHODS)}, got {self.method!r}")
         _positive(self, "rate", "horizon", "step", "tol")
         for name in ("w_error", "w_rate", "w_input", "w_slack", "w_slack_max"):
             v = getattr(self, name)

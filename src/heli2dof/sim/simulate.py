@@ -79,7 +79,10 @@ class SimulationResult:
     controller : str or None
         The Python controller that ran (``PATH.py:NAME``), None for a built-in law.
     controller_times : tuple of float
-        Seconds per solve of a controller that times its work (the MPC).
+        Seconds per solve of a controller that times its work (the MPC), the whole solve.
+    controller_solver_times : tuple of float
+        The solver's own share of each solve, s (IPOPT's wall time, the QP solver's call);
+        the rest of ``controller_times`` is Python and the model's evaluation.
     controller_fallbacks : int
         Solves that did not converge, where the previous solution shifted was applied.
     traceback : str or None
@@ -102,6 +105,7 @@ class SimulationResult:
     message: str | None = None
     controller: str | None = None
     controller_times: tuple = ()
+    controller_solver_times: tuple = ()
     controller_fallbacks: int = 0
     traceback: str | None = None
     streamed_end_time: float | None = None
@@ -487,6 +491,7 @@ def _run_python(sc: Scenario, obj, label: str, progress, chunk_seconds: float, o
             from dataclasses import replace
 
             r = replace(r, controller_times=tuple(float(x) for x in times),
+                        controller_solver_times=tuple(float(x) for x in getattr(obj, "solver_times", ())),
                         controller_fallbacks=int(getattr(obj, "fallbacks", 0)))
     except BaseException as exc:  # not part of the run: ignore a user's attribute that cannot be read
         if not from_user(exc):

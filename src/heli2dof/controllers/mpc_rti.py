@@ -182,8 +182,8 @@ class RTIController(PreviewMPC):
         except ImportError as exc:  # pragma: no cover - depends on the installation
             from .user import ControllerError
 
-            raise ControllerError("mpc.method = \"rti\" needs the QP solver DAQP: pip install 'heli2dof[mpc]'") \
-                from exc
+            raise ControllerError("mpc.method = \"rti\" needs the QP solver DAQP (a dependency of "
+                                  "heli2dof): pip install daqp") from exc
         m = self.cfg
         self.stages = stage_function(self.p_nom, 1.0 - m.gain_margin, m.step, self.n)
         self.linearisation_times: list[float] = []

@@ -53,6 +53,9 @@ def test_short_run_end_to_end_with_solve_times():
     assert m["worst_violation"] == [0.0, 0.0]
     assert m["controller_time_mean"] > 0 and m["controller_time_max"] >= m["controller_time_mean"]
     assert len(r.controller_times) == 2.0 * r.scenario.mpc.rate  # one solve per MPC period
+    # IPOPT's own time (without CasADi's evaluations) is a positive part of each whole solve
+    assert all(0 < s < t for s, t in zip(r.controller_solver_times, r.controller_times))
+    assert m["controller_time_p50"] <= m["controller_time_p99"] <= m["controller_time_max"]
     assert {"Dhat1", "mpc_slack"} <= set(r.names)
 
 

@@ -16,16 +16,21 @@ The soft constraint carries both an L1 penalty (every node) and an L-infinity on
 (``s_max``): the sum of per-node slacks alone is not the minimax problem the optimal-control
 bound of :mod:`heli2dof.analysis.feasibility` solves. The model error is handled by the
 paper's disturbance observer (25)-(26) run at the loop rate on the applied input (without
-the network term): its estimate ``D_hat`` of the lumped disturbance is held constant over
-the horizon (offset-free MPC). The reference and the constraint are known in advance (the
+the network term) with the prediction model's input gain ``(1 - gain_margin) N``: its
+estimate ``D_hat`` of the lumped disturbance is held constant over the horizon (offset-free
+MPC, whose disturbance must be estimated against the model it is added to: an observer on
+the full nominal gain measures the gain error that the plan's scaled gain has already
+taken off, and the plan counted it twice; until that was corrected the observer used
+``N``). The reference and the constraint are known in advance (the
 preview). ``gain_margin`` is robust tightening against the error in the input gain, which
 an additive estimate cannot remove and which matters most under saturation: the plan
 assumes the rotors deliver that fraction less torque than the nominal model says, so that
 the maneuvers it plans stay within what the true plant can do. Each solve is warm-started from the previous solution shifted by one MPC period;
 when IPOPT does not converge the previous solution shifted is applied instead, and the
 fallbacks are counted (``fallbacks``). Solve times are kept (``solve_times``: the whole
-solve, the preview parameters included; ``solver_times``: IPOPT's own wall time) for the
-metrics ``controller_time_*`` and ``controller_solver_time_*``.
+solve, the preview parameters included; ``solver_times``: IPOPT's own wall time, without
+``model_times``, CasADi's evaluations of the NLP's functions and derivatives) for the metrics
+``controller_time_*`` and ``controller_solver_time_*``.
 
 ``mpc.method = "rti"`` selects the real-time iteration of the same problem instead
 (:mod:`heli2dof.controllers.mpc_rti`): one Gauss-Newton step per sample on a condensed QP.
@@ -88,8 +93,9 @@ class PreviewMPC:
 
     Subclasses build their solver in ``_build()`` and implement ``_solve(obs)``, which sets
     ``self.u`` (the command held until the next solve), appends the time of the whole solve
-    to ``solve_times`` and the solver's own share of it to ``solver_times`` (s), and counts
-    ``fallbacks``.
+    to ``solve_times``, the solver's own share of it to ``solver_times`` and the prediction
+    model's evaluation (CasADi: the functions and derivatives) to ``model_times`` (s; the rest
+    is Python), and counts ``fallbacks``.
     """
 
     def __init__(self, scenario):
@@ -102,6 +108,7 @@ class PreviewMPC:
         self.lo, self.hi = np.array(sc.plant.u_min, dtype=float), np.array(sc.plant.u_max, dtype=float)
         self.p_nom = sc.plant.nominal.vector()
         self.md = np.array(sc.observer.M_D, dtype=float)
+        self.input_gain = 1.0 - m.gain_margin  # the prediction model's; the observer uses the same
         umax = np.maximum(np.abs(self.lo), np.abs(self.hi))
         self.umax = np.where(np.isfinite(umax), umax, 24.0)  # the input weight's scale
         # an unbounded input is boxed far outside any sensible command (solvers want finite bounds)
@@ -109,6 +116,7 @@ class PreviewMPC:
         self.hi_u = np.where(np.isfinite(self.hi), self.hi, 1e6)
         self.solve_times: list[float] = []
         self.solver_times: list[float] = []
+        self.model_times: list[float] = []
         self.fallbacks = 0
         self.calls = 0
         self._build()
@@ -144,9 +152,10 @@ class PreviewMPC:
         return P
 
     def _observer(self, obs) -> None:
-        """(26) on the applied input S(u) of this period, without the network term: one Euler step."""
+        """(26) on the applied input S(u) of this period with the prediction model's input gain,
+        without the network term: one Euler step."""
         b1, b2, n11, n12, n21, n22 = plant_terms(self.p_nom, obs.y[0], obs.y[1], obs.y_dot[0], obs.y_dot[1])
-        su = np.clip(self.u, self.lo, self.hi)
+        su = self.input_gain * np.clip(self.u, self.lo, self.hi)
         drift = np.array([b1 + n11 * su[0] + n12 * su[1], b2 + n21 * su[0] + n22 * su[1]])
         self.rho = self.rho + self.h_loop * (-self.md * (drift + self.dhat))
 
@@ -213,7 +222,7 @@ class MPCController(PreviewMPC):
         cost += m.w_slack_max * smax
         w = ca.vertcat(ca.vec(X), ca.vec(U), ca.vec(S), smax)
         self.nx, self.nu, self.ns = 4 * (n + 1), 2 * n, 2 * n
-        opts = {"expand": True, "print_time": 0, "ipopt.print_level": 0, "ipopt.sb": "yes",
+        opts = {"expand": True, "print_time": 0, "record_time": True, "ipopt.print_level": 0, "ipopt.sb": "yes",
                 "ipopt.max_iter": m.max_iter, "ipopt.tol": m.tol, "ipopt.acceptable_tol": 1e3 * m.tol,
                 "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-3}
         self.solver = ca.nlpsol("mpc", "ipopt", {"x": w, "p": P, "f": cost, "g": ca.vertcat(*g)}, opts)
@@ -246,7 +255,9 @@ class MPCController(PreviewMPC):
             args["lam_g0"] = self.lam_g
         sol = self.solver(**args)
         stats = self.solver.stats()
-        self.solver_times.append(float(stats.get("t_wall_total", 0.0)))
+        model = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))  # CasADi's evaluations
+        self.model_times.append(float(model))
+        self.solver_times.append(float(stats.get("t_wall_total", 0.0)) - model)
         self.calls += 1
         status = stats["return_status"]
         w = np.asarray(sol["x"]).ravel()

@@ -24,8 +24,9 @@ The first solve of a run iterates steps 1-3 up to ``max_iter`` times (until the 
 below 1e-6 V), so that the later single steps start from a converged plan. When DAQP does
 not return an optimal solution (or a non-finite one), ``U_bar`` is kept and its first input
 applied: a fallback, counted. Per solve, ``solve_times`` holds the whole solve,
-``solver_times`` the QP solver's own share (the ``daqp.solve`` call) and ``linearisation_times``
-the CasADi rollout and sensitivity; the rest is Python (parameters, assembly of the QP).
+``solver_times`` the QP solver's own share (the ``daqp.solve`` calls) and ``model_times``
+the CasADi rollout with its stage Jacobians and the condensing; the rest is Python (the
+preview parameters, the QP's assembly).
 """
 
 from __future__ import annotations
@@ -186,7 +187,6 @@ class RTIController(PreviewMPC):
                                   "heli2dof): pip install daqp") from exc
         m = self.cfg
         self.stages = stage_function(self.p_nom, 1.0 - m.gain_margin, m.step, self.n)
-        self.linearisation_times: list[float] = []
 
     def _reset(self) -> None:
         self.U = None
@@ -237,4 +237,4 @@ class RTIController(PreviewMPC):
         self.calls += 1
         self.solve_times.append(time.perf_counter() - t0)
         self.solver_times.append(solver)
-        self.linearisation_times.append(lin)
+        self.model_times.append(lin)

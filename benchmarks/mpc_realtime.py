@@ -1,0 +1,66 @@
+"""Per-solve times of the real-time MPC (``mpc.method = "rti"``) at 50 Hz and 500 Hz, with the
+IPOPT MPC at 50 Hz as the anchor, in one run.
+
+Each controller runs one closed loop of ``--scenario`` (default case1_fair, ``--duration``
+seconds, default its full 50 s) and every solve is timed: the whole solve (what the loop
+waits for), the solver's own share (RTI: the ``daqp.solve`` calls; IPOPT: its wall time
+less CasADi's evaluations), the prediction model's evaluation (RTI: the rollout, its stage
+Jacobians and the condensing; IPOPT: the NLP's functions and derivatives), and the rest
+(Python: the preview parameters, for RTI the QP's assembly). Printed: p50, p99 and max over every solve of the run
+(the first solve included: RTI iterates it to convergence), the share of solves over the
+period, and the load average of the machine before and after, because the machine may be
+shared: a p99 measured while other jobs run includes their preemptions.
+
+Run: ``python benchmarks/mpc_realtime.py [--scenario case1_fair] [--duration 50]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+import numpy as np
+
+
+def _row(label: str, a, period: float | None = None) -> str:
+    a = 1e3 * np.asarray(a, dtype=float)
+    over = "" if period is None else f"  over {1e3 * period:.0f} ms: {np.mean(a > 1e3 * period):.2%}"
+    return (f"  {label:<24} p50 {np.percentile(a, 50):7.3f}  p99 {np.percentile(a, 99):7.3f}  "
+            f"max {a.max():7.3f} ms{over}")
+
+
+def main(argv=None) -> None:
+    from heli2dof import load_scenario, override
+    from heli2dof.controllers.mpc import mpc_controller
+    from heli2dof.sim.simulate import as_sampled, simulate_python
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="case1_fair")
+    ap.add_argument("--duration", type=float, default=None)
+    args = ap.parse_args(argv)
+    base = load_scenario(args.scenario)
+    if args.duration is not None:
+        base = override(base, {"duration": args.duration})
+    print(f"{args.scenario}, {base.duration:g} s; load average before: "
+          + " ".join(f"{x:.2f}" for x in os.getloadavg()) + f" on {os.cpu_count()} cores")
+    for label, keys in (("RTI at 50 Hz", {"mpc.method": "rti"}),
+                        ("RTI at 500 Hz", {"mpc.method": "rti", "mpc.rate": 500.0}),
+                        ("IPOPT at 50 Hz (anchor)", {"mpc.method": "ipopt"})):
+        sc = as_sampled(override(base, {"controller.law": "mpc", **keys}))
+        c = mpc_controller(sc)
+        r = simulate_python(sc, c, name="mpc")
+        total = np.asarray(c.solve_times)
+        solver = np.asarray(c.solver_times)
+        period = 1.0 / sc.mpc.rate
+        print(f"{label}: {total.size} solves, {c.fallbacks} fallbacks, status {r.status}")
+        print(_row("whole solve", total, period))
+        print(_row("solver (QP / IPOPT)", solver))
+        model = np.asarray(c.model_times)
+        print(_row("model (CasADi evals)", model))
+        print(_row("Python (rest)", total - solver - model))
+    print("load average after: " + " ".join(f"{x:.2f}" for x in os.getloadavg())
+          + " (a load above the core count means the machine was shared while this ran)")
+
+
+if __name__ == "__main__":
+    main()

@@ -165,7 +165,7 @@ def test_lqr_gain_stabilises_the_linearised_model():
 def test_registry_covers_the_issue():
     assert set(CONTROLLERS) == {"proposed", "fls", "atvblf", "atvblf_p2", "atvblf_wide", "atvblf_wide_p2",
                                 "no_observer", "no_network", "no_barrier", "commanded", "applied", "pid", "lqr",
-                                "pid_trained", "lqr_trained", "mpc", "smc", "smc_trained", "fls_scaled"}
+                                "pid_trained", "lqr_trained", "mpc", "mpc_rti", "smc", "smc_trained", "fls_scaled"}
     sc = load_scenario("case1")
     assert configure(sc, "proposed") == sc
     assert configure(sc, "no_observer").controller.observer is False

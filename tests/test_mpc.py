@@ -85,10 +85,17 @@ def test_beyond_document_on_a_short_run(tmp_path):
         '{"best_achievable_violation": -0.01}')
     res = write_beyond(tmp_path / "docs", tmp_path / "out", log=lambda s: None, scenarios=("case1_fair",),
                        base_overrides={"duration": 1.0}, realism_steps=("zoh_1khz",),
-                       case1_variants=(("no gain margin", {"mpc.gain_margin": 0.0}),))
+                       case1_variants=(("no gain margin", {"mpc.gain_margin": 0.0}),
+                                       ("RTI at 500 Hz", {"mpc.method": "rti", "mpc.rate": 500.0})))
     text = (tmp_path / "docs" / "BEYOND.md").read_text()
-    assert "### case1_fair" in text and "| mpc | ok" in text and "-0.01 rad" in text
-    assert set(res["table"]["case1_fair"]) == {"proposed", "mpc", "pid", "lqr"}
-    assert len(res["realism"]) == 1 and res["realism"][0]["status"] == "ok"
-    assert len(res["variants"]) == 1 and "## What was tried on case 1" in text
+    assert "### case1_fair" in text and "| mpc | ok" in text and "| mpc_rti | ok" in text and "-0.01 rad" in text
+    assert set(res["table"]["case1_fair"]) == {"proposed", "mpc", "mpc_rti", "pid", "lqr"}
+    assert [r["controller"] for r in res["realism"]] == ["mpc", "mpc_rti"]
+    assert all(r["status"] == "ok" for r in res["realism"])
+    assert len(res["variants"]) == 2 and "## What was tried on case 1" in text
+    # the goals table: a row per (goal, MPC), each with a verdict; the 500 Hz row from the variant
+    goals = [ln for ln in text.splitlines() if ln.startswith("| ") and ln.endswith("** |")]
+    assert any("case1_fair: zero violation" in g and "| mpc_rti |" in g for g in goals)
+    assert sum("real time at 50 Hz" in g for g in goals) == 2 and sum("at 500 Hz" in g for g in goals) == 1
+    assert all(g.endswith(("**met** |", "**not met** |", "**on p99 only** |")) for g in goals)
     assert "nan" not in (tmp_path / "out" / "beyond.json").read_text().lower()

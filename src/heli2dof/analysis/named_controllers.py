@@ -30,6 +30,8 @@ smc            sliding mode on the nominal model, double  linear.py, analysis.tu
                pole at the proposed bandwidth
 smc_trained    sliding mode with the scenario's [smc]     linear.py, analysis.tuning
 mpc            nonlinear MPC (CasADi, IPOPT), [mpc] table mpc.py
+mpc_rti        the same MPC by real-time iteration        mpc_rti.py
+               (one SQP step per sample, DAQP)
 =============  =========================================  ===================================
 
 ``pid``, ``lqr`` and ``smc`` compute their gains from the scenario's k1, k2 when configured
@@ -142,8 +144,12 @@ CONTROLLERS: dict[str, tuple] = {
     "smc": (_matched_smc, "sliding mode on the nominal model (s = e' + lam e, boundary layer, computed torque), "
                           "double pole at the proposed controller's bandwidth"),
     "smc_trained": ({"controller.law": "smc"}, "sliding mode with the trained gains of the scenario's [smc]"),
-    "mpc": ({"controller.law": "mpc"}, "nonlinear MPC (CasADi, IPOPT) on the nominal model with the observer's "
-                                        "disturbance estimate, soft constraint, hard saturation; [mpc] table"),
+    "mpc": ({"controller.law": "mpc", "mpc.method": "ipopt"},
+            "nonlinear MPC (CasADi, IPOPT) on the nominal model with the observer's disturbance estimate, soft "
+            "constraint, hard saturation; [mpc] table"),
+    "mpc_rti": ({"controller.law": "mpc", "mpc.method": "rti"},
+                "the same MPC by real-time iteration: one Gauss-Newton SQP step per sample on a condensed QP "
+                "(DAQP), an L-infinity slack per axis; [mpc] table"),
 }
 
 

@@ -14,18 +14,29 @@ from ..sim.results import atomic_text, fmt
 
 #: The scenarios of the table (the paper's cases, their fair variants).
 SCENARIOS = ("case1", "case1_fair", "case2", "case2_fair", "case3", "case3_fair")
-CONTROLLERS = ("proposed", "mpc", "pid", "lqr")
+CONTROLLERS = ("proposed", "mpc", "mpc_rti", "pid", "lqr")
+#: The two MPCs (named controllers): IPOPT and the real-time iteration.
+MPCS = ("mpc", "mpc_rti")
 #: The MPC's realism ladder: the steps of the realism study up to the lag, on this case.
 REALISM_CASE = "case1_fair"
 REALISM_STEPS = ("zoh_1khz", "encoders", "velocity", "noise", "lag")
 REALISM_SEEDS = (0, 1)
 #: What was tried on case 1 as printed, where the MPC stays furthest from the bound: (label, overrides).
+#: ``mpc.method`` picks the MPC; a variant without overrides is the table's run of that MPC.
 CASE1_VARIANTS = (
-    ("as shipped (gain_margin 0.2)", {}),
-    ("no gain margin", {"mpc.gain_margin": 0.0}),
-    ("gain_margin 0.3", {"mpc.gain_margin": 0.3}),
-    ("horizon 2 s in steps of 0.05 s", {"mpc.horizon": 2.0, "mpc.step": 0.05}),
+    ("IPOPT as shipped (gain_margin 0.2)", {}),
+    ("IPOPT, no gain margin", {"mpc.gain_margin": 0.0}),
+    ("IPOPT, gain_margin 0.3", {"mpc.gain_margin": 0.3}),
+    ("IPOPT, horizon 2 s in steps of 0.05 s", {"mpc.horizon": 2.0, "mpc.step": 0.05}),
+    ("RTI as shipped (gain_margin 0.2)", {"mpc.method": "rti"}),
+    ("RTI, no gain margin", {"mpc.method": "rti", "mpc.gain_margin": 0.0}),
+    ("RTI, gain_margin 0.3", {"mpc.method": "rti", "mpc.gain_margin": 0.3}),
+    ("RTI at 500 Hz", {"mpc.method": "rti", "mpc.rate": 500.0}),
 )
+#: The real-time goals: at 50 Hz a solve p99 and max within these (s), on this machine.
+REALTIME_P99, REALTIME_MAX = 2e-3, 5e-3
+#: The fast-rate question: can the RTI MPC run at this rate (every solve within its period)?
+FAST_RATE = 500.0
 
 
 def _bound(out: Path, name: str) -> float | None:
@@ -48,7 +59,10 @@ def _row(sc) -> dict:
     return {"status": r.status, "event_time": r.event_time, "worst_violation": m["worst_violation"],
             "iae": m["iae"], "final_max_abs_error": m["final_max_abs_error"],
             "saturation_fraction": m["saturation_fraction"], "controller_time_mean": m["controller_time_mean"],
-            "controller_time_max": m["controller_time_max"], "controller_fallbacks": m["controller_fallbacks"]}
+            "controller_time_p50": m["controller_time_p50"], "controller_time_p99": m["controller_time_p99"],
+            "controller_time_max": m["controller_time_max"],
+            "controller_solver_time_p99": m["controller_solver_time_p99"],
+            "controller_fallbacks": m["controller_fallbacks"]}
 
 
 def _cells(r: dict) -> list[str]:
@@ -56,13 +70,14 @@ def _cells(r: dict) -> list[str]:
         return [r["status"]] + ["-"] * 6
     st = r["status"] + (f" (t = {r['event_time']:.3g} s)" if r["event_time"] is not None else "")
     ct = ("-" if r["controller_time_mean"] is None else
-          f"{1e3 * r['controller_time_mean']:.1f} / {1e3 * r['controller_time_max']:.1f} ms")
+          f"{1e3 * r['controller_time_p50']:.2f} / {1e3 * r['controller_time_p99']:.2f} / "
+          f"{1e3 * r['controller_time_max']:.1f} ms")
     return [st, fmt(max(r["worst_violation"]), 3), fmt(r["iae"], 3), fmt(r["final_max_abs_error"], 3),
             fmt(max(r["saturation_fraction"]), 2), ct, fmt(r["controller_fallbacks"])]
 
 
 HEAD = ["controller", "status", "worst violation (rad)", "IAE (pitch / yaw)", "final max abs e (pitch / yaw)",
-        "saturated share", "solve time mean / max", "fallbacks"]
+        "saturated share", "solve time p50 / p99 / max", "fallbacks"]
 
 
 def run(out: Path, log=print, scenarios=SCENARIOS, base_overrides: dict | None = None,
@@ -77,20 +92,23 @@ def run(out: Path, log=print, scenarios=SCENARIOS, base_overrides: dict | None =
         res["table"][name] = {c: _row(configure(base, c)) for c in CONTROLLERS}
         log(f"beyond: {name} done")
     for label, keys in case1_variants:
-        if not keys and "case1" in res["table"]:  # the shipped MPC: the table's run
-            res["variants"].append({"label": label, "keys": keys, **res["table"]["case1"]["mpc"]})
+        if not set(keys) - {"mpc.method"} and "case1" in res["table"]:  # a shipped MPC: the table's run
+            name = "mpc_rti" if keys.get("mpc.method") == "rti" else "mpc"
+            res["variants"].append({"label": label, "keys": keys, **res["table"]["case1"][name]})
             continue
         sc = configure(load("case1"), "mpc")
         sc = override(sc, {**(base_overrides or {}), **keys})
         res["variants"].append({"label": label, "keys": keys, **_row(sc)})
-    base = configure(load(REALISM_CASE), "mpc")
-    if base_overrides:
-        base = override(base, base_overrides)
-    for step in realism_steps:
-        keys = realism.ladder_overrides(step)
-        seeds = REALISM_SEEDS if "sensor.noise_std" in keys else (0,)
-        for seed in seeds:
-            res["realism"].append({"step": step, "seed": seed, **_row(override(base, {**keys, "seed": seed}))})
+    for mpc in MPCS:
+        base = configure(load(REALISM_CASE), mpc)
+        if base_overrides:
+            base = override(base, base_overrides)
+        for step in realism_steps:
+            keys = realism.ladder_overrides(step)
+            seeds = REALISM_SEEDS if "sensor.noise_std" in keys else (0,)
+            for seed in seeds:
+                res["realism"].append({"controller": mpc, "step": step, "seed": seed,
+                                       **_row(override(base, {**keys, "seed": seed}))})
     log("beyond: MPC realism ladder done")
     res["load_average"]["end"] = _load()
     return res
@@ -117,35 +135,46 @@ def _load_text(res: dict) -> str:
             f"{b:g} when they ended: a load near or above the core count means other jobs shared it")
 
 
-def _goals(res: dict) -> list[str]:
+def _goals(res: dict) -> list[list[str]]:
+    """The goals of issue 22, one row per (goal, MPC): goal, controller, measured, verdict."""
     t, b = res["table"], res["bounds"]
-    lines = []
-    if "case1" in t and b.get("case1") is not None and "iae" in t["case1"]["mpc"]:
-        wv, bound = max(t["case1"]["mpc"]["worst_violation"]), b["case1"]
-        lines.append(f"- Case 1 as printed: the MPC's worst violation is {fmt(wv, 3)} rad against the optimal-control "
-                     f"bound {fmt(bound, 3)} rad, {wv / bound:.2f} times the bound: the goal (within 50 %, at most "
-                     f"{fmt(1.5 * bound, 3)} rad) is **{'met' if wv <= 1.5 * bound else 'not met'}**.")
+    rows = []
+    for mpc in MPCS:
+        if "case1" in t and b.get("case1") is not None and "iae" in t["case1"].get(mpc, {}):
+            wv, bound = max(t["case1"][mpc]["worst_violation"]), b["case1"]
+            rows.append([f"case 1 as printed: worst violation within 50 % of the optimal-control bound "
+                         f"(<= {fmt(1.5 * bound, 3)} rad)", mpc,
+                         f"{fmt(wv, 3)} rad, {wv / bound:.2f} times the bound {fmt(bound, 3)} rad",
+                         "met" if wv <= 1.5 * bound else "not met"])
     for name in ("case1_fair", "case3_fair"):
-        if name in t and "iae" in t[name]["mpc"] and "iae" in t[name]["proposed"]:
-            m, p = t[name]["mpc"], t[name]["proposed"]
-            zero = max(m["worst_violation"]) == 0 and m["status"] == "ok"
-            lower = all(a < c for a, c in zip(m["iae"], p["iae"]))
-            lines.append(f"- {name}: the MPC's worst violation is {fmt(max(m['worst_violation']), 3)} rad "
-                         f"({'zero' if zero else 'not zero'}) and its IAE {fmt(m['iae'], 3)} against the proposed "
-                         f"controller's {fmt(p['iae'], 3)} ({'lower on both axes' if lower else 'not lower on both'}): "
-                         f"the goal is **{'met' if zero and lower else 'not met'}**.")
-    times = [r["mpc"]["controller_time_mean"] for r in t.values() if r["mpc"].get("controller_time_mean")]
-    maxes = [r["mpc"]["controller_time_max"] for r in t.values() if r["mpc"].get("controller_time_max")]
-    if times:
-        from ..scenario.config import MPC
+        for mpc in MPCS:
+            if name in t and "iae" in t[name].get(mpc, {}) and "iae" in t[name]["proposed"]:
+                m, p = t[name][mpc], t[name]["proposed"]
+                zero = max(m["worst_violation"]) == 0 and m["status"] == "ok"
+                lower = all(a < c for a, c in zip(m["iae"], p["iae"]))
+                rows.append([f"{name}: zero violation and IAE below the proposed controller's on both axes", mpc,
+                             f"worst violation {fmt(max(m['worst_violation']), 3)} rad; IAE {fmt(m['iae'], 3)} "
+                             f"against {fmt(p['iae'], 3)}", "met" if zero and lower else "not met"])
+    from ..scenario.config import MPC
 
-        period = 1.0 / MPC().rate
-        lines.append(f"- Real time: mean solve time {1e3 * min(times):.1f}-{1e3 * max(times):.1f} ms per scenario "
-                     f"against the {1e3 * period:.0f} ms period at {MPC().rate:g} Hz: "
-                     f"**{'met' if max(times) < period else 'not met'}** on average; the longest single solve took "
-                     f"{1e3 * max(maxes):.1f} ms, so a hard real-time deadline would "
-                     f"{'hold' if max(maxes) < period else 'be missed by some solves'} ({_load_text(res)}).")
-    return lines
+    for mpc in MPCS:
+        runs = [r[mpc] for r in t.values() if mpc in r and r[mpc].get("controller_time_p99") is not None]
+        if runs:
+            p99 = max(r["controller_time_p99"] for r in runs)
+            mx = max(r["controller_time_max"] for r in runs)
+            rows.append([f"real time at {MPC().rate:g} Hz: solve p99 <= {1e3 * REALTIME_P99:g} ms and max <= "
+                         f"{1e3 * REALTIME_MAX:g} ms over every run of the table", mpc,
+                         f"p99 {1e3 * p99:.2f} ms, max {1e3 * mx:.1f} ms (worst run of {len(runs)})",
+                         "met" if p99 <= REALTIME_P99 and mx <= REALTIME_MAX else "not met"])
+    fast = [v for v in res["variants"] if v["keys"].get("mpc.rate") == FAST_RATE and "controller_time_max" in v]
+    for v in fast:
+        period = 1.0 / FAST_RATE
+        rows.append([f"at {FAST_RATE:g} Hz: every solve within the {1e3 * period:g} ms period (case 1)",
+                     "mpc_rti" if v["keys"].get("mpc.method") == "rti" else "mpc",
+                     f"p50 {1e3 * v['controller_time_p50']:.2f} ms, p99 {1e3 * v['controller_time_p99']:.2f} ms, "
+                     f"max {1e3 * v['controller_time_max']:.1f} ms", "met" if v["controller_time_max"] <= period
+                     else ("on p99 only" if v["controller_time_p99"] <= period else "not met")])
+    return rows
 
 
 def write_beyond(docs: Path, out: Path, log=print, **study) -> dict:
@@ -167,11 +196,17 @@ def write_beyond(docs: Path, out: Path, log=print, **study) -> dict:
          f"controller: CasADi/IPOPT multiple shooting, a {m.horizon:g} s horizon in steps of {m.step:g} s at "
          f"{m.rate:g} Hz with zero-order hold, the constraint -Q_g < omega z1 < Q_f soft (an L1 slack per node and "
          "an L-infinity slack over the horizon), the saturation hard, warm-started from the shifted previous "
-         "solution, and the paper's disturbance observer (25)-(26) on the applied input as its disturbance model "
-         "(offset-free MPC: the estimate is held over the horizon). It runs in the sampled loop (1 kHz plant "
-         "loop, ideal sensor unless stated). PID and LQR are the matched-bandwidth baselines of "
-         "docs/COMPARISON.md. Rerun any cell with `heli2dof run SCENARIO --set controller.law=\"mpc\"` (or "
-         "`heli2dof compare SCENARIO --controllers proposed,mpc,pid,lqr`).", "",
+         "solution, and the paper's disturbance observer (25)-(26) on the applied input, with the plan's input "
+         "gain, as its disturbance model (offset-free MPC: the estimate is held over the horizon). **mpc_rti** "
+         "(`mpc.method = \"rti\"`, `heli2dof/controllers/mpc_rti.py`) is the same problem by real-time "
+         "iteration: at each sample one Gauss-Newton SQP step from the previous plan shifted, the states "
+         "condensed out (the rollout's stage Jacobians from one CasADi function), the QP solved by DAQP, with "
+         "one L-infinity slack per axis in place of IPOPT's per-node L1 and L-infinity slacks; its first solve "
+         "iterates to convergence. Both run in the sampled loop (1 kHz plant loop, ideal sensor unless stated), "
+         "with the same information as every Python controller. PID and LQR are the matched-bandwidth "
+         "baselines of docs/COMPARISON.md. Rerun any cell with `heli2dof run SCENARIO --set "
+         "controller.law=\"mpc\"` (add `--set mpc.method=\"rti\"` for mpc_rti), or `heli2dof compare "
+         "SCENARIO --controllers proposed,mpc,mpc_rti,pid,lqr`.", "",
          "## The table", ""]
     for name, rows in res["table"].items():
         bound = res["bounds"].get(name)
@@ -183,7 +218,14 @@ def write_beyond(docs: Path, out: Path, log=print, **study) -> dict:
         for c, r in rows.items():
             L.append(f"| {c} | " + " | ".join(_cells(r)) + " |")
         L.append("")
-    L += ["## The goals", ""] + _goals(res) + [""]
+    goals = _goals(res)
+    L += ["## The goals", "",
+          "The goals of the real-time MPC (issue 22), each measured on the runs of this document (one run per "
+          f"cell; the solve times {_load_text(res)}, and a p99 or max then includes their preemptions; "
+          "`python benchmarks/mpc_realtime.py` prints the split into solver, CasADi model evaluations and Python, "
+          "and the load average):", "",
+          "| goal | controller | measured | verdict |", "|---|---|---|---|"]
+    L += [f"| {g} | {c} | {m} | **{v}** |" for g, c, m, v in goals] + [""]
     if res["variants"]:
         from ..analysis.realism import set_arguments
 
@@ -194,8 +236,11 @@ def write_beyond(docs: Path, out: Path, log=print, **study) -> dict:
               "rotors deliver 18 % less acceleration per volt under the default uncertainty), and under saturation the "
               "plan then counts on authority the plant does not have. `gain_margin` (robust tightening: the plan "
               "assumes that fraction less torque) was added after that result; its default 0.2 is the size of the "
-              "stated uncertainty rounded up, not a value fitted to this table. The variants below were each run "
-              "once, all shown:", "",
+              "stated uncertainty rounded up, not a value fitted to this table. Until issue 22 the observer estimated "
+              "D_hat against the full nominal gain N while the plan used (1 - gain_margin) N, so the plan counted "
+              "the gain error twice (worst violation 0.156 rad on case 1, IAE 0.472 / 0.312 on case1_fair, twice "
+              "the proposed controller's); both MPCs now estimate it against the plan's own model. The variants "
+              "below, of both MPCs, were each run once, all shown:", "",
               "| variant | `--set` | " + " | ".join(HEAD[1:]) + " | / bound |", "|" + "---|" * (len(HEAD) + 2)]
         for v in res["variants"]:
             ratio = "-" if bound is None or "worst_violation" not in v else f"{max(v['worst_violation']) / bound:.2f}"
@@ -204,10 +249,10 @@ def write_beyond(docs: Path, out: Path, log=print, **study) -> dict:
         L.append("")
     L += ["## The MPC under rig realism", "",
           f"On {REALISM_CASE}, the steps of docs/REALISM.md (cumulative; the `noise` step and after with seeds "
-          f"{', '.join(map(str, REALISM_SEEDS))}):", "",
-          "| step | seed | " + " | ".join(HEAD[1:]) + " |", "|" + "---|" * (len(HEAD) + 1)]
+          f"{', '.join(map(str, REALISM_SEEDS))}), for both MPCs:", "",
+          "| controller | step | seed | " + " | ".join(HEAD[1:]) + " |", "|" + "---|" * (len(HEAD) + 2)]
     for r in res["realism"]:
-        L.append(f"| `{r['step']}` | {r['seed']} | " + " | ".join(_cells(r)) + " |")
+        L.append(f"| {r.get('controller', 'mpc')} | `{r['step']}` | {r['seed']} | " + " | ".join(_cells(r)) + " |")
     L.append("")
     atomic_text(docs / "BEYOND.md", "\n".join(L) + "\n")
     out.mkdir(parents=True, exist_ok=True)

@@ -64,3 +64,12 @@ def test_on_real_runs_of_a_barrier_and_a_linear_controller():
     s = safety_summary(ms)
     assert s["runs"] == 2 and s["failure_rate"] == pytest.approx(sum(max(m["worst_violation"]) > 0 for m in ms) / 2)
     assert s["worst_case_rmse"] == pytest.approx(np.max([m["rmse"] for m in ms], axis=0).tolist())
+
+
+def test_safety_table_has_one_row_per_nonempty_group_with_the_metrics():
+    from heli2dof.reports.safety import safety_table
+
+    lines = safety_table({"a": RUNS, "b": RUNS[:1], "empty": []})
+    assert len(lines) == 4 and lines[0].startswith("| controller | runs | failure rate")
+    assert lines[2] == "| a | 4 | 0.50 | 2.5, 2.872 | 0.275 / 0.25 | 0.4 / 0.35 |"
+    assert lines[3] == "| b | 1 | 0.00 | 0, 0 | 0.1 / 0.4 | - |"

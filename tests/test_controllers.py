@@ -372,6 +372,10 @@ def test_comparison_document_short(tmp_path):
     for k in ("C1-C5", "INERT", "FIG7", "BASELINE", "FIG6_WINDOW", "FIG7_INERT", "DOMINANCE_RUNS", "SMC", "FLS_SCALED"):
         assert k in doc or k == "C1-C5"
     assert "heli2dof/analysis/rules.py" in doc
+    # the safety metrics of each baseline over case 1 and the three fair variants (4 runs: a worst half of 2)
+    assert "### Safety metrics" in doc and "| controller | runs | failure rate" in doc
+    safety = [ln for ln in doc.splitlines() if ln.startswith(("| pid | 4 |", "| lqr_trained | 4 |"))]
+    assert len(safety) == 2 and all(not ln.endswith("| - |") for ln in safety)
 
     for ref in re.findall(r"\]\((figures/[^)]+)\)", doc):
         assert (tmp_path / "docs" / ref).is_file(), ref

@@ -260,6 +260,9 @@ def test_robustness_document_on_a_tiny_study(tmp_path):
                             studies=(("case3_fair", 1),), workers=1)
     text = path.read_text()
     assert "## case3_fair" in text and "| 50 % | lqr | 1 |" in text and "heli2dof run case3_fair" in text
+    # the safety metrics per level and controller (the study and its rig variant): one run each, no worst half
+    assert text.count("| relative error / controller | runs | failure rate") == 2
+    assert "| 50 % / lqr | 1 | " in text and text.count(" / proposed | 1 | ") == 10
     assert (tmp_path / "docs" / "figures" / "robustness_case3_fair_claims.png").is_file()
 
 

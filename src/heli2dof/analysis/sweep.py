@@ -73,7 +73,7 @@ TOP_KEYS = ("scenario", "controllers", "samples", "seed", "description", "set", 
 AXES = ("pitch", "yaw")
 #: Per-axis metrics stored as ``<name>_pitch``, ``<name>_yaw``.
 PAIR_METRICS = ("iae", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
-                "saturation_fraction", "control_energy")
+                "saturation_fraction", "control_energy", "rmse")
 CLAIMS = ("C1", "C2", "C3")
 
 

@@ -644,6 +644,17 @@ def _dominance_section(res) -> list[str]:
     return L
 
 
+def safety_section(res: dict) -> list[str]:
+    """The safety metrics (reports/safety.py) of each baseline over case 1 as printed and the fair variants."""
+    from .safety import DEFINITIONS, safety_table
+
+    tables = ("all_case1", "baseline_case1", "baseline_case2", "baseline_case3")
+    groups = {c: [r["metrics"] for t in tables for r in res[t] if r["controller"] == c and r["metrics"] is not None]
+              for c in BASELINES}
+    return (["### Safety metrics", "", DEFINITIONS + " Each controller's runs here: case 1 as printed and the three "
+             "fair variants of the sections above, one run each.", ""] + safety_table(groups) + [""])
+
+
 def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
     """Run every comparison, write results into ``out/compare_*`` and ``docs/COMPARISON.md``."""
     from ..scenario import files as scenario
@@ -659,6 +670,7 @@ def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
     L += _ablation_section(res)
     L += _baseline_section(res, overrides)
     L += _dominance_section(res)
+    L += safety_section(res)
     L += ["### Case 1 as printed, every controller", "",
           "(`heli2dof compare case1 --controllers " + ",".join(ABLATIONS + BASELINES[1:] + ("fls", "atvblf", "atvblf_wide"))
           + "`)", "", markdown_table(res["all_case1"]),

@@ -187,6 +187,29 @@ def _overlap(st: dict) -> str:
     return "The 95 % intervals (C1-C3 all hold) separate at: " + ", ".join(apart) + "."
 
 
+def _number(v) -> bool:
+    return v is not None and math.isfinite(float(v))
+
+
+def _safety(st: dict) -> list[str]:
+    """The safety metrics (reports/safety.py) per level and controller, over the runs that ran."""
+    import numpy as np
+
+    from .safety import DEFINITIONS, safety_table
+
+    cols = st["summary"]["cols"]
+    groups = {}
+    for lv in LEVELS:
+        for c in CONTROLLERS:
+            idx = np.flatnonzero((np.asarray(cols["relative_error"], dtype=float) == lv) & (cols["controller"] == c))
+            groups[f"{100 * lv:.0f} % / {c}"] = [
+                {"worst_violation": [float(cols["worst_violation"][i])], "violation_steps": int(cols["violation_steps"][i]),
+                 "rmse": [float(cols["rmse_pitch"][i]), float(cols["rmse_yaw"][i])]}
+                for i in idx if _number(cols["rmse_pitch"][i]) and _number(cols["worst_violation"][i])]
+    return (["Safety metrics per level (runs that could not start are left out). " + DEFINITIONS, ""]
+            + safety_table(groups, label="relative error / controller"))
+
+
 def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, overrides=(),
                      studies=STUDIES, workers: int | None = None, fresh: bool = True) -> Path:
     """Run the studies into ``out/robustness/`` and write ``docs/ROBUSTNESS.md`` (figures in docs/figures/)."""
@@ -246,6 +269,7 @@ def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, 
                   f"of {n.base_scenario['duration']:g} s. "
                   + _headline(st) + " " + _overlap(st) + " " + _paired(st), ""]
         lines += _level_table(st) + [""]
+        lines += _safety(st) + [""]
         lines += [f"![claims against the relative parameter error](figures/{figs['claims'].name})", "",
                   f"![error distributions](figures/{figs['cdf'].name})", "",
                   "Worst run per controller (C1 failing first, then the worst violation, then the final error). "

@@ -372,9 +372,10 @@ def test_comparison_document_short(tmp_path):
     for k in ("C1-C5", "INERT", "FIG7", "BASELINE", "FIG6_WINDOW", "FIG7_INERT", "DOMINANCE_RUNS", "SMC", "FLS_SCALED"):
         assert k in doc or k == "C1-C5"
     assert "heli2dof/analysis/rules.py" in doc
-    # the safety metrics of each baseline over case 1 and the three fair variants (4 runs: a worst half of 2)
+    # the safety metrics of each baseline over case 1 and the cases of the baseline sections (a worst half >= 1)
     assert "### Safety metrics" in doc and "| controller | runs | failure rate" in doc
-    safety = [ln for ln in doc.splitlines() if ln.startswith(("| pid | 4 |", "| lqr_trained | 4 |"))]
+    n = 1 + len(res["cases"])
+    safety = [ln for ln in doc.splitlines() if ln.startswith((f"| pid | {n} |", f"| lqr_trained | {n} |"))]
     assert len(safety) == 2 and all(not ln.endswith("| - |") for ln in safety)
 
     for ref in re.findall(r"\]\((figures/[^)]+)\)", doc):

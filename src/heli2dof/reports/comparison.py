@@ -645,14 +645,15 @@ def _dominance_section(res) -> list[str]:
 
 
 def safety_section(res: dict) -> list[str]:
-    """The safety metrics (reports/safety.py) of each baseline over case 1 as printed and the fair variants."""
+    """The safety metrics (reports/safety.py) of each baseline over case 1 as printed and the cases of the
+    baseline sections (``res["cases"]``)."""
     from .safety import DEFINITIONS, safety_table
 
-    tables = ("all_case1", "baseline_case1", "baseline_case2", "baseline_case3")
+    tables = ["all_case1"] + [f"baseline_{c}" for c in res["cases"]]
     groups = {c: [r["metrics"] for t in tables for r in res[t] if r["controller"] == c and r["metrics"] is not None]
               for c in BASELINES}
-    return (["### Safety metrics", "", DEFINITIONS + " Each controller's runs here: case 1 as printed and the three "
-             "fair variants of the sections above, one run each.", ""] + safety_table(groups) + [""])
+    return (["### Safety metrics", "", DEFINITIONS + " Each controller's runs here, one each: case 1 as printed and "
+             + ", ".join(res["cases"]) + " (the sections above).", ""] + safety_table(groups) + [""])
 
 
 def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:

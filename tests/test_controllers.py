@@ -165,7 +165,7 @@ def test_lqr_gain_stabilises_the_linearised_model():
 def test_registry_covers_the_issue():
     assert set(CONTROLLERS) == {"proposed", "fls", "atvblf", "atvblf_p2", "atvblf_wide", "atvblf_wide_p2",
                                 "no_observer", "no_network", "no_barrier", "commanded", "applied", "pid", "lqr",
-                                "pid_trained", "lqr_trained", "mpc", "smc", "smc_trained", "fls_scaled"}
+                                "pid_trained", "lqr_trained", "mpc", "mpc_rti", "smc", "smc_trained", "fls_scaled"}
     sc = load_scenario("case1")
     assert configure(sc, "proposed") == sc
     assert configure(sc, "no_observer").controller.observer is False
@@ -372,6 +372,11 @@ def test_comparison_document_short(tmp_path):
     for k in ("C1-C5", "INERT", "FIG7", "BASELINE", "FIG6_WINDOW", "FIG7_INERT", "DOMINANCE_RUNS", "SMC", "FLS_SCALED"):
         assert k in doc or k == "C1-C5"
     assert "heli2dof/analysis/rules.py" in doc
+    # the safety metrics of each baseline over case 1 and the cases of the baseline sections (a worst half >= 1)
+    assert "### Safety metrics" in doc and "| controller | runs | failure rate" in doc
+    n = 1 + len(res["cases"])
+    safety = [ln for ln in doc.splitlines() if ln.startswith((f"| pid | {n} |", f"| lqr_trained | {n} |"))]
+    assert len(safety) == 2 and all(not ln.endswith("| - |") for ln in safety)
 
     for ref in re.findall(r"\]\((figures/[^)]+)\)", doc):
         assert (tmp_path / "docs" / ref).is_file(), ref

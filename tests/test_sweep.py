@@ -263,6 +263,9 @@ def test_robustness_document_on_a_tiny_study(tmp_path):
     # controllers on the same draws are compared by paired tests, not by overlapping intervals
     assert "exact McNemar" in text and "Wilcoxon signed-rank" in text and "intervals separate" not in text
     assert "Is a failure the controller's?" in text or "no feasibility check was needed" in text
+    # the safety metrics per level and controller (the study and its rig variant): one run each, no worst half
+    assert text.count("| relative error / controller | runs | failure rate") == 2
+    assert "| 50 % / lqr | 1 | " in text and text.count(" / proposed | 1 | ") == 10
     assert (tmp_path / "docs" / "figures" / "robustness_case3_fair_claims.png").is_file()
 
 

@@ -644,6 +644,18 @@ def _dominance_section(res) -> list[str]:
     return L
 
 
+def safety_section(res: dict) -> list[str]:
+    """The safety metrics (reports/safety.py) of each baseline over case 1 as printed and the cases of the
+    baseline sections (``res["cases"]``)."""
+    from .safety import DEFINITIONS, safety_table
+
+    tables = ["all_case1"] + [f"baseline_{c}" for c in res["cases"]]
+    groups = {c: [r["metrics"] for t in tables for r in res[t] if r["controller"] == c and r["metrics"] is not None]
+              for c in BASELINES}
+    return (["### Safety metrics", "", DEFINITIONS + " Each controller's runs here, one each: case 1 as printed and "
+             + ", ".join(res["cases"]) + " (the sections above).", ""] + safety_table(groups) + [""])
+
+
 def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
     """Run every comparison, write results into ``out/compare_*`` and ``docs/COMPARISON.md``."""
     from ..scenario import files as scenario
@@ -659,6 +671,7 @@ def write_comparison(docs: Path, out: Path, log=print, overrides=()) -> dict:
     L += _ablation_section(res)
     L += _baseline_section(res, overrides)
     L += _dominance_section(res)
+    L += safety_section(res)
     L += ["### Case 1 as printed, every controller", "",
           "(`heli2dof compare case1 --controllers " + ",".join(ABLATIONS + BASELINES[1:] + ("fls", "atvblf", "atvblf_wide"))
           + "`)", "", markdown_table(res["all_case1"]),

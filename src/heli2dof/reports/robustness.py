@@ -262,6 +262,29 @@ def _feasibility_lines(f: dict) -> list[str]:
     return lines + [""]
 
 
+def _number(v) -> bool:
+    return v is not None and math.isfinite(float(v))
+
+
+def _safety(st: dict) -> list[str]:
+    """The safety metrics (reports/safety.py) per level and controller, over the runs that ran."""
+    import numpy as np
+
+    from .safety import DEFINITIONS, safety_table
+
+    cols = st["summary"]["cols"]
+    groups = {}
+    for lv in LEVELS:
+        for c in CONTROLLERS:
+            idx = np.flatnonzero((np.asarray(cols["relative_error"], dtype=float) == lv) & (cols["controller"] == c))
+            groups[f"{100 * lv:.0f} % / {c}"] = [
+                {"worst_violation": [float(cols["worst_violation"][i])], "violation_steps": int(cols["violation_steps"][i]),
+                 "rmse": [float(cols["rmse_pitch"][i]), float(cols["rmse_yaw"][i])]}
+                for i in idx if _number(cols["rmse_pitch"][i])]
+    return (["Safety metrics per level (runs that could not start are left out). " + DEFINITIONS, ""]
+            + safety_table(groups, label="relative error / controller"))
+
+
 def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, overrides=(),
                      studies=STUDIES, workers: int | None = None, fresh: bool = True,
                      feasibility_max: int = FEASIBILITY_MAX) -> Path:
@@ -326,6 +349,7 @@ def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, 
         lines += _level_table(st) + [""]
         lines += _paired(st) + [""]
         lines += _feasibility_lines(failure_feasibility(st, limit=feasibility_max, log=log))
+        lines += _safety(st) + [""]
         lines += [f"![claims against the relative parameter error](figures/{figs['claims'].name})", "",
                   f"![error distributions](figures/{figs['cdf'].name})", "",
                   "Worst run per controller (C1 not holding first, then the worst violation, then the final error). "

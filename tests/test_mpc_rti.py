@@ -131,7 +131,7 @@ def test_rti_short_case1_fair_run_has_finite_commands_within_saturation():
     r = simulate(override(load_scenario("case1_fair"), {"controller.law": "mpc", "mpc.method": "rti",
                                                          "duration": 1.0}))
     m = compute(r)
-    assert r.status == "ok" and m["worst_violation"] == [0.0, 0.0]
+    assert r.status == "completed" and m["worst_tube_violation"] == [0.0, 0.0]
     u = np.column_stack([r["u1"], r["u2"]])
     lo, hi = np.array(r.scenario.plant.u_min), np.array(r.scenario.plant.u_max)
     assert np.all(np.isfinite(u)) and np.all(u >= lo - 1e-9) and np.all(u <= hi + 1e-9)

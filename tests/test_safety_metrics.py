@@ -59,10 +59,13 @@ def test_on_real_runs_of_a_barrier_and_a_linear_controller():
     from heli2dof import load_scenario, override, simulate
     from heli2dof.analysis.metrics import compute
 
-    ms = [compute(simulate(override(load_scenario("case1"), {"duration": 5.0, "controller.law": law})))
+    ms = [compute(simulate(override(load_scenario("case1"), {"duration": 12.0, "controller.law": law})))
           for law in ("pid", "backstepping")]
     s = safety_summary(ms)
-    assert s["runs"] == 2 and s["failure_rate"] == pytest.approx(sum(max(m["worst_violation"]) > 0 for m in ms) / 2)
+    # PID runs into [T_x, T_y) = [10, 30); the barrier law stops before T_x (no step there: no violation of it)
+    assert ms[0]["worst_violation"] is not None and ms[1]["worst_violation"] is None
+    expected = sum(m["worst_violation"] is not None and max(m["worst_violation"]) > 0 for m in ms) / 2
+    assert s["runs"] == 2 and s["failure_rate"] == pytest.approx(expected)
     assert s["worst_case_rmse"] == pytest.approx(np.max([m["rmse"] for m in ms], axis=0).tolist())
 
 

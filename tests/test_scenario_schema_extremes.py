@@ -24,14 +24,7 @@ VALUES = ['"text"', '""', "true", "[]", "[1.0, 2.0, 3.0]", "{ a = 1 }", "nan", "
           "[nan, 0.0]", "[1e308, 1e308]", "[-inf, inf]", "[5e-324, 1e-308]", "[-1, -1]", "[0, 0]"]
 
 
-def _flat(d, prefix=""):
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
+from heli2dof.analysis.realism import _flat  # noqa: E402  (the dotted keys of a nested scenario dict)
 
 
 def _same(given_value, held) -> bool:

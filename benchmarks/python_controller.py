@@ -12,6 +12,8 @@ Run: ``python benchmarks/python_controller.py``.
 
 from __future__ import annotations
 
+import math
+
 import time
 
 
@@ -37,14 +39,19 @@ def _best(f, n=5):
 def main() -> None:
     from heli2dof import override, scenario, simulate
 
-    sc = override(scenario.load("case3", ['controller.do_input="applied"']), {"loop.mode": "sampled",
-                                                                              "loop.rate": 1000.0})
+    # The zero-volt controller lets the body fall past vertical: without the rig's range check the
+    # run goes on for every period, which is what this overhead figure needs.
+    sc = override(scenario.load("case3", ['controller.do_input="applied"']),
+                  {"loop.mode": "sampled", "loop.rate": 1000.0, "plant.pitch_range": [-math.inf, math.inf],
+                   "plant.yaw_range": [-math.inf, math.inf]})
     periods = sc.n_steps // sc.substeps
     simulate(override(sc, {"duration": 0.1}), controller=Zero)  # warm-up
     py, r = _best(lambda: simulate(sc, controller=Zero))
     pid = override(sc, {"controller.law": "pid"})  # the cheapest compiled law: ~the plant's own cost
     simulate(override(pid, {"duration": 0.1}))
-    compiled, _ = _best(lambda: simulate(pid))
+    compiled, rc = _best(lambda: simulate(pid))
+    if r.status != "completed" or rc.status != "completed":  # a run cut short would make the figure meaningless
+        raise SystemExit(f"benchmark runs did not complete: {r.status}, {rc.status}")
     print(f"scenario: case3, {sc.duration:g} s, loop.rate {sc.loop.rate:g} Hz ({periods} periods), status {r.status}")
     print(f"python controller: {py / periods * 1e6:.2f} us per period, realtime_factor {sc.duration / py:.1f}")
     print(f"compiled sampled loop with the PID law (plant, sensor, recording): {compiled / periods * 1e6:.2f} us "

@@ -38,6 +38,10 @@ class ScenarioError(InputError):
     """An invalid scenario file or override: names the file, the key and what was expected."""
 
 
+class SweepError(ScenarioError):
+    """Invalid sweep input (spec, output folder, backend): names the file and the key."""
+
+
 class OutputError(InputError):
     """An output path that cannot be used: a file where a folder is needed, not writable, ..."""
 

@@ -61,7 +61,7 @@ from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import ScenarioError, SweepError
 from ..storage import atomic_path, write_text
 from .sweep_plan import check_plan, check_size, done_indices, estimate, pending
 from .sweep_store import DamagedStore, read_json, read_store, set_aside
@@ -75,10 +75,6 @@ AXES = ("pitch", "yaw")
 PAIR_METRICS = ("iae", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
                 "saturation_fraction", "control_energy", "worst_violation", "rmse")
 CLAIMS = ("C1", "C2", "C3")
-
-
-class SweepError(ScenarioError):
-    """Invalid sweep input (spec, output folder, backend): names the file and the key."""
 
 
 # ------------------------------------------------------------------------------------ spec

@@ -18,6 +18,7 @@ from typing import Iterator
 
 import numpy as np
 
+from ..errors import SweepError
 from ..limits import MAX_SWEEP_INDEX, MAX_SWEEP_RUNS, MAX_SWEEP_SECONDS
 
 #: Simulated seconds of the timed probe of each controller (a longer run is scaled by its duration).
@@ -93,8 +94,6 @@ def estimate(spec, run_probe, n_done: int, n_todo: int, workers: int) -> Plan:
 
 def check_size(spec, where: str) -> None:
     """Refuse a spec whose run index would not fit the table's 64-bit ``run`` column."""
-    from .sweep import SweepError
-
     if spec.n_runs > MAX_SWEEP_INDEX:
         raise SweepError(f"{where}: {spec.n_runs:.3g} runs (grid points x samples x controllers) exceed the "
                          f"largest run index a sweep table holds ({MAX_SWEEP_INDEX:.3g}); reduce samples or the grids")
@@ -102,8 +101,6 @@ def check_size(spec, where: str) -> None:
 
 def check_plan(plan: Plan, where: str, max_runs: int | None) -> None:
     """Refuse a session above the limits unless ``--max-runs`` was given (README, Limits)."""
-    from .sweep import SweepError
-
     if max_runs is not None:
         return
     est = plan.estimate_s

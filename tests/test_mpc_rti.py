@@ -7,7 +7,8 @@ import pytest
 
 from heli2dof import ScenarioError, load_scenario, override, simulate
 from heli2dof.analysis.metrics import compute
-from heli2dof.controllers.mpc import MPCController, mpc_controller, nominal_rk4
+from heli2dof.controllers.mpc import MPCController, nominal_rk4
+from heli2dof.controllers.registry import mpc_controller
 from heli2dof.controllers.mpc_rti import CondensedQP, RTIController, condense, stage_function
 from heli2dof.controllers.user import Observation
 from heli2dof.sim.simulate import as_sampled

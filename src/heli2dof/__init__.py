@@ -11,8 +11,9 @@ its one-line message and exit status 130, and ``heli2dof --version`` answers at 
 from __future__ import annotations
 
 import importlib
+import sys
 
-__version__ = "0.1.0"
+from .version import __version__
 
 # public name -> (module, attribute)
 _PUBLIC = {
@@ -47,11 +48,12 @@ def __dir__():
     return sorted([*globals(), *_PUBLIC])
 
 
-try:  # the gymnasium environment heli2dof/Heli2DOF-v0 (gymnasium is a dependency; be tolerant if absent)
+# The gymnasium environment heli2dof/Heli2DOF-v0 is registered by ``import heli2dof.envs``; here
+# only when gymnasium is loaded already (``import gymnasium, heli2dof``), where registering costs
+# nothing: ``import heli2dof`` alone loads neither gymnasium nor numpy nor numba.
+if "gymnasium" in sys.modules:
     from .envs import register as _register_env
-except ImportError:  # pragma: no cover - depends on the environment
-    pass
-else:
+
     _register_env()
 
 __all__ = [

@@ -56,37 +56,6 @@ def _folder(args, sc, sub: str = "", controller: str | None = None) -> tuple[Pat
     return (out / sub if sub else out), "output folder"
 
 
-def run_scenario(sc, out: Path, quiet: bool = False, what: str = "output folder", controller=None,
-                 record: dict | None = None) -> tuple:
-    """Simulate one scenario with a progress bar and write its result files; returns (result, metrics).
-
-    ``controller``: ``(factory, label)`` of a Python controller (``--controller``), or None.
-    ``record``: what metrics.json also says (:func:`heli2dof.sim.results.write_run`).
-    The resource limits and the output folder are checked, and the folder locked, before the
-    simulation starts (:mod:`heli2dof.storage`).
-    """
-    from . import storage
-    from .sim import results
-    from .sim.simulate import simulate, simulate_python
-    from .limits import check_resources
-    from .progress import ProgressBar
-
-    check_resources(sc)
-    with storage.OutputFolder(out, results.RUN_FILES, what=what):
-        bar = ProgressBar(f"{sc.name}")
-        try:
-            if controller is None:
-                res = simulate(sc, progress=bar)
-            else:
-                res = simulate_python(sc, controller[0], progress=bar, name=controller[1])
-        finally:
-            bar.close()
-        m = results.write_run(res, out, extra=record)
-    if not quiet:
-        _print(f"{sc.name}: {m['summary']}; status {res.status}; wrote {out}")
-    return res, m
-
-
 def cmd_run(args) -> int:
     from .scenario import files as scenario
     from .sim.results import rerun_command
@@ -110,6 +79,8 @@ def cmd_run(args) -> int:
     out, what = _folder(args, sc, controller=args.controller)
     options = [] if record is None else ["--controller", record["controller_resolved"]]
     record = {**(record or {}), "command": rerun_command("run", str(out / "scenario.toml"), out, options)}
+    from .sim.results import run_scenario
+
     res, _ = run_scenario(sc, out, what=what, controller=controller, record=record)
     if args.strict and res.status != COMPLETED:
         print(f"heli2dof: --strict: {sc.name} ended with status {res.status}, not {COMPLETED}", file=sys.stderr)
@@ -231,7 +202,7 @@ def cmd_feasibility(args) -> int:
     from .analysis.feasibility import check
     from .limits import check_feasibility_request, check_ocp_step
     from .scenario import files as scenario
-    from .sim.results import FEASIBILITY_FILES, write_feasibility
+    from .reports.plots import FEASIBILITY_FILES, write_feasibility
 
     sc = scenario.load(args.scenario, args.set or [])
     out, what = _folder(args, sc, "feasibility")
@@ -350,7 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="heli2dof",
         description="DO-based RBF-network control of a 2-DOF helicopter with input saturation and "
                     "output constraints over a prescribed time period (Zhao et al., IEEE TSMC 2025).")
-    from . import __version__
+    from .version import __version__
 
     p.add_argument("--version", action="version", version=f"heli2dof {__version__}")
     sub = p.add_subparsers(dest="command", required=True)

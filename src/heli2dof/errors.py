@@ -1,19 +1,33 @@
-"""Errors raised for invalid input.
+"""Every error heli2dof raises, under one root, :class:`Heli2dofError`.
 
-Every error the command line turns into exit status 2 with a message (and no traceback)
-derives from :class:`InputError`, except :class:`ConfigError` (raised by the configuration
-objects themselves, from Python) and :class:`InfeasibleInitialCondition` (raised by
-``simulate``), which are caught by name.
+Two families sit under it:
+
+- :class:`InputError`: bad input of any kind (a scenario key, a file, an argument, an initial
+  condition outside the barrier's domain). The command line catches this one class and exits
+  with status 2 and the message, never a traceback.
+- run-time conditions that a caller handles by type: :class:`BarrierDomainError` (the loop
+  left the barrier's domain; the run ends ``barrier_singular``), :class:`ControllerError` (a
+  user's controller failed; the run ends ``controller_error``), :class:`RigError`,
+  :class:`SafetyTrip` (the rig runner stops at zero volts).
+
+Each class keeps the builtin base it always had (``ValueError``, ``RuntimeError``, ...), so
+code that caught those still works.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
 
-class InputError(ValueError):
+
+class Heli2dofError(Exception):
+    """The root of every error heli2dof raises on purpose."""
+
+
+class InputError(Heli2dofError, ValueError):
     """Bad input of any kind: the command line exits with status 2 and this message."""
 
 
-class ConfigError(ValueError):
+class ConfigError(InputError):
     """An invalid configuration value; ``key`` is its dotted path (``controller.k1``).
 
     ``related`` maps other keys of the same check to the message that blames them instead
@@ -50,7 +64,7 @@ class OutputBusy(OutputError):
     """The output folder is locked by another running heli2dof process."""
 
 
-class InfeasibleInitialCondition(ValueError):
+class InfeasibleInitialCondition(InputError):
     """The initial tracking error lies outside the controller's barrier domain at t = 0."""
 
 
@@ -60,3 +74,46 @@ class ResourceLimitError(InputError):
 
 class RequestError(InputError, TypeError):
     """A Python API call with an argument of the wrong kind (``simulate(None)``)."""
+
+
+class TheoryError(ScenarioError):
+    """The scenario is outside Theorem 1's scope (another law or structure)."""
+
+
+class DamagedStore(SweepError):
+    """A file of a sweep's store cannot be used; ``files`` maps each one to the reason."""
+
+    def __init__(self, out: Path, files: dict):
+        self.files = dict(files)
+        first, why = next(iter(self.files.items()))
+        more = f" (and {len(self.files) - 1} more file(s))" if len(self.files) > 1 else ""
+        super().__init__(f"{first}: damaged ({why}){more}; run 'heli2dof sweep SPEC --out {out}' again: it sets "
+                         "the damaged files aside in damaged/ and reruns the runs they held")
+
+class ProtocolError(InputError):
+    """A packet that is not one of the rig protocol's (wrong magic, version, type or size)."""
+
+
+class BarrierDomainError(Heli2dofError, ArithmeticError):
+    """The tracking error left the barrier's domain: ``omega z1`` reached ``Q_f`` or ``-Q_g``
+    (the barrier of (28) is singular there), on ``axis`` (``"pitch"`` or ``"yaw"``) at ``time``
+    (s), past the bound by ``amount`` (rad). The run ends with status ``barrier_singular``."""
+
+    def __init__(self, axis: str, time: float, amount: float):
+        self.axis = axis
+        self.time = float(time)
+        self.amount = float(amount)
+        super().__init__(f"{axis} barrier singular at t = {self.time:.6g} s "
+                         f"(omega z1 past its bound by {self.amount:.3g} rad)")
+
+
+class ControllerError(Heli2dofError, RuntimeError):
+    """A user controller raised, or returned something that is not two finite numbers."""
+
+
+class RigError(Heli2dofError, RuntimeError):
+    """The rig interface failed (no reply from the twin, an HILError): the runner stops safely."""
+
+
+class SafetyTrip(Heli2dofError):
+    """The rig's supervisor stopped the run; ``str(trip)`` is the reason."""

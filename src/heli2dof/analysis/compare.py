@@ -134,7 +134,7 @@ def plot_overlay(rows: list[dict], path: Path | None = None, title: str = ""):
     A third row, (e) and (f), shows the errors after :data:`ZOOM_FROM` s on their own scale,
     where the start-up transient no longer hides the differences between controllers.
     """
-    from ..reports.plots import _plt, legend, save
+    from ..sim.figures import _plt, legend, save
 
     plt = _plt()
     fig, axes3 = plt.subplots(3, 2, figsize=(11, 10))
@@ -229,7 +229,7 @@ def compare(sc: Scenario, names: list[str], out: Path, log=print, what: str = "o
 
     from .. import storage
     from ..limits import check_resources
-    from ..reports.plots import save
+    from ..sim.figures import save
 
     names = parse_names(names) if isinstance(names, str) else parse_names(",".join(map(str, names)))
     for name in names:

@@ -53,27 +53,13 @@ import numpy as np
 
 from ..scenario.config import Scenario
 from ..model.plant import disturbance, disturbance_stages, plant_terms, solve2
-from ..model.reference import reference
-from ..model.time_shift import constraint_bounds, time_shift
+from ..scenario.signals import constraint_arrays as _constraint_arrays  # noqa: F401 - used here and by convexity
+from ..scenario.signals import reference_arrays as _reference_arrays  # noqa: F401
 
 AXES = ("pitch", "yaw")
 
 
 # ---------------------------------------------------------------------------- helpers
-def _reference_arrays(sc: Scenario, t: np.ndarray) -> np.ndarray:
-    ref = sc.reference.vector()
-    return np.array([reference(float(ti), ref) for ti in t])
-
-
-def _constraint_arrays(sc: Scenario, t: np.ndarray):
-    """omega(t), Q_f(t) (n,2), Q_g(t) (n,2) on the grid."""
-    c = sc.constraint
-    con = c.vector()
-    om = np.array([time_shift(float(ti), c.T_x, c.T_y, c.mu_1, c.mu_2, c.order)[0] for ti in t])
-    q = np.array([constraint_bounds(float(ti), con) for ti in t]).reshape(-1, 8)
-    return om, q[:, [0, 2]], q[:, [4, 6]]
-
-
 def true_intervals(mask: np.ndarray, t: np.ndarray) -> list[list[float]]:
     """``[[t_start, t_end], ...]`` of the runs where ``mask`` is true."""
     out = []

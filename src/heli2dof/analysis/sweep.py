@@ -261,7 +261,8 @@ def _numeric_shape(v) -> int | None:
 
 def parse_spec(path: str | Path, text: str | None = None) -> Spec:
     """Read and validate a sweep specification; raises :class:`SweepError` naming file and key."""
-    from .. import load_scenario, override
+    from ..scenario.files import load as load_scenario
+    from ..scenario.files import override
     from .named_controllers import CONTROLLERS, configure
     from ..scenario import to_dict
 
@@ -491,7 +492,9 @@ def _context(payload: dict) -> _Context:
 def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0, factory=None) -> dict:
     """Simulate run ``run`` of ``spec`` on the configured scenario ``base`` (with the Python controller
     ``factory``, if given); returns its table row."""
-    from .. import InfeasibleInitialCondition, override, simulate
+    from ..errors import InfeasibleInitialCondition
+    from ..scenario.files import override
+    from .named_controllers import simulate
     from . import metrics, rules
 
     point, sample, ci = spec.split(run)
@@ -530,7 +533,7 @@ def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0, f
     for c in CLAIMS:
         row[c] = cl[c]["verdict"]
     if keep_run:
-        from .. import write_run
+        from ..sim.results import write_run
 
         write_run(res, Path(out) / "trajectories" / f"run-{run:07d}", figure=False)
     row["wall_time"] = time.perf_counter() - t0
@@ -540,7 +543,8 @@ def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0, f
 def _worker_init(payload: dict) -> None:
     """Process-pool initializer: import heli2dof, build the context, load the compiled kernels."""
     ctx = _context(payload)
-    from .. import override, simulate
+    from ..scenario.files import override
+    from .named_controllers import simulate
 
     for sc in ctx.bases.values():  # a one-step run loads every kernel from numba's cache
         try:
@@ -931,7 +935,7 @@ def _prober(spec: Spec):
     payload = {"path": spec.path, "text": spec.text, "sha": spec.sha256, "out": None, "keep": 0}
 
     def probe(ci: int) -> float:
-        from .. import override
+        from ..scenario.files import override
 
         _worker_init(payload)
         ctx = _context(payload)
@@ -946,7 +950,7 @@ def _prober(spec: Spec):
 
 def _execute(spec, out, manifest, backend, workers, client, keep, max_runs, chunk_rows, flush_seconds, progress,
              log=None):
-    from .. import __version__
+    from ..version import __version__
 
     for tmp in list(out.glob(".*.tmp")) + list((out / "runs").glob(".*.tmp") if (out / "runs").is_dir() else []):
         tmp.unlink(missing_ok=True)  # a write interrupted before its os.replace

@@ -15,18 +15,7 @@ import json
 import time
 from pathlib import Path
 
-from ..errors import ScenarioError
-
-
-class DamagedStore(ScenarioError):
-    """A file of a sweep's store cannot be used; ``files`` maps each one to the reason."""
-
-    def __init__(self, out: Path, files: dict):
-        self.files = dict(files)
-        first, why = next(iter(self.files.items()))
-        more = f" (and {len(self.files) - 1} more file(s))" if len(self.files) > 1 else ""
-        super().__init__(f"{first}: damaged ({why}){more}; run 'heli2dof sweep SPEC --out {out}' again: it sets "
-                         "the damaged files aside in damaged/ and reruns the runs they held")
+from ..errors import DamagedStore, ScenarioError  # noqa: F401 - DamagedStore re-exported
 
 
 def parquet_files(out: Path) -> list[Path]:

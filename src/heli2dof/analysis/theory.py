@@ -65,14 +65,10 @@ import math
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import ScenarioError, TheoryError  # noqa: F401 - TheoryError re-exported
 
 #: Xi printed in Section IV.
 PAPER_XI = 1.0
-
-
-class TheoryError(ScenarioError):
-    """The scenario is outside Theorem 1's scope (another law or structure)."""
 
 
 def check_scope(sc) -> None:

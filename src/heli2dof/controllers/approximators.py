@@ -21,18 +21,7 @@ import numpy as np
 
 from .._jit import kernel
 
-#: Dimension of the network input X = [x1, x2, x_d, x_d'].
-INPUT_DIM = 8
-
-
-def diagonal_centres(nodes: int, low: float = -1.0, high: float = 1.0, dim: int = INPUT_DIM) -> np.ndarray:
-    """Centres ``c_q = v_q (1, ..., 1)``, ``v_q = linspace(low, high, nodes)``; shape ``(nodes, dim)``."""
-    if nodes < 2:
-        raise ValueError(f"network.nodes must be >= 2 (j > 1 in Lemma 1), got {nodes}")
-    if not high > low:
-        raise ValueError(f"network.centre_max ({high}) must exceed network.centre_min ({low})")
-    v = np.linspace(low, high, nodes)
-    return np.ascontiguousarray(np.repeat(v[:, None], dim, axis=1))
+from ..codes import INPUT_DIM, diagonal_centres  # noqa: F401 - re-exported: the network's input and centres
 
 
 @kernel

@@ -47,9 +47,7 @@ from .base import (
 )
 from .observer import DO_INPUT_CODES, observer_estimate, observer_rate
 
-#: Codes of the structural options in the parameter vector.
-BASIS_CODES = {"rbf": 0, "fls": 1}
-BARRIER_CODES = {"time_shift": 0, "atvblf": 1, "none": 2}
+from ..codes import BARRIER_CODES, BASIS_CODES  # noqa: E402 - the structural options' codes in p
 
 # Layout of the parameter vector p.
 (P_K1_1, P_K1_2, P_K2_1, P_K2_2, P_TAU, P_MD1, P_MD2, P_GAIN_W, P_SIGMA_W, P_VARIANCE, P_DO_INPUT,

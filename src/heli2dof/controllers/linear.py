@@ -92,7 +92,7 @@ def linearise(p_nom: np.ndarray, theta0: float = 0.0) -> tuple[np.ndarray, np.nd
     system (:func:`heli2dof.interop.control.plant_nlsys`)."""
     import control
 
-    from ..interop.control import equilibrium_input, plant_nlsys
+    from ..model.control_system import equilibrium_input, plant_nlsys
     from ..model.plant import PlantParameters
     from ..scenario.config import Plant, PlantUncertainty, Scenario
 

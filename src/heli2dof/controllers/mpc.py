@@ -284,27 +284,3 @@ class MPCController(PreviewMPC):
             U = np.vstack([U[shift:], np.repeat(U[-1:], shift, axis=0)])
             S = np.vstack([S[shift:], np.repeat(S[-1:], shift, axis=0)])
         return np.concatenate([X.ravel(), U.ravel(), S.ravel(), w[-1:]])
-
-
-def _none(sc):
-    return np.zeros(1)
-
-
-def mpc_controller(scenario):
-    """The MPC of ``mpc.method``: :class:`MPCController` (IPOPT) or the real-time iteration
-    (:class:`heli2dof.controllers.mpc_rti.RTIController`)."""
-    if scenario.mpc.method == "rti":
-        from .mpc_rti import RTIController  # imported on use: it needs DAQP (the ``mpc`` extra)
-
-        return RTIController(scenario)
-    return MPCController(scenario)
-
-
-def spec():
-    """The registry's entry: a Python controller behind ``controller.law = "mpc"``."""
-    from .base import ControllerSpec
-    from .linear import pid_law
-
-    return ControllerSpec(name="mpc", law=pid_law, signals=(), parameters=_none, n_states=lambda sc: 0,
-                          initial_state=lambda sc, ctx0, p: np.zeros(0), work_size=lambda sc: 1,
-                          barrier=lambda sc: False, python=mpc_controller)

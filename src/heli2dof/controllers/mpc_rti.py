@@ -181,7 +181,7 @@ class RTIController(PreviewMPC):
         try:
             import daqp  # noqa: F401  (checked here, at the start of a run, not at the first solve)
         except ImportError as exc:  # pragma: no cover - depends on the installation
-            from .user import ControllerError
+            from ..errors import ControllerError
 
             raise ControllerError("mpc.method = \"rti\" needs the QP solver DAQP (a dependency of "
                                   "heli2dof): pip install daqp") from exc

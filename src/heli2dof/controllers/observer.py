@@ -21,7 +21,7 @@ from __future__ import annotations
 from .._jit import kernel
 
 #: Codes of the ``do_input`` option in the compiled kernels.
-DO_INPUT_CODES = {"commanded": 0, "applied": 1}
+from ..codes import DO_INPUT_CODES  # noqa: F401 - re-exported: the observer input codes
 
 
 @kernel

@@ -9,10 +9,34 @@ live in :mod:`heli2dof.analysis.named_controllers`.
 
 from __future__ import annotations
 
+import numpy as np
+
+from ..codes import LAW_NAMES
 from .backstepping import SPEC as BACKSTEPPING
 from .base import ControllerSpec
-from .linear import LQR_SPEC, PID_SPEC, SMC_SPEC
-from .mpc import spec as _mpc_spec
+from .linear import LQR_SPEC, PID_SPEC, SMC_SPEC, pid_law
+from .mpc import MPCController
+
+
+def mpc_controller(scenario):
+    """The MPC of ``mpc.method``: :class:`heli2dof.controllers.mpc.MPCController` (IPOPT) or the
+    real-time iteration (:class:`heli2dof.controllers.mpc_rti.RTIController`)."""
+    if scenario.mpc.method == "rti":
+        from .mpc_rti import RTIController  # imported on use: it needs DAQP (the ``mpc`` extra)
+
+        return RTIController(scenario)
+    return MPCController(scenario)
+
+
+def _no_parameters(sc):
+    return np.zeros(1)
+
+
+#: ``controller.law = "mpc"``: a Python controller (the MPC solves in Python), behind a placeholder
+#: compiled law that is never stepped.
+MPC_SPEC = ControllerSpec(name="mpc", law=pid_law, signals=(), parameters=_no_parameters, n_states=lambda sc: 0,
+                          initial_state=lambda sc, ctx0, p: np.zeros(0), work_size=lambda sc: 1,
+                          barrier=lambda sc: False, python=mpc_controller)
 
 #: ``controller.law`` -> controller component.
 LAWS: dict[str, ControllerSpec] = {
@@ -20,5 +44,8 @@ LAWS: dict[str, ControllerSpec] = {
     "pid": PID_SPEC,
     "lqr": LQR_SPEC,
     "smc": SMC_SPEC,
-    "mpc": _mpc_spec(),
+    "mpc": MPC_SPEC,
 }
+
+if tuple(LAWS) != LAW_NAMES:  # pragma: no cover - a law added in one place only
+    raise ImportError(f"heli2dof.codes.LAW_NAMES {LAW_NAMES} must list the registry's laws {tuple(LAWS)}")

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import ControllerError, ScenarioError  # noqa: F401 - ControllerError re-exported
 from ..interrupts import format_user_error, from_user, handling_signals
 from .base import (
     C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF2, C_QG1, C_QG2, C_T, C_THETA, C_THETA_DOT, C_UMAX1,
@@ -185,10 +185,6 @@ def folder_label(spec: str) -> str:
     target, _, name = spec.rpartition(":")
     stem = Path(target).stem if (target.endswith(".py") or "/" in target) else target
     return "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in f"{stem}.{name}")
-
-
-class ControllerError(RuntimeError):
-    """A user controller raised, or returned something that is not two finite numbers."""
 
 
 def command(u, t: float) -> tuple[float, float]:

@@ -1,7 +1,10 @@
-"""gymnasium environments: ``heli2dof/Heli2DOF-v0`` (registered when heli2dof is imported).
+"""gymnasium environments: ``heli2dof/Heli2DOF-v0``, registered when this package is imported.
 
->>> import gymnasium, heli2dof
+>>> import gymnasium, heli2dof.envs
 >>> env = gymnasium.make("heli2dof/Heli2DOF-v0", scenario="case1_fair")
+
+``gymnasium.make("heli2dof.envs:heli2dof/Heli2DOF-v0")`` imports it on the way;
+``import gymnasium, heli2dof`` (gymnasium first) registers it too.
 """
 
 ENV_ID = "heli2dof/Heli2DOF-v0"
@@ -24,3 +27,5 @@ def __getattr__(name: str):
 
 
 __all__ = ["Heli2DOFEnv", "ENV_ID", "register"]
+
+register()

@@ -1,6 +1,8 @@
-"""Figures laid out like the paper's: Fig. 2 (time-shift function), Fig. 3-5 (one run).
+"""Report figures: the feasibility report's figure and files.
 
-Matplotlib is imported lazily so that simulation never pays for it.
+The figure of one run (Fig. 3-5), the time-shift function (Fig. 2) and the shared style
+(colours, :func:`legend`, atomic :func:`save`) live in :mod:`heli2dof.sim.figures`, because a
+run's result files include its figure; they are re-exported here under their old names.
 """
 
 from __future__ import annotations
@@ -10,286 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..sim.simulate import SimulationResult
-
-#: Colours: measured signal, reference, bounds, event marker.
-C_SIG, C_REF, C_BOUND, C_EVENT = "tab:blue", "k", "tab:red", "tab:purple"
-
-
-def _plt():
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg") and not _has_display():
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _has_display() -> bool:
-    import os
-
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-
-
-def save(fig, stem: str | Path, formats=("png", "pdf"), dpi: int = 150) -> list[Path]:
-    """Save ``fig`` as ``stem.png`` and ``stem.pdf``, each atomically; returns the paths written."""
-    from ..storage import save_figure
-
-    stem = Path(stem)
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for fmt in formats:
-        p = stem.with_name(f"{stem.name}.{fmt}")
-        save_figure(fig, p, fmt, dpi=dpi, bbox_inches="tight")
-        paths.append(p)
-    return paths
-
-
-def _has(result, name: str) -> bool:
-    """Whether the run recorded signal ``name`` (controller-specific signals may be absent)."""
-    cols = getattr(result, "columns", None)
-    if cols is not None and name in cols:
-        return True
-    try:
-        result[name]
-    except (KeyError, IndexError, ValueError):
-        return False
-    return True
-
-
-def _visible(ax, line) -> bool:
-    """Whether any finite point of ``line`` lies inside the axes' current view."""
-    x, y = (np.asarray(v, dtype=float) for v in (line.get_xdata(), line.get_ydata()))
-    if x.size == 0 or y.size == 0:
-        return False
-    (x0, x1), (y0, y1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())
-    if getattr(line, "_heli2dof_hline", False):  # axhline: x in axes coordinates
-        ok = np.isfinite(y) & (y >= y0) & (y <= y1)
-    else:
-        ok = np.isfinite(x) & np.isfinite(y) & (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
-    return bool(ok.any())
-
-
-def legend(ax, **kwargs) -> None:
-    """A legend of the labelled lines that are visible in the current view; none if there are none."""
-    handles, labels = ax.get_legend_handles_labels()
-    keep = [(h, lab) for h, lab in zip(handles, labels)
-            if not hasattr(h, "get_xdata") or _visible(ax, h)]
-    if keep:
-        ax.legend(*zip(*keep), **kwargs)
-    elif ax.get_legend() is not None:
-        ax.get_legend().remove()
-
-
-def _constrained(result: SimulationResult) -> np.ndarray:
-    c = result.scenario.constraint
-    return (result.t >= c.T_x) & (result.t < c.T_y)
-
-
-def _mark_event(ax, result: SimulationResult) -> None:
-    if result.event_time is not None:
-        what = {"barrier_singular": f"{result.event_axis} barrier singular",
-                "out_of_range": f"{result.event_axis} out of range"}.get(result.status, result.status.replace("_", " "))
-        ax.axvline(result.event_time, color=C_EVENT, ls=":", lw=1.2)
-        ax.annotate(f"{what}\nt = {result.event_time:.3f} s", (result.event_time, 1.0),
-                    xycoords=("data", "axes fraction"), xytext=(3, -3), textcoords="offset points",
-                    va="top", fontsize=7, color=C_EVENT)
-
-
-def _input_scale(ax, u: np.ndarray, bound: float) -> None:
-    """Symmetric-log axis when the commanded input exceeds its bound tenfold (windup).
-
-    Ticks at 0 and at most three decades on each side, the lowest two decades clear of the
-    linear band, labelled ``1e7`` style, so that no labels overlap near zero.
-    """
-    from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
-
-    if not (np.isfinite(bound) and bound > 0 and u.size):
-        return
-    top = float(np.abs(u[np.isfinite(u)]).max()) if np.isfinite(u).any() else 0.0
-    if top <= 10 * bound:
-        return
-    ax.set_yscale("symlog", linthresh=bound, linscale=0.5)
-    lo_dec = int(math.floor(math.log10(bound))) + 2  # two decades clear of the linear band
-    hi_dec = max(lo_dec, int(math.floor(math.log10(top))))
-    stride = max(1, int(math.ceil((hi_dec - lo_dec + 1) / 3)))
-    decades = list(range(hi_dec, lo_dec - 1, -stride))
-    ticks = [0.0, *(10.0 ** d for d in decades), *(-(10.0 ** d) for d in decades)]
-    ax.yaxis.set_major_locator(FixedLocator(sorted(set(ticks))))
-    ax.yaxis.set_minor_locator(NullLocator())
-
-    def label(v, _pos):
-        if v == 0:
-            return "0"
-        d = round(math.log10(abs(v)))
-        return f"{'-' if v < 0 else ''}1e{d}"
-
-    ax.yaxis.set_major_formatter(FuncFormatter(label))
-
-
-def _saturation_lines(ax, sc, label: bool = True) -> None:
-    """The limits u_min, u_max of both channels (dashed), where finite."""
-    drawn = set()
-    for v in (*sc.plant.u_min, *sc.plant.u_max):
-        if math.isfinite(v) and v not in drawn:
-            line = ax.axhline(v, color=C_BOUND, ls=(0, (4, 3)), lw=0.9,
-                              label="u_min, u_max" if (label and not drawn) else None)
-            line._heli2dof_hline = True
-            drawn.add(v)
-
-
-def _effective_limits(ax, result: SimulationResult, axis: int, e: np.ndarray) -> None:
-    """Where 0 < omega < 1 the barrier still bounds z1 by Q_f / omega and -Q_g / omega (17)-(18).
-
-    Drawn thin and dotted, only where they fall within a few times the plotted range,
-    so that a violation outside [T_x, T_y) is visible against the limit it crossed.
-    """
-    if not all(_has(result, n) for n in ("omega", f"Qf{axis}", f"Qg{axis}")):
-        return
-    om = result["omega"]
-    part = (om > 0) & (om < 1)
-    if not part.any():
-        return
-    cap = 3.0 * max(float(np.abs(e).max()) if e.size else 0.0, float(result[f"Qf{axis}"].max()) if e.size else 0.0)
-    with np.errstate(divide="ignore", over="ignore"):
-        upper = np.where(part, result[f"Qf{axis}"] / np.where(part, om, 1.0), np.nan)
-        lower = np.where(part, -result[f"Qg{axis}"] / np.where(part, om, 1.0), np.nan)
-    upper[np.abs(upper) > cap] = np.nan
-    lower[np.abs(lower) > cap] = np.nan
-    if np.isfinite(upper).any() or np.isfinite(lower).any():
-        ax.plot(result.t, upper, color=C_BOUND, ls=":", lw=0.8, label="Q_f/omega, -Q_g/omega")
-        ax.plot(result.t, lower, color=C_BOUND, ls=":", lw=0.8)
-
-
-def _time_span(result) -> float:
-    """Right end of the time axis: the data, and the event if it came after the last sample."""
-    end = float(result.t[-1]) if result.t.size else 0.0
-    if result.event_time is not None:
-        end = max(end, float(result.event_time))
-    if end <= 0:
-        sc = result.scenario
-        end = min(sc.duration, sc.dt * sc.record_every)
-    return end * 1.02 if result.event_time is not None else end
-
-
-def plot_run(result: SimulationResult, path: str | Path | None = None, title: str | None = None,
-             metrics: dict | None = None):
-    """Six panels as in Fig. 3-5: (a) Theta, (b) Psi with x_d and E_F/E_G over the
-    constrained period; (c) e11, (d) e12 with Q_f and -Q_g; (e) u1, u2; (f) S(u1), S(u2),
-    both with the saturation limits.
-
-    The time axis spans the recorded data (a run that stopped at 15 ms shows 15 ms), and
-    each legend lists only what is visible. Signals the run did not record are left out.
-
-    Parameters
-    ----------
-    result : SimulationResult
-    path : str or Path, optional
-        If given, the figure is saved as ``path`` with suffix ``.png`` and ``.pdf``.
-    title : str, optional
-        Defaults to the scenario name and :func:`heli2dof.results.headline` (what happened).
-    metrics : dict, optional
-        The run's metrics, if already computed (for the title).
-    """
-    from ..sim.results import headline
-
-    plt = _plt()
-    sc = result.scenario
-    t = result.t
-    win = _constrained(result)
-    fig, axes = plt.subplots(3, 2, figsize=(11, 9.5), sharex=True)
-    axis_names = (("Theta", "theta", "theta_d", "EF1", "EG1"), ("Psi", "psi", "psi_d", "EF2", "EG2"))
-    for col, (label, x, xd, ef, eg) in enumerate(axis_names):
-        ax = axes[0, col]
-        if _has(result, xd):
-            ax.plot(t, result[xd], color=C_REF, ls="--", lw=1.0, label=f"{label}_d")
-        if _has(result, x):
-            ax.plot(t, result[x], color=C_SIG, lw=1.2, label=label)
-        if win.any() and _has(result, ef) and _has(result, eg):
-            ax.plot(t[win], result[ef][win], color=C_BOUND, lw=1.0, label="E_F")
-            ax.plot(t[win], result[eg][win], color=C_BOUND, ls="-.", lw=1.0, label="E_G")
-        ax.set_ylabel(f"{label} (rad)")
-        ax.set_title(f"({'ab'[col]}) tracking response of {label}", fontsize=9)
-
-        ax = axes[1, col]
-        name = f"e1{col + 1}"
-        e = result[name] if _has(result, name) else np.zeros(0)
-        if e.size:
-            ax.plot(t, e, color=C_SIG, lw=1.2, label=name)
-        ax.axhline(0.0, color="0.7", lw=0.6)
-        if win.any() and _has(result, f"Qf{col + 1}") and _has(result, f"Qg{col + 1}"):
-            ax.plot(t[win], result[f"Qf{col + 1}"][win], color=C_BOUND, lw=1.0, label="Q_f")
-            ax.plot(t[win], -result[f"Qg{col + 1}"][win], color=C_BOUND, ls="-.", lw=1.0, label="-Q_g")
-        if e.size:
-            _effective_limits(ax, result, col + 1, e)
-        ax.set_ylabel(f"{name} = {label} - {label}_d (rad)")
-        ax.set_title(f"({'cd'[col]}) trajectory of {name}", fontsize=9)
-
-    ax = axes[2, 0]
-    for i, ls in ((1, "-"), (2, "--")):
-        if _has(result, f"u{i}"):
-            ax.plot(t, result[f"u{i}"], ls=ls, lw=1.0, label=f"u{i}")
-    bound = max(abs(sc.plant.u_min[0]), abs(sc.plant.u_max[0]), abs(sc.plant.u_min[1]), abs(sc.plant.u_max[1]))
-    us = [result[f"u{i}"] for i in (1, 2) if _has(result, f"u{i}")]
-    if us:
-        _input_scale(ax, np.concatenate(us), bound)
-    _saturation_lines(ax, sc)
-    ax.set_ylabel("commanded u (V)")
-    ax.set_title("(e) input voltages u1, u2" + (" (symlog scale)" if ax.get_yscale() == "symlog" else ""), fontsize=9)
-    ax = axes[2, 1]
-    for i, ls in ((1, "-"), (2, "--")):
-        if _has(result, f"su{i}"):
-            ax.plot(t, result[f"su{i}"], ls=ls, lw=1.0, label=f"S(u{i})")
-    _saturation_lines(ax, sc)
-    ax.set_ylabel("applied S(u) (V)")
-    ax.set_title("(f) input saturation voltages S(u1), S(u2)", fontsize=9)
-    span = _time_span(result)
-    for ax in axes.flat:
-        _mark_event(ax, result)
-        ax.grid(alpha=0.3)
-        ax.set_xlim(0, span)
-    for ax in axes[2]:
-        ax.set_xlabel("t (s)")
-    fig.tight_layout(rect=(0, 0, 1, 0.96))
-    for ax, loc in zip(axes.flat, ("best", "best", "upper right", "upper right", "best", "best")):
-        legend(ax, fontsize=7, loc=loc, ncol=2 if ax in axes[0] else 1)
-    if title is None:
-        title = f"{sc.name}: {headline(result, metrics)}"
-    fig.suptitle(_wrap(title), fontsize=10)
-    if path is not None:
-        save(fig, path)
-    return fig
-
-
-def _wrap(text: str, width: int = 110) -> str:
-    import textwrap
-
-    return "\n".join(textwrap.wrap(text, width)) or text
-
-
-def plot_time_shift(path: str | Path | None = None, t_x: float = 10.0, t_y: float = 30.0,
-                    mus=(0.3, 0.5, 0.7, 1.0, 1.5), duration: float = 40.0, order: float = 2.0):
-    """Fig. 2: omega(t) of (16) for ``T_x = 10``, ``T_y = 30`` and several ``mu_1 = mu_2``."""
-    from ..model.time_shift import time_shift
-
-    plt = _plt()
-    t = np.linspace(0.0, duration, 8001)
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    for mu in mus:
-        w = np.array([time_shift(float(ti), t_x, t_y, mu, mu, order)[0] for ti in t])
-        ax.plot(t, w, lw=1.2, label=f"mu_1 = mu_2 = {mu:g}")
-    ax.axvline(t_x, color="0.6", ls=":", lw=0.8)
-    ax.axvline(t_y, color="0.6", ls=":", lw=0.8)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("omega(t)")
-    ax.set_title(f"Time-shift function (16), T_x = {t_x:g} s, T_y = {t_y:g} s, m = {order:g}", fontsize=10)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    if path is not None:
-        save(fig, path)
-    return fig
+from .. import storage
+from ..scenario.signals import constraint_arrays, reference_arrays
+from ..sim.figures import (  # noqa: F401 - re-exported
+    C_BOUND, C_EVENT, C_REF, C_SIG, _has_display, _plt, legend, plot_run, plot_time_shift, save,
+)
+from ..sim.results import write_json
 
 
 def plot_feasibility(report, path: str | Path | None = None):
@@ -320,9 +48,7 @@ def plot_feasibility(report, path: str | Path | None = None):
             ax.plot(t, lo, color=C_BOUND, lw=1.0)
             if opt is not None:
                 m = opt["t"] <= t[-1]
-                from ..analysis.feasibility import _reference_arrays
-
-                xd = _reference_arrays(sc, opt["t"][m])
+                xd = reference_arrays(sc, opt["t"][m])
                 ax.plot(opt["t"][m], opt["x"][m, col] - xd[:, col], color="k", lw=1.0, label="optimal-control z1")
             span = max(0.3, 3 * float(np.nanmax(np.abs(np.concatenate([r["Qf"][:, col], r["Qg"][:, col]])))))
             ax.set_ylim(-span, span)
@@ -342,10 +68,8 @@ def plot_feasibility(report, path: str | Path | None = None):
 
         ax = axes[1, col]
         if opt is not None:
-            from ..analysis.feasibility import _constraint_arrays, _reference_arrays
-
-            xd = _reference_arrays(sc, opt["t"])
-            om, qf, qg = _constraint_arrays(sc, opt["t"])
+            xd = reference_arrays(sc, opt["t"])
+            om, qf, qg = constraint_arrays(sc, opt["t"])
             z = opt["x"][:, col] - xd[:, col]
             ax.plot(opt["t"], om * z, color="k", lw=1.0, label="omega z1 of the optimal input")
             ax.plot(opt["t"], qf[:, col], color=C_BOUND, lw=1.0, label="Q_f, -Q_g")
@@ -382,3 +106,22 @@ def plot_feasibility(report, path: str | Path | None = None):
     if path is not None:
         save(fig, path)
     return fig
+
+
+#: The files of ``heli2dof feasibility``; feasibility.json last.
+FEASIBILITY_FILES = ("feasibility.png", "feasibility.pdf", "feasibility.json")
+
+
+def write_feasibility(report, out_dir: str | Path, extra: dict | None = None) -> tuple[dict, object]:
+    """feasibility.json and feasibility.png/.pdf of a feasibility report, as one locked set.
+
+    Returns ``(json, figure)``; the caller closes the figure. ``extra`` is merged into the JSON.
+    """
+    out = Path(out_dir)
+    with storage.OutputFolder(out, FEASIBILITY_FILES, what="output folder") as folder:
+        j = {**report.to_json(), **(extra or {})}
+        fig = plot_feasibility(report)
+        with folder.writing():
+            save(fig, out / "feasibility")
+            write_json(j, out / "feasibility.json")
+    return j, fig

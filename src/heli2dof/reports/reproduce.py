@@ -40,7 +40,7 @@ def _feasibility(sc, out: Path, log, nominal: bool = False):
     import matplotlib.pyplot as plt
 
     from ..analysis.feasibility import check
-    from ..sim.results import FEASIBILITY_FILES, write_feasibility
+    from .plots import FEASIBILITY_FILES, write_feasibility
     from ..storage import OutputFolder
 
     with OutputFolder(out, FEASIBILITY_FILES, what="output folder"):
@@ -97,7 +97,7 @@ def _reproduce(out: Path, overrides, log, docs, write_text) -> dict:
     from ..analysis import study, theory
 
     from ..scenario import variants
-    from ..cli import run_scenario
+    from ..sim.results import run_scenario
     from .reproduction import short_verdict, write_reproduction
     from ..sim.results import summary_table
 

@@ -44,7 +44,7 @@ def rig_overrides() -> dict | None:
 
 
 def _params() -> list[str]:
-    from .. import PlantParameters
+    from ..model.plant import PlantParameters
 
     return [f.name for f in fields(PlantParameters) if f.name != "g_v"]
 
@@ -56,7 +56,9 @@ def initial_box(sc, spread: float = INITIAL_SPREAD) -> tuple[list[float], list[f
     (:class:`~heli2dof.InfeasibleInitialCondition`); the box keeps every draw startable, so a
     failure is the controller's, not the draw's.
     """
-    from .. import InfeasibleInitialCondition, override, simulate
+    from ..errors import InfeasibleInitialCondition
+    from ..scenario.files import override
+    from ..analysis.named_controllers import simulate
 
     x1 = list(sc.initial.x1)
     probe = override(sc, {"duration": sc.dt * sc.substeps, "record_every": 1})  # one period: just the start
@@ -78,7 +80,7 @@ def initial_box(sc, spread: float = INITIAL_SPREAD) -> tuple[list[float], list[f
 
 def spec_text(scenario: str, samples: int, extra_set: dict | None = None, seed: int = SEED) -> str:
     """The sweep specification of one study (also shipped as sweeps/robustness_<scenario>.toml)."""
-    from .. import load_scenario
+    from ..scenario.files import load as load_scenario
     from ..analysis.sweep import toml_value
 
     sc = load_scenario(scenario)

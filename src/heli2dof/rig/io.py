@@ -30,13 +30,9 @@ import time
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, RigError  # noqa: F401 - RigError re-exported
 from ..scenario.config import Scenario
 from . import protocol as P
-
-
-class RigError(RuntimeError):
-    """The rig interface failed (no reply from the twin, an HILError): the runner stops safely."""
 
 
 class TwinIO:

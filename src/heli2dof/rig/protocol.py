@@ -28,6 +28,8 @@ from __future__ import annotations
 import math
 import struct
 
+from ..errors import ProtocolError  # noqa: F401 - re-exported
+
 MAGIC = b"H2"
 VERSION = 1
 HELLO, READ, STATE, WRITE, STOP = range(5)
@@ -39,10 +41,6 @@ _WRITE = struct.Struct("<2sBBIdddB3x")
 IDEAL_COUNTS_PER_REV = 1 << 24
 #: Largest packet (STATE).
 MAX_PACKET = _STATE.size
-
-
-class ProtocolError(ValueError):
-    """A packet that is not one of this protocol's (wrong magic, version, type or size)."""
 
 
 def counts_per_rev(sensor_counts: int) -> int:

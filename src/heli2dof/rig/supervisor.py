@@ -12,11 +12,9 @@ from __future__ import annotations
 
 import math
 
+from ..errors import SafetyTrip  # noqa: F401 - re-exported
+
 AXES = ("pitch", "yaw")
-
-
-class SafetyTrip(Exception):
-    """The supervisor stopped the run; ``str(trip)`` is the reason."""
 
 
 class Supervisor:

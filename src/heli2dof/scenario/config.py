@@ -17,9 +17,7 @@ from dataclasses import dataclass, field, fields, is_dataclass, make_dataclass
 import numpy as np
 
 from ..components.sensor import VELOCITY_MODES
-from ..controllers.approximators import INPUT_DIM, diagonal_centres
-from ..controllers.backstepping import BARRIER_CODES, BASIS_CODES
-from ..controllers.observer import DO_INPUT_CODES
+from ..codes import BARRIER_CODES, BASIS_CODES, DO_INPUT_CODES, INPUT_DIM, LAW_NAMES, diagonal_centres
 from ..errors import ConfigError
 
 #: The largest step count ``duration / dt`` a scenario may have: beyond 2^53 a float no longer counts
@@ -32,10 +30,8 @@ LOOP_MODES = ("continuous", "sampled")
 def choices() -> dict[str, tuple[str, ...]]:
     """The allowed values of every enumerated key, from the very tables the checks below use
     (``heli2dof show`` prints these: the documentation cannot drift from the validator)."""
-    from ..controllers.registry import LAWS
-
     return {"plant.preset": tuple(PRESETS), "controller.do_input": tuple(DO_INPUT_CODES),
-            "controller.law": tuple(LAWS), "controller.basis": tuple(BASIS_CODES),
+            "controller.law": LAW_NAMES, "controller.basis": tuple(BASIS_CODES),
             "controller.barrier": tuple(BARRIER_CODES), "loop.mode": LOOP_MODES,
             "sensor.velocity": tuple(VELOCITY_MODES)}
 from ..model.plant import DEFAULT_UNCERTAINTY, PAPER, PRESETS, PlantParameters, perturbed
@@ -344,14 +340,13 @@ class Controller:
 
     def __post_init__(self) -> None:
         _normalise(self)
-        from ..controllers.registry import LAWS
 
         _positive(self, "k1", "k2", "tau", "atvblf_beta")
         _check(math.isfinite(self.atvblf_wide) and self.atvblf_wide >= 0.0, "atvblf_wide",
                f"must be finite and >= 0, got {self.atvblf_wide!r}")
         _check(self.do_input in DO_INPUT_CODES, "do_input",
                f"must be one of {sorted(DO_INPUT_CODES)}, got {self.do_input!r}")
-        for name, codes in (("law", LAWS), ("basis", BASIS_CODES), ("barrier", BARRIER_CODES)):
+        for name, codes in (("law", LAW_NAMES), ("basis", BASIS_CODES), ("barrier", BARRIER_CODES)):
             _check(getattr(self, name) in codes, name, f"must be one of {sorted(codes)}, got {getattr(self, name)!r}")
         for name in ("observer", "network"):
             _check(isinstance(getattr(self, name), bool), name, f"must be true or false, got {getattr(self, name)!r}")

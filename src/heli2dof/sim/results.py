@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import storage
-from ..analysis import metrics as _metrics
+from . import metrics as _metrics
 from ..scenario import files as _scenario
+from .headline import _short, constraint_phrase, headline  # noqa: F401 - re-exported: the one-line wording of a run
 from .simulate import AXES, SimulationResult
 
 #: The leading columns of trajectory.csv, in this order; every other signal follows.
@@ -69,89 +70,6 @@ def loop_text(scenario) -> str:
 RUN_FILES = ("trajectory.csv", "figure.png", "figure.pdf", "scenario.toml", "metrics.json")
 
 
-def _short(x: float) -> str:
-    """``4.2e7`` rather than ``4.2e+07``; ``76.3`` as is."""
-    s = f"{x:.2g}" if abs(x) >= 1e4 else f"{x:.3g}"
-    if "e" in s:
-        mant, exp = s.split("e")
-        s = f"{mant}e{int(exp)}"
-    return s
-
-
-def constraint_phrase(result: SimulationResult, m: dict) -> str | None:
-    """What the output constraint did over ``[T_x, T_y)`` (from ``constraint_met``), e.g.
-    ``constraint not met: worst violation 0.6 rad on pitch from t = 10.2 s``; None without a
-    constrained period."""
-    from .simulate import constrained_period
-
-    c = result.scenario.constraint
-    met = m.get("constraint_met")
-    if constrained_period(result.scenario) is None:
-        return None
-    if met is True:
-        return f"constraint met over [{c.T_x:g}, {c.T_y:g}) s"
-    if met is False:
-        wv = m["worst_violation"]
-        ax = 0 if wv[0] >= wv[1] else 1
-        return (f"constraint not met: worst violation {_short(wv[ax])} rad on {AXES[ax]}, first at "
-                f"t = {m['first_violation_time']:.4g} s")
-    if result.event_time is not None and result.event_time < c.T_x:
-        return f"constraint undecided (stopped before T_x = {c.T_x:g} s)"
-    return "constraint undecided (stopped inside [T_x, T_y) before any violation)"
-
-
-def headline(result: SimulationResult, m: dict | None = None) -> str:
-    """One line that says what happened, beyond ``status``.
-
-    For example ``completed (50 s); constraint not met: worst violation 0.6 rad on pitch from
-    t = 10.2 s; max |e| 75.9 rad on pitch; command peaked at 4.1e7 V against a 24 V limit`` or
-    ``stopped at t = 4.51 s of 50 s: pitch barrier singular (omega z1 past its bound by 0.0012 rad);
-    constraint undecided (stopped before T_x = 10 s); ...``.
-    """
-    m = _metrics.compute(result) if m is None else m
-    sc = result.scenario
-    st = result.status
-    if st == "completed":
-        parts = [f"completed ({_short(result.end_time)} s)"]
-    elif st == "barrier_singular":
-        amount = "" if result.event_amount is None else f" (omega z1 past its bound by {_short(result.event_amount)} rad)"
-        parts = [f"stopped at t = {result.event_time:.4g} s of {sc.duration:g} s: "
-                 f"{result.event_axis} barrier singular{amount}"]
-    elif st == "out_of_range":
-        i = AXES.index(result.event_axis)
-        lo, hi = (sc.plant.pitch_range, sc.plant.yaw_range)[i]
-        parts = [f"stopped at t = {result.event_time:.4g} s of {sc.duration:g} s: {result.event_axis} angle "
-                 f"{_short(result.event_amount)} rad outside the rig's range [{lo:.4g}, {hi:.4g}]"]
-    elif st == "diverged":
-        parts = [f"stopped at t = {result.event_time:.4g} s of {sc.duration:g} s: diverged (non-finite state)"]
-    elif st == "safety_stop":
-        when = "" if result.event_time is None else f" at t = {result.event_time:.4g} s of {sc.duration:g} s"
-        parts = [f"safety stop{when}: {result.message or 'no reason recorded'}"]
-    elif st == "controller_error":
-        when = "" if result.event_time is None else f"at t = {result.event_time:.4g} s of {sc.duration:g} s"
-        msg = getattr(result, "message", None)
-        parts = [f"stopped {when}: controller error" + (f" ({msg})" if msg else "")]
-    else:
-        parts = [st]
-    said = constraint_phrase(result, m)
-    if said:
-        parts.append(said)
-    e = m.get("max_abs_error")
-    if e and None not in e:
-        ax = 0 if e[0] >= e[1] else 1
-        parts.append(f"max |e| {_short(e[ax])} rad on {AXES[ax]}" + (" before it" if st != "completed" else ""))
-    u, frac = m.get("max_abs_u"), m.get("saturation_fraction")
-    bounds = [max(abs(lo), abs(hi)) for lo, hi in zip(sc.plant.u_min, sc.plant.u_max)]
-    if u and None not in u:
-        wound = [i for i in (0, 1) if math.isfinite(bounds[i]) and u[i] > 10 * bounds[i]]
-        if wound:
-            i = max(wound, key=lambda j: u[j] / bounds[j])
-            parts.append(f"command peaked at {_short(u[i])} V against a {bounds[i]:g} V limit")
-        elif frac and max(frac) > 0:
-            parts.append(f"input saturated {100 * max(frac):.0f} % of the time")
-    return "; ".join(parts)
-
-
 def write_run(result: SimulationResult, out_dir: str | Path, figure: bool = True, extra: dict | None = None) -> dict:
     """Write every result file of ``result`` into ``out_dir``; returns the metrics.
 
@@ -176,16 +94,16 @@ def write_run(result: SimulationResult, out_dir: str | Path, figure: bool = True
                     + (f":\n# {m['command']}" if m.get("command") else "") + "\n" + toml)
         fig = None
         if figure:
-            from ..reports import plots
+            from . import figures
 
-            fig = plots.plot_run(result, metrics=m)
+            fig = figures.plot_run(result, metrics=m)
         try:
             with folder.writing():
                 write_trajectory(result, out / "trajectory.csv")
                 if fig is not None:
-                    from ..reports import plots
+                    from . import figures
 
-                    plots.save(fig, out / "figure")
+                    figures.save(fig, out / "figure")
                 storage.write_text(out / "scenario.toml", toml)
                 write_json(m, out / "metrics.json")
         finally:
@@ -196,25 +114,34 @@ def write_run(result: SimulationResult, out_dir: str | Path, figure: bool = True
     return m
 
 
-#: The files of ``heli2dof feasibility``; feasibility.json last.
-FEASIBILITY_FILES = ("feasibility.png", "feasibility.pdf", "feasibility.json")
+def run_scenario(sc, out: Path, quiet: bool = False, what: str = "output folder", controller=None,
+                 record: dict | None = None) -> tuple:
+    """Simulate one scenario with a progress bar and write its result files; returns (result, metrics).
 
-
-def write_feasibility(report, out_dir: str | Path, extra: dict | None = None) -> tuple[dict, object]:
-    """feasibility.json and feasibility.png/.pdf of a feasibility report, as one locked set.
-
-    Returns ``(json, figure)``; the caller closes the figure. ``extra`` is merged into the JSON.
+    ``controller``: ``(factory, label)`` of a Python controller (``--controller``), or None.
+    ``record``: what metrics.json also says (:func:`heli2dof.sim.results.write_run`).
+    The resource limits and the output folder are checked, and the folder locked, before the
+    simulation starts (:mod:`heli2dof.storage`).
     """
-    from ..reports import plots
+    from ..limits import check_resources
+    from ..progress import ProgressBar
+    from .simulate import simulate, simulate_python
 
-    out = Path(out_dir)
-    with storage.OutputFolder(out, FEASIBILITY_FILES, what="output folder") as folder:
-        j = {**report.to_json(), **(extra or {})}
-        fig = plots.plot_feasibility(report)
-        with folder.writing():
-            plots.save(fig, out / "feasibility")
-            write_json(j, out / "feasibility.json")
-    return j, fig
+    check_resources(sc)
+    with storage.OutputFolder(out, RUN_FILES, what=what):
+        bar = ProgressBar(f"{sc.name}")
+        try:
+            if controller is None:
+                res = simulate(sc, progress=bar)
+            else:
+                res = simulate_python(sc, controller[0], progress=bar, name=controller[1])
+        finally:
+            bar.close()
+        m = write_run(res, out, extra=record)
+    if not quiet:
+        print(f"{sc.name}: {m['summary']}; status {res.status}; wrote {out}", flush=True)
+    return res, m
+
 
 
 def fmt(v, digits: int = 4) -> str:

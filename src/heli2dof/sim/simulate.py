@@ -40,6 +40,7 @@ from ..controllers.registry import LAWS
 from ..errors import InfeasibleInitialCondition
 from ..model.thrust import THRUST_MODES
 from ..scenario.config import Scenario
+from ..scenario.signals import constrained_period  # noqa: F401 - re-exported
 from .loop import (
     ACC_FIRST, ACC_TUBE, ACC_WINDOW, ACC_WINDOW_NONE, LOOP_SIGNALS, N_LOOP, N_PLANT_STATE, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2,
     continuous_workspace_size, evaluate_continuous, integrate_continuous, integrate_sampled, new_accumulator, observe,
@@ -66,16 +67,6 @@ _EVENT_AXIS = {EV_VIOLATED_PITCH: 0, EV_VIOLATED_YAW: 1, EV_RANGE_PITCH: 0, EV_R
 def status_name(status: str) -> str:
     """The current name of a status read from a file (old names mapped, see :data:`LEGACY_STATUSES`)."""
     return LEGACY_STATUSES.get(status, status)
-
-
-def constrained_period(scenario: Scenario) -> tuple[float, float] | None:
-    """``(T_x, end)``: the constrained period ``[T_x, T_y)`` within the run (``end = min(T_y,
-    duration)``; the final state at ``t = duration`` counts when ``duration = T_x``), or None
-    when the run has none (``T_y <= T_x``, or ``T_x`` after the run)."""
-    c = scenario.constraint
-    if not (c.T_x < c.T_y and c.T_x <= scenario.duration):
-        return None
-    return c.T_x, min(c.T_y, scenario.duration)
 
 
 @dataclass(frozen=True)
@@ -232,8 +223,8 @@ class SimulationResult:
         return pd.DataFrame(self.to_dict())
 
     def plot(self, path=None, **kwargs):
-        """Figure laid out like Fig. 3-5 of the paper; see :func:`heli2dof.reports.plots.plot_run`."""
-        from ..reports.plots import plot_run
+        """Figure laid out like Fig. 3-5 of the paper; see :func:`heli2dof.sim.figures.plot_run`."""
+        from .figures import plot_run
 
         return plot_run(self, path=path, **kwargs)
 

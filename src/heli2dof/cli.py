@@ -90,7 +90,7 @@ def cmd_run(args) -> int:
 
 def cmd_rig(args) -> int:
     from . import storage
-    from .limits import check_resources
+    from .sim.limits import check_resources
     from .rig import io as rig_io
     from .rig import runtime
     from .scenario import files as scenario
@@ -200,7 +200,7 @@ def cmd_feasibility(args) -> int:
 
     from . import storage
     from .analysis.feasibility import check
-    from .limits import check_feasibility_request, check_ocp_step
+    from .sim.limits import check_feasibility_request, check_ocp_step
     from .scenario import files as scenario
     from .reports.plots import FEASIBILITY_FILES, write_feasibility
 

@@ -228,7 +228,7 @@ def compare(sc: Scenario, names: list[str], out: Path, log=print, what: str = "o
     import matplotlib.pyplot as plt
 
     from .. import storage
-    from ..limits import check_resources
+    from ..sim.limits import check_resources
     from ..sim.figures import save
 
     names = parse_names(names) if isinstance(names, str) else parse_names(",".join(map(str, names)))

@@ -190,7 +190,7 @@ def simulate(scenario, *, controller=None, **kwargs):
     if not isinstance(controller, str):
         return _simulate(scenario, controller=controller, **kwargs)
     from ..errors import RequestError
-    from ..limits import check_simulation_request
+    from ..sim.limits import check_simulation_request
 
     sc = check_simulation_request(scenario, **kwargs)
     if ":" in controller:

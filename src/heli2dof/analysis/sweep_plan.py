@@ -19,7 +19,7 @@ from typing import Iterator
 import numpy as np
 
 from ..errors import SweepError
-from ..limits import MAX_SWEEP_INDEX, MAX_SWEEP_RUNS, MAX_SWEEP_SECONDS
+from ..sim.limits import MAX_SWEEP_INDEX, MAX_SWEEP_RUNS, MAX_SWEEP_SECONDS
 
 #: Simulated seconds of the timed probe of each controller (a longer run is scaled by its duration).
 PROBE_DURATION = 0.5

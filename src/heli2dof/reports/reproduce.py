@@ -57,7 +57,7 @@ TOP_FILES = ("fig2_time_shift.png", "fig2_time_shift.pdf", "summary.md")
 def check_request(out: Path, docs: Path | None, overrides=()) -> list:
     """Before any work: every scenario loads with ``overrides`` and stays within the limits,
     and ``out`` and ``docs`` are usable folders. Returns the loaded scenarios."""
-    from ..limits import check_feasibility_request, check_resources
+    from ..sim.limits import check_feasibility_request, check_resources
     from ..scenario import files as scenario
     from ..storage import check_creatable
 

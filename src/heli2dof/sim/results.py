@@ -123,7 +123,7 @@ def run_scenario(sc, out: Path, quiet: bool = False, what: str = "output folder"
     The resource limits and the output folder are checked, and the folder locked, before the
     simulation starts (:mod:`heli2dof.storage`).
     """
-    from ..limits import check_resources
+    from .limits import check_resources
     from ..progress import ProgressBar
     from .simulate import simulate, simulate_python
 

@@ -359,7 +359,7 @@ def simulate(scenario: Scenario, *, controller=None, progress: Callable[[float, 
     -------
     SimulationResult
     """
-    from ..limits import check_simulation_request  # argument kinds and resource limits, before any work
+    from .limits import check_simulation_request  # argument kinds and resource limits, before any work
 
     scenario = check_simulation_request(scenario, progress=progress, chunk_seconds=chunk_seconds, on_rows=on_rows)
     if controller is not None:

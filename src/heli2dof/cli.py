@@ -19,7 +19,7 @@ from pathlib import Path
 
 # Only light modules here: numpy and numba are imported inside the commands, where a Ctrl-C
 # during the import ends with the one-line message of main(), not a traceback.
-from .errors import ConfigError, InfeasibleInitialCondition, InputError
+from .errors import InputError
 
 
 def _print(msg: str = "") -> None:
@@ -325,11 +325,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     p.add_argument("--version", action="version", version=f"heli2dof {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("list", help="list the shipped scenarios")
-    s.set_defaults(func=cmd_list)
     setter = dict(action="append", metavar="KEY=VALUE",
                   help="override a key by its dotted path, value parsed as TOML (repeatable), "
                        "e.g. --set plant.u_max=inf --set controller.do_input=applied")
+    _add_simulation_commands(sub, setter)
+    _add_analysis_commands(sub, setter)
+    _add_study_commands(sub, setter)
+    return p
+
+
+def _add_simulation_commands(sub, setter: dict) -> None:
+    """list, run, rig, twin, show: one scenario at a time."""
+    s = sub.add_parser("list", help="list the shipped scenarios")
+    s.set_defaults(func=cmd_list)
     s = sub.add_parser("run", help="simulate one scenario and write its result files")
     s.add_argument("scenario", help="a shipped scenario name (see 'heli2dof list') or a path to a TOML file")
     s.add_argument("--out", help="output folder (default results/<name>/ for a shipped scenario, "
@@ -363,6 +371,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
     s.add_argument("--set", **setter)
     s.set_defaults(func=cmd_show)
+
+
+def _add_analysis_commands(sub, setter: dict) -> None:
+    """feasibility, theory, compare, tune: what one scenario allows and how controllers do on it."""
     s = sub.add_parser("feasibility", help="can any admissible input meet the constraint? (controller-free)")
     s.add_argument("scenario", help="a shipped scenario name or a path to a TOML file")
     s.add_argument("--out", help="output folder (default results/<scenario>/feasibility/)")
@@ -393,6 +405,10 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("tune", help="rerun the PID/LQR/SMC tuning procedure on the training scenario")
     s.add_argument("--out", default="results/tuning.json", help="where to write the tuned gains")
     s.set_defaults(func=cmd_tune)
+
+
+def _add_study_commands(sub, setter: dict) -> None:
+    """sweep, sweep-report, reproduce: many runs and the studies."""
     s = sub.add_parser("sweep", help="Monte Carlo / grid sweep of a spec (TOML) on all cores or a Dask cluster")
     s.add_argument("spec", help="sweep specification (TOML; see sweeps/*.toml)")
     s.add_argument("--out", help="output folder (default results/sweeps/<spec>/); rerun into it to resume")
@@ -418,7 +434,6 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--docs", default="docs", help="where REPRODUCTION.md and its figures go (default docs/)")
     s.add_argument("--no-docs", action="store_true", help="write the results only, not the documents")
     s.set_defaults(func=cmd_reproduce)
-    return p
 
 
 def main(argv=None) -> int:
@@ -431,7 +446,7 @@ def main(argv=None) -> int:
         with handling_signals():  # a KeyboardInterrupt is a real Ctrl-C only if the handler saw the signal
             args = build_parser().parse_args(argv)  # inside: the parser imports the controllers (numba)
             return args.func(args)
-    except (InputError, ConfigError, InfeasibleInitialCondition) as exc:
+    except InputError as exc:  # the one root of bad input (ConfigError, InfeasibleInitialCondition, ...)
         print(f"heli2dof: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:

@@ -92,15 +92,6 @@ def _reproduce(out: Path, overrides, log, docs, write_text) -> dict:
 
     from . import plots
 
-    from ..scenario import files as scenario
-
-    from ..analysis import study, theory
-
-    from ..scenario import variants
-    from ..sim.results import run_scenario
-    from .reproduction import short_verdict, write_reproduction
-    from ..sim.results import summary_table
-
     fig_dir = docs / "figures" if docs is not None else None
     if fig_dir is not None:
         fig_dir.mkdir(parents=True, exist_ok=True)
@@ -109,69 +100,100 @@ def _reproduce(out: Path, overrides, log, docs, write_text) -> dict:
     plt.close(fig)
     log(f"fig2: wrote {out}/fig2_time_shift.png")
 
-    cases, rows = [], []
-    for name in CASES:
-        sc = scenario.load(name, overrides)
-        r, m = run_scenario(sc, out / name)
-        rows.append(m)
-        c = {"name": name, "literal_claims": study.claims(r)}
-        if fig_dir:
-            f = plots.plot_run(r)
-            c["fig_literal"] = _save_doc_figure(f, fig_dir / f"{name}_literal")
-            plt.close(f)
-        log(f"{name}: numerics (smaller steps, adaptive solver) ...")
-        c["numerics"] = study.numerics(sc)
-        c["controller"] = study.controller_table(sc)
-        # the nominal plant beside the true one where the true plant's full tube is out of reach
-        rep, j, f, _ = _feasibility(sc, out / name / "feasibility", log, nominal=name == "case1")
-        if j["feasible"] is False and j["certificate"] is None:
-            # the verdict rests on the optimal-control bound alone: check it does not depend on the grid
-            from ..analysis.feasibility import best_achievable
+    rows: list[dict] = []
+    cases = [_case(name, out, overrides, log, fig_dir, rows) for name in CASES]
+    tight = _tight_variants(out, overrides, log, fig_dir, rows, cases)
+    rows.append(_second_rig(out, overrides))
+    _write_summary(out, overrides, rows, write_text)
+    log(f"summary: wrote {out}/summary.md")
+    if docs is not None:
+        _write_studies(docs, out, overrides, log, fig_dir, cases, fig2, tight)
+    return {c["name"]: c for c in cases}
 
-            half = best_achievable(sc, step=rep.optimal["step"] / 2)
-            j = {**j, "half_step_check": {"step": half["step"], "violation": half["violation"],
-                                           "violation_fine": half["violation_fine"]}}
-            log(f"{name}: optimal-control bound at step {half['step']:g} s: {half['violation']:.5g} rad")
-        c["feasibility"] = j
-        c["T_y"], c["mu_2"] = sc.constraint.T_y, sc.constraint.mu_2
-        if name == "case1":  # the nominal plant beside the true one: its window certificates and its run
-            from ..analysis.convexity import transition_certificates
-            from ..sim.simulate import simulate
 
-            nom = variants.nominal_plant(sc)
-            c["nominal_windows"] = transition_certificates(nom)
-            rn = simulate(nom)
-            c["nominal_run"] = {"status": rn.status, "event_time": rn.event_time}
-        if fig_dir:
-            c["fig_feasibility"] = _save_doc_figure(f, fig_dir / f"{name}_feasibility")
+def _case(name: str, out: Path, overrides, log, fig_dir, rows: list) -> dict:
+    """Case ``name`` as printed, its numerics, controller table and feasibility, then its
+    applied-input and fair variants: the case's part of REPRODUCTION.md (``rows``: its runs' metrics)."""
+    import matplotlib.pyplot as plt
+
+    from ..analysis import study, theory
+    from ..scenario import files as scenario
+    from ..scenario import variants
+    from ..sim.results import run_scenario
+    from . import plots
+    from .reproduction import short_verdict
+
+    sc = scenario.load(name, overrides)
+    r, m = run_scenario(sc, out / name)
+    rows.append(m)
+    c = {"name": name, "literal_claims": study.claims(r)}
+    if fig_dir:
+        f = plots.plot_run(r)
+        c["fig_literal"] = _save_doc_figure(f, fig_dir / f"{name}_literal")
         plt.close(f)
+    log(f"{name}: numerics (smaller steps, adaptive solver) ...")
+    c["numerics"] = study.numerics(sc)
+    c["controller"] = study.controller_table(sc)
+    # the nominal plant beside the true one where the true plant's full tube is out of reach
+    rep, j, f, _ = _feasibility(sc, out / name / "feasibility", log, nominal=name == "case1")
+    if j["feasible"] is False and j["certificate"] is None:
+        # the verdict rests on the optimal-control bound alone: check it does not depend on the grid
+        from ..analysis.feasibility import best_achievable
 
-        fair_rule, changes = variants.fair_variant(sc)
-        applied = scenario.load(f"{name}_applied", overrides)
-        fair = scenario.load(f"{name}_fair", overrides)
-        if not overrides and fair != fair_rule:
-            raise RuntimeError(f"the shipped {name}_fair.toml differs from what the rules in variants.py give; "
-                               "regenerate it")
-        c["fair_changes"] = changes
-        c["rule3_nominal"] = variants.rule3_nominal_check(sc, fair) if not overrides else None
-        ra, ma = run_scenario(applied, out / applied.name)
-        rf, mf = run_scenario(fair, out / fair.name)
-        rows += [ma, mf]
-        c["applied_claims"], c["fair_claims"] = study.claims(ra), study.claims(rf)
-        _, jf, f, _ = _feasibility(fair, out / fair.name / "feasibility", log)
+        half = best_achievable(sc, step=rep.optimal["step"] / 2)
+        j = {**j, "half_step_check": {"step": half["step"], "violation": half["violation"],
+                                       "violation_fine": half["violation_fine"]}}
+        log(f"{name}: optimal-control bound at step {half['step']:g} s: {half['violation']:.5g} rad")
+    c["feasibility"] = j
+    c["T_y"], c["mu_2"] = sc.constraint.T_y, sc.constraint.mu_2
+    if name == "case1":  # the nominal plant beside the true one: its window certificates and its run
+        from ..analysis.convexity import transition_certificates
+        from ..sim.simulate import simulate
+
+        nom = variants.nominal_plant(sc)
+        c["nominal_windows"] = transition_certificates(nom)
+        rn = simulate(nom)
+        c["nominal_run"] = {"status": rn.status, "event_time": rn.event_time}
+    if fig_dir:
+        c["fig_feasibility"] = _save_doc_figure(f, fig_dir / f"{name}_feasibility")
+    plt.close(f)
+
+    fair_rule, changes = variants.fair_variant(sc)
+    applied = scenario.load(f"{name}_applied", overrides)
+    fair = scenario.load(f"{name}_fair", overrides)
+    if not overrides and fair != fair_rule:
+        raise RuntimeError(f"the shipped {name}_fair.toml differs from what the rules in variants.py give; "
+                           "regenerate it")
+    c["fair_changes"] = changes
+    c["rule3_nominal"] = variants.rule3_nominal_check(sc, fair) if not overrides else None
+    ra, ma = run_scenario(applied, out / applied.name)
+    rf, mf = run_scenario(fair, out / fair.name)
+    rows += [ma, mf]
+    c["applied_claims"], c["fair_claims"] = study.claims(ra), study.claims(rf)
+    _, jf, f, _ = _feasibility(fair, out / fair.name / "feasibility", log)
+    plt.close(f)
+    c["fair_feasibility"] = jf
+    c["theory"] = theory.case_report(sc, r, fair, rf)  # Theorem 1 (57)-(62) and the window certificates
+    if fig_dir:
+        f = plots.plot_run(rf)
+        c["fig_fair"] = _save_doc_figure(f, fig_dir / f"{name}_fair")
         plt.close(f)
-        c["fair_feasibility"] = jf
-        c["theory"] = theory.case_report(sc, r, fair, rf)  # Theorem 1 (57)-(62) and the window certificates
-        if fig_dir:
-            f = plots.plot_run(rf)
-            c["fig_fair"] = _save_doc_figure(f, fig_dir / f"{name}_fair")
-            plt.close(f)
-        c.update(_conclusions(c))
-        c["short"] = short_verdict(c)
-        cases.append(c)
+    c.update(_conclusions(c))
+    c["short"] = short_verdict(c)
+    return c
 
-    # The tight variants: the paper's reference, the constraint binding, mu_2 by rule 4 (variants.tight_variant).
+
+def _tight_variants(out: Path, overrides, log, fig_dir, rows: list, cases: list[dict]) -> list[dict]:
+    """The tight variants: the paper's reference, the constraint binding, mu_2 by rule 4
+    (``variants.tight_variant``); each case of ``cases`` learns the name and mu_2 of its own."""
+    import matplotlib.pyplot as plt
+
+    from ..analysis import study
     from ..analysis.feasibility import best_achievable
+    from ..scenario import files as scenario
+    from ..scenario import variants
+    from ..sim.results import run_scenario
+    from . import plots
 
     tight = []
     for name in CASES:
@@ -204,14 +226,25 @@ def _reproduce(out: Path, overrides, log, docs, write_text) -> dict:
         tv = next((t for t in tight if t["case"] == c["name"] and "claims" in t), None)
         if tv is not None:
             c["tight_name"], c["tight_mu_2"] = tv["name"], scenario.load(tv["name"], overrides).constraint.mu_2
+    return tight
 
-    # The second rig: case 1 on the Quanser 2-DOF Helicopter, by the rules of variants.quanser_fair.
+
+def _second_rig(out: Path, overrides) -> dict:
+    """Case 1 on the Quanser 2-DOF Helicopter, by the rules of ``variants.quanser_fair``: its metrics."""
+    from ..scenario import files as scenario
+    from ..scenario import variants
+    from ..sim.results import run_scenario
+
     quanser = scenario.load("quanser_case1_fair", overrides)
     if not overrides and quanser != variants.quanser_fair(scenario.load("case1"))[0]:
         raise RuntimeError("the shipped quanser_case1_fair.toml differs from what variants.quanser_fair gives; "
                            "regenerate it")
     _, mq = run_scenario(quanser, out / quanser.name)
-    rows.append(mq)
+    return mq
+
+
+def _write_summary(out: Path, overrides, rows: list[dict], write_text) -> None:
+    from ..sim.results import summary_table
 
     lines = ["# heli2dof reproduce: summary", "",
              "Each row comes from `heli2dof run <scenario>` on the shipped scenario"
@@ -224,27 +257,26 @@ def _reproduce(out: Path, overrides, log, docs, write_text) -> dict:
              "status. See docs/REPRODUCTION.md for the study.",
              "", summary_table(rows)]
     write_text(out / "summary.md", "\n".join(lines))
-    log(f"summary: wrote {out}/summary.md")
-    if docs is not None:
-        write_reproduction(docs / "REPRODUCTION.md", fig_dir, cases, fig2, tight=tight)
-        log(f"study: wrote {docs}/REPRODUCTION.md")
-        from .comparison import write_comparison
 
-        write_comparison(docs, out, log=log, overrides=overrides)
-        if not overrides:  # the realism study runs the shipped fair variants as they are
-            from .realism import write_realism
 
-            write_realism(docs, out / "realism", log=log)
-            from .beyond import write_beyond
+def _write_studies(docs: Path, out: Path, overrides, log, fig_dir, cases, fig2, tight) -> None:
+    """REPRODUCTION.md, then the comparison, realism, beyond, rig and robustness studies."""
+    from .comparison import write_comparison
+    from .reproduction import write_reproduction
+    from .robustness import write_robustness
 
-            write_beyond(docs, out, log=log)
-            from .rig import write_rig
+    write_reproduction(docs / "REPRODUCTION.md", fig_dir, cases, fig2, tight=tight)
+    log(f"study: wrote {docs}/REPRODUCTION.md")
+    write_comparison(docs, out, log=log, overrides=overrides)
+    if not overrides:  # the realism study runs the shipped fair variants as they are
+        from .beyond import write_beyond
+        from .realism import write_realism
+        from .rig import write_rig
 
-            write_rig(docs, out / "rig", log=log)
-        from .robustness import write_robustness
-
-        write_robustness(docs, out, log=log, overrides=overrides)
-    return {c["name"]: c for c in cases}
+        write_realism(docs, out / "realism", log=log)
+        write_beyond(docs, out, log=log)
+        write_rig(docs, out / "rig", log=log)
+    write_robustness(docs, out, log=log, overrides=overrides)
 
 
 def _conclusions(c: dict) -> dict:

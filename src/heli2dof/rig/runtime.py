@@ -23,6 +23,9 @@ The garbage collector is kept out of the loop (``gc.collect``, ``gc.freeze``, ``
 before the first period; restored after). Every exit, a trip, a rig error, the controller
 raising, Ctrl-C, SIGTERM or any other exception, goes through ``safe_stop`` (zero volts,
 motors disabled) and ``close`` with SIGINT and SIGTERM blocked while they run.
+
+Long: run - the real-time period is one frame of local variables on purpose (no calls or attribute
+lookups between the read and the write), and its try/finally is what guarantees zero volts.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""Issue 13 (referee corrections): the Wang FLS, the wide-bound ATVBLF, the matched-bandwidth
-tuning, the certificate's plant, the sign naming and the numerics column."""
+"""The Wang FLS, the wide-bound ATVBLF, the matched-bandwidth tuning, the certificate's plant,
+the sign convention of feasibility.json, the numerics column and the named controllers."""
 
 import math
 

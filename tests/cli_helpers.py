@@ -1,14 +1,19 @@
 """Helpers of the command-line tests: run files, waiting for a lock, a long run to interrupt."""
 
+import csv
+import fcntl
 import json
+import os
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+from heli2dof import storage
+
 SHORT = ["--set", "duration=0.05"]
 RUN_FILES = {"trajectory.csv", "metrics.json", "scenario.toml", "figure.png", "figure.pdf"}
-ENV = {**__import__("os").environ, "MPLBACKEND": "Agg"}
+ENV = {**os.environ, "MPLBACKEND": "Agg"}
 
 
 def _files(d: Path) -> set[str]:

@@ -29,7 +29,7 @@ from .cli_helpers import ENV, RUN_FILES, SHORT, _complete, _files, _long_run, _w
     ["run", "case1", *SHORT], ["compare", "case1", "--controllers", "pid", *SHORT],
     ["feasibility", "case1", "--skip-optimal", *SHORT], ["reproduce", *SHORT, "--no-docs"]])
 def test_out_an_existing_file_is_refused_before_any_work(tmp_path, capsys, monkeypatch, cmd):
-    sim_module = sys.modules["heli2dof.sim.simulate"]
+    sim_module = __import__("importlib").import_module("heli2dof.sim.simulate")
 
     def no(*a, **k):
         raise AssertionError("simulated before checking the output path")

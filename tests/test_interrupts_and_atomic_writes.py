@@ -97,12 +97,12 @@ def test_temporary_names_are_unique_and_never_left_behind(tmp_path):
 def test_ctrl_c_while_writing_marks_the_folder_and_a_rerun_replaces_the_whole_set(tmp_path, capsys, monkeypatch):
     out = tmp_path / "r"
     assert main(["run", "case1", *SHORT, "--out", str(out)]) == 0
-    from heli2dof.reports import plots
+    from heli2dof.sim import figures
 
     def interrupted(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(plots, "save", interrupted)
+    monkeypatch.setattr(figures, "save", interrupted)
     capsys.readouterr()
     assert main(["run", "case3", *SHORT, "--out", str(out)]) == 130
     err = capsys.readouterr().err

@@ -46,7 +46,8 @@ import math
 
 import numpy as np
 
-from ..model.plant import disturbance, disturbance_stages
+from ..model import symbolic
+from ..model.plant import DISTURBANCE_BOUND, disturbance, disturbance_stages
 from .feasibility import AXES, _constraint_arrays, _reference_arrays, acceleration_bounds
 
 SUB = 10  # fine samples per cell for the enclosures of known functions
@@ -68,7 +69,7 @@ def invariant_velocity_box(sc, iterations: int = 50) -> tuple[float, float] | No
         return None
     ml2 = p.m_v * p.l_a ** 2
     jp, jy_min = p.T_pp + ml2, p.T_yy
-    dmax = abs(sc.disturbance.scale) * np.array([0.2, 0.3])
+    dmax = abs(sc.disturbance.scale) * np.array(DISTURBANCE_BOUND)
     v0 = np.abs(sc.initial.x2)
     vp, vy = float(v0[0]), float(v0[1])
     for _ in range(iterations):
@@ -292,34 +293,12 @@ def window_optimum(sc, t_a: float, t_b: float, step: float = 0.01) -> dict:
     trajectory that reaches the window inside the tube can achieve (CasADi + IPOPT, RK4).
     A certificate with ``widen = delta`` can be sound only if this optimum is ``> delta``.
     """
-    import casadi as ca
-
-    from ..analysis.feasibility import _reference_arrays as ref_arrays
-
-    try:
-        ca.GlobalOptions.setNumpyMode(-1)  # numpy functions on casadi symbols, silently (as feasibility does)
-    except AttributeError:  # pragma: no cover - older casadi
-        pass
-
+    ca = symbolic.casadi()
     n = max(1, int(round((t_b - t_a) / step)))
     t = t_a + step * np.arange(n + 1)
-    p = sc.plant.true.vector()
-    from ..model.plant import plant_terms
-
-    terms = plant_terms.py_func
-
-    def f(x, u, d):
-        b1, b2, n11, n12, n21, n22 = terms(p, x[0], x[1], x[2], x[3])
-        return ca.vertcat(x[2], x[3], b1 + n11 * u[0] + n12 * u[1] + d[0], b2 + n21 * u[0] + n22 * u[1] + d[1])
-
-    x, u, d = ca.SX.sym("x", 4), ca.SX.sym("u", 2), ca.SX.sym("d", 6)
-    k1 = f(x, u, d[0:2])
-    k2 = f(x + step / 2 * k1, u, d[2:4])
-    k3 = f(x + step / 2 * k2, u, d[2:4])
-    k4 = f(x + step * k3, u, d[4:6])
-    rk4 = ca.Function("rk4", [x, u, d], [x + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+    rk4 = symbolic.rk4(sc.plant.true.vector(), step)
     D = np.column_stack([disturbance_stages(tk, step, sc.disturbance.scale, sc.disturbance.phase) for tk in t[:-1]])
-    xd = ref_arrays(sc, t)
+    xd = _reference_arrays(sc, t)
     om, qf, qg = _constraint_arrays(sc, t)
     vbox = invariant_velocity_box(sc)
     opti = ca.Opti()
@@ -337,11 +316,8 @@ def window_optimum(sc, t_a: float, t_b: float, step: float = 0.01) -> dict:
     opti.minimize(s)
     opti.set_initial(X, xd[:, :4].T)
     opti.set_initial(s, 0.1)
-    opti.solver("ipopt", {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 3000,
-                          "ipopt.tol": 1e-9})
-    from .feasibility import solve_opti
-
-    sol, status = solve_opti(opti)
+    opti.solver("ipopt", dict(symbolic.IPOPT_OPTIONS))
+    sol, status = symbolic.solve_opti(opti)
     return {"window": [t_a, t_b], "step": step, "violation": float(sol.value(s)), "solver_status": status}
 
 

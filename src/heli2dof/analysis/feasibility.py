@@ -40,8 +40,8 @@ Each verdict is for one plant, the scenario's true plant (nominal model times
    miss a better input). Only a certificate gives a lower bound. With ``period`` the
    constraint is imposed only on the nodes in that period (the prescribed period's check).
 
-The dynamics used by all three are :func:`heli2dof.plant.plant_terms`; the CasADi
-problem evaluates its plain-Python form on symbols, so there is no second copy.
+The dynamics used by all three are :func:`heli2dof.model.plant.plant_terms`; the CasADi
+problem is :mod:`heli2dof.model.symbolic`, its plain-Python form on symbols, so there is no second copy.
 """
 
 from __future__ import annotations
@@ -52,7 +52,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..scenario.config import Scenario
-from ..model.plant import disturbance, disturbance_stages, plant_terms, solve2
+from ..model import symbolic
+from ..model.plant import DISTURBANCE_BOUND, disturbance, disturbance_stages, plant_terms, solve2
 from ..scenario.signals import constraint_arrays as _constraint_arrays  # noqa: F401 - used here and by convexity
 from ..scenario.signals import reference_arrays as _reference_arrays  # noqa: F401
 
@@ -133,7 +134,7 @@ def acceleration_bounds(sc: Scenario, theta, theta_dot, psi_dot) -> tuple[tuple,
     ml2 = p.m_v * p.l_a ** 2
     cos = _cos_range(*theta)
     sincos = _scale(0.5, _cos_range(2 * theta[0] - math.pi / 2, 2 * theta[1] - math.pi / 2))  # sin 2x / 2
-    dmax = abs(sc.disturbance.scale) * np.array([0.2, 0.3])  # |d1| <= 0.2, |d2| <= 0.2 + 0.1
+    dmax = abs(sc.disturbance.scale) * np.array(DISTURBANCE_BOUND)  # |d1| <= 0.2, |d2| <= 0.2 + 0.1
     jp = p.T_pp + ml2
     num1 = _add(_scale(-p.m_v * p.g_v * p.l_a, cos), _scale(-p.D_pp, theta_dot),
                 _scale(-ml2, _mul(_sq(psi_dot), sincos)), _scale(p.L_ff, s1), _scale(p.L_fd, s2))
@@ -255,15 +256,6 @@ def _constraint_horizon(sc: Scenario, dt: float) -> float:
     return float(min(sc.duration, t[active[-1]] + 0.2))
 
 
-def solve_opti(opti):
-    """``(solution, status)`` of a CasADi Opti problem: ``"solved"``, or IPOPT's return status with its
-    last iterate when it did not converge."""
-    try:
-        return opti.solve(), "solved"
-    except RuntimeError:
-        return opti.debug, str(opti.stats().get("return_status", "failed"))
-
-
 def best_achievable(sc: Scenario, step: float = 0.02, max_iter: int = 3000, verbose: bool = False,
                     period: tuple[float, float] | None = None) -> dict | None:
     """Smallest worst violation IPOPT finds over admissible inputs with full preview (CasADi + IPOPT).
@@ -278,12 +270,7 @@ def best_achievable(sc: Scenario, step: float = 0.02, max_iter: int = 3000, verb
     ``solver_status``, ``step``, ``horizon`` and where the optimal trajectory comes
     closest to (or furthest past) a bound: ``worst_time``, ``worst_axis``.
     """
-    import casadi as ca
-
-    try:
-        ca.GlobalOptions.setNumpyMode(-1)  # numpy functions on casadi symbols, silently
-    except AttributeError:  # pragma: no cover - older casadi
-        pass
+    ca = symbolic.casadi()
     horizon = _constraint_horizon(sc, step / 10)
     if period is not None:
         horizon = min(horizon, float(period[1]))
@@ -292,24 +279,10 @@ def best_achievable(sc: Scenario, step: float = 0.02, max_iter: int = 3000, verb
     n = max(1, int(math.ceil(horizon / step)))
     t = np.arange(n + 1) * step
     p = sc.plant.true.vector()
-    terms = plant_terms.py_func
-
-    def f(x, u, d):
-        b1, b2, n11, n12, n21, n22 = terms(p, x[0], x[1], x[2], x[3])
-        return ca.vertcat(x[2], x[3], b1 + n11 * u[0] + n12 * u[1] + d[0], b2 + n21 * u[0] + n22 * u[1] + d[1])
-
-    def rk4(h):
-        x, u, d = ca.SX.sym("x", 4), ca.SX.sym("u", 2), ca.SX.sym("d", 6)
-        k1 = f(x, u, d[0:2])
-        k2 = f(x + h / 2 * k1, u, d[2:4])
-        k3 = f(x + h / 2 * k2, u, d[2:4])
-        k4 = f(x + h * k3, u, d[4:6])
-        return ca.Function("rk4", [x, u, d], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
-
     def dist(t0, h):
         return np.array(disturbance_stages(t0, h, sc.disturbance.scale, sc.disturbance.phase))
 
-    step_fn = rk4(step)
+    step_fn = symbolic.rk4(p, step)
     xd = _reference_arrays(sc, t)
     om, qf, qg = _constraint_arrays(sc, t)
     lo, hi = np.array(sc.plant.u_min), np.array(sc.plant.u_max)
@@ -345,10 +318,9 @@ def best_achievable(sc: Scenario, step: float = 0.02, max_iter: int = 3000, verb
     opti.set_initial(X, np.vstack([xd[:, 0], xd[:, 1], xd[:, 2], xd[:, 3]]))
     opti.set_initial(U, np.clip(ff["u"][:n].T, lo.reshape(2, 1), hi.reshape(2, 1)))
     opti.set_initial(s, 0.1)
-    opts = {"ipopt.print_level": 5 if verbose else 0, "print_time": False, "ipopt.max_iter": max_iter,
-            "ipopt.tol": 1e-9, "ipopt.sb": "yes"}
-    opti.solver("ipopt", opts)
-    sol, status = solve_opti(opti)
+    opti.solver("ipopt", {**symbolic.IPOPT_OPTIONS, "ipopt.print_level": 5 if verbose else 0,
+                          "ipopt.max_iter": max_iter})
+    sol, status = symbolic.solve_opti(opti)
     xs, us, sv = np.array(sol.value(X)), np.array(sol.value(U)).reshape(2, n), float(sol.value(s))
     th_opt = om[act, None] * (xs[:2, act].T - xd[act, :2])
     per_node = np.maximum(th_opt - qf[act], -qg[act] - th_opt)
@@ -356,7 +328,7 @@ def best_achievable(sc: Scenario, step: float = 0.02, max_iter: int = 3000, verb
     worst_time, worst_axis = float(t[act][k_worst]), AXES[int(np.argmax(per_node[k_worst]))]
     # replay on a finer grid
     sub = 20
-    fine = rk4(step / sub)
+    fine = symbolic.rk4(p, step / sub)
     x = xs[:, 0].copy()
     worst = -np.inf
     for k in range(n):

@@ -42,6 +42,7 @@ import time
 
 import numpy as np
 
+from ..model import symbolic
 from ..model.plant import plant_terms
 
 
@@ -67,25 +68,7 @@ def nominal_rk4(p_nom: np.ndarray, input_gain: float, h: float):
     casadi.Function
         SX function of ``x`` (4: Theta, Psi, Theta', Psi'), ``u`` (2, V) and ``d`` (2, rad/s^2).
     """
-    import casadi as ca
-
-    try:
-        ca.GlobalOptions.setNumpyMode(-1)  # numpy functions on casadi symbols (plant_terms), silently
-    except AttributeError:  # pragma: no cover - older casadi
-        pass
-    terms = plant_terms.py_func
-
-    def f(x, u, d):
-        b1, b2, n11, n12, n21, n22 = terms(p_nom, x[0], x[1], x[2], x[3])
-        return ca.vertcat(x[2], x[3], b1 + input_gain * (n11 * u[0] + n12 * u[1]) + d[0],
-                          b2 + input_gain * (n21 * u[0] + n22 * u[1]) + d[1])
-
-    x, u, d = ca.SX.sym("x", 4), ca.SX.sym("u", 2), ca.SX.sym("d", 2)
-    k1 = f(x, u, d)
-    k2 = f(x + h / 2 * k1, u, d)
-    k3 = f(x + h / 2 * k2, u, d)
-    k4 = f(x + h * k3, u, d)
-    return ca.Function("rk4", [x, u, d], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+    return symbolic.rk4(p_nom, h, input_gain=input_gain, staged=False)
 
 
 class PreviewMPC:

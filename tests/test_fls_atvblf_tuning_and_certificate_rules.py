@@ -129,7 +129,7 @@ def test_certificate_of_rule3_holds_for_the_default_uncertainty_only():
     from dataclasses import replace
 
     from heli2dof.analysis.feasibility import certificate
-    from heli2dof.scenario.variants import applied_variant, fair_variant, nominal_plant
+    from heli2dof.analysis.variants import applied_variant, fair_variant, nominal_plant
 
     sc = applied_variant(load_scenario("case2"))
     sc = replace(sc, reference=replace(sc.reference, steepness=0.75))

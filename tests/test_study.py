@@ -9,7 +9,7 @@ from heli2dof import load_scenario, simulate
 from heli2dof.sim.loop import LOOP_SIGNALS as OUTPUT_NAMES
 from heli2dof.sim.simulate import SimulationResult
 from heli2dof.analysis.study import adaptive_check, claims
-from heli2dof.scenario.variants import STEEPNESS_LADDER, applied_variant, fair_steepness, fair_variant, feedforward_fits
+from heli2dof.analysis.variants import STEEPNESS_LADDER, applied_variant, fair_steepness, fair_variant, feedforward_fits
 
 
 def _fake(scenario, e1, e2, status="completed", event=None, axis=None, u=(0.0, 0.0)):

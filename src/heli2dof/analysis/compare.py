@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .metrics import _trapezoid
 from .named_controllers import CONTROLLERS, configure
 from ..scenario.config import Scenario
 
@@ -32,7 +33,7 @@ def early_iae(r, window: float | None = None) -> list[float]:
 
     w = r.t <= (EARLY_WINDOW if window is None else window)
     t = r.t[w]
-    return [float(np.trapezoid(np.abs(r[e][w]), t)) if t.size > 1 else 0.0 for e in ("e11", "e12")]
+    return [_trapezoid(np.abs(r[e][w]), t) for e in ("e11", "e12")]
 
 
 def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:

@@ -53,11 +53,9 @@ import numpy as np
 
 from ..scenario.config import Scenario
 from ..model import symbolic
-from ..model.plant import DISTURBANCE_BOUND, disturbance, disturbance_stages, plant_terms, solve2
+from ..model.plant import AXES, DISTURBANCE_BOUND, disturbance, disturbance_stages, plant_terms, solve2
 from ..scenario.signals import constraint_arrays as _constraint_arrays  # noqa: F401 - used here and by convexity
 from ..scenario.signals import reference_arrays as _reference_arrays  # noqa: F401
-
-AXES = ("pitch", "yaw")
 
 
 # ---------------------------------------------------------------------------- helpers

@@ -62,6 +62,7 @@ from typing import Any, Callable, Iterable, Iterator
 import numpy as np
 
 from ..errors import ScenarioError, SweepError
+from ..model.plant import AXES
 from ..storage import atomic_path, write_text
 from .sweep_plan import check_plan, check_size, done_indices, estimate, pending
 from .sweep_store import DamagedStore, read_json, read_store, set_aside
@@ -70,7 +71,6 @@ FORMAT = "heli2dof-sweep/1"
 DISTRIBUTIONS = ("uniform", "normal", "grid", "list")
 RANDOM = ("uniform", "normal", "list")
 TOP_KEYS = ("scenario", "controllers", "samples", "seed", "description", "set", "vary", "scale")
-AXES = ("pitch", "yaw")
 #: Per-axis metrics stored as ``<name>_pitch``, ``<name>_yaw``.
 PAIR_METRICS = ("iae", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
                 "saturation_fraction", "control_energy", "worst_violation", "rmse")

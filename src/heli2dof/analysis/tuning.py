@@ -60,6 +60,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..scenario.config import PID, Scenario
+from .metrics import _trapezoid
 
 MAX_BANDWIDTH = 60.0
 #: Convergence tolerance of the search on the cost (Nelder-Mead ``fatol``).
@@ -118,8 +119,8 @@ def cost(sc: Scenario) -> float:
     if r.status != "completed":
         return 1e6
     t = r.t
-    ise = float(np.trapezoid(r["e11"] ** 2 + r["e12"] ** 2, t))
-    effort = float(np.trapezoid(r["su1"] ** 2 + r["su2"] ** 2, t))
+    ise = _trapezoid(r["e11"] ** 2 + r["e12"] ** 2, t)
+    effort = _trapezoid(r["su1"] ** 2 + r["su2"] ** 2, t)
     return ise + 1e-6 * effort
 
 

@@ -118,7 +118,7 @@ def _case(name: str, out: Path, overrides, log, fig_dir, rows: list) -> dict:
 
     from ..analysis import study, theory
     from ..scenario import files as scenario
-    from ..scenario import variants
+    from ..analysis import variants
     from ..sim.results import run_scenario
     from . import plots
     from .reproduction import short_verdict
@@ -191,7 +191,7 @@ def _tight_variants(out: Path, overrides, log, fig_dir, rows: list, cases: list[
     from ..analysis import study
     from ..analysis.feasibility import best_achievable
     from ..scenario import files as scenario
-    from ..scenario import variants
+    from ..analysis import variants
     from ..sim.results import run_scenario
     from . import plots
 
@@ -232,7 +232,7 @@ def _tight_variants(out: Path, overrides, log, fig_dir, rows: list, cases: list[
 def _second_rig(out: Path, overrides) -> dict:
     """Case 1 on the Quanser 2-DOF Helicopter, by the rules of ``variants.quanser_fair``: its metrics."""
     from ..scenario import files as scenario
-    from ..scenario import variants
+    from ..analysis import variants
     from ..sim.results import run_scenario
 
     quanser = scenario.load("quanser_case1_fair", overrides)

@@ -254,7 +254,7 @@ def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str, 
         L += ["", f"![{name} feasibility]({rel(c['fig_feasibility'])})", "",
               "### Variants", "",
               f"`{name}_applied` changes only the observer input. `{name}_fair` applies the rules of "
-              "`heli2dof/scenario/variants.py`; each rule is decided by a controller-free check, never by the controller's "
+              "`heli2dof/analysis/variants.py`; each rule is decided by a controller-free check, never by the controller's "
               "result:", ""]
         L += [f"- {ch}" for ch in c["fair_changes"]]
         n3 = c.get("rule3_nominal")

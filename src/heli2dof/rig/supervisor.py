@@ -13,8 +13,7 @@ from __future__ import annotations
 import math
 
 from ..errors import SafetyTrip  # noqa: F401 - re-exported
-
-AXES = ("pitch", "yaw")
+from ..model.plant import AXES
 
 
 class Supervisor:

@@ -38,6 +38,7 @@ from ..controllers.base import (
 from ..controllers.base import ControllerSpec
 from ..controllers.registry import LAWS
 from ..errors import InfeasibleInitialCondition
+from ..model.plant import AXES  # re-exported: sim.results and readers import it from here
 from ..model.thrust import THRUST_MODES
 from ..scenario.config import Scenario
 from ..scenario.signals import constrained_period  # noqa: F401 - re-exported
@@ -47,7 +48,6 @@ from .loop import (
     workspace_size,
 )
 
-AXES = ("pitch", "yaw")
 #: How a run ended (README, "Statuses"). Every one but ``completed`` stopped the run early.
 STATUSES = ("completed", "barrier_singular", "out_of_range", "diverged", "controller_error", "safety_stop")
 #: The statuses of a run that stopped before its duration: not a completed run, whatever its scores.

@@ -23,7 +23,7 @@ from heli2dof import keydoc, limits, storage
 from heli2dof.cli import main
 from heli2dof.errors import ConfigError, InputError
 from heli2dof.scenario import config as _config
-from heli2dof.scenario.files import _toml_value, to_dict
+from heli2dof.scenario.files import toml_value, to_dict
 from heli2dof.sim.simulate import InfeasibleInitialCondition
 
 EXAMPLES = int(os.environ.get("HELI2DOF_FUZZ_EXAMPLES", "12"))
@@ -49,10 +49,10 @@ any_value = st.one_of(plausible, plausible, values)
 def enc(v) -> str:
     """A TOML value (inline tables for dictionaries)."""
     if isinstance(v, dict):
-        return "{" + ", ".join(f"{_toml_value(str(k))} = {enc(x)}" for k, x in v.items()) + "}"
+        return "{" + ", ".join(f"{toml_value(str(k))} = {enc(x)}" for k, x in v.items()) + "}"
     if isinstance(v, list):
         return "[" + ", ".join(enc(x) for x in v) + "]"
-    return _toml_value(v)
+    return toml_value(v)
 
 
 @pytest.fixture
@@ -114,7 +114,7 @@ def test_fuzz_scenario_files(changes, raw, tmp_path, capsys, small_limits):
             _put(data, k, v)
     p = tmp_path / f"s{next(_counter)}.toml"
     if raw is None:
-        p.write_text("\n".join(f"{_toml_value(str(k))} = {enc(v)}" for k, v in data.items()) + "\n")
+        p.write_text("\n".join(f"{toml_value(str(k))} = {enc(v)}" for k, v in data.items()) + "\n")
     elif isinstance(raw, bytes):
         p.write_bytes(raw)
     else:

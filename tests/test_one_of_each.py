@@ -1,4 +1,5 @@
-"""One of each thing: one symbolic model, one trapezoid, every constant from one place."""
+"""One of each thing: one symbolic model, one trapezoid, one TOML and one JSON writer, one lock, one
+progress bar, one coercer, one override setter, and every constant from one place."""
 
 from __future__ import annotations
 
@@ -8,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 import heli2dof
 
@@ -114,3 +117,72 @@ def test_the_scenario_variants_do_not_import_the_analysis_layer():
     from heli2dof.scenario import variants as lower
 
     assert variants.applied_variant is lower.applied_variant and callable(variants.fair_variant)
+
+
+# ------------------------------------------------------------- one writer, lock, bar, coercer, setter
+@given(st.recursive(st.floats(allow_nan=False) | st.integers(-2 ** 63, 2 ** 63 - 1) | st.booleans() | st.text(),
+                    lambda inner: st.lists(inner, max_size=4), max_leaves=8))
+def test_the_one_toml_value_writer_reads_back_exactly(v):
+    import tomllib
+
+    from heli2dof.scenario.files import toml_value
+
+    assert tomllib.loads(f"v = {toml_value(v)}")["v"] == v
+
+
+def test_one_toml_writer_one_json_writer_one_lock_one_progress_bar():
+    from heli2dof.analysis import sweep
+    from heli2dof.progress import CountProgress
+    from heli2dof.scenario.files import toml_value
+
+    assert _where(lambda t: "def toml_value" in t or "def _toml_value" in t) == ["scenario/files.py"]
+    assert sweep.toml_value is toml_value
+    assert _where(lambda t: "json.dump(" in t or ("json.dumps(" in t and "indent=" in t)) == ["storage.py"]
+    assert _where(lambda t: "O_EXCL" in t or "fcntl.flock(" in t) == ["storage.py"]
+    assert _where(lambda t: "isatty" in t) == ["progress.py"]
+    assert sweep.SweepProgress is CountProgress
+
+
+def test_the_json_writer_refuses_nan_and_leaves_the_previous_file(tmp_path):
+    from heli2dof.storage import write_json
+
+    p = tmp_path / "m.json"
+    write_json(p, {"a": 1.5})
+    with pytest.raises(ValueError):
+        write_json(p, {"a": float("nan")})
+    assert p.read_text() == '{\n  "a": 1.5\n}\n' and [x.name for x in tmp_path.iterdir()] == ["m.json"]
+
+
+def test_the_folder_lock_refuses_a_second_holder_and_is_free_once_released(tmp_path):
+    from heli2dof.errors import OutputBusy
+    from heli2dof.storage import release_lock, take_lock
+
+    fd = take_lock(tmp_path)
+    with pytest.raises(OutputBusy, match=r"\(pid \d+\)"):
+        take_lock(tmp_path)
+    release_lock(fd)
+    release_lock(take_lock(tmp_path))
+
+
+def test_python_values_and_file_values_go_through_the_one_coercer(tmp_path):
+    from heli2dof import ConfigError, ScenarioError
+    from heli2dof.scenario.config import Observer
+    from heli2dof.scenario.files import dumps, load
+
+    with pytest.raises(ConfigError) as py:
+        Observer(M_D=[10, "8"])
+    p = tmp_path / "bad.toml"
+    p.write_text(dumps({"observer": {"M_D": [10, "8"]}}))
+    with pytest.raises(ScenarioError) as file:
+        load(p)
+    assert py.value.message in str(file.value)
+    assert _where(lambda t: "def _normalise" in t or "def coerce" in t) == ["scenario/coerce.py"]
+
+
+def test_set_and_override_set_a_dotted_key_through_the_one_setter():
+    from heli2dof.scenario.files import load, override
+
+    sc = load("case1")
+    assert override(sc, {"plant.preset": "quanser_2dof_helicopter", "duration": 2.0}) == \
+        override(sc, ["plant.preset=quanser_2dof_helicopter", "duration=2.0"])
+    assert sum(t.count('key.split(".")') for _, t in _sources()) == 2  # set_path and the key check, files.py

@@ -78,7 +78,7 @@ BAD = [
     ({"constraint": {"Qg_b": 0.2}}, "constraint.Qg_b", "bound stays > 0"),
     ({"controller": {"k1": [1, 2, 3]}}, "controller.k1", "list of length 3"),
     ({"initial": {"x1": [0.1]}}, "initial.x1", "list of length 1"),
-    ({"observer": {"M_D": [10, "8"]}}, "observer.M_D", "list of 2 numbers"),
+    ({"observer": {"M_D": [10, "8"]}}, "observer.M_D", "2 numbers (pitch, yaw), got str '8' in a list of length 2"),
     ({"plant": {"u_max": -1}}, "plant.u_max", "> 0"),
     ({"plant": {"u_min": 5}}, "plant.u_min", "< 0"),
     ({"plant": {"nominal": {"T_pp": -1}}}, "plant.nominal.T_pp", "> 0"),

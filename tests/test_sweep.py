@@ -114,7 +114,7 @@ def test_resume_after_sigkill(tmp_path):
     proc.wait()
     before = load_table(out)
     assert before is not None and 0 < before.num_rows < 120, "the sweep was not interrupted mid-way"
-    assert (out / ".lock").exists()  # left by the killed process; taken over as stale
+    assert (out / ".heli2dof.lock").exists()  # left by the killed process; its flock died with it
     r = subprocess.run(cmd, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert f"{120 - before.num_rows} new, {before.num_rows} already stored" in r.stdout
@@ -309,17 +309,19 @@ def test_lost_worker_is_replaced(tmp_path, reference):
 
 def test_folder_lock_and_progress_bar(tmp_path, spec_file):
     import io
-    import socket
 
     from heli2dof.analysis.sweep import SweepError, SweepProgress
 
     out = tmp_path / "out"
     spec = parse_spec(spec_file)
     execute(spec, out, workers=1, max_runs=1, progress=False)
-    (out / ".lock").write_text(f"{socket.gethostname()} {os.getpid()}")  # a live writer
-    with pytest.raises(SweepError, match="another sweep"):
+    from heli2dof.storage import release_lock, take_lock
+
+    held = take_lock(out)  # a live writer: the one folder lock of heli2dof (storage), held here
+    with pytest.raises(SweepError, match=rf"another heli2dof process \(pid {os.getpid()}\) is writing"):
         execute(spec, out, workers=1, progress=False)
-    (out / ".lock").unlink()
+    release_lock(held)
+    assert execute(spec, out, workers=1, max_runs=1, progress=False).ran == 1
 
     class Tty(io.StringIO):
         def isatty(self):

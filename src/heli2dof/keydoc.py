@@ -192,7 +192,7 @@ def show(scenario, source: str) -> str:
 
     The output is itself a valid scenario file (``heli2dof show case1 > my.toml``).
     """
-    from .scenario.files import _toml_key, _toml_value, to_dict
+    from .scenario.files import _toml_key, to_dict, toml_value
 
     types = dict(keys())
     lines = [f"# {scenario.name}, from {source}: every key, with its type and meaning.",
@@ -206,7 +206,7 @@ def show(scenario, source: str) -> str:
             lines.append(f"[{'.'.join(path)}]")
         for k, v in scalars.items():
             dotted = ".".join([*path, k])
-            lines.append(f"{_toml_key(k)} = {_toml_value(v)}  # {types.get(dotted, '?')}: "
+            lines.append(f"{_toml_key(k)} = {toml_value(v)}  # {types.get(dotted, '?')}: "
                          f"{meaning(dotted)}")
         for k, v in tables.items():
             table(v, path + [k])

@@ -1,4 +1,5 @@
-"""A minimal progress bar on stderr for long simulations (no dependency)."""
+"""The progress bars of heli2dof on stderr (no dependency): a simulation's (:class:`ProgressBar`) and a
+count of runs (:class:`CountProgress`, the sweep's), both drawn by :func:`draw`, only on a terminal."""
 
 from __future__ import annotations
 
@@ -6,7 +7,24 @@ import sys
 import time
 
 
-class ProgressBar:
+class _Bar:
+    """What both bars share: the stream (drawn on only if it is a terminal), the label, the closing newline."""
+
+    def __init__(self, label: str, stream=None, width: int = 30):
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.width = width
+        self.start = time.perf_counter()
+        self.drawn = False
+
+    def close(self) -> None:
+        if self.drawn:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+class ProgressBar(_Bar):
     """``bar(t, duration)``: draws once the run has taken ``delay`` s, only on a terminal.
 
     Parameters
@@ -20,13 +38,8 @@ class ProgressBar:
     """
 
     def __init__(self, label: str, stream=None, delay: float = 1.0, width: int = 30):
-        self.label = label
-        self.stream = stream if stream is not None else sys.stderr
-        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
+        super().__init__(label, stream, width)
         self.delay = delay
-        self.width = width
-        self.start = time.perf_counter()
-        self.drawn = False
 
     def __call__(self, t: float, duration: float) -> None:
         if not self.enabled or time.perf_counter() - self.start < self.delay:
@@ -34,10 +47,34 @@ class ProgressBar:
         frac = min(1.0, t / duration) if duration > 0 else 1.0
         draw(self, frac, f"t = {t:.1f}/{duration:g} s")
 
-    def close(self) -> None:
-        if self.drawn:
-            self.stream.write("\n")
-            self.stream.flush()
+
+class CountProgress(_Bar):
+    """``bar(done)``: ``done / total`` runs with rate and ETA, redrawn at most every 0.2 s, only on a terminal.
+
+    Parameters
+    ----------
+    total : int
+        Number of runs.
+    label : str
+        Shown before the bar.
+    stream : file, optional
+        Defaults to ``sys.stderr``; nothing is drawn unless it is a terminal.
+    """
+
+    def __init__(self, total: int, label: str = "sweep", stream=None, width: int = 30):
+        super().__init__(label, stream, width)
+        self.total = total
+        self.last = 0.0
+
+    def __call__(self, done: int, force: bool = False) -> None:
+        now = time.perf_counter()
+        if not self.enabled or (not force and now - self.last < 0.2):
+            return
+        self.last = now
+        el = now - self.start
+        frac = done / self.total if self.total else 1.0
+        eta = f"ETA {el / done * (self.total - done):.0f} s" if done else "ETA -"
+        draw(self, frac, f"{done}/{self.total} runs, {el:.0f} s, {eta}   ")
 
 
 def draw(bar, frac: float, suffix: str) -> None:

@@ -78,6 +78,15 @@ def write_text(path: str | Path, text: str) -> None:
         fh.write(text)
 
 
+def write_json(path: str | Path, obj, indent: int | None = 2) -> None:
+    """``obj`` as JSON into ``path``, atomically: the one JSON writer of result files.
+
+    NaN and Infinity are refused (``allow_nan=False``: ``ValueError``), since they are not JSON and
+    a result holds ``null`` where a value does not apply. ``indent=None`` writes one line.
+    """
+    write_text(path, json.dumps(obj, indent=indent, allow_nan=False) + "\n")
+
+
 def write_bytes(path: str | Path, data: bytes) -> None:
     """``data`` into ``path``, atomically."""
     with atomic_path(path, "wb") as fh:
@@ -147,6 +156,45 @@ def _check_writable(folder: Path, what: str) -> None:
     os.unlink(tmp)
 
 
+# ------------------------------------------------------------------ the lock
+def take_lock(folder: str | Path, what: str = "--out") -> int:
+    """An exclusive ``fcntl.flock`` on ``<folder>/.heli2dof.lock``: the one folder lock of heli2dof.
+
+    Returns the open descriptor that holds it (give it to :func:`release_lock`); the lock file
+    holds the pid of its holder, for the message of the next process. The kernel drops the lock
+    when its holder dies, SIGKILL included, so no stale lock survives a crash.
+
+    Raises
+    ------
+    OutputBusy
+        Another process (another open file, in this process too) holds the lock.
+    OutputError
+        The lock file cannot be created.
+    """
+    folder = Path(folder)
+    try:
+        fd = os.open(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError as exc:
+        raise OutputError(f"{what} {folder}: cannot write into the folder: {exc.strerror or exc}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        holder = _read_holder(fd)
+        os.close(fd)
+        raise OutputBusy(f"{what} {folder}: another heli2dof process{holder} is writing into this "
+                         "folder; wait for it to finish or choose another --out") from None
+    os.ftruncate(fd, 0)
+    os.write(fd, f"{os.getpid()}\n".encode())
+    return fd
+
+
+def release_lock(fd: int) -> None:
+    """Release a lock of :func:`take_lock` and close its descriptor (the lock file stays)."""
+    with contextlib.suppress(OSError):
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        os.close(fd)
+
+
 # ------------------------------------------------------------------ folder sets
 class OutputFolder:
     """Exclusive, validated output folder for one set of result files (see the module docstring).
@@ -192,21 +240,10 @@ class OutputFolder:
 
     def _lock(self) -> None:
         try:
-            fd = os.open(self.folder / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o666)
-        except OSError as exc:
-            raise OutputError(f"{self.what} {self.folder}: cannot write into the folder: "
-                              f"{exc.strerror or exc}") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            holder = _read_holder(fd)
-            os.close(fd)
+            self._fd = take_lock(self.folder, self.what)
+        except OutputBusy:
             self._created = False  # someone else's folder now
-            raise OutputBusy(f"{self.what} {self.folder}: another heli2dof process{holder} is writing into this "
-                             "folder; wait for it to finish or choose another --out") from None
-        self._fd = fd
-        os.ftruncate(fd, 0)
-        os.write(fd, f"{os.getpid()}\n".encode())
+            raise
 
     def __exit__(self, exc_type, exc, tb) -> None:
         if self._reused is not None:
@@ -229,9 +266,7 @@ class OutputFolder:
 
     def _release(self) -> None:
         if self._fd is not None:
-            with contextlib.suppress(OSError):
-                fcntl.flock(self._fd, fcntl.LOCK_UN)
-                os.close(self._fd)
+            release_lock(self._fd)
             self._fd = None
 
     def _only_lock_left(self) -> bool:
@@ -255,9 +290,9 @@ class OutputFolder:
             yield target
             return
         marker = target.folder / MARKER_NAME
-        write_text(marker, json.dumps({"pid": os.getpid(), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-                                       "command": " ".join(sys.argv[1:]) or "<python>",
-                                       "files": list(target.files)}) + "\n")
+        write_json(marker, {"pid": os.getpid(), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                            "command": " ".join(sys.argv[1:]) or "<python>", "files": list(target.files)},
+                   indent=None)
         target._writing = True
         target._remove_previous_set(extra)
         yield target

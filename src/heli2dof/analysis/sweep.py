@@ -50,7 +50,6 @@ import itertools
 import json
 import math
 import os
-import socket
 import sys
 import time
 import tomllib
@@ -61,9 +60,11 @@ from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
 
-from ..errors import ScenarioError, SweepError
+from ..errors import OutputError, ScenarioError, SweepError
 from ..model.plant import AXES
-from ..storage import atomic_path, write_text
+from ..progress import CountProgress as SweepProgress  # noqa: F401  (its old name here)
+from ..scenario.files import toml_value
+from ..storage import LOCK_NAME, atomic_path, release_lock, take_lock, write_json, write_text
 from .sweep_plan import check_plan, check_size, done_indices, estimate, pending
 from .sweep_store import DamagedStore, read_json, read_store, set_aside
 
@@ -214,25 +215,6 @@ def run_command(scenario: str, sets: dict, controller_keys: dict, overrides: dic
     if controller is not None:
         parts += ["--controller", shlex.quote(controller)]
     return " ".join(parts)
-
-
-def toml_value(v) -> str:
-    """A value as TOML text that parses back to exactly ``v`` (floats by ``repr``)."""
-    if isinstance(v, (np.floating, np.integer)):
-        v = v.item()
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} as TOML")
 
 
 def _flatten(d: dict, prefix: str = "", leaf: Callable[[dict], bool] = lambda d: False) -> dict:
@@ -653,83 +635,12 @@ def _check_folder(spec: Spec, out: Path) -> dict | None:
                 f"than {spec.path} (sha256 {spec.sha256[:12]}): its rows would not belong to this sweep; "
                 "use another --out, or delete the folder to start over")
         return m
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+    if out.exists() and (not out.is_dir() or any(p.name != LOCK_NAME for p in out.iterdir())):
         raise SweepError(f"{out}: exists and is not a sweep folder (no manifest.json); use another --out")
     return None
 
 
-class _Lock:
-    """``DIR/.lock`` holding the writer's pid; a lock of a dead process is taken over."""
-
-    def __init__(self, out: Path):
-        self.path = out / ".lock"
-        me = f"{socket.gethostname()} {os.getpid()}"
-        for _ in range(3):
-            try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            except FileExistsError:
-                try:
-                    host, pid = self.path.read_text().split()
-                    alive = host != socket.gethostname() or _alive(int(pid))
-                except (OSError, ValueError):
-                    alive = False
-                if alive:
-                    raise SweepError(f"{out}: another sweep (pid {pid} on {host}) is writing this folder") from None
-                self.path.unlink(missing_ok=True)
-                continue
-            os.write(fd, me.encode())
-            os.close(fd)
-            return
-        raise SweepError(f"{out}: could not take the folder lock {self.path}")
-
-    def release(self) -> None:
-        self.path.unlink(missing_ok=True)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def _write_json(obj, path: Path) -> None:
-    write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
-
-
 # ----------------------------------------------------------------------------- runners
-class SweepProgress:
-    """``done / total`` runs with rate and ETA on stderr, drawn only when it is a terminal."""
-
-    def __init__(self, total: int, label: str = "sweep", stream=None, width: int = 30):
-        self.total, self.label, self.width = total, label, width
-        self.stream = stream if stream is not None else sys.stderr
-        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.start = time.perf_counter()
-        self.last = 0.0
-        self.drawn = False
-
-    def __call__(self, done: int, force: bool = False) -> None:
-        now = time.perf_counter()
-        if not self.enabled or (not force and now - self.last < 0.2):
-            return
-        self.last = now
-        el = now - self.start
-        frac = done / self.total if self.total else 1.0
-        eta = f"ETA {el / done * (self.total - done):.0f} s" if done else "ETA -"
-        from ..progress import draw
-
-        draw(self, frac, f"{done}/{self.total} runs, {el:.0f} s, {eta}   ")
-
-    def close(self) -> None:
-        if self.drawn:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
 def default_workers() -> int:
     try:
         return len(os.sched_getaffinity(0))
@@ -905,12 +816,15 @@ def execute(spec: Spec, out: str | Path, backend: str = "local", workers: int | 
             log(plan.line(Path(spec.path).name))
         check_plan(plan, spec.path, max_runs)
         out.mkdir(parents=True, exist_ok=True)
-        lock = _Lock(out)
+        try:
+            lock = take_lock(out, "--out")
+        except OutputError as exc:
+            raise SweepError(f"{spec.path}: {exc}") from None
         try:
             return _execute(spec, out, manifest, backend, workers, client, keep_trajectories, max_runs,
                             chunk_rows, flush_seconds, progress, log)
         finally:
-            lock.release()
+            release_lock(lock)
     finally:
         if client is not None:
             client.close()
@@ -956,13 +870,13 @@ def _execute(spec, out, manifest, backend, workers, client, keep, max_runs, chun
         tmp.unlink(missing_ok=True)  # a write interrupted before its os.replace
     if manifest is None:
         write_text(out / "spec.toml", spec.text)
-        _write_json(spec.to_json(), out / "spec.json")
+        write_json(out / "spec.json", spec.to_json())
         manifest = {"format": FORMAT, "spec_file": spec.path, "spec_sha256": spec.sha256,
                     "heli2dof_version": __version__, "n_runs": spec.n_runs, "grid_points": spec.n_points,
                     "samples": spec.samples, "controllers": list(spec.controllers),
                     "columns": schema(spec).names, "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                     "state": "running", "runs_done": 0, "sessions": []}
-        _write_json(manifest, out / "manifest.json")
+        write_json(out / "manifest.json", manifest)
     (out / "runs").mkdir(exist_ok=True)
     recover(spec, out, log if log is not None else lambda m: print(m, file=sys.stderr, flush=True))
     done = done_indices(load_table(out))
@@ -1021,7 +935,7 @@ def _execute(spec, out, manifest, backend, workers, client, keep, max_runs, chun
                 p.unlink()
             sts = table.column("status").to_pylist()
             manifest["statuses"] = {s: sts.count(s) for s in sorted(set(sts))}
-        _write_json(manifest, out / "manifest.json")
+        write_json(out / "manifest.json", manifest)
     if complete:
         statuses = manifest["statuses"]
     return SweepSummary(out=out, total=spec.n_runs, already=len(done), ran=n_new, complete=complete,

@@ -11,6 +11,7 @@ from ..analysis.metrics import compute, constraint_cell
 from ..analysis.named_controllers import configure
 from ..scenario import load, override
 from ..sim.results import atomic_text, fmt
+from ..storage import write_json
 
 #: The scenarios of the table (the paper's cases, their fair variants).
 SCENARIOS = ("case1", "case1_fair", "case2", "case2_fair", "case3", "case3_fair")
@@ -280,6 +281,6 @@ def write_beyond(docs: Path, out: Path, log=print, **study) -> dict:
     L.append("")
     atomic_text(docs / "BEYOND.md", "\n".join(L) + "\n")
     out.mkdir(parents=True, exist_ok=True)
-    atomic_text(out / "beyond.json", json.dumps(res, indent=1, allow_nan=False) + "\n")
+    write_json(out / "beyond.json", res, indent=1)
     log(f"beyond: wrote {docs}/BEYOND.md")
     return res

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import csv
-import json
 import math
 import statistics
 from pathlib import Path
 
 from ..analysis import realism
 from ..sim.results import fmt
+from ..storage import write_json
 
 CLAIMS = realism.CLAIMS
 
@@ -333,7 +333,6 @@ def write_realism(docs: Path, out: Path, log=print, **study) -> dict:
                         lambda lag: f"{lag:g}")
             L.append("")
     atomic_text(docs / "REALISM.md", "\n".join(L) + "\n")
-    atomic_text(out / "realism.json", json.dumps({k: res[k] for k in ("rows", "lags", "diagnostics")}, indent=1,
-                                                 allow_nan=False) + "\n")
+    write_json(out / "realism.json", {k: res[k] for k in ("rows", "lags", "diagnostics")}, indent=1)
     log(f"realism: wrote {docs}/REALISM.md and {out}")
     return res

@@ -81,7 +81,7 @@ def initial_box(sc, spread: float = INITIAL_SPREAD) -> tuple[list[float], list[f
 def spec_text(scenario: str, samples: int, extra_set: dict | None = None, seed: int = SEED) -> str:
     """The sweep specification of one study (also shipped as sweeps/robustness_<scenario>.toml)."""
     from ..scenario.files import load as load_scenario
-    from ..analysis.sweep import toml_value
+    from ..scenario.files import toml_value
 
     sc = load_scenario(scenario)
     lines = [

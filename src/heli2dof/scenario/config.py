@@ -11,14 +11,16 @@ Per-axis quantities are pairs ``(pitch, yaw)``.
 from __future__ import annotations
 
 import math
-import numbers
-from dataclasses import dataclass, field, fields, is_dataclass, make_dataclass
+from dataclasses import dataclass, field, fields, make_dataclass
 
 import numpy as np
 
 from ..components.sensor import VELOCITY_MODES
 from ..codes import BARRIER_CODES, BASIS_CODES, DO_INPUT_CODES, INPUT_DIM, LAW_NAMES, diagonal_centres
-from ..errors import ConfigError
+from ..errors import ConfigError  # noqa: F401  (re-exported: heli2dof.scenario.config.ConfigError)
+from .coerce import (  # noqa: F401  (as_float, field_types: re-exported, read from here too)
+    Pair, _check, _finite, _normalise, _order, _positive, as_float, field_types,
+)
 
 #: The largest step count ``duration / dt`` a scenario may have: beyond 2^53 a float no longer counts
 #: steps exactly (and 1e308 / 1e-3 overflows); every count derived from it (periods, rows) is then exact.
@@ -38,122 +40,6 @@ from ..model.plant import DEFAULT_UNCERTAINTY, PAPER, PRESETS, PlantParameters, 
 from ..model.reference import N_REF_PARAMS
 from ..model.thrust import QUADRATIC_GAIN, THRUST_MODES
 from ..model.time_shift import N_CON_PARAMS
-
-Pair = tuple[float, float]
-
-
-def _check(ok: bool, key: str, message: str, related: dict | None = None) -> None:
-    if not ok:
-        raise ConfigError(key, message, related)
-
-
-_HINTS: dict[type, dict] = {}
-
-
-def field_types(cls) -> dict:
-    """The field types of a configuration dataclass (cached: get_type_hints costs about 1 ms a call)."""
-    if cls not in _HINTS:
-        import typing
-
-        _HINTS[cls] = typing.get_type_hints(cls)
-    return _HINTS[cls]
-
-
-def _is_real(v) -> bool:
-    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
-
-
-def _kind(v) -> str:
-    if isinstance(v, (tuple, list)):
-        return f"a {type(v).__name__} of length {len(v)}"
-    r = repr(v)
-    return f"{type(v).__name__} {r if len(r) <= 60 else r[:57] + '...'}"
-
-
-def as_float(name: str, v) -> float:
-    """``v`` as a float, refusing an integer that a float cannot hold exactly (10**23, 10**400):
-    the run would otherwise use a different value than the one given."""
-    try:
-        f = float(v)
-    except OverflowError:
-        f = math.inf
-    if isinstance(v, numbers.Integral) and not (math.isfinite(f) and int(f) == int(v)):
-        _check(False, name, f"the integer {v} has no exact float value; give it as a float (e.g. {float(f):.6g}) "
-                            "or as a smaller integer" if math.isfinite(f) else
-               f"the integer {str(v)[:20]}... is beyond the float range")
-    return f
-
-
-def _normalise(obj) -> None:
-    """Check every field of the frozen dataclass ``obj`` against its type, and normalise it.
-
-    Numbers of any numeric type (``numpy.int64``, ``numpy.float32``) become ``int``/``float``;
-    a pair given as one number or a list becomes a tuple of two floats; a section must be an
-    instance of its class. Anything else is a :class:`ConfigError` naming the field.
-    """
-    for name, hint in field_types(type(obj)).items():
-        v = getattr(obj, name)
-        if hint is float:
-            _check(_is_real(v), name, f"expected a number, got {_kind(v)}")
-            v = as_float(name, v)
-        elif hint is int:
-            ok = isinstance(v, numbers.Integral) and not isinstance(v, (bool, np.bool_))
-            _check(ok, name, f"expected an integer, got {_kind(v)}")
-            v = int(v)
-        elif hint is bool:
-            _check(isinstance(v, (bool, np.bool_)), name, f"expected true or false, got {_kind(v)}")
-            v = bool(v)
-        elif hint is str:
-            _check(isinstance(v, str), name, f"expected a string, got {_kind(v)}")
-            try:
-                v.encode("utf-8")
-            except UnicodeEncodeError:
-                _check(False, name, f"must be valid Unicode text (no lone surrogates), got {v!r:.60}")
-        elif hint == Pair:
-            if _is_real(v):
-                v = (as_float(name, v),) * 2
-            elif isinstance(v, np.ndarray):
-                v = tuple(v.tolist()) if v.ndim == 1 else v
-            _check(isinstance(v, (tuple, list)) and len(v) == 2 and all(_is_real(x) for x in v), name,
-                   f"expected a number or 2 numbers (pitch, yaw), got {_kind(v)}")
-            v = (as_float(name, v[0]), as_float(name, v[1]))
-        elif hint == tuple[int, int]:
-            def _int(x):
-                return isinstance(x, numbers.Integral) and not isinstance(x, (bool, np.bool_))
-
-            if _int(v):
-                v = (int(v), int(v))
-            elif isinstance(v, np.ndarray):
-                v = tuple(v.tolist()) if v.ndim == 1 else v
-            _check(isinstance(v, (tuple, list)) and len(v) == 2 and all(_int(x) for x in v), name,
-                   f"expected an integer or 2 integers (pitch, yaw), got {_kind(v)}")
-            v = (int(v[0]), int(v[1]))
-        elif is_dataclass(hint):
-            art = "an" if hint.__name__[0] in "AEIOU" else "a"
-            _check(isinstance(v, hint), name, f"expected {art} {hint.__name__} (heli2dof.{hint.__name__}(...)), "
-                   f"got {_kind(v)}")
-        object.__setattr__(obj, name, v)
-
-
-def _positive(obj, *names: str) -> None:
-    for name in names:
-        value = getattr(obj, name)
-        values = value if isinstance(value, tuple) else (value,)
-        _check(all(math.isfinite(v) and v > 0 for v in values), name, f"must be finite and > 0, got {value!r}")
-
-
-def _finite(obj, *names: str) -> None:
-    for name in names:
-        value = getattr(obj, name)
-        values = value if isinstance(value, tuple) else (value,)
-        _check(all(math.isfinite(v) for v in values), name, f"must be finite, got {value!r}")
-
-
-def _order(obj) -> None:
-    """``T_y >= T_x``; blames T_y, or T_x when only T_x was changed (``related``)."""
-    _check(obj.T_y >= obj.T_x, "T_y", f"must be >= T_x ({obj.T_x:g}), got {obj.T_y:g}",
-           {"T_x": f"must be <= T_y ({obj.T_y:g}), got {obj.T_x:g}"})
-
 
 def _check_uncertainty(u) -> None:
     _normalise(u)

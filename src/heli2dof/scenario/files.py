@@ -20,11 +20,11 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Iterable
 
-from .config import Scenario, as_float, field_types
-from ..errors import ConfigError, ScenarioError
+import numpy as np
 
-_PAIR = tuple[float, float]
-_INT_PAIR = tuple[int, int]
+from .coerce import coerce, field_types
+from .config import Scenario
+from ..errors import ConfigError, ScenarioError
 
 
 def shipped() -> dict[str, str]:
@@ -155,14 +155,7 @@ def override(scenario: Scenario, overrides: Iterable[str] | dict | str) -> Scena
         for key, value in overrides.items():
             if not isinstance(key, str):
                 raise ScenarioError(f"override key {key!r}: expected a dotted key string such as 'plant.u_max'")
-            _check_known_path(key, "override")
-            if key == "plant.preset":
-                data["plant"].pop("nominal", None)  # the new preset's parameters, not the old ones
-            node = data
-            *parents, last = key.split(".")
-            for part in parents:
-                node = node[part]
-            node[last] = _plain(value)
+            set_path(data, key, _plain(value), "override")
         keys = {k: f"{k}={value!r}" for k, value in overrides.items()}
         where = "override"
     else:
@@ -215,18 +208,28 @@ def apply_overrides(data: dict, overrides: Iterable[str], source: str = "--set")
 
     out = copy.deepcopy(data)
     for text in overrides:
-        key, value = parse_override(text)
-        _check_known_path(key)
-        if key == "plant.preset" and isinstance(out.get("plant"), dict):
-            out["plant"].pop("nominal", None)  # the new preset's parameters, not the old ones
-        node = out
-        parts = key.split(".")
-        for part in parts[:-1]:
-            node = node.setdefault(part, {})
-            if not isinstance(node, dict):
-                raise ScenarioError(f"--set {_show(key)}: {_show(part)} is not a table")
-        node[parts[-1]] = value
+        set_path(out, *parse_override(text))
     return out
+
+
+def set_path(data: dict, key: str, value: Any, where: str = "--set") -> None:
+    """Set the dotted ``key`` of the nested scenario dictionaries ``data`` to ``value``, in place:
+    the one override setter (``--set``, :func:`override`, the sweeps through it).
+
+    The key must name a field of :class:`Scenario` (:class:`ScenarioError` otherwise, naming
+    ``where``); missing tables are created. Setting ``plant.preset`` drops ``[plant.nominal]``,
+    so that the new preset's parameters apply, not the old ones.
+    """
+    _check_known_path(key, where)
+    if key == "plant.preset" and isinstance(data.get("plant"), dict):
+        data["plant"].pop("nominal", None)
+    node = data
+    *parents, last = key.split(".")
+    for part in parents:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ScenarioError(f"{where} {_show(key)}: {_show(part)} is not a table")
+    node[last] = value
 
 
 def _check_known_path(key: str, where: str = "--set") -> None:
@@ -241,43 +244,12 @@ def _check_known_path(key: str, where: str = "--set") -> None:
 
 
 def _coerce(value: Any, hint: Any, key: str) -> Any:
+    """A value of the file as its field's type: a table builds its section, the rest is :func:`coerce`."""
     if dataclasses.is_dataclass(hint):
         if not isinstance(value, dict):
             raise ConfigError(key, f"expected a table, got {type(value).__name__} {value!r}")
         return _build(hint, value, key)
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(key, f"expected true or false, got {type(value).__name__} {value!r}")
-        return value
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(key, f"expected a number, got {type(value).__name__} {value!r}")
-        return as_float(key, value)
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(key, f"expected an integer, got {type(value).__name__} {value!r}")
-        return value
-    if hint is str:
-        if not isinstance(value, str):
-            raise ConfigError(key, f"expected a string, got {type(value).__name__} {value!r}")
-        return value
-    if hint == _PAIR:
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return (as_float(key, value),) * 2
-        if (isinstance(value, list) and len(value) == 2
-                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
-            return (as_float(key, value[0]), as_float(key, value[1]))
-        got = f"a list of length {len(value)}" if isinstance(value, list) else f"{type(value).__name__} {value!r}"
-        raise ConfigError(key, f"expected a number or a list of 2 numbers [pitch, yaw], got {got}")
-    if hint == _INT_PAIR:
-        if isinstance(value, int) and not isinstance(value, bool):
-            return (value, value)
-        if isinstance(value, list) and len(value) == 2 and all(isinstance(v, int) and not isinstance(v, bool)
-                                                               for v in value):
-            return (value[0], value[1])
-        got = f"a list of length {len(value)}" if isinstance(value, list) else f"{type(value).__name__} {value!r}"
-        raise ConfigError(key, f"expected an integer or a list of 2 integers [pitch, yaw], got {got}")
-    raise TypeError(f"unsupported field type {hint!r} at {key}")  # pragma: no cover - programming error
+    return coerce(value, hint, key)
 
 
 def _build(cls, data: dict, prefix: str):
@@ -355,7 +327,15 @@ def to_dict(scenario: Scenario) -> dict:
     return conv(scenario)
 
 
-def _toml_value(v: Any) -> str:
+def toml_value(v: Any) -> str:
+    """A value as TOML text that parses back to exactly ``v``: the one TOML value writer.
+
+    Floats by ``repr`` (``inf``, ``-inf``, ``nan`` as TOML spells them), numpy scalars as their
+    Python values, tuples as lists, strings with TOML's escapes (control characters as ``\\uXXXX``).
+    Raises ``TypeError`` for anything else.
+    """
+    if isinstance(v, np.generic):
+        v = v.item()
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int):
@@ -368,9 +348,9 @@ def _toml_value(v: Any) -> str:
         return repr(v)
     if isinstance(v, str):
         return '"' + "".join(_toml_char(c) for c in v) + '"'
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} as TOML")
 
 
 def _toml_char(c: str) -> str:
@@ -386,7 +366,7 @@ def _toml_char(c: str) -> str:
 def _toml_key(k: str) -> str:
     import re
 
-    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else _toml_value(k)
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else toml_value(k)
 
 
 def dumps(data: dict) -> str:
@@ -399,7 +379,7 @@ def dumps(data: dict) -> str:
         if path and (scalars or not tables):
             lines.append(f"\n[{'.'.join(_toml_key(p) for p in path)}]")
         for k, v in scalars.items():
-            lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
+            lines.append(f"{_toml_key(k)} = {toml_value(v)}")
         for k, v in tables.items():
             table(v, path + [k])
 

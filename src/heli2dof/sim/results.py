@@ -8,7 +8,6 @@ diverged) is written the same way, with the samples before the event; no NaN app
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -47,9 +46,8 @@ def write_trajectory(result: SimulationResult, path: Path) -> None:
 
 
 def write_json(obj, path: Path) -> None:
-    """JSON without NaN or Infinity (``allow_nan=False``), written atomically."""
-    text = json.dumps(obj, indent=2, allow_nan=False) + "\n"
-    storage.write_text(path, text)
+    """JSON without NaN or Infinity (``allow_nan=False``), written atomically (:func:`heli2dof.storage.write_json`)."""
+    storage.write_json(path, obj)
 
 
 def rerun_command(command: str, target: str, out: Path, options: list[str]) -> str:

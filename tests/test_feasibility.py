@@ -7,8 +7,9 @@ import pytest
 
 from heli2dof import load_scenario
 from heli2dof.analysis.feasibility import (
-    _cos_range, acceleration_bounds, best_achievable, certificate, check, feedforward, reachable, true_intervals,
+    acceleration_bounds, best_achievable, certificate, check, feedforward, reachable, true_intervals,
 )
+from heli2dof.analysis.interval_bounds import _cos_range
 from heli2dof.model.plant import disturbance, plant_terms
 
 

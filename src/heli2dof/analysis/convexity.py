@@ -12,7 +12,7 @@ state. It argues by contradiction over a window ``[t_a, t_b]``:
    box ``|theta'| <= V_p``, ``|psi'| <= V_y`` invariant for every admissible input
    (:func:`invariant_velocity_box`: at its faces the acceleration points inward).
 2. **Acceleration bounds.** On every grid cell, interval arithmetic over (6)-(7)
-   (:func:`heli2dof.analysis.feasibility.acceleration_bounds`) over the positions allowed by
+   (:func:`heli2dof.analysis.interval_bounds.acceleration_bounds`) over the positions allowed by
    H, the current velocity box, the saturation box and the disturbance gives
    ``g_lo <= z'' = x'' - x_d'' <= g_hi``.
 3. **Velocity under H.** Taylor's formula with integral remainder between two grid times,
@@ -47,8 +47,9 @@ import math
 import numpy as np
 
 from ..model import symbolic
-from ..model.plant import DISTURBANCE_BOUND, disturbance, disturbance_stages
-from .feasibility import AXES, _constraint_arrays, _reference_arrays, acceleration_bounds
+from ..model.plant import AXES, DISTURBANCE_BOUND, disturbance, disturbance_stages
+from .feasibility import _constraint_arrays, _reference_arrays
+from .interval_bounds import acceleration_bounds
 
 SUB = 10  # fine samples per cell for the enclosures of known functions
 

@@ -7,6 +7,10 @@ it is used, so a damaged file (a full disk, a copy cut short, another tool) is n
 * :func:`set_aside` moves a damaged file to ``DIR/damaged/``: a resumed sweep then reruns the runs
   it held (they are no longer stored, and the plan knows them by index).
 * :func:`read_json` reads ``manifest.json`` or ``spec.json``, or says which file is damaged.
+
+And the table itself: its columns (:func:`schema`), its chunk files written atomically
+(:func:`write_parquet`), the whole table read back (:func:`load_table`), the check that a folder
+is this spec's (:func:`check_folder`).
 """
 
 from __future__ import annotations
@@ -15,7 +19,17 @@ import json
 import time
 from pathlib import Path
 
-from ..errors import DamagedStore, ScenarioError  # noqa: F401 - DamagedStore re-exported
+import numpy as np
+
+from ..errors import DamagedStore, ScenarioError, SweepError  # noqa: F401 - DamagedStore re-exported
+from ..model.plant import AXES
+from ..storage import LOCK_NAME, atomic_path
+
+#: Per-axis metrics stored as ``<name>_pitch``, ``<name>_yaw``.
+PAIR_METRICS = ("iae", "max_abs_error", "max_abs_error_constrained", "final_max_abs_error",
+                "saturation_fraction", "control_energy", "worst_violation", "rmse")
+#: The claims of :func:`heli2dof.analysis.rules.basic_claims` stored per run (their verdicts).
+CLAIMS = ("C1", "C2", "C3")
 
 
 def parquet_files(out: Path) -> list[Path]:
@@ -84,3 +98,95 @@ def set_aside(out: Path, damaged: dict, log=None) -> None:
         f.replace(dest / f"{f.name}.{stamp}")
         if log is not None:
             log(f"heli2dof: {f}: damaged ({why}); moved to {dest}/, its runs will be run again")
+
+
+def schema(spec):
+    """The Arrow schema of the table of ``spec``."""
+    import pyarrow as pa
+
+    types = {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(), "string": pa.string()}
+    fields = [pa.field("run", pa.int64()), pa.field("point", pa.int64()), pa.field("sample", pa.int64()),
+              pa.field("controller", pa.string())]
+    if spec.controller_paths:  # only a sweep with a Python controller has it: the tables of the others are unchanged
+        fields.append(pa.field("controller_path", pa.string()))
+    fields += [pa.field(c, types[t]) for c, _, _, t in spec.param_columns]
+    fields += [pa.field("status", pa.string()), pa.field("end_time", pa.float64()), pa.field("event_time", pa.float64()),
+               pa.field("constraint_met", pa.bool_()), pa.field("first_violation_time", pa.float64()),
+               pa.field("worst_violation", pa.float64())]
+    fields += [pa.field(f"{m}_{a}", pa.float64()) for m in PAIR_METRICS for a in AXES]
+    fields += [pa.field("violation_steps", pa.int64())]
+    fields += [pa.field(c, pa.string()) for c in CLAIMS]
+    fields += [pa.field("message", pa.string()), pa.field("wall_time", pa.float64())]
+    return pa.schema(fields)
+
+
+def write_parquet(rows: list[dict], sch, path: Path) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    with atomic_path(path, "wb") as fh:
+        pq.write_table(pa.Table.from_pylist(rows, schema=sch), fh)
+
+
+def chunk_files(out: Path) -> list[Path]:
+    d = out / "runs"
+    return sorted(d.glob("part-*.parquet")) if d.is_dir() else []
+
+
+def load_table(out: str | Path, dedupe: bool = True):
+    """Every row of the sweep in ``out`` as a ``pyarrow.Table`` sorted by ``run`` (None without rows).
+
+    Reads ``runs.parquet`` and the chunk files, each verified against the manifest
+    (:mod:`heli2dof.analysis.sweep_store`): a damaged file is a :class:`DamagedStore` naming it,
+    never a table with its rows silently missing. With ``dedupe`` a run held twice (possible
+    only if a process died between writing ``runs.parquet`` and removing the chunks) is kept once.
+    """
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    out = Path(out)
+    columns = n_runs = None
+    if (out / "manifest.json").is_file():
+        m = read_json(out / "manifest.json", "the sweep's manifest")
+        columns, n_runs = m.get("columns"), m.get("n_runs")
+    good, damaged = read_store(out, columns, n_runs if isinstance(n_runs, int) else None)
+    if damaged:
+        raise DamagedStore(out, damaged)
+    if not good:
+        return None
+    tables = [t for _, t in good]
+    t = pa.concat_tables(tables, promote_options="default") if len(tables) > 1 else tables[0]
+    t = t.take(pc.sort_indices(t, [("run", "ascending")]))
+    if dedupe and t.num_rows:
+        runs = t.column("run").to_numpy()
+        keep = np.ones(runs.size, bool)
+        keep[1:] = runs[1:] != runs[:-1]
+        if not keep.all():
+            t = t.filter(pa.array(keep))
+    return t
+
+
+def recover(spec, out: Path, log=None) -> None:
+    """Set aside every damaged file of the store in ``out`` (its runs are then run again)."""
+    good, damaged = read_store(out, schema(spec).names, spec.n_runs)
+    if damaged:
+        set_aside(out, damaged, log)
+
+
+def check_folder(spec, out: Path) -> dict | None:
+    """The existing manifest if ``out`` is a folder of this spec, None if new; refuses otherwise."""
+    man = out / "manifest.json"
+    if man.is_file():
+        try:
+            m = read_json(man, "the sweep's manifest")
+        except ScenarioError as exc:
+            raise SweepError(f"{exc}; heli2dof cannot resume this folder") from None
+        if m.get("spec_sha256") != spec.sha256:
+            raise SweepError(
+                f"{out}: made from a different spec ({m.get('spec_file')}, sha256 {str(m.get('spec_sha256'))[:12]}) "
+                f"than {spec.path} (sha256 {spec.sha256[:12]}): its rows would not belong to this sweep; "
+                "use another --out, or delete the folder to start over")
+        return m
+    if out.exists() and (not out.is_dir() or any(p.name != LOCK_NAME for p in out.iterdir())):
+        raise SweepError(f"{out}: exists and is not a sweep folder (no manifest.json); use another --out")
+    return None

@@ -289,12 +289,23 @@ def _cond_cell(c: dict) -> str:
 
 
 def theory_section(cases: list[dict]) -> list[str]:
-    """The section "What Theorem 1 guarantees" and the window certificates (issue 11, parts 1-2)."""
+    """The section "What Theorem 1 guarantees" and the window certificates (issue 11, parts 1-2):
+    the conditions (57) as derived (:func:`_theory_intro`), their table (:func:`_conditions_rows`) and
+    summary (:func:`_conditions_summary`), the radii where they hold (:func:`_bounds_lines`), the
+    contradiction where a run meeting them fails (:func:`_contradiction_lines`), then the windows."""
     runs = []
     for c in cases:
         runs += [(f"{c['name']} as printed", c["theory"]["literal"]), (f"{c['name']}_fair", c["theory"]["fair"])]
-    fc = runs[0][1]["free_constants"]
-    L = ["## What Theorem 1 guarantees", "",
+    L = _theory_intro(runs[0][1]["free_constants"]) + _conditions_rows(runs) + _conditions_summary(runs)
+    L += _bounds_lines(runs) + _contradiction_lines(cases)
+    L += ["Where (57) holds and the run stays bounded, compare the radii with the measured errors above: the theorem "
+          "is a boundedness statement, not a performance bound.", ""]
+    return L + windows_section(cases)
+
+
+def _theory_intro(fc: dict) -> list[str]:
+    """The readings of (57) adopted, the free constants, and the header of the conditions table."""
+    return ["## What Theorem 1 guarantees", "",
          f"`heli2dof theory <scenario>` (`heli2dof.analysis.theory`). Theorem 1 states that under the gain "
          "conditions (57) the closed-loop signals are semiglobally uniformly bounded and the errors enter "
          "the sets (58)-(62) of radius sqrt(N), N = 2 (V3(0) + C/a). The conditions are derived here from the proof "
@@ -318,6 +329,11 @@ def theory_section(cases: list[dict]) -> list[str]:
          "W* = 0 (any fixed W* satisfies (19)), so W~ = W_hat.", "",
          "| run | (a) k1 > 0 | (b) k2 > (1/tau + 1)/2 | (c) sigma_W > 1/Xi | (d) M_D > (1 + Xi Upsilon^2)/2 | "
          "(e) 1/tau > 1 | guaranteed | (57) with the paper's Xi = 1 |", "|---|---|---|---|---|---|---|---|"]
+
+
+def _conditions_rows(runs: list) -> list[str]:
+    """One row per run: each condition of (57), the verdict, the conditions with the paper's Xi = 1."""
+    L = []
     for name, j in runs:
         cs = j["conditions"]
         pj = j["conditions_with_paper_xi"]
@@ -326,18 +342,28 @@ def theory_section(cases: list[dict]) -> list[str]:
                  + ("all hold" if not pf else "fails: " + ", ".join(f"{c['name']} ({c['actual']:.4g} vs "
                                                                       f"{c['required']:.4g})" for c in pj["conditions"]
                                                                       if not c["holds"])) + " |")
+    return L
+
+
+def _conditions_summary(runs: list) -> list[str]:
+    """Where (57) holds and where it fails, and what fails with the paper's own constants."""
     ok = [n for n, j in runs if j["guaranteed"]]
     not_ok = [f"{n} ({', '.join(c['name'] for c in j['conditions'] if not c['holds'])})" for n, j in runs
               if not j["guaranteed"]]
     paper_fail = [c for c in runs[0][1]["conditions_with_paper_xi"]["conditions"]
                   if all(not next(d for d in j["conditions_with_paper_xi"]["conditions"] if d["name"] == c["name"])["holds"]
                          for _, j in runs)]
-    L += ["", "Each cell: the scenario's value vs the value it must exceed. (57) depends on the gains only. It holds for "
+    return ["", "Each cell: the scenario's value vs the value it must exceed. (57) depends on the gains only. It holds for "
           + (", ".join(ok) or "no run") + "; it fails for " + (", ".join(not_ok) or "no run")
           + ": for those Theorem 1 promises nothing, in particular not the constraint. With the paper's own Xi = 1, "
           + ("; ".join(f"{c['name']} fails in every run (it needs {c['required']:.4g})" for c in paper_fail)
              if paper_fail else "no condition fails in every run")
           + ": the paper's own constants do not meet its theorem's conditions.", ""]
+
+
+def _bounds_lines(runs: list) -> list[str]:
+    """For each run that (57) guarantees: the decay rate, the radii of (58)-(62) and the measured errors."""
+    L = []
     for name, j in runs:
         b = j["bounds"]
         if b is None:
@@ -352,6 +378,12 @@ def theory_section(cases: list[dict]) -> list[str]:
                  + (f" at t = {b['run_event_time']:.4g} s" if b["run_event_time"] is not None else "") + ".")
         extra = [n for n in j["notes"] if n.startswith("the proof is written")]
         L += [f"  {n}." for n in extra]
+    return L
+
+
+def _contradiction_lines(cases: list[dict]) -> list[str]:
+    """A case as printed that meets (57) and whose run still fails: the theorem's premise that fails."""
+    L = []
     contra = [(c, c["theory"]["literal"]) for c in cases if c["theory"]["literal"]["bounds"] is not None
               and c["theory"]["literal"]["bounds"]["run_status"] != "completed"]
     if contra:
@@ -367,9 +399,7 @@ def theory_section(cases: list[dict]) -> list[str]:
               "there, so a premise fails: the boundedness the proof asserts and never establishes, ||D'|| <= D_bar with "
               "D = N delta(u) + ... (21) and ||Y|| <= Y_bar 'on a compact set', both taken for granted along a "
               "trajectory that the saturation makes impossible.", ""]
-    L += ["Where (57) holds and the run stays bounded, compare the radii with the measured errors above: the theorem "
-          "is a boundedness statement, not a performance bound.", ""]
-    return L + windows_section(cases)
+    return L
 
 
 def windows_section(cases: list[dict]) -> list[str]:

@@ -12,8 +12,6 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-import numpy as np
-
 from .config import Scenario
 
 #: Candidate reference steepnesses, from the paper's 5 downwards.

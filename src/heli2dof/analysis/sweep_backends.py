@@ -1,0 +1,122 @@
+"""Where a sweep's runs run: a local pool of spawned processes, or a Dask cluster.
+
+Both backends yield the rows of the runs they are given as the runs finish (in any order: the
+store sorts them), with a bounded window of submitted runs, so the plan is never held in memory.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import sys
+from typing import Iterable, Iterator
+
+from ..errors import SweepError
+from .sweep_run import _local_task, _task, _worker_init
+
+
+def default_workers() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+#: Most worker processes the local backend starts (each is ~170 MB of imported libraries).
+MAX_LOCAL_WORKERS = max(64, 8 * (os.cpu_count() or 1))
+#: How often the local backend replaces a pool whose worker process died before it gives up.
+POOL_RESTARTS = 3
+
+
+def _local_runner(payload: dict, todo: Iterable[int], workers: int) -> Iterable[dict]:
+    """Rows of ``todo`` as they finish, from a pool of ``workers`` spawned processes (or this one).
+
+    A worker that dies (killed, out of memory) breaks the pool: the runs it had not returned
+    are resubmitted to a new pool, up to :data:`POOL_RESTARTS` times.
+    """
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    if workers == 1:  # same code path as a worker, in this process
+        _worker_init(payload)
+        for run in todo:
+            yield _local_task(run)
+        return
+    source: Iterator[int] = iter(todo)
+    restarts = 0
+    while True:
+        ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                 initializer=_worker_init, initargs=(payload,))
+        pending: dict = {}
+        taken: list[int] = []  # a run taken from the plan whose submission has not returned yet
+
+        def submit(run: int) -> None:
+            taken.append(run)
+            pending[ex.submit(_local_task, run)] = run
+            taken.clear()
+        try:
+            for run in itertools.islice(source, 8 * workers):
+                submit(run)
+            while pending:
+                finished, _ = wait(set(pending), return_when=FIRST_COMPLETED)
+                for f in finished:
+                    row = f.result()
+                    del pending[f]
+                    yield row
+                    nxt = next(source, None)
+                    if nxt is not None:
+                        submit(nxt)
+            return
+        except BrokenProcessPool:
+            restarts += 1
+            if restarts > POOL_RESTARTS:
+                raise
+            print(f"heli2dof: a worker process died; restarting the pool ({restarts}/{POOL_RESTARTS})",
+                  file=sys.stderr, flush=True)
+            # the runs the pool had not returned go first, then the rest of the plan (still lazy)
+            source = itertools.chain(sorted([*pending.values(), *taken]), source)
+        finally:
+            ex.shutdown(wait=True, cancel_futures=True)
+
+
+def connect_dask(scheduler: str | None, workers: int, timeout: float = 5.0):
+    """A ``distributed.Client``: to ``scheduler``, or to a new LocalCluster of ``workers`` processes.
+
+    Returns ``(client, cluster or None)``; an unreachable scheduler is a :class:`SweepError`.
+    """
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout=f"{timeout}s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SweepError(f"--scheduler {scheduler}: cannot reach the Dask scheduler within {timeout:g} s "
+                             f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
+        return client, None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                           scheduler_port=0, silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def _dask_runner(client, payload: dict, todo: Iterable[int]) -> Iterable[dict]:
+    from distributed import as_completed
+
+    nworkers = max(1, len(client.scheduler_info().get("workers", {})))
+    window = 8 * nworkers
+    it = iter(todo)
+    futures = [client.submit(_task, payload, run, pure=False) for run in itertools.islice(it, window)]
+    ac = as_completed(futures)
+    try:
+        for f in ac:
+            row = f.result()
+            f.release()
+            yield row
+            nxt = next(it, None)
+            if nxt is not None:
+                ac.add(client.submit(_task, payload, nxt, pure=False))
+    finally:
+        for f in futures:
+            f.cancel()

@@ -173,7 +173,7 @@ def type_name(hint) -> str:
 
 
 def keys(cls=None, prefix: str = "") -> list[tuple[str, str]]:
-    """``(dotted key, type name)`` of every leaf key of :class:`~heli2dof.config.Scenario`, in file order."""
+    """``(dotted key, type name)`` of every leaf key of :class:`~heli2dof.scenario.config.Scenario`, in file order."""
     from .scenario.config import Scenario
 
     cls = Scenario if cls is None else cls

@@ -165,7 +165,7 @@ def _stop(r) -> str:
 
 
 def basic_claims(r, m: dict) -> dict[str, dict]:
-    """C1-C3 of :data:`CLAIM_RULES` for the run ``r`` (a :class:`~heli2dof.simulate.SimulationResult`,
+    """C1-C3 of :data:`CLAIM_RULES` for the run ``r`` (a :class:`~heli2dof.sim.simulate.SimulationResult`,
     with or without its samples) from its metrics ``m`` (:mod:`heli2dof.analysis.metrics`): what a
     sweep judges without keeping the trajectory. C1 reads the true constraint fields
     (``constraint_met``, ``worst_violation``, ``first_violation_time``), never the status."""
@@ -220,7 +220,7 @@ def basic_claims(r, m: dict) -> dict[str, dict]:
 # ------------------------------------------------------------------ claim rules
 def claims(r) -> dict[str, dict]:
     """Verdicts ``holds`` / ``fails`` / ``undecided`` / ``n/a`` with their evidence, per claim
-    (rules :data:`CLAIM_RULES`) for one :class:`~heli2dof.simulate.SimulationResult`."""
+    (rules :data:`CLAIM_RULES`) for one :class:`~heli2dof.sim.simulate.SimulationResult`."""
     from .metrics import MetricsAccumulator
 
     sc = r.scenario

@@ -4,11 +4,11 @@ Section IV claims, for each case: (C1) the outputs respect the constraints durin
 prescribed period; (C2) the errors stay bounded; (C3) they converge near zero; (C4) the
 transitions between unconstrained and constrained phases are smooth; (C5) all of this
 "even when subjected to saturation". :func:`claims` turns a run into a verdict per claim
-by the rules of :mod:`heli2dof.rules`, stated once there and printed in docs/REPRODUCTION.md.
+by the rules of :mod:`heli2dof.analysis.rules`, stated once there and printed in docs/REPRODUCTION.md.
 
 Causes of a failure are separated by runs anyone can repeat (:func:`numerics`,
 :func:`controller_table`) and by the controller-free checks of
-:mod:`heli2dof.feasibility`.
+:mod:`heli2dof.analysis.feasibility`.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import numpy as np
 from ..scenario.config import Scenario
 from ..sim.simulate import SimulationResult, simulate
 
-# The claim rules and their thresholds live in heli2dof.rules (stated once, quoted by the reports).
+# The claim rules and their thresholds live in heli2dof.analysis.rules (stated once, quoted by the reports).
 from .rules import BOUNDED_RAD, CLAIM_RULES as RULES, CONVERGED_RAD, TRANSITION_WINDOW, claims  # noqa: E402,F401
 
 

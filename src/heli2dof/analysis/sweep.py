@@ -3,7 +3,7 @@
 A **sweep specification** (TOML) names a scenario, controllers and the keys to vary::
 
     scenario = "case1_fair"              # a shipped name or a path (relative to the spec file)
-    controllers = ["proposed", "pid"]    # names of heli2dof.controllers.CONTROLLERS
+    controllers = ["proposed", "pid"]    # names of heli2dof.analysis.named_controllers.CONTROLLERS
     samples = 20                         # random draws per grid point (default 1 without random keys)
     seed = 1
 

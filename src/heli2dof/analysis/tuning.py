@@ -231,7 +231,7 @@ def matched_smc(sc: Scenario):
 
 def matched_lqr(sc: Scenario, rtol: float = 1e-6):
     """The scenario's LQR weights scaled so that the LQR bandwidth equals ``max`` of
-    :func:`proposed_bandwidth`; returns the :class:`~heli2dof.config.LQR` section."""
+    :func:`proposed_bandwidth`; returns the :class:`~heli2dof.scenario.config.LQR` section."""
     return _matched_lqr(max(proposed_bandwidth(sc)), sc.lqr, sc.plant.nominal, rtol)
 
 

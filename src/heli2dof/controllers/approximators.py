@@ -50,7 +50,7 @@ def rbf_basis_diagonal(x, centres, v0, dv, ratio, variance, h):
 
     ``E_q`` is concave in ``q``, so it is smallest at the two ends; where an end or
     ``log r_0`` is beyond -600 or +600 (underflow or overflow would lose the product) the
-    direct form :func:`rbf_basis` is used. Tested against it in tests/test_approximators.py.
+    direct form :func:`rbf_basis` is used. Tested against it in tests/test_components.py.
     """
     nodes, dim = centres.shape
     a = 0.0

@@ -9,7 +9,7 @@ constraints", Automatica 47(11):2511-2516, 2011. On the tracking error ``z`` wit
 
     alpha = x_d' - (k1 + kbar1(t)) z,   kbar1 = sqrt((k_a'/k_a)^2 + (k_b'/k_b)^2 + beta)
 
-Derived here (and tested in tests/test_atvblf.py): with ``c = dV1/dz = z^(2p-1) / (k^2p - z^2p)``
+Derived here (and tested in tests/test_controllers.py): with ``c = dV1/dz = z^(2p-1) / (k^2p - z^2p)``
 (``k = k_b`` or ``k_a`` by the sign of z),::
 
     V1' = c (z' - z k'/k)  and  V1' <= -k1 z c + c e2   when  x2 = alpha + e2,

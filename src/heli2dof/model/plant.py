@@ -147,7 +147,7 @@ def plant_terms(p, theta, psi, theta_dot, psi_dot):
 
     Written with ``np.sin``/``np.cos`` so that its plain-Python form
     (``plant_terms.py_func``) also evaluates CasADi symbols: the optimal-control
-    problem of :mod:`heli2dof.feasibility` uses these same dynamics.
+    problem of :mod:`heli2dof.analysis.feasibility` uses these same dynamics.
     """
     s = np.sin(theta)
     c = np.cos(theta)

@@ -186,7 +186,7 @@ def _tight_section(tight: list[dict], rel) -> list[str]:
 
 
 def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str, tight: list[dict] = ()) -> None:
-    """Write docs/REPRODUCTION.md from the study's results (see :func:`heli2dof.reproduce.reproduce`);
+    """Write docs/REPRODUCTION.md from the study's results (see :func:`heli2dof.reports.reproduce.reproduce`);
     ``tight``: the tight variants (one entry per case; those the rule gives carry their claims)."""
     rel = lambda p: Path(p).relative_to(path.parent).as_posix()  # noqa: E731
     L = ["# Reproduction study: what the paper's experiments show, and why", "",
@@ -241,7 +241,7 @@ def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str, 
               f"### Literal run (`heli2dof run {name}`)", "",
               f"![{name} literal]({rel(c['fig_literal'])})", ""]
         L += _evidence(c["literal_claims"])
-        L += ["", "### Causes", "", f"**Numerics** (`heli2dof.study.numerics(load_scenario(\"{name}\"))`; "
+        L += ["", "### Causes", "", f"**Numerics** (`heli2dof.analysis.study.numerics(load_scenario(\"{name}\"))`; "
               f"`heli2dof run {name} --set dt=1e-4 --set record_every=100`):", ""]
         nt, _ = _numerics_text(name, c["numerics"])
         L += nt

@@ -1,7 +1,7 @@
 """The robustness study of ``heli2dof reproduce``: docs/ROBUSTNESS.md.
 
 For the proposed controller on the fair variants, and PID and LQR on the same scenarios,
-the share of runs that meet C1-C3 (:func:`heli2dof.study.claims`) as the relative error of
+the share of runs that meet C1-C3 (:func:`heli2dof.analysis.study.claims`) as the relative error of
 the plant parameters grows. At level r every uncertain parameter (all of the plant's but g)
 is drawn independently, uniformly in [-r, r], replacing the scenario's fixed perturbation;
 the disturbance amplitude (``disturbance.scale``, uniform in [0.5, 1.5]), its phase

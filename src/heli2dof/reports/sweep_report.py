@@ -1,6 +1,6 @@
 """``heli2dof sweep-report DIR``: summary.md and figures of a sweep folder.
 
-* the share of runs in which each claim C1-C3 holds (:func:`heli2dof.study.claims`; C1 is
+* the share of runs in which each claim C1-C3 holds (:func:`heli2dof.analysis.study.claims`; C1 is
   "meets the constraint"), per controller, overall and against each varied key, with the
   number of runs and 95 % Wilson score intervals. A run whose verdict is ``undecided``
   (or that could not start) counts as not meeting the claim;

@@ -1,6 +1,6 @@
 """Scenario files: TOML in, TOML out, dotted-key overrides.
 
-A scenario file holds the whole configuration of a run (:class:`heli2dof.config.Scenario`),
+A scenario file holds the whole configuration of a run (:class:`heli2dof.scenario.config.Scenario`),
 key for key. Shipped scenarios live in ``heli2dof/scenario/toml/*.toml``; :func:`load`
 takes a shipped name (``"case1"``) or a path. Errors name the file, the dotted key and
 what was expected::

@@ -320,6 +320,7 @@ def test_folder_lock_and_progress_bar(tmp_path, spec_file):
     held = take_lock(out)  # a live writer: the one folder lock of heli2dof (storage), held here
     with pytest.raises(SweepError, match=rf"another heli2dof process \(pid {os.getpid()}\) is writing"):
         execute(spec, out, workers=1, progress=False)
+    assert cli.main(["sweep", str(spec_file), "--out", str(out), "--workers", "1"]) == 2  # the command: exit 2
     release_lock(held)
     assert execute(spec, out, workers=1, max_runs=1, progress=False).ran == 1
 

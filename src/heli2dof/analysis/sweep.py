@@ -182,7 +182,7 @@ def _prober(spec: Spec):
     payload = {"path": spec.path, "text": spec.text, "sha": spec.sha256, "out": None, "keep": 0}
 
     def probe(ci: int) -> float:
-        from .. import override
+        from ..scenario.files import override
 
         _worker_init(payload)
         ctx = _context(payload)

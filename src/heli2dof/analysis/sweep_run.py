@@ -47,7 +47,9 @@ def _context(payload: dict) -> _Context:
 def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0, factory=None) -> dict:
     """Simulate run ``run`` of ``spec`` on the configured scenario ``base`` (with the Python controller
     ``factory``, if given); returns its table row."""
-    from .. import InfeasibleInitialCondition, override, simulate
+    from ..errors import InfeasibleInitialCondition
+    from ..scenario.files import override
+    from .named_controllers import simulate
     from . import metrics, rules
 
     point, sample, ci = spec.split(run)
@@ -86,7 +88,7 @@ def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0, f
     for c in CLAIMS:
         row[c] = cl[c]["verdict"]
     if keep_run:
-        from .. import write_run
+        from ..sim.results import write_run
 
         write_run(res, Path(out) / "trajectories" / f"run-{run:07d}", figure=False)
     row["wall_time"] = time.perf_counter() - t0
@@ -96,7 +98,8 @@ def run_one(spec: Spec, base, run: int, out: str | None = None, keep: int = 0, f
 def _worker_init(payload: dict) -> None:
     """Process-pool initializer: import heli2dof, build the context, load the compiled kernels."""
     ctx = _context(payload)
-    from .. import override, simulate
+    from ..scenario.files import override
+    from .named_controllers import simulate
 
     for sc in ctx.bases.values():  # a one-step run loads every kernel from numba's cache
         try:

@@ -300,7 +300,8 @@ def _parse_seed_and_description(data: dict, fail) -> tuple[int, str]:
 
 def _parse_set(data: dict, name: str, fail):
     """``[set]``: the flattened fixed overrides and the base scenario they give."""
-    from .. import load_scenario, override
+    from ..scenario.files import load as load_scenario
+    from ..scenario.files import override
 
     sets = data.get("set", {})
     if not isinstance(sets, dict):
@@ -399,7 +400,7 @@ def _check_random_args(where: str, kind: str, args, fail) -> None:
 
 def _check_values(dists: list[Dist], scales: dict, base, fail) -> None:
     """The varied values must be valid scenario values: try the extremes of each on ``base``."""
-    from .. import override
+    from ..scenario.files import override
 
     for d in dists:
         if d.kind in ("grid", "list"):

@@ -79,9 +79,10 @@ def test_a_failed_ipopt_solve_falls_back_to_the_last_iterate():
 
 
 def test_axes_and_the_disturbance_bound_are_defined_once():
-    from heli2dof.model.plant import AXES, DISTURBANCE_BOUND, disturbance
+    from heli2dof.codes import AXES
+    from heli2dof.model.plant import DISTURBANCE_BOUND, disturbance
 
-    assert _where(lambda t: "AXES = (" in t) == ["model/plant.py"]
+    assert _where(lambda t: "AXES = (" in t) == ["codes.py"]
     assert _where(lambda t: "[0.2, 0.3]" in t) == []
     t = np.linspace(0, 200, 20001)
     d = np.array([disturbance(x, 1.0, 0.7) for x in t])
@@ -91,7 +92,7 @@ def test_axes_and_the_disturbance_bound_are_defined_once():
 
 def test_every_integral_uses_the_one_bit_stable_trapezoid():
     from heli2dof.analysis.compare import early_iae
-    from heli2dof.analysis.metrics import _trapezoid
+    from heli2dof.sim.metrics import _trapezoid
 
     assert _where(lambda t: "np.trapezoid(" in t) == []
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .metrics import _trapezoid
+from ..sim.metrics import _trapezoid
 from .named_controllers import CONTROLLERS, configure
 from ..scenario.config import Scenario
 

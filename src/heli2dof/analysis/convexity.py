@@ -47,8 +47,10 @@ import math
 import numpy as np
 
 from ..model import symbolic
-from ..model.plant import AXES, DISTURBANCE_BOUND, disturbance, disturbance_stages
-from .feasibility import _constraint_arrays, _reference_arrays
+from ..codes import AXES
+from ..model.plant import DISTURBANCE_BOUND, disturbance, disturbance_stages
+from ..scenario.signals import constraint_arrays as _constraint_arrays
+from ..scenario.signals import reference_arrays as _reference_arrays
 from .interval_bounds import acceleration_bounds
 
 SUB = 10  # fine samples per cell for the enclosures of known functions

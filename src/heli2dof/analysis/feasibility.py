@@ -53,7 +53,8 @@ import numpy as np
 
 from ..scenario.config import Scenario
 from ..model import symbolic
-from ..model.plant import AXES, disturbance, disturbance_stages, plant_terms, solve2
+from ..codes import AXES
+from ..model.plant import disturbance, disturbance_stages, plant_terms, solve2
 from ..scenario.signals import constraint_arrays as _constraint_arrays  # noqa: F401 - used here and by convexity
 from ..scenario.signals import reference_arrays as _reference_arrays  # noqa: F401
 from .interval_bounds import acceleration_bounds  # also heli2dof.analysis.feasibility.acceleration_bounds

@@ -64,7 +64,7 @@ from typing import Callable, Iterable
 import numpy as np
 
 from ..errors import OutputError, SweepError
-from ..model.plant import AXES  # noqa: F401  (re-exported: the sweep report reads it from here)
+from ..codes import AXES  # noqa: F401  (re-exported: the sweep report reads it from here)
 from ..progress import CountProgress as SweepProgress  # noqa: F401  (its name here)
 from ..scenario.files import toml_value  # noqa: F401  (re-exported)
 from ..storage import atomic_path, release_lock, take_lock, write_json, write_text

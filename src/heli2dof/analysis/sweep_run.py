@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ScenarioError
-from ..model.plant import AXES
+from ..codes import AXES
 from .sweep_spec import Spec, parse_spec
 from .sweep_store import CLAIMS, PAIR_METRICS
 

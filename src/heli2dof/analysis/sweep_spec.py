@@ -19,7 +19,7 @@ from typing import Any, Callable
 import numpy as np
 
 from ..errors import ScenarioError, SweepError
-from ..model.plant import AXES
+from ..codes import AXES
 from ..scenario.files import toml_value
 
 FORMAT = "heli2dof-sweep/1"

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DamagedStore, ScenarioError, SweepError  # noqa: F401 - DamagedStore re-exported
-from ..model.plant import AXES
+from ..codes import AXES
 from ..storage import LOCK_NAME, atomic_path
 
 #: Per-axis metrics stored as ``<name>_pitch``, ``<name>_yaw``.

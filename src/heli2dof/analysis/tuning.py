@@ -60,7 +60,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..scenario.config import PID, Scenario
-from .metrics import _trapezoid
+from ..sim.metrics import _trapezoid
 
 MAX_BANDWIDTH = 60.0
 #: Convergence tolerance of the search on the cost (Nelder-Mead ``fatol``).

@@ -44,7 +44,8 @@ from ..scenario.variants import (  # noqa: F401  (re-exported: every rule from o
     ACTIVE_OMEGA, MU2_LADDER, QUANSER_LIMITS, STEEPNESS_LADDER, TIGHT_MARGIN, _uncertain, applied_variant,
     nominal_plant, quanser_case, start_on_reference, tight_mu2, tight_variant,
 )
-from .feasibility import _constraint_arrays, best_achievable, certificate, feedforward
+from ..scenario.signals import constraint_arrays as _constraint_arrays
+from .feasibility import best_achievable, certificate, feedforward
 
 
 def feedforward_fits(sc: Scenario, dt: float = 2e-3) -> bool:

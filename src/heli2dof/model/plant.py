@@ -169,9 +169,6 @@ def saturation(u, u_min, u_max):
     return u
 
 
-#: The two axes, in the order of every per-axis pair (``[pitch, yaw]``: Theta, Psi; metrics, events).
-AXES = ("pitch", "yaw")
-
 #: Bounds of |d1| and |d2| of :func:`disturbance` at ``scale = 1`` (rad/s^2): the sums of the
 #: amplitudes of its sinusoids, 0.2 and 0.2 + 0.1, attained or approached for every phase.
 DISTURBANCE_BOUND = (0.2, 0.3)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 from ..errors import SafetyTrip  # noqa: F401 - re-exported
-from ..model.plant import AXES
+from ..codes import AXES
 
 
 class Supervisor:

@@ -192,7 +192,7 @@ def plot_run(result: SimulationResult, path: str | Path | None = None, title: st
     path : str or Path, optional
         If given, the figure is saved as ``path`` with suffix ``.png`` and ``.pdf``.
     title : str, optional
-        Defaults to the scenario name and :func:`heli2dof.results.headline` (what happened).
+        Defaults to the scenario name and :func:`heli2dof.sim.headline.headline` (what happened).
     metrics : dict, optional
         The run's metrics, if already computed (for the title).
     """

@@ -81,7 +81,7 @@ def check_simulation_request(scenario, progress: Callable | None = None, chunk_s
     """The arguments of :func:`heli2dof.simulate`, checked; returns the :class:`Scenario` to run.
 
     A shipped scenario name or a TOML path is loaded (``simulate("case1")``); anything else
-    that is not a :class:`~heli2dof.config.Scenario` is a :class:`RequestError`.
+    that is not a :class:`~heli2dof.scenario.config.Scenario` is a :class:`RequestError`.
     """
     from ..scenario.config import Scenario
 

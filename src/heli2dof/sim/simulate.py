@@ -38,7 +38,7 @@ from ..controllers.base import (
 from ..controllers.base import ControllerSpec
 from ..controllers.registry import LAWS
 from ..errors import InfeasibleInitialCondition
-from ..model.plant import AXES  # re-exported: sim.results and readers import it from here
+from ..codes import AXES  # re-exported: sim.results and readers import it from here
 from ..model.thrust import THRUST_MODES
 from ..scenario.config import Scenario
 from ..scenario.signals import constrained_period  # noqa: F401 - re-exported

@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed-stamp
 export NUMBA_CACHE_DIR := $(CURDIR)/.cache/numba
 export MPLBACKEND := Agg
 
-.PHONY: venv test test-all reproduce bench clean
+.PHONY: venv test test-all reproduce bench docs clean
 
 venv: $(STAMP)
 
@@ -29,10 +29,20 @@ test-all: $(STAMP)
 reproduce: $(STAMP)
 	$(VENV)/bin/heli2dof reproduce --out results
 
+# The documentation site, built into site/ (ignored) in strict mode: a broken link, a missing page
+# or a docstring reference that does not resolve fails the build. The tutorials are executed.
+DOCS_STAMP := $(VENV)/.docs-stamp
+$(DOCS_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,docs]'
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	$(PY) -m mkdocs build --strict
+
 bench: $(STAMP)
 	$(PY) benchmarks/closed_loop.py
 	$(PY) benchmarks/python_controller.py
 	$(PY) benchmarks/sweep.py
 
 clean:
-	rm -rf results .cache .pytest_cache .hypothesis build src/*.egg-info
+	rm -rf results .cache .pytest_cache .hypothesis build site src/*.egg-info

@@ -269,10 +269,10 @@ def test_robustness_document_on_a_tiny_study(tmp_path):
     assert (tmp_path / "docs" / "figures" / "robustness_case3_fair_claims.png").is_file()
 
 
-def test_readme_sweep_commands_parse():
+def test_sweeps_guide_commands_parse():
     import re
 
-    readme = (ROOT / "README.md").read_text()
+    readme = (ROOT / "docs" / "guides" / "sweeps.md").read_text()
     block = re.search(r"```sh\nheli2dof sweep (.*?)```", readme, re.S).group(0)
     cmds = [ln.split("#")[0].split() for ln in block.splitlines()[1:-1] if ln.startswith("heli2dof ")]
     assert {c[1] for c in cmds} == {"sweep", "sweep-report"}

@@ -267,3 +267,31 @@ def on_files(files, config):
 
 def on_page_markdown(markdown, page, config, files):
     return fill_markers(markdown)
+
+
+_HREF = re.compile(r'(?:href|src)="([^"#?]+)[^"]*"')
+
+
+def broken_links(site: Path) -> list[str]:
+    """``page: target`` for every relative link or image of the built site whose target is missing.
+
+    MkDocs validates the links of Markdown pages; the tutorials are rendered from notebooks,
+    whose links it does not see, so the built HTML is checked as a whole.
+    """
+    bad = []
+    for page in sorted(site.rglob("*.html")):
+        for target in _HREF.findall(page.read_text(errors="replace")):
+            if re.match(r"^[a-z][a-z0-9+.-]*:", target) or target.startswith(("/", "data:")):
+                continue
+            dest = (page.parent / target).resolve()
+            if not (dest.is_file() or (dest / "index.html").is_file()):
+                bad.append(f"{page.relative_to(site)}: {target}")
+    return bad
+
+
+def on_post_build(config):
+    import logging
+
+    log = logging.getLogger("mkdocs.hooks.heli2dof")
+    for item in broken_links(Path(config["site_dir"])):
+        log.warning("broken link in the built site: %s", item)  # strict mode turns this into a failure

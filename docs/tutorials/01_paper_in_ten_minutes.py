@@ -134,7 +134,7 @@ display(Image(filename=str(work / "case1_fair" / "figure.png")))
 
 # %% [markdown]
 # Now the run completes and the constraint holds over [10, 30) s on both axes. The paper's
-# claims C1-C5 (defined on [Getting started](../getting-started.md)) are judged per run by
+# claims C1-C5 (defined on [Getting started](../../getting-started/)) are judged per run by
 # `heli2dof.analysis.rules.claims`, each with its evidence:
 
 # %%
@@ -158,5 +158,5 @@ for key in ("status", "constraint_met", "worst_violation", "iae", "settling_time
 
 # %% [markdown]
 # The same from the command line is `heli2dof run case1_fair`; `heli2dof reproduce` runs every
-# case and writes the [reproduction report](../REPRODUCTION.md), which has the whole story with
-# a command behind each statement. Next: [bring your own controller](02_your_own_controller.py).
+# case and writes the [reproduction report](../../REPRODUCTION/), which has the whole story with
+# a command behind each statement. Next: [bring your own controller](../02_your_own_controller/).

@@ -141,7 +141,7 @@ display(Image(filename=str(work / "cmp" / "tracking.png")))
 # Now every controller runs sampled at 1 kHz from AERO-like encoders (2048 / 4096 counts per
 # revolution), with the velocity from Quanser's second-order filter and a 0.05 s first-order lag
 # between the saturated command and the rotor voltage. Every key is on the
-# [scenario keys](../reference/scenario-keys.md) page; `--set` takes any of them.
+# [scenario keys](../../reference/scenario-keys/) page; `--set` takes any of them.
 
 # %%
 rig = ["--set", 'loop.mode="sampled"', "--set", "sensor.counts_per_rev=[2048, 4096]",
@@ -153,6 +153,6 @@ display(Markdown(text[text.index("| controller"):].split("\n\n")[0]))
 # %% [markdown]
 # trajectory.csv of each run now records the measurement (`y1`, `y1_dot`, ...) and the voltage
 # that reached the rotors after the lag (`v1`, `v2`) beside the true state. The
-# [sampled loop guide](../guides/sampled-loop.md) lists every realism key, and
-# [REALISM.md](../REALISM.md) adds them one at a time for the built-in controllers.
-# Next: [how robust is it](03_how_robust.py).
+# [sampled loop guide](../../guides/sampled-loop/) lists every realism key, and
+# [REALISM.md](../../REALISM/) adds them one at a time for the built-in controllers.
+# Next: [how robust is it](../03_how_robust/).

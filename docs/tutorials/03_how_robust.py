@@ -17,7 +17,7 @@
 #
 # This sweep is small on purpose, to finish in well under a minute on a 2-core machine: 12 draws
 # at each of two levels of parameter error (+-10 % and +-40 %), for the proposed controller and
-# PID, 48 runs of the full 50 s of `case1_fair`. [ROBUSTNESS.md](../ROBUSTNESS.md) is the same
+# PID, 48 runs of the full 50 s of `case1_fair`. [ROBUSTNESS.md](../../ROBUSTNESS/) is the same
 # study with 40 draws at five levels and three controllers.
 
 # %%
@@ -74,7 +74,7 @@ print(spec)
 #
 # `heli2dof sweep` prints its plan and an estimate before it starts, uses all cores, and can be
 # interrupted and resumed (run the same command again). `--backend dask` runs the same spec on a
-# Dask cluster ([Sweeps](../guides/sweeps.md)).
+# Dask cluster ([Sweeps](../../guides/sweeps/)).
 
 # %%
 cli("sweep", "robust.toml", "--out", "sweep", "--workers", "2")
@@ -152,5 +152,5 @@ display(Image(filename=str(work / "sweep" / "figures" / "claims_vs_relative_erro
 
 # %% [markdown]
 # For the paired tests the reports use (exact McNemar on success, Wilcoxon signed-rank on IAE),
-# see `heli2dof.analysis.paired` in the [Python API](../reference/api.md).
-# Next: [a gymnasium agent](04_gymnasium_agent.py).
+# see `heli2dof.analysis.paired` in the [Python API](../../reference/api/).
+# Next: [a gymnasium agent](../04_gymnasium_agent/).

@@ -140,4 +140,4 @@ print("recorded signals:", len(episode.columns), "e.g.", episode.columns[:8])
 
 # %% [markdown]
 # `gymnasium.utils.env_checker.check_env` passes on this environment without warnings. The
-# [gymnasium guide](../guides/gymnasium.md) has the details (seeding, errors, what a step does).
+# [gymnasium guide](../../guides/gymnasium/) has the details (seeding, errors, what a step does).

@@ -212,8 +212,8 @@ def write_reproduction(path: Path, fig_dir: Path, cases: list[dict], fig2: str, 
           "## In short", ""]
     L += [f"- **{c['name']}**: {c['short']}" for c in cases]
     L += ["", "## Readings of the text and choices the paper leaves open", "",
-          "The readings of garbled passages and the open choices are listed in README.md (\"Readings of the paper "
-          "and choices it leaves open\") and stated in every scenario file. The ones that matter for the results:",
+          "The readings of garbled passages and the open choices are listed on the page "
+          "[Readings of the paper](science/readings.md) and stated in every scenario file. The ones that matter for the results:",
           "",
           "- Observer (26) as printed sees the commanded input u (`controller.do_input = \"commanded\"`). The "
           "variants `<case>_applied` feed it S(u).",

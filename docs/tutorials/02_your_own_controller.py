@@ -50,42 +50,15 @@ def cli(*args):
 # `omega_dot`, the limits `u_min`, `u_max` (arrays `[pitch, yaw]`) and `preview(t)`, the
 # reference and constraint at a future time. This PD law asks for the acceleration
 # `v = x_d'' - kp e - kd e'` and inverts the scenario's *nominal* model (6)-(7), the same model
-# every built-in controller knows. We save it as `pd.py`, since the command line loads a
-# controller from a file (`PATH.py:NAME`).
+# every built-in controller knows. It is the repository's `examples/pd_controller.py`, which
+# we copy into the work folder as `pd.py`, since the command line loads a controller from a file
+# (`PATH.py:NAME`).
 
 # %%
-CODE = '''
-import math
-
-import numpy as np
-
-
-class PDController:
-    """A desired acceleration per axis, turned into voltages through the nominal model."""
-
-    def __init__(self, scenario, bandwidth: float = 8.0):
-        p = scenario.plant.nominal
-        self.kp, self.kd = bandwidth ** 2, 2.0 * bandwidth   # double pole at -bandwidth
-        self.p, self.ml2 = p, p.m_v * p.l_a ** 2
-        self.last = (0.0, 0.0)
-
-    def step(self, obs):
-        p, ml2 = self.p, self.ml2
-        c, s = math.cos(obs.y[0]), math.sin(obs.y[0])
-        jp, jy = p.T_pp + ml2, p.T_yy + ml2 * c * c
-        e, de = obs.y - obs.xd, obs.y_dot - obs.xd_dot
-        v = obs.xd_ddot - self.kp * e - self.kd * de
-        b1 = (-p.m_v * p.g_v * p.l_a * c - p.D_pp * obs.y_dot[0] - ml2 * obs.y_dot[1] ** 2 * s * c) / jp
-        b2 = (-p.D_yy * obs.y_dot[1] + 2 * ml2 * obs.y_dot[0] * obs.y_dot[1] * s * c) / jy
-        n = np.array([[p.L_ff / jp, p.L_fd / jp], [p.L_df / jy, p.L_dd / jy]])
-        u = np.linalg.solve(n, v - np.array([b1, b2]))
-        self.last = (float(e[0]), float(e[1]))
-        return float(u[0]), float(u[1])
-
-    def signals(self):
-        return {"pd_e1": self.last[0], "pd_e2": self.last[1]}
-'''
-(work / "pd.py").write_text(CODE)
+EXAMPLE = Path(heli2dof.__file__).resolve().parents[2] / "examples" / "pd_controller.py"
+source = EXAMPLE.read_text()
+display(Markdown(f"```python\n{source}```"))
+(work / "pd.py").write_text(source)
 sys.path.insert(0, str(work))
 from pd import PDController  # noqa: E402
 

@@ -47,6 +47,42 @@ def test_cli_quick_start_commands_run(tmp_path):
         assert r.returncode == 0, (args, r.stderr)
 
 
+def test_getting_started_commands_parse_and_run(tmp_path):
+    block = re.search(r"```sh\n(heli2dof list.*?)```", PAGES["getting-started.md"], re.S).group(1)
+    cmds = _commands(block)
+    assert len(cmds) >= 8
+    for args in cmds:
+        if args[0] in ("reproduce", "tune"):  # long runs: accepted by the parser only
+            r = subprocess.run([sys.executable, "-m", "heli2dof", *args, "--help"], capture_output=True, text=True)
+            assert r.returncode == 0, (args, r.stderr)
+            continue
+        if "my_scenario.toml" in args:  # the user's own file: here, case 1 saved under that name
+            from heli2dof import load_scenario, save_scenario
+
+            save_scenario(load_scenario("case1"), tmp_path / "my_scenario.toml")
+        if args[0] in ("run", "compare", "feasibility") and "--out" not in args:
+            args += ["--out", str(tmp_path / f"o{len(list(tmp_path.iterdir()))}")]
+        if args[0] in ("run", "compare"):
+            args += ["--set", "duration=1"]
+        if args[0] == "rig":  # real time: a short run
+            args += ["--set", "duration=0.5", "--out", str(tmp_path / "rig")]
+        if args[0] == "twin":  # waits rig.twin_timeout for a first packet, then stops by itself
+            args += ["--port", "0", "--set", "rig.twin_timeout=0.5"]
+        if args[0] == "feasibility":
+            args += ["--set", "duration=1", "--ocp-step", "0.05"]
+        r = subprocess.run([sys.executable, "-m", "heli2dof", *args], capture_output=True, text=True, cwd=tmp_path)
+        assert r.returncode == 0, (args, r.stderr)
+
+
+def test_getting_started_python_example_runs(tmp_path, monkeypatch):
+    blocks = re.findall(r"```python\n(.*?)```", PAGES["getting-started.md"], re.S)
+    assert blocks
+    monkeypatch.chdir(tmp_path)
+    for code in blocks:
+        exec(compile(code, "getting-started.md", "exec"), {})
+    assert (tmp_path / "results" / "case1_nosat" / "metrics.json").is_file()
+
+
 def test_readme_is_a_short_entry_page():
     lines = README.splitlines()
     assert len(lines) <= 150, f"{len(lines)} lines"

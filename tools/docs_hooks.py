@@ -141,9 +141,10 @@ def layers_diagram() -> str:
     for c in contracts:
         root = c.get("containers", [linter.get("root_package", "heli2dof")])
         layers = c["layers"]
-        out += [f"**{c.get('name', 'layers')}** (container {', '.join(f'`{r}`' for r in root)}; "
-                "top to bottom: a module imports only from its own layer or those below it):", "",
-                "```text"]
+        out += [f"**{c.get('name', 'layers')}** (container {', '.join(f'`{r}`' for r in root)}, drawn from the "
+                "`[tool.importlinter]` contract of pyproject.toml, which `tests/test_layers.py` checks): a module "
+                "imports only from its own layer or those below it. In a layer, `a | b` are independent (neither "
+                "imports the other) and `a : b` may import each other.", "", "```text"]
         width = max(len(_layer_text(layer)) for layer in layers) + 4
         for i, layer in enumerate(layers):
             text = _layer_text(layer)
@@ -157,9 +158,11 @@ def layers_diagram() -> str:
     return "\n".join(out)
 
 
-def _layer_text(layer: str) -> str:
-    # import-linter: "a | b" independent siblings, "a : b" siblings that may import each other
-    return "   ".join(p.strip() for p in re.split(r"[|:]", layer))
+def _layer_text(layer: str, root: str = "heli2dof") -> str:
+    """One layer as the diagram shows it: module names without the root package, import-linter's
+    separators kept ("a | b": independent siblings; "a : b": siblings that may import each other)."""
+    parts = re.split(r"\s*([|:])\s*", layer.strip())
+    return " ".join(p.removeprefix(f"{root}.") if p not in "|:" else p for p in parts)
 
 
 _EQ = re.compile(r"(?<![\w.^])\((\d{1,2})\)(?:\s*[-\u2013]\s*\((\d{1,2})\))?")

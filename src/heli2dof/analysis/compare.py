@@ -45,7 +45,7 @@ def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
     from ..sim.results import headline
     from ..sim.simulate import InfeasibleInitialCondition, simulate
 
-    from ..sim.results import loop_text
+    from ..sim.headline import loop_text
     from ..sim.simulate import as_sampled
 
     rows = []
@@ -134,38 +134,53 @@ def plot_overlay(rows: list[dict], path: Path | None = None, title: str = ""):
 
     A third row, (e) and (f), shows the errors after :data:`ZOOM_FROM` s on their own scale,
     where the start-up transient no longer hides the differences between controllers.
+    The error panels draw Q_f and -Q_g over [T_x, T_y) and, where 0 < omega < 1, the limits
+    Q_f/omega and -Q_g/omega that a barrier enforces and that the reported tube violations are
+    measured against. The title's last line names the sensor and the actuator lag, and a legend
+    names each controller's loop when they differ.
     """
-    from ..sim.figures import _plt, legend, save
+    from ..sim.figures import _effective_limits, _plt, actuator_text, legend, save, sensor_text
+    from ..sim.headline import loop_text
 
     plt = _plt()
     fig, axes3 = plt.subplots(3, 2, figsize=(11, 10))
     axes = axes3[:2]
     styles = ["-", "--", "-.", ":"]
     ran = [r for r in rows if r["result"] is not None]
+    loops = {r["controller"]: loop_text(r["result"].scenario) for r in ran}
+    mixed = len(set(loops.values())) > 1
+
+    def name(r):
+        return f"{r['controller']} ({loops[r['controller']]})" if mixed else r["controller"]
+
+    # the reference and the bounds are the scenario's: drawn from the longest run
+    longest = max(ran, key=lambda r: float(r["result"].t[-1]) if r["result"].t.size else 0.0) if ran else None
     if ran:
-        ref = ran[0]["result"]
+        ref = longest["result"]
         for col, (x, xd) in enumerate((("theta", "theta_d"), ("psi", "psi_d"))):
             axes[0, col].plot(ref.t, ref[xd], color="k", lw=0.9, ls="--", label="x_d")
     for i, r in enumerate(ran):
         res = r["result"]
         ls = styles[i % len(styles)]
         for col, (x, e) in enumerate((("theta", "e11"), ("psi", "e12"))):
-            axes[0, col].plot(res.t, res[x], ls=ls, lw=1.1, label=r["controller"])
-            axes[1, col].plot(res.t, res[e], ls=ls, lw=1.1, label=r["controller"])
+            axes[0, col].plot(res.t, res[x], ls=ls, lw=1.1, label=name(r))
+            axes[1, col].plot(res.t, res[e], ls=ls, lw=1.1, label=name(r))
     if ran:
-        sc = ran[0]["result"].scenario
-        c = sc.constraint
-        t = ran[0]["result"].t
+        ref = longest["result"]
+        c = ref.scenario.constraint
+        t = ref.t
         win = (t >= c.T_x) & (t < c.T_y)
         for col in (0, 1):
             if win.any():
-                axes[1, col].plot(t[win], ran[0]["result"][f"Qf{col + 1}"][win], color="tab:red", lw=0.8, label="Q_f, -Q_g")
-                axes[1, col].plot(t[win], -ran[0]["result"][f"Qg{col + 1}"][win], color="tab:red", lw=0.8)
+                axes[1, col].plot(t[win], ref[f"Qf{col + 1}"][win], color="tab:red", lw=0.8, label="Q_f, -Q_g")
+                axes[1, col].plot(t[win], -ref[f"Qg{col + 1}"][win], color="tab:red", lw=0.8)
+            errors = np.concatenate([r["result"][f"e1{col + 1}"] for r in ran])
+            _effective_limits(axes[1, col], ref, col + 1, errors[np.isfinite(errors)])
     for i, r in enumerate(ran):
         res = r["result"]
         late = res.t >= ZOOM_FROM
         for col, e in enumerate(("e11", "e12")):
-            axes3[2, col].plot(res.t[late], res[e][late], ls=styles[i % len(styles)], lw=1.0, label=r["controller"])
+            axes3[2, col].plot(res.t[late], res[e][late], ls=styles[i % len(styles)], lw=1.0, label=name(r))
     for col in (0, 1):
         axes3[2, col].set_title(f"({'ef'[col]}) e1{col + 1} after t = {ZOOM_FROM:g} s", fontsize=9)
         axes3[2, col].grid(alpha=0.3)
@@ -198,6 +213,10 @@ def plot_overlay(rows: list[dict], path: Path | None = None, title: str = ""):
         legend(ax, fontsize=7)
     if cannot:
         title = (title + "\n" if title else "") + f"cannot start: {', '.join(cannot)} (initial error outside the bounds)"
+    if ran:  # the sensor as the sampled runs see it (a continuous run reads the true state)
+        sc = next((r["result"].scenario for r in ran if r["result"].scenario.loop.mode == "sampled"),
+                  ran[0]["result"].scenario)
+        title = (title + "\n" if title else "") + f"{sensor_text(sc)}; {actuator_text(sc)}"
     axes[0, 0].set_ylabel("Theta (rad)")
     axes[0, 1].set_ylabel("Psi (rad)")
     axes[1, 0].set_ylabel("e11 (rad)")

@@ -91,21 +91,39 @@ def _constrained(result: SimulationResult) -> np.ndarray:
     return (result.t >= c.T_x) & (result.t < c.T_y)
 
 
-def _mark_event(ax, result: SimulationResult) -> None:
+def _event_on_right(ax, result: SimulationResult) -> bool:
+    """Whether the run's event lies in the right half of the axes' time range."""
+    x0, x1 = ax.get_xlim()
+    return (result.event_time - x0) > 0.5 * (x1 - x0)
+
+
+def _mark_event(ax, result: SimulationResult, label: bool = True) -> None:
+    """A dotted line where the run stopped and, if ``label``, what stopped it.
+
+    The label sits at the bottom of the axes on the side of the line that has room (left of a
+    line in the right half), so it stays inside its panel and clear of the legends at the top.
+    """
     if result.event_time is not None:
         what = {"barrier_singular": f"{result.event_axis} barrier singular",
                 "out_of_range": f"{result.event_axis} out of range"}.get(result.status, result.status.replace("_", " "))
         ax.axvline(result.event_time, color=C_EVENT, ls=":", lw=1.2)
-        ax.annotate(f"{what}\nt = {result.event_time:.3f} s", (result.event_time, 1.0),
-                    xycoords=("data", "axes fraction"), xytext=(3, -3), textcoords="offset points",
-                    va="top", fontsize=7, color=C_EVENT)
+        if not label:
+            return
+        right_half = _event_on_right(ax, result)
+        ax.annotate(f"{what}\nt = {result.event_time:.3f} s", (result.event_time, 0.0),
+                    xycoords=("data", "axes fraction"), xytext=(-4 if right_half else 4, 4),
+                    textcoords="offset points", ha="right" if right_half else "left", va="bottom",
+                    fontsize=7, color=C_EVENT,
+                    bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.8))
 
 
 def _input_scale(ax, u: np.ndarray, bound: float) -> None:
     """Symmetric-log axis when the commanded input exceeds its bound tenfold (windup).
 
-    Ticks at 0 and at most three decades on each side, the lowest two decades clear of the
-    linear band, labelled ``1e7`` style, so that no labels overlap near zero.
+    Labelled ticks at 0, at the saturation bound +-bound (the edge of the linear band) and at up
+    to three decades on each side between 3 bound (clear of the bound's label) and the peak, so
+    that every panel has ticks to read its peak against (``100``, ``1000``, ``1e4`` style); the
+    axis extends to the peak.
     """
     from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
 
@@ -115,19 +133,29 @@ def _input_scale(ax, u: np.ndarray, bound: float) -> None:
     if top <= 10 * bound:
         return
     ax.set_yscale("symlog", linthresh=bound, linscale=0.5)
-    lo_dec = int(math.floor(math.log10(bound))) + 2  # two decades clear of the linear band
-    hi_dec = max(lo_dec, int(math.floor(math.log10(top))))
+    lo_dec = int(math.ceil(math.log10(3.0 * bound)))  # the first decade clear of the bound's label
+    hi_dec = int(math.floor(math.log10(top)))  # >= lo_dec, since top > 10 bound
     stride = max(1, int(math.ceil((hi_dec - lo_dec + 1) / 3)))
     decades = list(range(hi_dec, lo_dec - 1, -stride))
-    ticks = [0.0, *(10.0 ** d for d in decades), *(-(10.0 ** d) for d in decades)]
+    ticks = [0.0, bound, -bound, *(10.0 ** d for d in decades), *(-(10.0 ** d) for d in decades)]
+    finite = u[np.isfinite(u)]
+    peak = float(finite[np.argmax(np.abs(finite))])
+    # the peak itself, where its label is clear of the decade's below it: at least 8 % of the axis
+    # height, which spans 2 (linscale + log10(top / bound)) decade units
+    if math.log10(abs(peak)) - hi_dec >= 0.08 * 2 * (0.5 + math.log10(top / bound)):
+        ticks.append(float(f"{peak:.3g}"))
     ax.yaxis.set_major_locator(FixedLocator(sorted(set(ticks))))
     ax.yaxis.set_minor_locator(NullLocator())
+    low, high = ax.get_ylim()
+    ax.set_ylim(min(low, -1.05 * bound), max(high, 1.05 * bound))
 
     def label(v, _pos):
         if v == 0:
             return "0"
+        if abs(abs(v) - bound) <= 1e-9 * bound or abs(math.log10(abs(v)) - round(math.log10(abs(v)))) > 1e-9:
+            return f"{v:.3g}"  # the bound or the peak
         d = round(math.log10(abs(v)))
-        return f"{'-' if v < 0 else ''}1e{d}"
+        return f"{10.0 ** d * (1 if v > 0 else -1):g}" if d < 4 else f"{'-' if v < 0 else ''}1e{d}"
 
     ax.yaxis.set_major_formatter(FuncFormatter(label))
 
@@ -166,6 +194,74 @@ def _effective_limits(ax, result: SimulationResult, axis: int, e: np.ndarray) ->
         ax.plot(result.t, lower, color=C_BOUND, ls=":", lw=0.8)
 
 
+def _pair(values, unit: str = "", fmt: str = "g") -> str:
+    """``0.05 s`` for equal axes, ``0.1 / 0.2 s`` (pitch / yaw) otherwise."""
+    a, b = (format(float(v), fmt) for v in values)
+    return f"{a}{unit}" if a == b else f"{a} / {b}{unit}"
+
+
+_LAW_NAMES = {"pid": "PID", "lqr": "LQR with integral action", "smc": "sliding mode"}
+_BARRIER_NAMES = {"time_shift": "time-shift barrier (18)", "atvblf": "ATVBLF barrier", "none": "no barrier"}
+
+
+def controller_text(scenario, controller: str | None = None) -> str:
+    """What controls the run, in words: a Python controller's label, or the law with its switches
+    (``backstepping (45): RBF network, time-shift barrier (18), observer (26) fed S(u)``)."""
+    if controller:
+        return f"Python controller {controller}"
+    c = scenario.controller
+    if c.law == "backstepping":
+        parts = [("RBF network" if c.basis == "rbf" else "FLS") if c.network else "no network",
+                 _BARRIER_NAMES.get(c.barrier, c.barrier),
+                 (f"observer (26) fed {'S(u)' if c.do_input == 'applied' else 'the commanded u'}" if c.observer
+                  else "no observer")]
+        return "backstepping (45): " + ", ".join(parts)
+    if c.law == "mpc":
+        return f"MPC ({scenario.mpc.method}) at {scenario.mpc.rate:g} Hz"
+    return _LAW_NAMES.get(c.law, c.law)
+
+
+def sensor_text(scenario) -> str:
+    """The sensor in words: ``ideal sensor`` or its encoders, noise, velocity filter and delay.
+    The sensor acts only in the sampled loop (a continuous run reads the true state)."""
+    s = scenario.sensor
+    if scenario.loop.mode == "continuous":
+        return "no sensor (the law reads the true state)"
+    parts = []
+    if any(s.counts_per_rev):
+        parts.append(f"encoders {_pair(s.counts_per_rev)} counts/rev")
+    if any(s.noise_std):
+        parts.append(f"noise {_pair(s.noise_std, ' rad')}")
+    if s.velocity == "filter":
+        parts.append(f"filtered velocity ({s.velocity_cutoff:g} Hz)")
+    if s.delay:
+        parts.append(f"delay {s.delay} sample{'s' if s.delay != 1 else ''}")
+    return "sensor: " + (", ".join(parts) if parts else "ideal")
+
+
+def actuator_text(scenario) -> str:
+    """``no actuator lag`` or the lag's time constant (and the DAC step, if any)."""
+    a = scenario.actuator
+    parts = [f"actuator lag {_pair(a.time_constant, ' s')}" if any(a.time_constant) else "no actuator lag"]
+    if any(a.dac_step):
+        parts.append(f"DAC step {_pair(a.dac_step, ' V')}")
+    return ", ".join(parts)
+
+
+def run_text(result: SimulationResult) -> str:
+    """The run a figure shows: controller, loop, sensor and actuator (the second line of its title)."""
+    from .headline import loop_text
+
+    sc = result.scenario
+    return "; ".join((controller_text(sc, getattr(result, "controller", None)), loop_text(sc), sensor_text(sc),
+                      actuator_text(sc)))
+
+
+def _lagged(scenario) -> bool:
+    """Whether the voltage at the rotors (v1, v2) differs from S(u): an actuator lag or a DAC."""
+    return any(scenario.actuator.time_constant) or any(scenario.actuator.dac_step)
+
+
 def _time_span(result) -> float:
     """Right end of the time axis: the data, and the event if it came after the last sample."""
     end = float(result.t[-1]) if result.t.size else 0.0
@@ -186,13 +282,18 @@ def plot_run(result: SimulationResult, path: str | Path | None = None, title: st
     The time axis spans the recorded data (a run that stopped at 15 ms shows 15 ms), and
     each legend lists only what is visible. Signals the run did not record are left out.
 
+    The title names the run: the scenario and :func:`heli2dof.sim.headline.headline` (what
+    happened), then :func:`run_text` (controller, loop, sensor, actuator lag). With an actuator
+    lag or a DAC step, panel (f) also shows the voltage at the rotors, v1 and v2.
+
     Parameters
     ----------
     result : SimulationResult
     path : str or Path, optional
         If given, the figure is saved as ``path`` with suffix ``.png`` and ``.pdf``.
     title : str, optional
-        Defaults to the scenario name and :func:`heli2dof.sim.headline.headline` (what happened).
+        Replaces the headline (the first line; default: the scenario name and
+        :func:`heli2dof.sim.headline.headline`); the run's description stays.
     metrics : dict, optional
         The run's metrics, if already computed (for the title).
     """
@@ -202,7 +303,8 @@ def plot_run(result: SimulationResult, path: str | Path | None = None, title: st
     sc = result.scenario
     t = result.t
     win = _constrained(result)
-    fig, axes = plt.subplots(3, 2, figsize=(11, 9.5), sharex=True)
+    # constrained layout makes room for the title, the labels and the legends as drawn
+    fig, axes = plt.subplots(3, 2, figsize=(11, 9.5), sharex=True, layout="constrained")
     axis_names = (("Theta", "theta", "theta_d", "EF1", "EG1"), ("Psi", "psi", "psi_d", "EF2", "EG2"))
     for col, (label, x, xd, ef, eg) in enumerate(axis_names):
         ax = axes[0, col]
@@ -245,22 +347,30 @@ def plot_run(result: SimulationResult, path: str | Path | None = None, title: st
     for i, ls in ((1, "-"), (2, "--")):
         if _has(result, f"su{i}"):
             ax.plot(t, result[f"su{i}"], ls=ls, lw=1.0, label=f"S(u{i})")
+    lagged = _lagged(sc) and all(_has(result, f"v{i}") for i in (1, 2))
+    if lagged:  # what reaches the rotors after the lag / DAC, which S(u) alone does not show
+        for i, ls in ((1, "-"), (2, "--")):
+            ax.plot(t, result[f"v{i}"], ls=ls, lw=1.0, color=("tab:green", "tab:olive")[i - 1],
+                    label=f"v{i} at the rotor")
     _saturation_lines(ax, sc)
-    ax.set_ylabel("applied S(u) (V)")
-    ax.set_title("(f) input saturation voltages S(u1), S(u2)", fontsize=9)
+    ax.set_ylabel("applied S(u)" + ", rotor v" * lagged + " (V)")
+    ax.set_title("(f) input saturation voltages S(u1), S(u2)" + (" and rotor voltages v1, v2" if lagged else ""),
+                 fontsize=9)
     span = _time_span(result)
     for ax in axes.flat:
+        ax.set_xlim(0, span)
         _mark_event(ax, result)
         ax.grid(alpha=0.3)
-        ax.set_xlim(0, span)
     for ax in axes[2]:
         ax.set_xlabel("t (s)")
-    fig.tight_layout(rect=(0, 0, 1, 0.96))
-    for ax, loc in zip(axes.flat, ("best", "best", "upper right", "upper right", "best", "best")):
+    # "best" keeps a legend clear of the lines; with an event, the legend goes to the top, away
+    # from the event's label at the bottom ("best" weighs a text no more than a few line points)
+    loc = "best" if result.event_time is None else ("upper left" if _event_on_right(axes[0, 0], result) else "upper right")
+    for ax in axes.flat:
         legend(ax, fontsize=7, loc=loc, ncol=2 if ax in axes[0] else 1)
     if title is None:
         title = f"{sc.name}: {headline(result, metrics)}"
-    fig.suptitle(_wrap(title), fontsize=10)
+    fig.suptitle(_wrap(title) + "\n" + _wrap(run_text(result)), fontsize=9)
     if path is not None:
         save(fig, path)
     return fig

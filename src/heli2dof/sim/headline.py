@@ -12,6 +12,11 @@ from ..codes import AXES
 # into a cycle with simulate, whose SimulationResult.plot / metrics use this module.
 
 
+def loop_text(scenario) -> str:
+    """``continuous`` or ``sampled at 1000 Hz``: the loop a run of ``scenario`` ran in."""
+    return "continuous" if scenario.loop.mode == "continuous" else f"sampled at {scenario.loop.rate:g} Hz"
+
+
 def _short(x: float) -> str:
     """``4.2e7`` rather than ``4.2e+07``; ``76.3`` as is."""
     s = f"{x:.2g}" if abs(x) >= 1e4 else f"{x:.3g}"

@@ -16,7 +16,7 @@ import numpy as np
 from .. import storage
 from . import metrics as _metrics
 from ..scenario import files as _scenario
-from .headline import _short, constraint_phrase, headline  # noqa: F401 - re-exported: the one-line wording of a run
+from .headline import _short, constraint_phrase, headline, loop_text  # noqa: F401 - re-exported: the one-line wording of a run
 from .simulate import AXES, SimulationResult
 
 #: The leading columns of trajectory.csv, in this order; every other signal follows.
@@ -57,11 +57,6 @@ def rerun_command(command: str, target: str, out: Path, options: list[str]) -> s
 
     return " ".join(["heli2dof", command, shlex.quote(target), "--out", shlex.quote(str(out)),
                      *map(shlex.quote, options)])
-
-
-def loop_text(scenario) -> str:
-    """``continuous`` or ``sampled at 1000 Hz``: the loop a run of ``scenario`` ran in."""
-    return "continuous" if scenario.loop.mode == "continuous" else f"sampled at {scenario.loop.rate:g} Hz"
 
 
 #: The files of one run, in the order they are written; metrics.json last.

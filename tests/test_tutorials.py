@@ -22,11 +22,11 @@ def test_there_are_four_tutorials():
 
 
 @pytest.mark.parametrize("path", TUTORIALS, ids=lambda p: p.stem)
-def test_tutorial_executes(path, tmp_path):
+def test_tutorial_executes(path, tmp_path, monkeypatch):
     nb = jupytext.read(path)
     assert any(c.cell_type == "markdown" for c in nb.cells) and any(c.cell_type == "code" for c in nb.cells)
-    env_src = str(Path(__file__).resolve().parents[1] / "src")
-    os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (env_src, os.environ.get("PYTHONPATH")) if p)
+    env_src = str(Path(__file__).resolve().parents[1] / "src")  # the kernel imports this checkout's heli2dof
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(p for p in (env_src, os.environ.get("PYTHONPATH")) if p))
     client = nbclient.NotebookClient(nb, timeout=BUDGET_S, kernel_name="python3",
                                      resources={"metadata": {"path": str(tmp_path)}})
     t0 = time.perf_counter()

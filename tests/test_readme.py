@@ -178,3 +178,16 @@ def test_site_python_snippets_run(page, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     for code in blocks:
         exec(compile(code, page, "exec"), {})
+
+
+def test_module_paths_on_the_site_resolve():
+    """Every ``heli2dof.x.y`` a page names exists, so a page cannot keep a path a move made stale."""
+    from tests.test_module_paths_in_docs_resolve import DOTTED, resolves
+
+    generated = {"REPRODUCTION.md", "COMPARISON.md", "REALISM.md", "ROBUSTNESS.md", "BEYOND.md", "RIG.md"}
+    # (the reports are rewritten by make reproduce; their generators are checked in the sources)
+    texts = {"README.md": README, **{p: t for p, t in PAGES.items() if p not in generated},
+             **{p.name: p.read_text() for p in (ROOT / "docs" / "tutorials").glob("*.py")}}
+    stale = [f"{page}: {m.group(0)}" for page, text in texts.items() for m in DOTTED.finditer(text)
+             if not resolves(m.group(0).rstrip("."))]
+    assert not stale, stale

@@ -11,7 +11,7 @@
 # %% [markdown]
 # # Tutorial 4: a gymnasium agent
 #
-# `import heli2dof` registers the environment `heli2dof/Heli2DOF-v0`. One step is one control
+# `import heli2dof.envs` registers the environment `heli2dof/Heli2DOF-v0`. One step is one control
 # period of the sampled loop (1 ms at the default `loop.rate` of 1000 Hz); the plant, its
 # uncertainty, the disturbance, the sensor and the actuator are those of the scenario. The
 # constraint is not in the reward: it is in `info["constraint_values"]`, as safe-control-gym
@@ -27,7 +27,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import display
 
-import heli2dof
+import heli2dof.envs  # registers heli2dof/Heli2DOF-v0
 
 env = gymnasium.make("heli2dof/Heli2DOF-v0", scenario="case1_fair", overrides={"duration": 15.0})
 core = env.unwrapped

@@ -273,6 +273,24 @@ def _time_span(result) -> float:
     return end * 1.02 if result.event_time is not None else end
 
 
+def _applied_panel(ax, result: SimulationResult) -> None:
+    """Panel (f): S(u1), S(u2) with the limits, and v1, v2 at the rotors where an actuator lag or a
+    DAC makes them differ from S(u)."""
+    sc, t = result.scenario, result.t
+    for i, ls in ((1, "-"), (2, "--")):
+        if _has(result, f"su{i}"):
+            ax.plot(t, result[f"su{i}"], ls=ls, lw=1.0, label=f"S(u{i})")
+    lagged = _lagged(sc) and all(_has(result, f"v{i}") for i in (1, 2))
+    if lagged:  # what reaches the rotors after the lag / DAC, which S(u) alone does not show
+        for i, ls in ((1, "-"), (2, "--")):
+            ax.plot(t, result[f"v{i}"], ls=ls, lw=1.0, color=("tab:green", "tab:olive")[i - 1],
+                    label=f"v{i} at the rotor")
+    _saturation_lines(ax, sc)
+    ax.set_ylabel("applied S(u)" + ", rotor v" * lagged + " (V)")
+    ax.set_title("(f) input saturation voltages S(u1), S(u2)" + (" and rotor voltages v1, v2" if lagged else ""),
+                 fontsize=9)
+
+
 def plot_run(result: SimulationResult, path: str | Path | None = None, title: str | None = None,
              metrics: dict | None = None):
     """Six panels as in Fig. 3-5: (a) Theta, (b) Psi with x_d and E_F/E_G over the
@@ -343,19 +361,7 @@ def plot_run(result: SimulationResult, path: str | Path | None = None, title: st
     _saturation_lines(ax, sc)
     ax.set_ylabel("commanded u (V)")
     ax.set_title("(e) input voltages u1, u2" + (" (symlog scale)" if ax.get_yscale() == "symlog" else ""), fontsize=9)
-    ax = axes[2, 1]
-    for i, ls in ((1, "-"), (2, "--")):
-        if _has(result, f"su{i}"):
-            ax.plot(t, result[f"su{i}"], ls=ls, lw=1.0, label=f"S(u{i})")
-    lagged = _lagged(sc) and all(_has(result, f"v{i}") for i in (1, 2))
-    if lagged:  # what reaches the rotors after the lag / DAC, which S(u) alone does not show
-        for i, ls in ((1, "-"), (2, "--")):
-            ax.plot(t, result[f"v{i}"], ls=ls, lw=1.0, color=("tab:green", "tab:olive")[i - 1],
-                    label=f"v{i} at the rotor")
-    _saturation_lines(ax, sc)
-    ax.set_ylabel("applied S(u)" + ", rotor v" * lagged + " (V)")
-    ax.set_title("(f) input saturation voltages S(u1), S(u2)" + (" and rotor voltages v1, v2" if lagged else ""),
-                 fontsize=9)
+    _applied_panel(axes[2, 1], result)
     span = _time_span(result)
     for ax in axes.flat:
         ax.set_xlim(0, span)

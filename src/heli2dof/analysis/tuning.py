@@ -172,15 +172,15 @@ def tune(train: Scenario | None = None, max_evals: int = 400, log=print) -> dict
     log("tuning LQR on the training scenario ...")
     q, c_lqr, n_lqr = _search(lambda q: with_lqr(train, q), LQR_START, max_evals, log)
     log("tuning SMC on the training scenario ...")
-    ws, c_smc, n_smc = _search(lambda g: with_smc(train, g), SMC_START, max_evals, log)
+    w_smc, c_smc, n_smc = _search(lambda g: with_smc(train, g), SMC_START, max_evals, log)
     w = np.minimum(np.round(w, 4), MAX_BANDWIDTH)
-    ws = np.minimum(np.round(ws, 4), MAX_BANDWIDTH)
+    w_smc = np.minimum(np.round(w_smc, 4), MAX_BANDWIDTH)
     pid = pid_gains(w)
     lqr = replace(train.lqr, q_angle=round(float(q[0]), 4), q_rate=round(float(q[1]), 4),
                   q_integral=round(float(q[2]), 4))
     return {"pid": pid, "pid_poles": [float(w[0]), float(w[1])], "lqr": lqr,
             "lqr_bandwidth": lqr_bandwidth(with_lqr(train, [lqr.q_angle, lqr.q_rate, lqr.q_integral])),
-            "smc": smc_gains(ws, train), "smc_poles": [float(ws[0]), float(ws[1])],
+            "smc": smc_gains(w_smc, train), "smc_poles": [float(w_smc[0]), float(w_smc[1])],
             "pid_cost": c_pid, "lqr_cost": c_lqr, "smc_cost": c_smc,
             "pid_evaluations": n_pid, "lqr_evaluations": n_lqr, "smc_evaluations": n_smc,
             "start_smc_cost": cost(with_smc(train, SMC_START)),

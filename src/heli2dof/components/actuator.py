@@ -8,7 +8,7 @@ Per axis::
 The saturation S(u) of (8) stays where it is, on the command (:mod:`heli2dof.model.plant`).
 The lag models the rotor's speed (and so its thrust) following the voltage: the AERO 2
 thruster's mechanical time constant ``R_m J / (k_t k_m)`` is 0.21 s unloaded (NOTES 3).
-The lag state is part of the plant state (``xp[4:6]``) and starts at the first applied
+The lag state is part of the plant state (``xp[XP_LAG]``) and starts at the first applied
 command, as if the motor had settled on it.
 """
 
@@ -17,11 +17,8 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import inlined_kernel
+from ..layout import A_DAC1, A_DAC2, A_T1, A_T2, N_AP, XP_V1, XP_V2  # noqa: F401 (A_*, N_AP re-exported)
 from .quantiser import quantise
-
-# Layout of the actuator parameter vector.
-A_T1, A_T2, A_DAC1, A_DAC2 = range(4)
-N_AP = 4
 
 
 def parameters(actuator) -> np.ndarray:
@@ -45,9 +42,9 @@ def _lag(v, a, tc):
 
 @inlined_kernel
 def lag_input(xp, a1, a2, ap, dxp):
-    """The voltages driving the plant and the lag states' rates ``dxp[4:6]``; returns ``(v1, v2)``."""
-    v1, dxp[4] = _lag(xp[4], a1, ap[A_T1])
-    v2, dxp[5] = _lag(xp[5], a2, ap[A_T2])
+    """The voltages driving the plant and the lag states' rates ``dxp[XP_LAG]``; returns ``(v1, v2)``."""
+    v1, dxp[XP_V1] = _lag(xp[XP_V1], a1, ap[A_T1])
+    v2, dxp[XP_V2] = _lag(xp[XP_V2], a2, ap[A_T2])
     return v1, v2
 
 

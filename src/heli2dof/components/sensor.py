@@ -31,13 +31,12 @@ import math
 import numpy as np
 
 from .._jit import inlined_kernel
+from ..layout import (  # noqa: F401 (SP_*, SS_*, N_SP re-exported)
+    MEAS_Y1, MEAS_Y1_DOT, MEAS_Y2, MEAS_Y2_DOT, N_MEAS, N_SP, SP_A, SP_A11, SP_A12, SP_A21, SP_A22, SP_B, SP_B1,
+    SP_B2, SP_DELAY, SP_FILTER, SP_Q1, SP_Q2, SP_STD1, SP_STD2, SP_STDS, SS_F, SS_F1, SS_F1_RATE, SS_F2,
+    SS_F2_RATE, SS_FILTERS, SS_INDEX, SS_RING, SS_RINGS, XP_PSI, XP_PSI_DOT, XP_THETA, XP_THETA_DOT,
+)
 from .quantiser import quantise
-
-# Layout of the sensor parameter vector.
-(SP_Q1, SP_Q2, SP_STD1, SP_STD2, SP_FILTER, SP_A11, SP_A12, SP_A21, SP_A22, SP_B1, SP_B2, SP_DELAY) = range(12)
-N_SP = 12
-# Layout of the sensor state: filter states of both axes, ring index, ring of (y1, y2, y1_dot, y2_dot).
-SS_F, SS_INDEX, SS_RING = 0, 4, 5
 VELOCITY_MODES = ("exact", "filter")
 
 
@@ -58,14 +57,14 @@ def filter_matrices(cutoff_hz: float, damping: float, h: float) -> tuple[np.ndar
 def parameters(sensor, h: float) -> np.ndarray:
     """The vector the kernel reads, from a :class:`~heli2dof.scenario.config.Sensor` and the period ``h``."""
     sp = np.zeros(N_SP)
-    for i, c in enumerate(sensor.counts_per_rev):
-        sp[SP_Q1 + i] = 2.0 * math.pi / c if c > 0 else 0.0
-    sp[SP_STD1:SP_STD2 + 1] = sensor.noise_std
+    for slot, c in zip((SP_Q1, SP_Q2), sensor.counts_per_rev):
+        sp[slot] = 2.0 * math.pi / c if c > 0 else 0.0
+    sp[SP_STDS] = sensor.noise_std
     if sensor.velocity == "filter":
         a, b = filter_matrices(sensor.velocity_cutoff, sensor.velocity_damping, h)
         sp[SP_FILTER] = 1.0
-        sp[SP_A11:SP_A22 + 1] = a.ravel()
-        sp[SP_B1:SP_B2 + 1] = b
+        sp[SP_A] = a.ravel()
+        sp[SP_B] = b
     sp[SP_DELAY] = sensor.delay
     return sp
 
@@ -73,10 +72,12 @@ def parameters(sensor, h: float) -> np.ndarray:
 def initial_state(sp: np.ndarray, xp0: np.ndarray) -> np.ndarray:
     """Sensor state at t = 0 (filters at ``[y_0, x2(0)]``, ring full of the first sample)."""
     delay = int(sp[SP_DELAY])
-    ss = np.zeros(SS_RING + 4 * (delay + 1))
-    y = [quantise(xp0[i], sp[SP_Q1 + i]) for i in range(2)]
-    ss[SS_F:SS_F + 4] = [y[0], xp0[2], y[1], xp0[3]]
-    ss[SS_RING:] = np.tile([y[0], y[1], xp0[2], xp0[3]], delay + 1)
+    ss = np.zeros(SS_RING + N_MEAS * (delay + 1))
+    y1, y2 = quantise(xp0[XP_THETA], sp[SP_Q1]), quantise(xp0[XP_PSI], sp[SP_Q2])
+    sample = np.zeros(N_MEAS)
+    sample[[MEAS_Y1, MEAS_Y2, MEAS_Y1_DOT, MEAS_Y2_DOT]] = y1, y2, xp0[XP_THETA_DOT], xp0[XP_PSI_DOT]
+    ss[[SS_F1, SS_F1_RATE, SS_F2, SS_F2_RATE]] = y1, xp0[XP_THETA_DOT], y2, xp0[XP_PSI_DOT]
+    ss[SS_RINGS] = np.tile(sample, delay + 1)
     return ss
 
 
@@ -90,38 +91,38 @@ def noise_block(rng: np.random.Generator, n: int) -> np.ndarray:
 def sense(xp, sp, ss, noise, meas):
     """One sampling instant: writes ``meas = [y1, y2, y1_dot, y2_dot]`` seen by the controller
     and advances the sensor state ``ss``; ``xp`` the true plant state, ``noise`` 2 standard normals."""
-    y1 = quantise(xp[0], sp[SP_Q1]) + sp[SP_STD1] * noise[0]
-    y2 = quantise(xp[1], sp[SP_Q2]) + sp[SP_STD2] * noise[1]
+    y1 = quantise(xp[XP_THETA], sp[SP_Q1]) + sp[SP_STD1] * noise[0]
+    y2 = quantise(xp[XP_PSI], sp[SP_Q2]) + sp[SP_STD2] * noise[1]
     if sp[SP_FILTER] != 0.0:
-        v1 = ss[SS_F + 1]
-        v2 = ss[SS_F + 3]
+        v1 = ss[SS_F1_RATE]
+        v2 = ss[SS_F2_RATE]
         a11, a12, a21, a22 = sp[SP_A11], sp[SP_A12], sp[SP_A21], sp[SP_A22]
-        f0, f1 = ss[SS_F], ss[SS_F + 1]
-        ss[SS_F] = a11 * f0 + a12 * f1 + sp[SP_B1] * y1
-        ss[SS_F + 1] = a21 * f0 + a22 * f1 + sp[SP_B2] * y1
-        f0, f1 = ss[SS_F + 2], ss[SS_F + 3]
-        ss[SS_F + 2] = a11 * f0 + a12 * f1 + sp[SP_B1] * y2
-        ss[SS_F + 3] = a21 * f0 + a22 * f1 + sp[SP_B2] * y2
+        f0, f1 = ss[SS_F1], ss[SS_F1_RATE]
+        ss[SS_F1] = a11 * f0 + a12 * f1 + sp[SP_B1] * y1
+        ss[SS_F1_RATE] = a21 * f0 + a22 * f1 + sp[SP_B2] * y1
+        f0, f1 = ss[SS_F2], ss[SS_F2_RATE]
+        ss[SS_F2] = a11 * f0 + a12 * f1 + sp[SP_B1] * y2
+        ss[SS_F2_RATE] = a21 * f0 + a22 * f1 + sp[SP_B2] * y2
     else:
-        v1 = xp[2]
-        v2 = xp[3]
+        v1 = xp[XP_THETA_DOT]
+        v2 = xp[XP_PSI_DOT]
     delay = int(sp[SP_DELAY])
     if delay == 0:
-        meas[0] = y1
-        meas[1] = y2
-        meas[2] = v1
-        meas[3] = v2
+        meas[MEAS_Y1] = y1
+        meas[MEAS_Y2] = y2
+        meas[MEAS_Y1_DOT] = v1
+        meas[MEAS_Y2_DOT] = v2
         return
     n = delay + 1
     k = int(ss[SS_INDEX])
-    base = SS_RING + 4 * (k % n)
-    ss[base] = y1
-    ss[base + 1] = y2
-    ss[base + 2] = v1
-    ss[base + 3] = v2
-    old = SS_RING + 4 * ((k + 1) % n)  # the slot written delay samples ago
-    meas[0] = ss[old]
-    meas[1] = ss[old + 1]
-    meas[2] = ss[old + 2]
-    meas[3] = ss[old + 3]
+    base = SS_RING + N_MEAS * (k % n)
+    ss[base + MEAS_Y1] = y1
+    ss[base + MEAS_Y2] = y2
+    ss[base + MEAS_Y1_DOT] = v1
+    ss[base + MEAS_Y2_DOT] = v2
+    old = SS_RING + N_MEAS * ((k + 1) % n)  # the slot written delay samples ago
+    meas[MEAS_Y1] = ss[old + MEAS_Y1]
+    meas[MEAS_Y2] = ss[old + MEAS_Y2]
+    meas[MEAS_Y1_DOT] = ss[old + MEAS_Y1_DOT]
+    meas[MEAS_Y2_DOT] = ss[old + MEAS_Y2_DOT]
     ss[SS_INDEX] = float((k + 1) % n)

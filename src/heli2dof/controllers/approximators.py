@@ -20,7 +20,6 @@ import math
 import numpy as np
 
 from .._jit import kernel
-
 from ..codes import INPUT_DIM, diagonal_centres  # noqa: F401 - re-exported: the network's input and centres
 
 

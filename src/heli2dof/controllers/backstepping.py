@@ -15,11 +15,11 @@ logic system), ``barrier = "atvblf"`` (Tee-Ren-Ge, :mod:`heli2dof.controllers.at
 ``atvblf_wide`` its wide-bound variant) or ``"none"``
 (backstepping on z1), ``observer = false``, ``network = false``, ``do_input``.
 
-Controller state ``xc`` (:func:`backstepping_law`)::
+Controller state ``xc`` (:func:`backstepping_law`; slots ``XC_*`` of :mod:`heli2dof.layout`)::
 
-    xc[0:2]  varrho     observer (26)
-    xc[2:4]  alpha_M    DSC filter (40)
-    xc[4:]   W_hat      adaptive law (46), row-major (nodes, 2)
+    XC_VARRHOS   varrho     observer (26)
+    XC_ALPHA_MS  alpha_M    DSC filter (40)
+    XC_WS        W_hat      adaptive law (46), row-major (nodes, 2)
 
 In the sampled loop all three advance by forward Euler at the control period from the
 sampled measurement (see :mod:`heli2dof.controllers.base`).
@@ -39,29 +39,24 @@ from .approximators import (
     INPUT_DIM, fls_basis, fls_width, grid_centres, network_output, rbf_basis_diagonal, weight_norm, weight_update,
 )
 from .atvblf import atvblf_bound, atvblf_cross, atvblf_virtual_control
-from .base import (
-    C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF1_DOT, C_QF2, C_QF2_DOT, C_QG1, C_QG1_DOT, C_QG2,
-    C_QG2_DOT, C_RECORD, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2, C_XD_DOT1,
-    C_XD_DOT2, EV_OK, EV_VIOLATED_PITCH, EV_VIOLATED_YAW, LAW_SIGNATURE, S_AMOUNT, S_OWN, S_U1, S_U2,
-    ControllerSpec,
+from ..errors import BarrierDomainError
+from ..layout import (  # noqa: F401 (P_*, XC_*, G_* re-exported: the law's layouts)
+    AXES, BACKSTEPPING_SIGNALS, C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF1_DOT, C_QF2, C_QF2_DOT, C_QG1,
+    C_QG1_DOT, C_QG2, C_QG2_DOT, C_RECORD, C_T, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1,
+    C_XD2, C_XD_DOT1, C_XD_DOT2, CTX_Y_DOT, G_ALPHA1, G_ALPHA2, G_DHAT1, G_DHAT2, G_E21, G_E22, G_WNORM, G_XI1,
+    G_XI2, N_AXES, NET_PSI, NET_PSI_DOT, NET_THETA, NET_THETA_DOT, NET_XD1, NET_XD2, NET_XD_DOT1, NET_XD_DOT2,
+    P_ATV_BETA, P_ATV_P, P_ATV_WIDE, P_BARRIER, P_BASIS, P_CENTRES, P_DO_INPUT, P_DV, P_GAIN_W, P_K1_1, P_K1_2,
+    P_K2_1, P_K2_2, P_MD1, P_MD2, P_NODES, P_PLANT, P_RATIO, P_SIGMA_W, P_TAU, P_USE_NETWORK, P_USE_OBSERVER, P_V0,
+    P_VARIANCE, S_AMOUNT, S_OWN, S_U1, S_U2, XC_ALPHA_M, XC_ALPHA_M1, XC_ALPHA_M2, XC_ALPHA_MS, XC_VARRHO,
+    XC_VARRHO1, XC_VARRHO2, XC_VARRHOS, XC_W, XC_WS,
 )
+from .base import EV_OK, EV_VIOLATED_PITCH, EV_VIOLATED_YAW, LAW_SIGNATURE, ControllerSpec
 from .observer import DO_INPUT_CODES, observer_estimate, observer_rate
 
 from ..codes import BARRIER_CODES, BASIS_CODES  # noqa: E402 - the structural options' codes in p
 
-# Layout of the parameter vector p.
-(P_K1_1, P_K1_2, P_K2_1, P_K2_2, P_TAU, P_MD1, P_MD2, P_GAIN_W, P_SIGMA_W, P_VARIANCE, P_DO_INPUT,
- P_BASIS, P_BARRIER, P_USE_OBSERVER, P_USE_NETWORK, P_ATV_BETA, P_ATV_P, P_ATV_WIDE,
- P_NODES, P_V0, P_DV, P_RATIO) = range(22)
-P_PLANT = 22          # the nominal plant vector (heli2dof.model.plant), 11 entries
-P_CENTRES = P_PLANT + 11  # the centres, (nodes, INPUT_DIM) row-major
-
-# Layout of the state xc.
-XC_VARRHO, XC_ALPHA_M, XC_W = 0, 2, 4
-
-#: Names of sig[S_OWN:].
-SIGNALS = ("xi1", "xi2", "Dhat1", "Dhat2", "W_norm", "alpha1", "alpha2", "e21", "e22")
-(G_XI1, G_XI2, G_DHAT1, G_DHAT2, G_WNORM, G_ALPHA1, G_ALPHA2, G_E21, G_E22) = range(S_OWN, S_OWN + len(SIGNALS))
+#: Names of sig[S_OWN:] (the ``G_*`` slots of :mod:`heli2dof.layout`).
+SIGNALS = BACKSTEPPING_SIGNALS
 
 
 @kernel
@@ -175,26 +170,26 @@ def backstepping_law(ctx, p, xc, dxc, sig, work):
 
     # DSC filter (40).
     tau = p[P_TAU]
-    dam1 = dsc_filter_rate(al1, xc[XC_ALPHA_M], tau)
-    dam2 = dsc_filter_rate(al2, xc[XC_ALPHA_M + 1], tau)
+    dam1 = dsc_filter_rate(al1, xc[XC_ALPHA_M1], tau)
+    dam2 = dsc_filter_rate(al2, xc[XC_ALPHA_M2], tau)
 
     # Network (12) or Wang FLS basis on X = [x1, x2, x_d, x_d'], and its output W^T H.
     nodes = int(p[P_NODES])
-    w = xc[XC_W:XC_W + 2 * nodes]
-    dw = dxc[XC_W:XC_W + 2 * nodes]
+    w = xc[XC_W:XC_W + N_AXES * nodes]
+    dw = dxc[XC_W:XC_W + N_AXES * nodes]
     md1 = p[P_MD1]
     md2 = p[P_MD2]
     if p[P_USE_NETWORK] != 0.0:
         x_in = work[:INPUT_DIM]
         h = work[INPUT_DIM:INPUT_DIM + nodes]
-        x_in[0] = th
-        x_in[1] = ps
-        x_in[2] = thd
-        x_in[3] = psd
-        x_in[4] = xd1
-        x_in[5] = xd2
-        x_in[6] = xdd1
-        x_in[7] = xdd2
+        x_in[NET_THETA] = th
+        x_in[NET_PSI] = ps
+        x_in[NET_THETA_DOT] = thd
+        x_in[NET_PSI_DOT] = psd
+        x_in[NET_XD1] = xd1
+        x_in[NET_XD2] = xd2
+        x_in[NET_XD_DOT1] = xdd1
+        x_in[NET_XD_DOT2] = xdd2
         centres = p[P_CENTRES:P_CENTRES + nodes * INPUT_DIM].reshape((nodes, INPUT_DIM))
         if p[P_BASIS] == 0.0:
             rbf_basis_diagonal(x_in, centres, p[P_V0], p[P_DV], p[P_RATIO], p[P_VARIANCE], h)
@@ -209,8 +204,8 @@ def backstepping_law(ctx, p, xc, dxc, sig, work):
             dw[j] = 0.0
 
     # Observer estimate (25); without the observer the law does not use it.
-    dh1 = observer_estimate(xc[XC_VARRHO], md1, thd)
-    dh2 = observer_estimate(xc[XC_VARRHO + 1], md2, psd)
+    dh1 = observer_estimate(xc[XC_VARRHO1], md1, thd)
+    dh2 = observer_estimate(xc[XC_VARRHO2], md2, psd)
     obs = p[P_USE_OBSERVER] != 0.0
     u1, u2 = control_law(b1, b2, n11, n12, n21, n22, wh1 / md1, wh2 / md2, c1, c2,
                          dh1 if obs else 0.0, dh2 if obs else 0.0, dam1, dam2,
@@ -222,10 +217,10 @@ def backstepping_law(ctx, p, xc, dxc, sig, work):
     else:
         uo1 = saturation(u1, ctx[C_UMIN1], ctx[C_UMAX1])  # (8)
         uo2 = saturation(u2, ctx[C_UMIN2], ctx[C_UMAX2])
-    dxc[XC_VARRHO] = observer_rate(md1, b1, n11 * uo1 + n12 * uo2, dh1, wh1, e2_1)
-    dxc[XC_VARRHO + 1] = observer_rate(md2, b2, n21 * uo1 + n22 * uo2, dh2, wh2, e2_2)
-    dxc[XC_ALPHA_M] = dam1
-    dxc[XC_ALPHA_M + 1] = dam2
+    dxc[XC_VARRHO1] = observer_rate(md1, b1, n11 * uo1 + n12 * uo2, dh1, wh1, e2_1)
+    dxc[XC_VARRHO2] = observer_rate(md2, b2, n21 * uo1 + n22 * uo2, dh2, wh2, e2_2)
+    dxc[XC_ALPHA_M1] = dam1
+    dxc[XC_ALPHA_M2] = dam2
 
     sig[S_U1] = u1
     sig[S_U2] = u2
@@ -260,7 +255,7 @@ def parameters(sc) -> np.ndarray:
 
 
 def n_states(sc) -> int:
-    return XC_W + 2 * sc.network.nodes
+    return XC_W + N_AXES * sc.network.nodes
 
 
 def work_size(sc) -> int:
@@ -269,19 +264,20 @@ def work_size(sc) -> int:
 
 def initial_state(sc, ctx0: np.ndarray, p: np.ndarray) -> np.ndarray:
     """``varrho(0) = D_hat0 - M_D x2(0)`` so that ``D_hat(0) = D_hat0`` (NOTES 1.4),
-    ``alpha_M(0) = alpha(0)`` (40), ``W_hat(0) = W0``. Raises ``ValueError(event, amount)``
-    when the law cannot act at t = 0 (outside its barrier's domain)."""
+    ``alpha_M(0) = alpha(0)`` (40), ``W_hat(0) = W0``. Raises
+    :class:`~heli2dof.errors.BarrierDomainError` (axis, time, amount) when the law cannot act
+    at t = 0 (outside its barrier's domain)."""
     xc = np.zeros(n_states(sc))
     md = np.asarray(sc.observer.M_D)
-    xc[XC_VARRHO:XC_VARRHO + 2] = np.asarray(sc.observer.D_hat0) - md * ctx0[[C_THETA_DOT, C_PSI_DOT]]
-    xc[XC_W:] = sc.network.W0
+    xc[XC_VARRHOS] = np.asarray(sc.observer.D_hat0) - md * ctx0[CTX_Y_DOT]
+    xc[XC_WS] = sc.network.W0
     dxc = np.zeros_like(xc)
     sig = np.zeros(S_OWN + len(SIGNALS))
     ev = backstepping_law(ctx0, p, xc, dxc, sig, np.zeros(work_size(sc)))
     if ev != EV_OK:
-        raise ValueError(ev, float(sig[S_AMOUNT]))
-    xc[XC_ALPHA_M] = sig[G_ALPHA1]
-    xc[XC_ALPHA_M + 1] = sig[G_ALPHA2]
+        raise BarrierDomainError(AXES[ev - EV_VIOLATED_PITCH], float(ctx0[C_T]), float(sig[S_AMOUNT]))
+    xc[XC_ALPHA_M1] = sig[G_ALPHA1]
+    xc[XC_ALPHA_M2] = sig[G_ALPHA2]
     return xc
 
 

@@ -9,7 +9,7 @@ two meet in one call, the same in both loop modes::
 ``ctx``
     What the controller may know at time ``t`` (read only): the measured state, the
     reference x_d and its derivatives, the constraint omega, Q_f, Q_g and their rates,
-    and the saturation limits; indices ``C_*`` below. In the continuous loop the
+    and the saturation limits; indices ``C_*`` of :mod:`heli2dof.layout`. In the continuous loop the
     "measurement" is the true state at every RK4 stage; in the sampled loop it is the
     sensor's output at the sampling instant.
 ``p``
@@ -21,9 +21,9 @@ two meet in one call, the same in both loop modes::
     control period by forward Euler, ``xc += h dxc`` (how a fixed-step discrete
     controller on a rig is coded), from the sampled measurement.
 ``sig``
-    Outputs: ``sig[0:2]`` the commanded voltages u (before saturation), ``sig[2]`` the
-    amount by which a barrier's domain was left when the law returns a violation, and
-    ``sig[3:]`` the controller's own recorded signals (named by the spec).
+    Outputs (``S_*``): the commanded voltages u (before saturation), the amount by which
+    a barrier's domain was left when the law returns a violation, and from ``S_OWN`` the
+    controller's own recorded signals (named by the spec).
 ``work``
     Scratch of the spec's ``work_size``.
 
@@ -49,16 +49,12 @@ from numba import types
 LAW_SIGNATURE = types.int64(types.float64[::1], types.float64[::1], types.float64[::1], types.float64[::1],
                             types.float64[::1], types.float64[::1])
 
-# Layout of ctx.
-(C_T, C_THETA, C_PSI, C_THETA_DOT, C_PSI_DOT,
- C_XD1, C_XD2, C_XD_DOT1, C_XD_DOT2, C_XD_DDOT1, C_XD_DDOT2,
- C_OMEGA, C_OMEGA_DOT, C_QF1, C_QF1_DOT, C_QF2, C_QF2_DOT, C_QG1, C_QG1_DOT, C_QG2, C_QG2_DOT,
- C_UMIN1, C_UMIN2, C_UMAX1, C_UMAX2, C_RECORD) = range(26)
-N_CTX = 26
-
-# Layout of sig.
-S_U1, S_U2, S_AMOUNT = 0, 1, 2
-S_OWN = 3
+# The layouts of ctx (C_*) and sig (S_*) live in heli2dof.layout; re-exported here.
+from ..layout import (  # noqa: F401
+    C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF1_DOT, C_QF2, C_QF2_DOT, C_QG1, C_QG1_DOT, C_QG2, C_QG2_DOT,
+    C_RECORD, C_T, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2, C_XD_DDOT1, C_XD_DDOT2,
+    C_XD_DOT1, C_XD_DOT2, N_CTX, S_AMOUNT, S_OWN, S_U1, S_U2,
+)
 
 # Event codes (shared with the loop). EV_VIOLATED_*: the law's barrier domain was left (the
 # barrier became singular; the names are kept for the compiled laws that return them).
@@ -79,7 +75,7 @@ class ControllerSpec:
     law : numba function
         The compiled law with :data:`LAW_SIGNATURE`.
     signals : tuple of str
-        Names of ``sig[3:]``, recorded in trajectory.csv.
+        Names of ``sig[S_OWN:]``, recorded in trajectory.csv.
     parameters : callable
         ``parameters(scenario) -> float64 array``: the vector ``p``.
     n_states : callable

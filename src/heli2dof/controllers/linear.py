@@ -2,7 +2,7 @@
 model-based classical baseline, sliding-mode control on the nominal model.
 
 Both act on the same measured state and saturated actuators as the proposed controller.
-Each has its own state, one integrator per axis (``xc[0:2]``, the integral of the tracking
+Each has its own state, one integrator per axis (``xc[XI_1]``, ``xc[XI_2]``, the integral of the tracking
 error ``z1 = x1 - x_d``, recorded as ``z_int1``, ``z_int2``), with conditional-integration
 anti-windup: the integrators hold while any input is saturated. In the sampled loop the
 integrators advance by forward Euler at the control period.
@@ -33,26 +33,30 @@ import numpy as np
 from numba import njit
 
 from .._jit import OPTIONS, kernel
-from ..model.plant import GV, LA, MV, TPP, plant_terms, saturation, solve2
-from .base import (
-    C_PSI, C_PSI_DOT, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2, C_XD_DDOT1,
-    C_XD_DDOT2, C_XD_DOT1, C_XD_DOT2, EV_OK, LAW_SIGNATURE, S_OWN, S_U1, S_U2, ControllerSpec,
+from ..layout import (
+    GV, LA, MV, TPP, C_PSI, C_PSI_DOT, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2, C_XD_DDOT1,
+    C_XD_DDOT2, C_XD_DOT1, C_XD_DOT2, LP_GAINS, LP_PLANT, LQR_DZ1, LQR_DZ2, LQR_I1, LQR_I2, LQR_ROW1, LQR_ROW2,
+    LQR_Z1, LQR_Z2, N_XI, PID_KD1, PID_KD2, PID_KI1, PID_KI2, PID_KP1, PID_KP2,
+    S_OWN, S_U1, S_U2, SMC_ETA1, SMC_ETA2, SMC_K1, SMC_K2, SMC_LAM1, SMC_LAM2, SMC_PHI1, SMC_PHI2, SMC_S1, SMC_S2,
+    SMC_SIGNALS, XI_1, XI_2,
 )
+from ..model.plant import plant_terms, saturation, solve2
+from .base import EV_OK, LAW_SIGNATURE, ControllerSpec
 
 #: Names of the recorded signals of both laws (sig[S_OWN:]).
 SIGNALS = ("z_int1", "z_int2")
-#: Start of the nominal plant vector in p (after the 12 gains).
-P_PLANT = 12
+#: Start of the nominal plant vector in p (after the gains; ``LP_PLANT`` of :mod:`heli2dof.layout`).
+P_PLANT = LP_PLANT
 
 
 @kernel
 def pid_control(p_nom, th, n11, n12, n21, n22, z1, z2, dz1, dz2, i1, i2, xd_ddot1, xd_ddot2, gains):
-    """PID voltages; ``gains = [kp1, kp2, ki1, ki2, kd1, kd2, ...]``.
+    """PID voltages; ``gains`` in the ``PID_*`` slots (kp, ki, kd per axis).
 
     ``n11 ... n22`` is the nominal input matrix N at the measured state (the caller has it).
     """
-    v1 = xd_ddot1 - gains[0] * z1 - gains[2] * i1 - gains[4] * dz1
-    v2 = xd_ddot2 - gains[1] * z2 - gains[3] * i2 - gains[5] * dz2
+    v1 = xd_ddot1 - gains[PID_KP1] * z1 - gains[PID_KI1] * i1 - gains[PID_KD1] * dz1
+    v2 = xd_ddot2 - gains[PID_KP2] * z2 - gains[PID_KI2] * i2 - gains[PID_KD2] * dz2
     ml2 = p_nom[MV] * p_nom[LA] * p_nom[LA]
     g1 = -p_nom[MV] * p_nom[GV] * p_nom[LA] * np.cos(th) / (p_nom[TPP] + ml2)
     return solve2(n11, n12, n21, n22, v1 - g1, v2)
@@ -60,7 +64,7 @@ def pid_control(p_nom, th, n11, n12, n21, n22, z1, z2, dz1, dz2, i1, i2, xd_ddot
 
 @kernel
 def lqr_control(p_nom, xd1, xd2, xd_dot1, xd_dot2, xd_ddot1, xd_ddot2, z1, z2, dz1, dz2, i1, i2, gains):
-    """LQR voltages; ``gains`` holds K (2 x 6, row-major) in its first 12 entries.
+    """LQR voltages; ``gains`` holds K (2 x 6, row-major, the ``LQR_*`` slots).
 
     Written out rather than looped over a tuple of the six errors: indexing a tuple by a
     loop variable is slow in numba.
@@ -68,19 +72,25 @@ def lqr_control(p_nom, xd1, xd2, xd_dot1, xd_dot2, xd_ddot1, xd_ddot2, z1, z2, d
     b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, xd1, xd2, xd_dot1, xd_dot2)
     uf1, uf2 = solve2(n11, n12, n21, n22, xd_ddot1 - b1, xd_ddot2 - b2)
     k = gains
-    u1 = uf1 - (k[0] * z1 + k[1] * z2 + k[2] * dz1 + k[3] * dz2 + k[4] * i1 + k[5] * i2)
-    u2 = uf2 - (k[6] * z1 + k[7] * z2 + k[8] * dz1 + k[9] * dz2 + k[10] * i1 + k[11] * i2)
+    r = LQR_ROW1
+    u1 = uf1 - (k[r + LQR_Z1] * z1 + k[r + LQR_Z2] * z2 + k[r + LQR_DZ1] * dz1 + k[r + LQR_DZ2] * dz2
+                + k[r + LQR_I1] * i1 + k[r + LQR_I2] * i2)
+    r = LQR_ROW2
+    u2 = uf2 - (k[r + LQR_Z1] * z1 + k[r + LQR_Z2] * z2 + k[r + LQR_DZ1] * dz1 + k[r + LQR_DZ2] * dz2
+                + k[r + LQR_I1] * i1 + k[r + LQR_I2] * i2)
     return u1, u2
 
 
 @kernel
 def smc_control(p_nom, th, psi, th_dot, psi_dot, z1, z2, dz1, dz2, xd_ddot1, xd_ddot2, gains):
     """Sliding-mode voltages and the sliding variables ``(u1, u2, s1, s2)``;
-    ``gains = [lam1, lam2, k1, k2, eta1, eta2, phi1, phi2, ...]``."""
-    s1 = dz1 + gains[0] * z1
-    s2 = dz2 + gains[1] * z2
-    v1 = xd_ddot1 - gains[0] * dz1 - gains[2] * s1 - gains[4] * min(1.0, max(-1.0, s1 / gains[6]))
-    v2 = xd_ddot2 - gains[1] * dz2 - gains[3] * s2 - gains[5] * min(1.0, max(-1.0, s2 / gains[7]))
+    ``gains`` in the ``SMC_*`` slots (lam, k, eta, phi per axis)."""
+    s1 = dz1 + gains[SMC_LAM1] * z1
+    s2 = dz2 + gains[SMC_LAM2] * z2
+    v1 = (xd_ddot1 - gains[SMC_LAM1] * dz1 - gains[SMC_K1] * s1
+          - gains[SMC_ETA1] * min(1.0, max(-1.0, s1 / gains[SMC_PHI1])))
+    v2 = (xd_ddot2 - gains[SMC_LAM2] * dz2 - gains[SMC_K2] * s2
+          - gains[SMC_ETA2] * min(1.0, max(-1.0, s2 / gains[SMC_PHI2])))
     b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, th, psi, th_dot, psi_dot)
     u1, u2 = solve2(n11, n12, n21, n22, v1 - b1, v2 - b2)
     return u1, u2, s1, s2
@@ -132,12 +142,12 @@ def _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig):
     su1 = saturation(u1, ctx[C_UMIN1], ctx[C_UMAX1])
     su2 = saturation(u2, ctx[C_UMIN2], ctx[C_UMAX2])
     hold = su1 != u1 or su2 != u2
-    dxc[0] = 0.0 if hold else z1
-    dxc[1] = 0.0 if hold else z2
+    dxc[XI_1] = 0.0 if hold else z1
+    dxc[XI_2] = 0.0 if hold else z2
     sig[S_U1] = u1
     sig[S_U2] = u2
-    sig[S_OWN] = xc[0]
-    sig[S_OWN + 1] = xc[1]
+    sig[S_OWN + XI_1] = xc[XI_1]
+    sig[S_OWN + XI_2] = xc[XI_2]
 
 
 @njit(LAW_SIGNATURE, **OPTIONS)
@@ -147,7 +157,7 @@ def pid_law(ctx, p, xc, dxc, sig, work):
     z1, z2, dz1, dz2 = _errors(ctx)
     p_nom = p[P_PLANT:]
     _, _, n11, n12, n21, n22 = plant_terms(p_nom, th, ctx[C_PSI], ctx[C_THETA_DOT], ctx[C_PSI_DOT])
-    u1, u2 = pid_control(p_nom, th, n11, n12, n21, n22, z1, z2, dz1, dz2, xc[0], xc[1],
+    u1, u2 = pid_control(p_nom, th, n11, n12, n21, n22, z1, z2, dz1, dz2, xc[XI_1], xc[XI_2],
                          ctx[C_XD_DDOT1], ctx[C_XD_DDOT2], p)
     _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig)
     return EV_OK
@@ -158,7 +168,7 @@ def lqr_law(ctx, p, xc, dxc, sig, work):
     """The LQR law of this module as a controller component; ``p = [K (12), nominal plant]``."""
     z1, z2, dz1, dz2 = _errors(ctx)
     u1, u2 = lqr_control(p[P_PLANT:], ctx[C_XD1], ctx[C_XD2], ctx[C_XD_DOT1], ctx[C_XD_DOT2], ctx[C_XD_DDOT1],
-                         ctx[C_XD_DDOT2], z1, z2, dz1, dz2, xc[0], xc[1], p)
+                         ctx[C_XD_DDOT2], z1, z2, dz1, dz2, xc[XI_1], xc[XI_2], p)
     _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig)
     return EV_OK
 
@@ -172,21 +182,21 @@ def smc_law(ctx, p, xc, dxc, sig, work):
                                  ctx[C_XD_DDOT1], ctx[C_XD_DDOT2], p)
     sig[S_U1] = u1
     sig[S_U2] = u2
-    sig[S_OWN] = s1
-    sig[S_OWN + 1] = s2
+    sig[S_OWN + SMC_S1] = s1
+    sig[S_OWN + SMC_S2] = s2
     return EV_OK
 
 
 def smc_parameters(sc) -> np.ndarray:
-    gains = np.zeros(P_PLANT)
+    gains = np.zeros(LP_GAINS)
     g = sc.smc
-    gains[:8] = [*g.lam, *g.k, *g.eta, *g.phi]
+    gains[[SMC_LAM1, SMC_LAM2, SMC_K1, SMC_K2, SMC_ETA1, SMC_ETA2, SMC_PHI1, SMC_PHI2]] = [*g.lam, *g.k, *g.eta, *g.phi]
     return np.concatenate([gains, sc.plant.nominal.vector()])
 
 
 def pid_parameters(sc) -> np.ndarray:
-    gains = np.zeros(P_PLANT)
-    gains[:6] = [*sc.pid.kp, *sc.pid.ki, *sc.pid.kd]
+    gains = np.zeros(LP_GAINS)
+    gains[[PID_KP1, PID_KP2, PID_KI1, PID_KI2, PID_KD1, PID_KD2]] = [*sc.pid.kp, *sc.pid.ki, *sc.pid.kd]
     return np.concatenate([gains, sc.plant.nominal.vector()])
 
 
@@ -197,17 +207,17 @@ def lqr_parameters(sc) -> np.ndarray:
 
 
 def _integrators(sc, ctx0, p) -> np.ndarray:
-    return np.zeros(2)
+    return np.zeros(N_XI)
 
 
 def _spec(name, law, parameters) -> ControllerSpec:
-    return ControllerSpec(name=name, law=law, signals=SIGNALS, parameters=parameters, n_states=lambda sc: 2,
+    return ControllerSpec(name=name, law=law, signals=SIGNALS, parameters=parameters, n_states=lambda sc: N_XI,
                           initial_state=_integrators, work_size=lambda sc: 1, barrier=lambda sc: False)
 
 
 PID_SPEC = _spec("pid", pid_law, pid_parameters)
 #: The sliding-mode law has no state; its recorded signals are the sliding variables s1, s2.
-SMC_SPEC = ControllerSpec(name="smc", law=smc_law, signals=("s1", "s2"), parameters=smc_parameters,
+SMC_SPEC = ControllerSpec(name="smc", law=smc_law, signals=SMC_SIGNALS, parameters=smc_parameters,
                           n_states=lambda sc: 0, initial_state=lambda sc, ctx0, p: np.zeros(0),
                           work_size=lambda sc: 1, barrier=lambda sc: False)
 LQR_SPEC = _spec("lqr", lqr_law, lqr_parameters)

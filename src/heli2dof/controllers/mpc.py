@@ -42,6 +42,7 @@ import time
 
 import numpy as np
 
+from ..layout import CON_MU1, CON_MU2, CON_ORDER, CON_TX, CON_TY
 from ..model import symbolic
 from ..model.plant import plant_terms
 
@@ -129,7 +130,7 @@ class PreviewMPC:
         for j in range(self.n):
             t = obs.t + (j + 1) * self.cfg.step
             r = reference(t, ref)
-            om, _ = time_shift(t, con[0], con[1], con[2], con[3], con[4])
+            om, _ = time_shift(t, con[CON_TX], con[CON_TY], con[CON_MU1], con[CON_MU2], con[CON_ORDER])
             b = constraint_bounds(t, con)
             P[6 + 9 * j:6 + 9 * (j + 1)] = [r[0], r[1], r[2], r[3], om, b[0], b[2], b[4], b[6]]
         return P

@@ -25,11 +25,11 @@ import numpy as np
 
 from ..errors import ControllerError, ScenarioError  # noqa: F401 - ControllerError re-exported
 from ..interrupts import format_user_error, from_user, handling_signals
-from .base import (
-    C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF2, C_QG1, C_QG2, C_T, C_THETA, C_THETA_DOT, C_UMAX1,
-    C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2, C_XD_DDOT1, C_XD_DDOT2, C_XD_DOT1, C_XD_DOT2, EV_OK, N_CTX,
-    S_OWN, S_U1, S_U2,
+from ..layout import (
+    C_OMEGA, C_OMEGA_DOT, C_RECORD, C_T, CTX_QF, CTX_QG, CTX_UMAX, CTX_UMIN, CTX_XD, CTX_XD_DDOT, CTX_XD_DOT,
+    CTX_Y, CTX_Y_DOT, N_CTX, S_OWN, S_U1, S_U2,
 )
+from .base import EV_OK
 
 
 class Observation:
@@ -56,19 +56,19 @@ class Observation:
                  "_preview")
 
     def __init__(self, ctx: np.ndarray, preview=None):
-        c = ctx.copy()  # one copy; the attributes are views of it (slices: fancy indexing costs ~1 us each)
-        self.t = float(c[C_T])
-        self.y = c[C_THETA:C_PSI + 1]
-        self.y_dot = c[C_THETA_DOT:C_PSI_DOT + 1]
-        self.xd = c[C_XD1:C_XD2 + 1]
-        self.xd_dot = c[C_XD_DOT1:C_XD_DOT2 + 1]
-        self.xd_ddot = c[C_XD_DDOT1:C_XD_DDOT2 + 1]
-        self.Qf = c[C_QF1:C_QF2 + 1:C_QF2 - C_QF1]
-        self.Qg = c[C_QG1:C_QG2 + 1:C_QG2 - C_QG1]
-        self.omega = float(c[C_OMEGA])
-        self.omega_dot = float(c[C_OMEGA_DOT])
-        self.u_min = c[C_UMIN1:C_UMIN2 + 1]
-        self.u_max = c[C_UMAX1:C_UMAX2 + 1]
+        own = ctx.copy()  # one copy; the attributes are views of it (slices: fancy indexing costs ~1 us each)
+        self.t = float(own[C_T])
+        self.y = own[CTX_Y]
+        self.y_dot = own[CTX_Y_DOT]
+        self.xd = own[CTX_XD]
+        self.xd_dot = own[CTX_XD_DOT]
+        self.xd_ddot = own[CTX_XD_DDOT]
+        self.Qf = own[CTX_QF]
+        self.Qg = own[CTX_QG]
+        self.omega = float(own[C_OMEGA])
+        self.omega_dot = float(own[C_OMEGA_DOT])
+        self.u_min = own[CTX_UMIN]
+        self.u_max = own[CTX_UMAX]
         self._preview = preview
 
     def preview(self, t: float) -> "Observation":
@@ -218,23 +218,21 @@ class BuiltinController:
         self.ctx = np.zeros(N_CTX)
 
     def _ctx(self, obs: Observation) -> np.ndarray:
-        c = self.ctx
-        c[C_T] = obs.t
-        c[[C_THETA, C_PSI]] = obs.y
-        c[[C_THETA_DOT, C_PSI_DOT]] = obs.y_dot
-        c[[C_XD1, C_XD2]] = obs.xd
-        c[[C_XD_DOT1, C_XD_DOT2]] = obs.xd_dot
-        c[[C_XD_DDOT1, C_XD_DDOT2]] = obs.xd_ddot
-        c[[C_QF1, C_QF2]] = obs.Qf
-        c[[C_QG1, C_QG2]] = obs.Qg
-        c[C_OMEGA] = obs.omega
-        c[C_OMEGA_DOT] = obs.omega_dot
-        c[[C_UMIN1, C_UMIN2]] = obs.u_min
-        c[[C_UMAX1, C_UMAX2]] = obs.u_max
-        from .base import C_RECORD
-
-        c[C_RECORD] = 1.0
-        return c
+        ctx = self.ctx
+        ctx[C_T] = obs.t
+        ctx[CTX_Y] = obs.y
+        ctx[CTX_Y_DOT] = obs.y_dot
+        ctx[CTX_XD] = obs.xd
+        ctx[CTX_XD_DOT] = obs.xd_dot
+        ctx[CTX_XD_DDOT] = obs.xd_ddot
+        ctx[CTX_QF] = obs.Qf
+        ctx[CTX_QG] = obs.Qg
+        ctx[C_OMEGA] = obs.omega
+        ctx[C_OMEGA_DOT] = obs.omega_dot
+        ctx[CTX_UMIN] = obs.u_min
+        ctx[CTX_UMAX] = obs.u_max
+        ctx[C_RECORD] = 1.0
+        return ctx
 
     def reset(self, obs: Observation) -> None:
         self.reset_ctx(self._ctx(obs))

@@ -37,15 +37,27 @@ from gymnasium import spaces
 
 from ..controllers.base import EV_OK
 from ..controllers.user import Observation
+from ..layout import (
+    C_PSI, C_PSI_DOT, C_THETA, C_THETA_DOT, C_XD1, C_XD2, C_XD_DOT1, C_XD_DOT2, CV_LOWER1, CV_LOWER2, CV_UPPER1,
+    CV_UPPER2, N_CV, N_OBS, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2, OBS_E1, OBS_E2, OBS_XD1, OBS_XD2,
+    OBS_XD_DOT1, OBS_XD_DOT2, OBS_Y1, OBS_Y1_DOT, OBS_Y2, OBS_Y2_DOT,
+)
 from ..model.plant import saturation
 from ..scenario import load, override
 from ..scenario.config import Scenario
-from ..sim.loop import O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2, observe
-from ..sim.simulate import as_sampled
+from ..sim.compose import as_sampled
+from ..sim.loop import observe
 from ..sim.stepper import Stepper
 
-#: Bounds of the observation entries: angles, velocities, reference, its rate, error.
+#: Bounds of the observation entries (``OBS_*`` order of :mod:`heli2dof.layout`): angles,
+#: velocities, reference, its rate, error.
 OBS_LIMITS = np.array([50.0, 50.0, 500.0, 500.0, 50.0, 50.0, 500.0, 500.0, 50.0, 50.0], dtype=np.float32)
+assert OBS_LIMITS.shape == (N_OBS,)
+
+
+def _errors(ctx: np.ndarray) -> tuple[float, float]:
+    """The measured tracking error ``y - x_d`` per axis."""
+    return ctx[C_THETA] - ctx[C_XD1], ctx[C_PSI] - ctx[C_XD2]
 
 
 class Heli2DOFEnv(gym.Env):
@@ -100,8 +112,13 @@ class Heli2DOFEnv(gym.Env):
         return float(u[0]), float(u[1])
 
     def _obs(self) -> np.ndarray:
-        c = self._stepper.ctx
-        o = np.array([c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[1] - c[5], c[2] - c[6]])
+        ctx = self._stepper.ctx
+        o = np.zeros(N_OBS)
+        o[OBS_Y1], o[OBS_Y2] = ctx[C_THETA], ctx[C_PSI]
+        o[OBS_Y1_DOT], o[OBS_Y2_DOT] = ctx[C_THETA_DOT], ctx[C_PSI_DOT]
+        o[OBS_XD1], o[OBS_XD2] = ctx[C_XD1], ctx[C_XD2]
+        o[OBS_XD_DOT1], o[OBS_XD_DOT2] = ctx[C_XD_DOT1], ctx[C_XD_DOT2]
+        o[OBS_E1], o[OBS_E2] = _errors(ctx)
         return np.clip(o, -OBS_LIMITS, OBS_LIMITS).astype(np.float32)
 
     def _constraint(self) -> np.ndarray:
@@ -112,8 +129,11 @@ class Heli2DOFEnv(gym.Env):
         ctx = np.zeros(st.ctx.shape[0])
         observe(st.t, st.xp, L.ref, L.con, L.env, row, ctx)
         w = row[O_OMEGA]
-        out = np.array([w * row[O_E11] - row[O_QF1], -row[O_QG1] - w * row[O_E11],
-                        w * row[O_E12] - row[O_QF2], -row[O_QG2] - w * row[O_E12]])
+        out = np.zeros(N_CV)
+        out[CV_UPPER1] = w * row[O_E11] - row[O_QF1]
+        out[CV_LOWER1] = -row[O_QG1] - w * row[O_E11]
+        out[CV_UPPER2] = w * row[O_E12] - row[O_QF2]
+        out[CV_LOWER2] = -row[O_QG2] - w * row[O_E12]
         return np.nan_to_num(out, nan=1e9, posinf=1e9, neginf=-1e9)
 
     def _info(self, u=(0.0, 0.0)) -> dict:
@@ -144,8 +164,7 @@ class Heli2DOFEnv(gym.Env):
             st.start_actuator(u1, u2)
             self._started = True
         ev = st.advance(u1, u2)
-        c = st.ctx
-        e1, e2 = c[1] - c[5], c[2] - c[6]
+        e1, e2 = _errors(st.ctx)
         reward = -float(e1 * e1 + e2 * e2) * self.h
         if not math.isfinite(reward):
             reward = -1e9

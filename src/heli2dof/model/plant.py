@@ -25,9 +25,8 @@ from .._jit import kernel
 
 from ..errors import ConfigError
 
-# Layout of the parameter vector used by the compiled kernels.
-TPP, TYY, LA, MV, GV, DPP, DYY, LFF, LFD, LDF, LDD = range(11)
-N_PLANT_PARAMS = 11
+# Layout of the parameter vector used by the compiled kernels (heli2dof.layout; re-exported).
+from ..layout import DPP, DYY, GV, LA, LDD, LDF, LFD, LFF, MV, N_PLANT_PARAMS, TPP, TYY  # noqa: F401
 
 
 @dataclass(frozen=True)

@@ -19,9 +19,8 @@ import numpy as np
 
 from .._jit import kernel
 
-# Layout of the reference parameter vector.
-REF_TX, REF_TY, REF_STEEPNESS, REF_AMPLITUDE, REF_OFFSET = range(5)
-N_REF_PARAMS = 5
+# Layout of the reference parameter vector (heli2dof.layout; re-exported).
+from ..layout import N_REF_PARAMS, REF_AMPLITUDE, REF_OFFSET, REF_STEEPNESS, REF_TX, REF_TY  # noqa: F401
 
 
 @kernel

@@ -18,12 +18,11 @@ import math
 
 from .._jit import kernel
 
-# Layout of the constraint parameter vector (time shift and bounds).
-CON_TX, CON_TY, CON_MU1, CON_MU2, CON_ORDER = range(5)
-CON_QF_A1, CON_QF_A2, CON_QF_B1, CON_QF_B2 = range(5, 9)
-CON_QG_A1, CON_QG_A2, CON_QG_B1, CON_QG_B2 = range(9, 13)
-CON_FREQ = 13
-N_CON_PARAMS = 14
+# Layout of the constraint parameter vector (time shift and bounds; heli2dof.layout, re-exported).
+from ..layout import (  # noqa: F401
+    CON_FREQ, CON_MU1, CON_MU2, CON_ORDER, CON_QF_A1, CON_QF_A2, CON_QF_B1, CON_QF_B2, CON_QG_A1, CON_QG_A2,
+    CON_QG_B1, CON_QG_B2, CON_TX, CON_TY, N_CON_PARAMS,
+)
 
 
 @kernel

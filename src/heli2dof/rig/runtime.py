@@ -41,6 +41,9 @@ import numpy as np
 
 from ..components.sensor import SP_Q1, SP_Q2, SP_STD1, SP_STD2, initial_state, sense
 from ..controllers.base import C_PSI, C_PSI_DOT, C_RECORD, C_THETA, C_THETA_DOT, N_CTX, S_OWN
+from ..layout import (
+    CTX_Y, CTX_Y_DOT, MEAS_Y1, MEAS_Y1_DOT, MEAS_Y2, MEAS_Y2_DOT, XP_PSI, XP_PSI_DOT, XP_THETA, XP_THETA_DOT, XP_X1,
+)
 from ..controllers.registry import LAWS
 from ..controllers.user import BuiltinController, ControllerError, Observation, instantiate
 from ..model.plant import saturation
@@ -178,14 +181,14 @@ def run(scenario: Scenario, io, controller=None, label: str | None = None, clock
     errors: list[str] = []
 
     def preview(t, o):
-        c, _ = loop.context(t, xm)
-        c[1:3] = o.y
-        c[3:5] = o.y_dot
-        return Observation(c, preview)
+        ctx_t, _ = loop.context(t, xm)
+        ctx_t[CTX_Y] = o.y
+        ctx_t[CTX_Y_DOT] = o.y_dot
+        return Observation(ctx_t, preview)
 
     # Compile (or load from numba's cache) the kernels the loop calls from Python, before the clock starts.
     xw = np.zeros(N_PLANT_STATE)
-    xw[0:2] = sc.initial.x1
+    xw[XP_X1] = sc.initial.x1
     sense(xw, sp, initial_state(sp, xw), zero2, meas)
     observe(0.0, xw, loop.ref, loop.con, loop.env, row, ctx)
     gc_was = gc.isenabled()
@@ -217,18 +220,16 @@ def run(scenario: Scenario, io, controller=None, label: str | None = None, clock
             if io.paced:
                 start = clock()  # the board's sample has arrived: the period starts now
             sup.measurement(tk, y, y_dot)
-            xm[0] = y[0]
-            xm[1] = y[1]
-            xm[2] = y_dot[0]
-            xm[3] = y_dot[1]
+            xm[XP_THETA], xm[XP_PSI] = y
+            xm[XP_THETA_DOT], xm[XP_PSI_DOT] = y_dot
             if ss is None:
                 ss = initial_state(sp, xm)
             sense(xm, sp, ss, zero2, meas)  # velocity filter and delay, as the simulator's sensor
             observe(tk, xm, loop.ref, loop.con, loop.env, row, ctx)
-            ctx[C_THETA] = meas[0]
-            ctx[C_PSI] = meas[1]
-            ctx[C_THETA_DOT] = meas[2]
-            ctx[C_PSI_DOT] = meas[3]
+            ctx[C_THETA] = meas[MEAS_Y1]
+            ctx[C_PSI] = meas[MEAS_Y2]
+            ctx[C_THETA_DOT] = meas[MEAS_Y1_DOT]
+            ctx[C_PSI_DOT] = meas[MEAS_Y2_DOT]
             ctx[C_RECORD] = 1.0
             try:
                 if builtin:  # a compiled law: straight from ctx (the same law and Euler update)
@@ -261,10 +262,10 @@ def run(scenario: Scenario, io, controller=None, label: str | None = None, clock
             r[O_SU1] = r[O_V1] = saturation(v1, sc.plant.u_min[0], sc.plant.u_max[0])
             r[O_SU2] = r[O_V2] = saturation(v2, sc.plant.u_min[1], sc.plant.u_max[1])
             r[O_D1] = r[O_D2] = 0.0  # not measured on a rig
-            r[O_Y1] = meas[0]
-            r[O_Y2] = meas[1]
-            r[O_Y1_DOT] = meas[2]
-            r[O_Y2_DOT] = meas[3]
+            r[O_Y1] = meas[MEAS_Y1]
+            r[O_Y2] = meas[MEAS_Y2]
+            r[O_Y1_DOT] = meas[MEAS_Y1_DOT]
+            r[O_Y2_DOT] = meas[MEAS_Y2_DOT]
             if builtin:
                 r[N_LOOP:N_LOOP + own.shape[0]] = own
             else:

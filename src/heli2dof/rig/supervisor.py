@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import math
 
-from ..errors import SafetyTrip  # noqa: F401 - re-exported
 from ..codes import AXES
+from ..errors import SafetyTrip  # noqa: F401 - re-exported
 
 
 class Supervisor:

@@ -23,11 +23,11 @@ import time
 import numpy as np
 
 from ..components.quantiser import quantise
-from ..components.sensor import SP_Q1, SP_STD1
 from ..controllers.base import EV_OK
+from ..layout import SP_Q1, SP_Q2, SP_STD1, SP_STD2, XP_LAG, XP_PSI, XP_PSI_DOT, XP_THETA, XP_THETA_DOT
 from ..scenario.config import Scenario
+from ..sim.compose import compose, initial_plant
 from ..sim.loop import ADVANCE_WORKSPACE, advance_plant
-from ..sim.simulate import _initial_plant, compose
 from . import protocol as P
 
 #: Address the twin binds to: the loopback interface only.
@@ -55,7 +55,7 @@ class Twin:
 
     def reset(self) -> None:
         """Back to t = 0: the initial state, motors disabled, the noise stream from ``seed``."""
-        self.xp = _initial_plant(self.scenario)
+        self.xp = initial_plant(self.scenario)
         self.t = 0.0
         self.u = (0.0, 0.0)
         self.enabled = False
@@ -81,7 +81,7 @@ class Twin:
             from ..components.actuator import first_applied
 
             if any(tc > 0 for tc in self.scenario.actuator.time_constant):
-                self.xp[4:6] = first_applied(self.scenario, v1, v2)
+                self.xp[XP_LAG] = first_applied(self.scenario, v1, v2)
             self.started = True
         self.u = (v1, v2)
         self.enabled = bool(enable)
@@ -92,10 +92,10 @@ class Twin:
         is the first READ's, as the simulator's first pair is the first sampling instant's)."""
         n = self.rng.standard_normal(2) if noise else (0.0, 0.0)
         counts = [0.0, 0.0]
-        for i in range(2):
-            y = quantise(self.xp[i], self.sp[SP_Q1 + i]) + self.sp[SP_STD1 + i] * n[i]
+        for i, (angle, q, std) in enumerate(((XP_THETA, SP_Q1, SP_STD1), (XP_PSI, SP_Q2, SP_STD2))):
+            y = quantise(self.xp[angle], self.sp[q]) + self.sp[std] * n[i]
             counts.append(float((y - self.x10[i]) / self.rpc[i]))
-        rates = tuple(float(self.xp[2 + i] / self.rpc[i]) for i in range(2))
+        rates = tuple(float(self.xp[rate] / self.rpc[i]) for i, rate in enumerate((XP_THETA_DOT, XP_PSI_DOT)))
         return tuple(counts), rates
 
 

@@ -11,11 +11,12 @@ One loop, two modes (``loop.mode``):
   Euler, :mod:`heli2dof.controllers.base`), the command is held (zero-order hold) and the
   plant is integrated by RK4 at ``dt`` over the ``h / dt`` substeps.
 
-State of the plant component ``xp`` (6 entries)::
+State of the plant component ``xp`` (``N_PLANT_STATE`` entries, slots ``XP_*`` of
+:mod:`heli2dof.layout`, where every array's layout is named)::
 
-    xp[0:2]  x1 = [Theta, Psi]        plant (3)
-    xp[2:4]  x2 = [Theta', Psi']      plant (4)
-    xp[4:6]  v, actuator lag states   (unused, rate 0, without a lag)
+    XP_X1   x1 = [Theta, Psi]        plant (3)
+    XP_X2   x2 = [Theta', Psi']      plant (4)
+    XP_LAG  v, actuator lag states   (unused, rate 0, without a lag)
 
 In the continuous mode the integrated vector is ``y = [xp, xc]`` with the controller's
 state ``xc`` behind it. The controller is a first-class function (its law) with the
@@ -39,60 +40,38 @@ from numba import njit, types
 from numba.core.types import FunctionType
 
 from .._jit import OPTIONS, inlined_kernel, kernel
-from ..components.actuator import A_DAC1, A_DAC2, dac, lag_input
+from ..components.actuator import dac, lag_input
 from ..components.sensor import sense
-from ..controllers.base import (
-    C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF1_DOT, C_QF2, C_QF2_DOT, C_QG1, C_QG1_DOT, C_QG2,
-    C_QG2_DOT, C_RECORD, C_T, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2,
-    C_XD_DDOT1, C_XD_DDOT2, C_XD_DOT1, C_XD_DOT2, EV_DIVERGED, EV_OK, EV_RANGE_PITCH, EV_RANGE_YAW, LAW_SIGNATURE, N_CTX, S_AMOUNT, S_OWN, S_U1, S_U2,
+from ..controllers.base import EV_DIVERGED, EV_OK, EV_RANGE_PITCH, EV_RANGE_YAW, LAW_SIGNATURE
+from ..layout import (  # noqa: F401 (ENV_*, ACC_*, O_*, W_* re-exported: their old home)
+    A_DAC1, A_DAC2, ACC_FIRST, ACC_FIRSTS, ACC_TUBE, ACC_TUBE1, ACC_TUBE2, ACC_WINDOW, ACC_WINDOW_NONE,
+    ACC_WINDOWS, C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF1_DOT, C_QF2, C_QF2_DOT, C_QG1, C_QG1_DOT,
+    C_QG2, C_QG2_DOT, C_RECORD, C_T, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2,
+    C_XD_DDOT1, C_XD_DDOT2, C_XD_DOT1, C_XD_DOT2, CON_MU1, CON_MU2, CON_ORDER, CON_TX, CON_TY, ENV_DIST_PHASE,
+    ENV_DIST_SCALE, ENV_DZ1, ENV_DZ2, ENV_PITCH_MAX, ENV_PITCH_MIN, ENV_THRUST, ENV_THRUST_GAIN, ENV_UMAX1,
+    ENV_UMAX2, ENV_UMIN1, ENV_UMIN2, ENV_YAW_MAX, ENV_YAW_MIN, H_OWN, H_U1, H_U2, LOOP_SIGNALS, MEAS_Y1,
+    MEAS_Y1_DOT, MEAS_Y2, MEAS_Y2_DOT, N_ACC, N_AXES, N_CTX, N_ENV_PARAMS, N_HOLD_FIXED, N_LOOP, N_MEAS,
+    N_PLANT_STATE, O_D1, O_D2, O_E11, O_E12, O_MARGIN1, O_MARGIN2, O_OMEGA, O_OMEGA_DOT, O_PSI, O_PSI_D,
+    O_PSI_D_DDOT, O_PSI_D_DOT, O_PSI_DOT, O_QF1, O_QF2, O_QG1, O_QG2, O_SU1, O_SU2, O_THETA, O_THETA_D,
+    O_THETA_D_DDOT, O_THETA_D_DOT, O_THETA_DOT, O_U1, O_U2, O_V1, O_V2, O_Y1, O_Y1_DOT, O_Y2, O_Y2_DOT, S_AMOUNT,
+    S_OWN, S_U1, S_U2, W_CTX, W_DXP, W_FIXED, W_K1, W_K2, W_K3, W_K4, W_MEAS, W_ROW, W_XT, XP_PSI, XP_PSI_DOT,
+    XP_THETA, XP_THETA_DOT,
 )
 from ..model.barrier import barrier_margin
 from ..model.plant import disturbance, plant_terms, saturation
 from ..model.reference import reference
 from ..model.thrust import thrust
-from ..model.time_shift import CON_MU1, CON_MU2, CON_ORDER, CON_TX, CON_TY, constraint_bounds, time_shift
-
-# Environment vector: actuator limits, disturbance scale and phase, the true plant's thrust map
-# (mode code, gain k_q, dead zone per axis; heli2dof.model.thrust), the rig's angle ranges.
-(ENV_UMIN1, ENV_UMIN2, ENV_UMAX1, ENV_UMAX2, ENV_DIST_SCALE, ENV_DIST_PHASE,
- ENV_THRUST, ENV_THRUST_GAIN, ENV_DZ1, ENV_DZ2,
- ENV_PITCH_MIN, ENV_PITCH_MAX, ENV_YAW_MIN, ENV_YAW_MAX) = range(14)
-N_ENV_PARAMS = 14
-
-# Layout of the accumulator ``acc`` the kernels update at every plant step: per axis the worst
-# amount by which omega z1 left (-Q_g, Q_f) over the run (0 if never), the worst -margin over
-# [T_x, T_y) (ACC_WINDOW_NONE if no step there; >= 0 means violated: the constraint is the open
-# interval), and the first time in [T_x, T_y) with margin <= 0 (-1 if none).
-ACC_TUBE, ACC_WINDOW, ACC_FIRST = 0, 2, 4
-N_ACC = 6
-ACC_WINDOW_NONE = -1e300
+from ..model.time_shift import constraint_bounds, time_shift
 
 
 def new_accumulator():
-    """A fresh ``acc`` for one run (see ``ACC_*``)."""
+    """A fresh ``acc`` for one run (see ``ACC_*`` in :mod:`heli2dof.layout`)."""
     import numpy as np
 
     acc = np.zeros(N_ACC)
-    acc[ACC_WINDOW:ACC_WINDOW + 2] = ACC_WINDOW_NONE
-    acc[ACC_FIRST:ACC_FIRST + 2] = -1.0
+    acc[ACC_WINDOWS] = ACC_WINDOW_NONE
+    acc[ACC_FIRSTS] = -1.0
     return acc
-#: Size of the plant component's state.
-N_PLANT_STATE = 6
-
-#: Names of the loop's recorded signals, in the order of the ``O_*`` indices.
-LOOP_SIGNALS = (
-    "theta", "psi", "theta_dot", "psi_dot",
-    "theta_d", "psi_d", "theta_d_dot", "psi_d_dot", "theta_d_ddot", "psi_d_ddot",
-    "e11", "e12", "omega", "omega_dot", "Qf1", "Qf2", "Qg1", "Qg2",
-    "u1", "u2", "su1", "su2", "v1", "v2", "d1", "d2", "margin1", "margin2",
-    "y1", "y2", "y1_dot", "y2_dot",
-)
-(O_THETA, O_PSI, O_THETA_DOT, O_PSI_DOT,
- O_THETA_D, O_PSI_D, O_THETA_D_DOT, O_PSI_D_DOT, O_THETA_D_DDOT, O_PSI_D_DDOT,
- O_E11, O_E12, O_OMEGA, O_OMEGA_DOT, O_QF1, O_QF2, O_QG1, O_QG2,
- O_U1, O_U2, O_SU1, O_SU2, O_V1, O_V2, O_D1, O_D2, O_MARGIN1, O_MARGIN2,
- O_Y1, O_Y2, O_Y1_DOT, O_Y2_DOT) = range(len(LOOP_SIGNALS))
-N_LOOP = len(LOOP_SIGNALS)
 
 _LAW = FunctionType(LAW_SIGNATURE)
 _A = types.float64[::1]
@@ -105,7 +84,7 @@ _RESULT = types.UniTuple(types.float64, 3)
 def observe(t, xp, ref, con, env, row, ctx):
     """Reference, constraint and true state at ``t`` into ``row`` (loop part) and ``ctx``
     (with the true state as the measurement); returns the constraint margins ``(m1, m2)``."""
-    th, ps, thd, psd = xp[0], xp[1], xp[2], xp[3]
+    th, ps, thd, psd = xp[XP_THETA], xp[XP_PSI], xp[XP_THETA_DOT], xp[XP_PSI_DOT]
     xd1, xd2, xdd1, xdd2, xddd1, xddd2 = reference(t, ref)  # Section IV
     om, om_dot = time_shift(t, con[CON_TX], con[CON_TY], con[CON_MU1], con[CON_MU2], con[CON_ORDER])  # (16)
     qf1, qf1_dot, qf2, qf2_dot, qg1, qg1_dot, qg2, qg2_dot = constraint_bounds(t, con)
@@ -168,7 +147,7 @@ def observe(t, xp, ref, con, env, row, ctx):
 @inlined_kernel
 def plant_rhs(t, xp, u1, u2, plant_true, env, ap, dxp, row):
     """True plant (3)-(4) with actuator: saturation (8), DAC, lag, thrust map, disturbance; writes
-    ``dxp[0:6]`` and the input signals of ``row`` (``v1``, ``v2``: the rotor voltages, before the
+    ``dxp`` and the input signals of ``row`` (``v1``, ``v2``: the rotor voltages, before the
     thrust map)."""
     su1 = saturation(u1, env[ENV_UMIN1], env[ENV_UMAX1])  # (8)
     su2 = saturation(u2, env[ENV_UMIN2], env[ENV_UMAX2])
@@ -176,12 +155,13 @@ def plant_rhs(t, xp, u1, u2, plant_true, env, ap, dxp, row):
     mode, gain = env[ENV_THRUST], env[ENV_THRUST_GAIN]
     f1 = thrust(v1, mode, gain, env[ENV_DZ1])  # the identity in the linear mode without dead zone
     f2 = thrust(v2, mode, gain, env[ENV_DZ2])
-    tb1, tb2, tn11, tn12, tn21, tn22 = plant_terms(plant_true, xp[0], xp[1], xp[2], xp[3])
+    tb1, tb2, tn11, tn12, tn21, tn22 = plant_terms(plant_true, xp[XP_THETA], xp[XP_PSI], xp[XP_THETA_DOT],
+                                                   xp[XP_PSI_DOT])
     d1, d2 = disturbance(t, env[ENV_DIST_SCALE], env[ENV_DIST_PHASE])
-    dxp[0] = xp[2]
-    dxp[1] = xp[3]
-    dxp[2] = tb1 + tn11 * f1 + tn12 * f2 + d1
-    dxp[3] = tb2 + tn21 * f1 + tn22 * f2 + d2
+    dxp[XP_THETA] = xp[XP_THETA_DOT]
+    dxp[XP_PSI] = xp[XP_PSI_DOT]
+    dxp[XP_THETA_DOT] = tb1 + tn11 * f1 + tn12 * f2 + d1
+    dxp[XP_PSI_DOT] = tb2 + tn21 * f1 + tn22 * f2 + d2
     row[O_U1] = u1
     row[O_U2] = u2
     row[O_SU1] = su1
@@ -226,12 +206,12 @@ def _copy(src, dst):
 
 @inlined_kernel
 def _track_violation(t, row, acc, con):
-    if -row[O_MARGIN1] > acc[0]:
-        acc[0] = -row[O_MARGIN1]
-    if -row[O_MARGIN2] > acc[1]:
-        acc[1] = -row[O_MARGIN2]
+    if -row[O_MARGIN1] > acc[ACC_TUBE1]:
+        acc[ACC_TUBE1] = -row[O_MARGIN1]
+    if -row[O_MARGIN2] > acc[ACC_TUBE2]:
+        acc[ACC_TUBE2] = -row[O_MARGIN2]
     if con[CON_TX] <= t < con[CON_TY]:  # omega = 1 here: the margins are the output constraint's
-        for a in range(2):
+        for a in range(N_AXES):
             v = -row[O_MARGIN1 + a]
             if v > acc[ACC_WINDOW + a]:
                 acc[ACC_WINDOW + a] = v
@@ -243,18 +223,24 @@ def _track_violation(t, row, acc, con):
 def _out_of_range(xp, env):
     """``EV_RANGE_PITCH`` / ``EV_RANGE_YAW`` when a (finite) angle of ``xp`` is outside the rig's
     range, else ``EV_OK`` (a non-finite angle is a divergence, reported as such elsewhere)."""
-    th = xp[0]
+    th = xp[XP_THETA]
     if math.isfinite(th) and not (env[ENV_PITCH_MIN] <= th <= env[ENV_PITCH_MAX]):
         return EV_RANGE_PITCH
-    ps = xp[1]
+    ps = xp[XP_PSI]
     if math.isfinite(ps) and not (env[ENV_YAW_MIN] <= ps <= env[ENV_YAW_MAX]):
         return EV_RANGE_YAW
     return EV_OK
 
 
+#: Vectors of the state's length in the continuous loop's workspace: the four RK4 stages and the
+#: stage state.
+N_RK4_VECTORS = 5
+
+
 def continuous_workspace_size(n_state: int, row_width: int, n_sig: int) -> int:
-    """Length of the ``ws`` buffer of :func:`integrate_continuous` (zeros on the first call)."""
-    return 2 * row_width + N_CTX + S_OWN + n_sig + 5 * n_state
+    """Length of the ``ws`` buffer of :func:`integrate_continuous` (zeros on the first call): the
+    row and a scratch row, ``ctx``, ``sig``, the RK4 stages and stage state, in that order."""
+    return 2 * row_width + N_CTX + S_OWN + n_sig + N_RK4_VECTORS * n_state
 
 
 @njit(_RESULT(_LAW, _A, _I, _I, _I, types.float64, _I, _A2, _I, _A, _A, _A, _A, _A, _A, _A, _A, _I, _A),
@@ -280,18 +266,25 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
     n = y.shape[0]
     nr = rec.shape[1]
     # Views into the caller's workspace: no allocation, so no reference counting in the hot loop.
-    row = ws[0:nr]
-    scratch = ws[nr:2 * nr]
-    b = 2 * nr
+    # (in the order of continuous_workspace_size)
+    b = W_ROW
+    row = ws[b:b + nr]
+    b += nr
+    scratch = ws[b:b + nr]
+    b += nr
     ctx = ws[b:b + N_CTX]
     b += N_CTX
     sig = ws[b:b + S_OWN + n_sig]
     b += S_OWN + n_sig
     k1 = ws[b:b + n]
-    k2 = ws[b + n:b + 2 * n]
-    k3 = ws[b + 2 * n:b + 3 * n]
-    k4 = ws[b + 3 * n:b + 4 * n]
-    yt = ws[b + 4 * n:b + 5 * n]
+    b += n
+    k2 = ws[b:b + n]
+    b += n
+    k3 = ws[b:b + n]
+    b += n
+    k4 = ws[b:b + n]
+    b += n
+    yt = ws[b:b + n]
     last = i_stop + 1 if i_stop == n_total else i_stop
     for i in range(i_start, last):
         t = i * dt
@@ -299,7 +292,7 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
         ctx[C_RECORD] = 1.0 if recording else 0.0
         ev = _out_of_range(y, env)
         if ev != EV_OK:
-            return float(ev), float(i), y[ev - EV_RANGE_PITCH]
+            return float(ev), float(i), y[XP_THETA + (ev - EV_RANGE_PITCH)]
         ev = continuous_rhs(t, y, law, plant_true, env, ap, ref, con, p, ctx, sig, work, k1, row)
         if ev == EV_DIVERGED:
             return float(ev), float(i), 0.0
@@ -346,13 +339,14 @@ def _record(t, xp, i, record_every, rec, row0, row, hold, n_sig, plant_true, env
     _track_violation(t, row, acc, con)
     if i % record_every != 0:
         return
-    plant_rhs(t, xp, hold[0], hold[1], plant_true, env, ap, dxp, row)
+    plant_rhs(t, xp, hold[H_U1], hold[H_U2], plant_true, env, ap, dxp, row)
     for j in range(n_sig):
-        row[N_LOOP + j] = hold[2 + j]
-    row[O_Y1] = hold[2 + n_sig]
-    row[O_Y2] = hold[3 + n_sig]
-    row[O_Y1_DOT] = hold[4 + n_sig]
-    row[O_Y2_DOT] = hold[5 + n_sig]
+        row[N_LOOP + j] = hold[H_OWN + j]
+    m = H_OWN + n_sig  # the measurement the held command came from
+    row[O_Y1] = hold[m + MEAS_Y1]
+    row[O_Y2] = hold[m + MEAS_Y2]
+    row[O_Y1_DOT] = hold[m + MEAS_Y1_DOT]
+    row[O_Y2_DOT] = hold[m + MEAS_Y2_DOT]
     _copy(row, rec[i // record_every - row0])
 
 
@@ -373,12 +367,6 @@ def _plant_rk4(ts, h, xp, u1, u2, plant_true, env, ap, k1, k2, k3, k4, xt, row):
         xt[j] = xp[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
-# Layout of the workspace of the sampled loop: the row, then W_FIXED entries (ctx, the plant's
-# RK4 stages, the measurement), then the controller's state rate.
-W_ROW = 0
-W_FIXED = N_CTX + 6 * N_PLANT_STATE + 4
-
-
 def workspace_size(row_width: int, n_controller_state: int = 0) -> int:
     """Length of the ``ws`` buffer of :func:`integrate_sampled` (with the controller's state size)
     and :func:`python_period` (without)."""
@@ -392,16 +380,15 @@ def _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold,
     ``step``."""
     nr = rec.shape[1]
     row = ws[W_ROW:W_ROW + nr]
-    scratch_ctx = ws[nr:nr + N_CTX]
-    b = nr + N_CTX
-    dxp = ws[b:b + N_PLANT_STATE]
-    k1 = ws[b + N_PLANT_STATE:b + 2 * N_PLANT_STATE]
-    k2 = ws[b + 2 * N_PLANT_STATE:b + 3 * N_PLANT_STATE]
-    k3 = ws[b + 3 * N_PLANT_STATE:b + 4 * N_PLANT_STATE]
-    k4 = ws[b + 4 * N_PLANT_STATE:b + 5 * N_PLANT_STATE]
-    xt = ws[b + 5 * N_PLANT_STATE:b + 6 * N_PLANT_STATE]
-    u1 = hold[0]
-    u2 = hold[1]
+    scratch_ctx = ws[nr + W_CTX:nr + W_CTX + N_CTX]
+    dxp = ws[nr + W_DXP:nr + W_DXP + N_PLANT_STATE]
+    k1 = ws[nr + W_K1:nr + W_K1 + N_PLANT_STATE]
+    k2 = ws[nr + W_K2:nr + W_K2 + N_PLANT_STATE]
+    k3 = ws[nr + W_K3:nr + W_K3 + N_PLANT_STATE]
+    k4 = ws[nr + W_K4:nr + W_K4 + N_PLANT_STATE]
+    xt = ws[nr + W_XT:nr + W_XT + N_PLANT_STATE]
+    u1 = hold[H_U1]
+    u2 = hold[H_U2]
     i0 = k * substeps
     for s in range(substeps):
         i = i0 + s
@@ -439,19 +426,18 @@ def _sample(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plan
     m1, m2 = observe(t, xp, ref, con, env, row, ctx)
     if not (math.isfinite(m1) and math.isfinite(m2)):
         return EV_DIVERGED
-    b = nr + N_CTX + 6 * N_PLANT_STATE
-    meas = ws[b:b + 4]
+    meas = ws[nr + W_MEAS:nr + W_MEAS + N_MEAS]
     sense(xp, sp, ss, noise, meas)
-    ctx[C_THETA] = meas[0]
-    ctx[C_PSI] = meas[1]
-    ctx[C_THETA_DOT] = meas[2]
-    ctx[C_PSI_DOT] = meas[3]
+    ctx[C_THETA] = meas[MEAS_Y1]
+    ctx[C_PSI] = meas[MEAS_Y2]
+    ctx[C_THETA_DOT] = meas[MEAS_Y1_DOT]
+    ctx[C_PSI_DOT] = meas[MEAS_Y2_DOT]
     ctx[C_RECORD] = 1.0
     return EV_OK
 
 
 @inlined_kernel
-def _finish(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, ctx, ws):
+def _record_final(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, ctx, ws):
     """The final state at ``t = k h`` (``k = n_periods``), recorded with the last command held."""
     nr = rec.shape[1]
     row = ws[W_ROW:W_ROW + nr]
@@ -463,8 +449,8 @@ def _finish(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plan
     m1, m2 = observe(t, xp, ref, con, env, row, ctx)
     if not (math.isfinite(m1) and math.isfinite(m2)):
         return EV_DIVERGED
-    _record(t, xp, i, record_every, rec, row0, row, hold, n_sig, plant_true, env, ap, ws[nr + N_CTX:nr + N_CTX + 6], acc,
-            con)
+    _record(t, xp, i, record_every, rec, row0, row, hold, n_sig, plant_true, env, ap,
+            ws[nr + W_DXP:nr + W_DXP + N_PLANT_STATE], acc, con)
     if not _all_finite(row):
         return EV_DIVERGED
     return EV_OK
@@ -472,21 +458,22 @@ def _finish(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plan
 
 @inlined_kernel
 def _hold_from(ctx, sig, n_sig, hold):
-    hold[0] = sig[S_U1]
-    hold[1] = sig[S_U2]
+    hold[H_U1] = sig[S_U1]
+    hold[H_U2] = sig[S_U2]
     for j in range(n_sig):
-        hold[2 + j] = sig[S_OWN + j]
-    hold[2 + n_sig] = ctx[C_THETA]
-    hold[3 + n_sig] = ctx[C_PSI]
-    hold[4 + n_sig] = ctx[C_THETA_DOT]
-    hold[5 + n_sig] = ctx[C_PSI_DOT]
+        hold[H_OWN + j] = sig[S_OWN + j]
+    m = H_OWN + n_sig
+    hold[m + MEAS_Y1] = ctx[C_THETA]
+    hold[m + MEAS_Y2] = ctx[C_PSI]
+    hold[m + MEAS_Y1_DOT] = ctx[C_THETA_DOT]
+    hold[m + MEAS_Y2_DOT] = ctx[C_PSI_DOT]
 
 
 @inlined_kernel
 def _event_amount(ev, xp):
     """The third value a kernel returns for a loop event: the angle for a range event, else 0."""
     if ev == EV_RANGE_PITCH or ev == EV_RANGE_YAW:
-        return xp[ev - EV_RANGE_PITCH]
+        return xp[XP_THETA + (ev - EV_RANGE_PITCH)]
     return 0.0
 
 
@@ -531,7 +518,7 @@ def integrate_sampled(law, xp, xc, k_start, k_stop, n_periods, substeps, dt, rec
         if ev != EV_OK:
             return float(ev), float(step), _event_amount(ev, xp)
     if k_stop == n_periods:
-        ev = _finish(n_periods, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con,
+        ev = _record_final(n_periods, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con,
                      ctx, ws)
         if ev != EV_OK:
             return float(ev), float(n_periods * substeps), _event_amount(ev, xp)
@@ -548,14 +535,14 @@ def python_period(xp, k, n_periods, substeps, dt, record_every, rec, row0, acc, 
     into ``ctx`` (or, for ``k = n_periods``, the final state). The caller computes the command
     for period ``k`` from ``ctx`` and writes it (and its signals) into ``hold``.
     Returns ``(event, step)``."""
-    n_sig = hold.shape[0] - 6
+    n_sig = hold.shape[0] - N_HOLD_FIXED
     if k > 0:
         ev, step = _hold_period(k - 1, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap,
                                 ref, con, ws)
         if ev != EV_OK:
             return ev, step
     if k == n_periods:
-        return _finish(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, ctx,
+        return _record_final(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, ctx,
                        ws), k * substeps
     return _sample(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, sp, ss,
                    noise, ctx, ws), k * substeps
@@ -571,7 +558,7 @@ def evaluate_continuous(law, t, y, plant_true, env, ap, ref, con, p, work, sig, 
 
 
 #: Length of the ``ws`` buffer of :func:`advance_plant`.
-ADVANCE_WORKSPACE = N_LOOP + 5 * N_PLANT_STATE
+ADVANCE_WORKSPACE = N_LOOP + N_RK4_VECTORS * N_PLANT_STATE
 
 
 @njit(types.int64(_A, types.float64, types.float64, types.float64, types.float64, types.float64, _A, _A, _A, _A),
@@ -588,13 +575,18 @@ def advance_plant(xp, t0, t1, dt, u1, u2, plant_true, env, ap, ws):
     if n < 1:
         n = 1
     h = (t1 - t0) / n
-    row = ws[0:N_LOOP]
-    b = N_LOOP
+    b = W_ROW
+    row = ws[b:b + N_LOOP]
+    b += N_LOOP
     k1 = ws[b:b + N_PLANT_STATE]
-    k2 = ws[b + N_PLANT_STATE:b + 2 * N_PLANT_STATE]
-    k3 = ws[b + 2 * N_PLANT_STATE:b + 3 * N_PLANT_STATE]
-    k4 = ws[b + 3 * N_PLANT_STATE:b + 4 * N_PLANT_STATE]
-    xt = ws[b + 4 * N_PLANT_STATE:b + 5 * N_PLANT_STATE]
+    b += N_PLANT_STATE
+    k2 = ws[b:b + N_PLANT_STATE]
+    b += N_PLANT_STATE
+    k3 = ws[b:b + N_PLANT_STATE]
+    b += N_PLANT_STATE
+    k4 = ws[b:b + N_PLANT_STATE]
+    b += N_PLANT_STATE
+    xt = ws[b:b + N_PLANT_STATE]
     for s in range(n):
         _plant_rk4(t0 + s * h, h, xp, u1, u2, plant_true, env, ap, k1, k2, k3, k4, xt, row)
         if not _all_finite(xt):

@@ -13,9 +13,16 @@ from __future__ import annotations
 import numpy as np
 
 from ..components import sensor as _sensor
-from ..controllers.base import EV_OK, EV_RANGE_PITCH, EV_RANGE_YAW, N_CTX
+from ..controllers.base import EV_OK, EV_RANGE_PITCH, EV_RANGE_YAW
+from ..layout import CTX_MEAS, H_OWN, H_U1, H_U2, N_CTX, N_HOLD_FIXED, N_LOOP, N_MEAS, XP_LAG, XP_THETA
 from ..scenario.config import Scenario
-from .loop import N_LOOP, new_accumulator, python_period, workspace_size
+from .compose import compose, initial_plant
+from .loop import new_accumulator, python_period, workspace_size
+from .outcome import STREAM_ROWS, result_from_record, stream_rows, valid_rows
+
+# Positions in the argument list of python_period that change between calls (the rest are the
+# run's arrays, passed as they are).
+_ARG_PERIOD, _ARG_ROW0, _ARG_NOISE = 1, 7, 16
 
 
 class Stepper:
@@ -35,8 +42,6 @@ class Stepper:
     """
 
     def __init__(self, scenario: Scenario, n_sig: int = 0, chunk_periods: int = 1000, on_rows=None):
-        from .simulate import STREAM_ROWS, _initial_plant, compose
-
         assert scenario.loop.mode == "sampled", "the stepper runs the sampled loop"
         self.scenario = sc = scenario
         self.loop = compose(sc)
@@ -49,13 +54,13 @@ class Stepper:
         rows = sc.n_steps // k + 1 if on_rows is None else max(STREAM_ROWS, self.sub // k + 2)
         self.rec = np.zeros((rows, N_LOOP + n_sig))
         self.acc = new_accumulator()
-        self.xp = _initial_plant(sc)
+        self.xp = initial_plant(sc)
         self.ss = _sensor.initial_state(self.loop.sp, self.xp)
         self.rng = np.random.default_rng(sc.seed)
         self.chunk = chunk_periods
         self.noise = _sensor.noise_block(self.rng, min(self.chunk, self.n_periods) or 1)
         self.noise_start = 0
-        self.hold = np.zeros(6 + n_sig)
+        self.hold = np.zeros(N_HOLD_FIXED + n_sig)
         self.ctx = np.zeros(N_CTX)
         self.ws = np.zeros(workspace_size(self.rec.shape[1]))
         self.k = 0
@@ -68,13 +73,11 @@ class Stepper:
 
     def _flush(self, end: int) -> None:
         """Hand rows ``row0 .. end - 1`` to ``on_rows``; rec[0] then holds row ``end``."""
-        from .simulate import _stream_rows
-
         if end > self.row0:
-            _stream_rows(self.on_rows, self.rec[:end - self.row0], self.row0, self.scenario.record_every,
-                         self.scenario.dt)
+            stream_rows(self.on_rows, self.rec[:end - self.row0], self.row0, self.scenario.record_every,
+                        self.scenario.dt)
         self.row0 = end
-        self._args[7] = end
+        self._args[_ARG_ROW0] = end
 
     def _call(self) -> int:
         k = self.k
@@ -87,8 +90,8 @@ class Stepper:
             if k * self.sub // kr - self.row0 + 1 > self.rec.shape[0]:
                 self._flush(-(-s0 // kr))
         args = self._args
-        args[1] = k
-        args[16] = self.noise[min(k - self.noise_start, self.noise.shape[0] - 1)]
+        args[_ARG_PERIOD] = k
+        args[_ARG_NOISE] = self.noise[min(k - self.noise_start, self.noise.shape[0] - 1)]
         ev, step = python_period(*args)
         self.event, self.step_index = ev, step
         return self.event
@@ -107,32 +110,32 @@ class Stepper:
         from ..components.actuator import first_applied
 
         if any(tc > 0 for tc in self.scenario.actuator.time_constant):
-            self.xp[4:6] = first_applied(self.scenario, u1, u2)
+            self.xp[XP_LAG] = first_applied(self.scenario, u1, u2)
 
     def advance(self, u1: float, u2: float, signals=None) -> int:
         """Hold ``(u1, u2)`` over the current period, then measure at the next instant; the event code."""
-        h = self.hold
-        h[0] = u1
-        h[1] = u2
+        hold = self.hold
+        hold[H_U1] = u1
+        hold[H_U2] = u2
+        m = H_OWN + self.n_sig  # the held measurement follows the signals
         if signals is not None:
-            h[2:2 + self.n_sig] = signals
-        h[2 + self.n_sig:6 + self.n_sig] = self.ctx[1:5]
+            hold[H_OWN:m] = signals
+        hold[m:m + N_MEAS] = self.ctx[CTX_MEAS]
         self.k += 1
         return self._call()
 
     def result(self, status: str | None = None, wall_time: float = 0.0, names=None, message: str | None = None,
                controller: str | None = None):
         """The :class:`~heli2dof.sim.simulate.SimulationResult` of what has run."""
-        from .simulate import _valid_rows, finish
-
         stopped = not (self.k >= self.n_periods and self.event == EV_OK)
         names = names if names is not None else self.loop.names[:N_LOOP]
         # the angle that left the rig's range (the plant state stays where the loop stopped)
-        amount = float(self.xp[self.event - EV_RANGE_PITCH]) if self.event in (EV_RANGE_PITCH, EV_RANGE_YAW) else 0.0
-        if self.on_rows is None:
-            return finish(self.scenario, self.rec, self.acc, self.event, self.step_index, amount, wall_time, names,
-                          status=status, message=message, stopped=stopped, controller=controller)
+        ranged = self.event in (EV_RANGE_PITCH, EV_RANGE_YAW)
+        amount = float(self.xp[XP_THETA + (self.event - EV_RANGE_PITCH)]) if ranged else 0.0
         sc = self.scenario
-        self._flush(max(self.row0, _valid_rows(sc.n_steps, sc.record_every, self.event, self.step_index, stopped)))
-        return finish(sc, self.rec[:0], self.acc, self.event, self.step_index, amount, wall_time, names,
-                      status=status, message=message, stopped=stopped, controller=controller, kept=False)
+        if self.on_rows is None:
+            return result_from_record(sc, self.rec, self.acc, self.event, self.step_index, amount, wall_time, names,
+                                      status=status, message=message, stopped=stopped, controller=controller)
+        self._flush(max(self.row0, valid_rows(sc.n_steps, sc.record_every, self.event, self.step_index, stopped)))
+        return result_from_record(sc, self.rec[:0], self.acc, self.event, self.step_index, amount, wall_time, names,
+                                  status=status, message=message, stopped=stopped, controller=controller, kept=False)

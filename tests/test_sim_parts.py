@@ -70,3 +70,12 @@ def test_simulate_re_exports_the_names_it_had():
     assert simulate.compose is compose and simulate.initial_state is initial_state
     assert simulate.STATUSES == outcome.STATUSES and simulate.STREAM_ROWS == outcome.STREAM_ROWS
     assert np.array_equal(simulate.initial_plant(load_scenario("case1")), initial_plant(load_scenario("case1")))
+
+
+def test_the_stepper_passes_python_period_its_arguments_in_their_order():
+    import inspect
+
+    from heli2dof.sim.loop import python_period
+    from heli2dof.sim.stepper import PERIOD_ARGS
+
+    assert PERIOD_ARGS == tuple(inspect.signature(python_period.py_func).parameters)

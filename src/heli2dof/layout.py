@@ -18,7 +18,7 @@ Families (array, what fills it, who reads it):
 * ``S_*`` the law's outputs ``sig``; ``H_*`` the held command ``hold`` of the sampled loop;
 * ``ENV_*`` the environment vector ``env``; ``ACC_*`` the accumulator ``acc``;
 * ``O_*`` the loop's part of a recorded row (:data:`LOOP_SIGNALS`);
-* ``W_*`` the sampled loop's workspace ``ws``;
+* ``W_*`` the sampled loop's workspace ``ws``; ``M_*`` the tuple ``model`` of a run's fixed vectors;
 * ``TPP`` ... ``LDD`` the plant parameter vector, ``REF_*`` the reference's, ``CON_*`` the
   constraint's (time shift (16) and bounds), ``A_*`` the actuator's, ``SP_*`` / ``SS_*`` the
   sensor's parameters and state;
@@ -131,6 +131,12 @@ W_K4 = W_K3 + N_PLANT_STATE
 W_XT = W_K4 + N_PLANT_STATE
 W_MEAS = W_XT + N_PLANT_STATE
 W_FIXED = W_MEAS + N_MEAS
+
+# ---------------------------------------------------------------- the run's model tuple
+#: The loop's entry points take a run's fixed arrays as one tuple ``model``: the true plant's
+#: parameters, ``env``, the actuator's, the reference's and the constraint's vectors.
+M_PLANT, M_ENV, M_AP, M_REF, M_CON = range(5)
+N_MODEL = 5
 
 # ---------------------------------------------------------------- plant parameters
 #: The plant parameter vector (:meth:`heli2dof.model.plant.PlantParameters.vector`).

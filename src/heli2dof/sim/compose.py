@@ -19,7 +19,7 @@ from ..controllers.base import ControllerSpec
 from ..controllers.registry import LAWS
 from ..errors import BarrierDomainError, InfeasibleInitialCondition, RequestError
 from ..layout import (
-    AXES, ENV_DIST_PHASE, ENV_DIST_SCALE, ENV_DZ1, ENV_DZ2, ENV_PITCH_MAX, ENV_PITCH_MIN, ENV_THRUST,
+    AXES, M_AP, M_CON, M_ENV, M_PLANT, M_REF, N_MODEL, ENV_DIST_PHASE, ENV_DIST_SCALE, ENV_DZ1, ENV_DZ2, ENV_PITCH_MAX, ENV_PITCH_MIN, ENV_THRUST,
     ENV_THRUST_GAIN, ENV_UMAX1, ENV_UMAX2, ENV_UMIN1, ENV_UMIN2, ENV_YAW_MAX, ENV_YAW_MIN, LOOP_SIGNALS, N_CTX,
     N_ENV_PARAMS, N_LOOP, N_PLANT_STATE, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2, S_OWN, S_U1, S_U2,
     XP_LAG, XP_X1, XP_X2,
@@ -48,6 +48,14 @@ class ComposedLoop:
     @property
     def n_sig(self) -> int:
         return len(self.spec.signals)
+
+    @property
+    def model(self) -> tuple:
+        """The run's fixed vectors as the loop's entry points take them (``M_*`` of :mod:`heli2dof.layout`)."""
+        model = [None] * N_MODEL
+        model[M_PLANT], model[M_ENV], model[M_AP], model[M_REF], model[M_CON] = (
+            self.plant_true, self.env, self.ap, self.ref, self.con)
+        return tuple(model)
 
     def context(self, t: float, xp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(ctx, row)`` at ``(t, xp)`` with the true state as the measurement."""

@@ -49,12 +49,13 @@ from ..layout import (  # noqa: F401 (ENV_*, ACC_*, O_*, W_* re-exported: their 
     C_QG2, C_QG2_DOT, C_RECORD, C_T, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2,
     C_XD_DDOT1, C_XD_DDOT2, C_XD_DOT1, C_XD_DOT2, CON_MU1, CON_MU2, CON_ORDER, CON_TX, CON_TY, ENV_DIST_PHASE,
     ENV_DIST_SCALE, ENV_DZ1, ENV_DZ2, ENV_PITCH_MAX, ENV_PITCH_MIN, ENV_THRUST, ENV_THRUST_GAIN, ENV_UMAX1,
-    ENV_UMAX2, ENV_UMIN1, ENV_UMIN2, ENV_YAW_MAX, ENV_YAW_MIN, H_OWN, H_U1, H_U2, LOOP_SIGNALS, MEAS_Y1,
-    MEAS_Y1_DOT, MEAS_Y2, MEAS_Y2_DOT, N_ACC, N_AXES, N_CTX, N_ENV_PARAMS, N_HOLD_FIXED, N_LOOP, N_MEAS,
+    ENV_UMAX2, ENV_UMIN1, ENV_UMIN2, ENV_YAW_MAX, ENV_YAW_MIN, H_OWN, H_U1, H_U2, LOOP_SIGNALS, M_AP, M_CON, M_ENV,
+    M_PLANT, M_REF, MEAS_Y1,
+    MEAS_Y1_DOT, MEAS_Y2, MEAS_Y2_DOT, N_ACC, N_AXES, N_CTX, N_ENV_PARAMS, N_HOLD_FIXED, N_LOOP, N_MEAS, N_MODEL,
     N_PLANT_STATE, O_D1, O_D2, O_E11, O_E12, O_MARGIN1, O_MARGIN2, O_OMEGA, O_OMEGA_DOT, O_PSI, O_PSI_D,
     O_PSI_D_DDOT, O_PSI_D_DOT, O_PSI_DOT, O_QF1, O_QF2, O_QG1, O_QG2, O_SU1, O_SU2, O_THETA, O_THETA_D,
     O_THETA_D_DDOT, O_THETA_D_DOT, O_THETA_DOT, O_U1, O_U2, O_V1, O_V2, O_Y1, O_Y1_DOT, O_Y2, O_Y2_DOT, S_AMOUNT,
-    S_OWN, S_U1, S_U2, W_CTX, W_DXP, W_FIXED, W_K1, W_K2, W_K3, W_K4, W_MEAS, W_ROW, W_XT, XP_PSI, XP_PSI_DOT,
+    S_OWN, S_U1, S_U2, W_CTX, W_DXP, W_FIXED, W_K1, W_MEAS, W_ROW, XP_PSI, XP_PSI_DOT,
     XP_THETA, XP_THETA_DOT,
 )
 from ..model.barrier import barrier_margin
@@ -78,6 +79,8 @@ _A = types.float64[::1]
 _A2 = types.float64[:, ::1]
 _I = types.int64
 _RESULT = types.UniTuple(types.float64, 3)
+#: The tuple ``model`` (``M_*`` of heli2dof.layout): one argument for a run's five fixed vectors.
+_MODEL = types.UniTuple(_A, N_MODEL)
 
 
 @inlined_kernel
@@ -205,6 +208,21 @@ def _copy(src, dst):
 
 
 @inlined_kernel
+def _rk4_views(ws, b, n):
+    """``(k1, k2, k3, k4, xt)``: the four RK4 stages and the stage state, views of ``ws`` of length
+    ``n`` each, one after the other from ``ws[b]``."""
+    k1 = ws[b:b + n]
+    b += n
+    k2 = ws[b:b + n]
+    b += n
+    k3 = ws[b:b + n]
+    b += n
+    k4 = ws[b:b + n]
+    b += n
+    return k1, k2, k3, k4, ws[b:b + n]
+
+
+@inlined_kernel
 def _track_violation(t, row, acc, con):
     if -row[O_MARGIN1] > acc[ACC_TUBE1]:
         acc[ACC_TUBE1] = -row[O_MARGIN1]
@@ -243,10 +261,8 @@ def continuous_workspace_size(n_state: int, row_width: int, n_sig: int) -> int:
     return 2 * row_width + N_CTX + S_OWN + n_sig + N_RK4_VECTORS * n_state
 
 
-@njit(_RESULT(_LAW, _A, _I, _I, _I, types.float64, _I, _A2, _I, _A, _A, _A, _A, _A, _A, _A, _A, _I, _A),
-      **OPTIONS)
-def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec, row0, acc,
-                         plant_true, env, ap, ref, con, p, work, n_sig, ws):
+@njit(_RESULT(_LAW, _A, _I, _I, _I, types.float64, _I, _A2, _I, _A, _MODEL, _A, _A, _I, _A), **OPTIONS)
+def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec, row0, acc, model, p, work, n_sig, ws):
     """Advance ``y = [xp, xc]`` in place by RK4 from step ``i_start`` to ``i_stop`` (``t_i = i dt``).
 
     The row at step ``i`` goes to ``rec[i // record_every - row0]`` when ``i % record_every == 0``
@@ -254,7 +270,8 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
     when ``i_stop == n_total`` the final state is evaluated (and recorded if aligned) too.
     Stops at the first event.
 
-    ``ws`` is scratch of :func:`continuous_workspace_size`, zero on the first call of a run.
+    ``ws`` is scratch of :func:`continuous_workspace_size`, zero on the first call of a run;
+    ``model`` the run's fixed vectors (``M_*``).
 
     Returns
     -------
@@ -263,6 +280,7 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
         it are valid) or ``i_stop``; ``amount`` by how much the law's barrier domain was
         left (rad, ``> 0``) for a violation, the angle (rad) for a range event, else 0.
     """
+    plant_true, env, ap, ref, con = model[M_PLANT], model[M_ENV], model[M_AP], model[M_REF], model[M_CON]
     n = y.shape[0]
     nr = rec.shape[1]
     # Views into the caller's workspace: no allocation, so no reference counting in the hot loop.
@@ -276,15 +294,7 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
     b += N_CTX
     sig = ws[b:b + S_OWN + n_sig]
     b += S_OWN + n_sig
-    k1 = ws[b:b + n]
-    b += n
-    k2 = ws[b:b + n]
-    b += n
-    k3 = ws[b:b + n]
-    b += n
-    k4 = ws[b:b + n]
-    b += n
-    yt = ws[b:b + n]
+    k1, k2, k3, k4, yt = _rk4_views(ws, b, n)
     last = i_stop + 1 if i_stop == n_total else i_stop
     for i in range(i_start, last):
         t = i * dt
@@ -374,19 +384,16 @@ def workspace_size(row_width: int, n_controller_state: int = 0) -> int:
 
 
 @inlined_kernel
-def _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, ws):
+def _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, ws):
     """The plant over control period ``k`` with the command ``hold[0:2]`` held: records and RK4
     substeps at ``dt``. Returns ``(event, step)``: ``EV_OK``, ``EV_DIVERGED`` or a range event at plant step
     ``step``."""
+    plant_true, env, ap, ref, con = model[M_PLANT], model[M_ENV], model[M_AP], model[M_REF], model[M_CON]
     nr = rec.shape[1]
     row = ws[W_ROW:W_ROW + nr]
     scratch_ctx = ws[nr + W_CTX:nr + W_CTX + N_CTX]
     dxp = ws[nr + W_DXP:nr + W_DXP + N_PLANT_STATE]
-    k1 = ws[nr + W_K1:nr + W_K1 + N_PLANT_STATE]
-    k2 = ws[nr + W_K2:nr + W_K2 + N_PLANT_STATE]
-    k3 = ws[nr + W_K3:nr + W_K3 + N_PLANT_STATE]
-    k4 = ws[nr + W_K4:nr + W_K4 + N_PLANT_STATE]
-    xt = ws[nr + W_XT:nr + W_XT + N_PLANT_STATE]
+    k1, k2, k3, k4, xt = _rk4_views(ws, nr + W_K1, N_PLANT_STATE)  # W_K1 .. W_XT
     u1 = hold[H_U1]
     u2 = hold[H_U2]
     i0 = k * substeps
@@ -412,12 +419,11 @@ def _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold,
 
 
 @inlined_kernel
-def _sample(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, sp, ss, noise,
-            ctx, ws):
+def _sample(k, substeps, dt, xp, model, sp, ss, noise, ctx, ws, nr):
     """The sampling instant ``t_k``: the final state when ``k`` is past the last period (recorded
     with the last command held), else the sensor's measurement into ``ctx`` (with the reference and
-    constraint at ``t_k``). Returns ``EV_OK``, ``EV_DIVERGED`` or a range event."""
-    nr = rec.shape[1]
+    constraint at ``t_k``). Returns ``EV_OK``, ``EV_DIVERGED`` or a range event. ``nr`` is the row's width."""
+    env, ref, con = model[M_ENV], model[M_REF], model[M_CON]
     row = ws[W_ROW:W_ROW + nr]
     t = k * substeps * dt
     ev = _out_of_range(xp, env)
@@ -437,8 +443,9 @@ def _sample(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plan
 
 
 @inlined_kernel
-def _record_final(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, ctx, ws):
+def _record_final(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, ctx, ws):
     """The final state at ``t = k h`` (``k = n_periods``), recorded with the last command held."""
+    plant_true, env, ap, ref, con = model[M_PLANT], model[M_ENV], model[M_AP], model[M_REF], model[M_CON]
     nr = rec.shape[1]
     row = ws[W_ROW:W_ROW + nr]
     i = k * substeps
@@ -477,82 +484,84 @@ def _event_amount(ev, xp):
     return 0.0
 
 
-@njit(_RESULT(_LAW, _A, _A, _I, _I, _I, _I, types.float64, _I, _A2, _I, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A,
-              _A2, _A, _A, _A, _A),
-      **OPTIONS)
-def integrate_sampled(law, xp, xc, k_start, k_stop, n_periods, substeps, dt, record_every, rec, row0, acc,
-                      plant_true, env, ap, ref, con, p, work, sp, ss, noise, hold, ctx, sig, ws):
+@njit(_RESULT(_LAW, _A, _A, _I, _I, _I, _I, types.float64, _I, _A2, _I, _A, _MODEL, _A, _A, _A, _A, _A2, _A, _A, _A,
+              _A), **OPTIONS)
+def integrate_sampled(law, xp, xc, k_start, k_stop, n_periods, substeps, dt, record_every, rec, row0, acc, model, p,
+                      work, sp, ss, noise, hold, ctx, sig, ws):
     """Advance the sampled loop over control periods ``k_start`` to ``k_stop`` (``t_k = k h``,
     ``h = substeps dt``).
 
     At each ``t_k``: the sensor measures ``xp`` (``noise[k - k_start]``), the law computes u
     and ``dxc`` from the measurement, ``xc += h dxc`` (forward Euler), and u is held over the
     ``substeps`` RK4 steps of the plant. ``hold`` keeps ``[u1, u2]``, the controller's
-    signals and the measurement between calls; ``ws`` is scratch of :func:`workspace_size`.
+    signals and the measurement between calls; ``ws`` is scratch of :func:`workspace_size`;
+    ``model`` the run's fixed vectors (``M_*``).
     Rows are recorded at every ``record_every``-th plant step from the true state, the held
     command and the controller's last signals; after the last period (``k_stop ==
     n_periods``) the final state is recorded too. Returns ``(event, step, amount)`` like
     :func:`integrate_continuous`, ``step`` counted in plant steps.
     """
+    con = model[M_CON]
     nc = xc.shape[0]
+    nr = rec.shape[1]
     n_sig = sig.shape[0] - S_OWN
     h = substeps * dt
-    end = rec.shape[1] + W_FIXED
+    end = nr + W_FIXED
     dxc = ws[end:end + nc]
     for k in range(k_start, k_stop):
-        ev = _sample(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, sp, ss,
-                     noise[k - k_start], ctx, ws)
+        ev = _sample(k, substeps, dt, xp, model, sp, ss, noise[k - k_start], ctx, ws, nr)
         if ev != EV_OK:
             return float(ev), float(k * substeps), _event_amount(ev, xp)
         ev = law(ctx, p, xc, dxc, sig, work)
         if ev != EV_OK:
-            _track_violation(k * substeps * dt, ws[W_ROW:W_ROW + rec.shape[1]], acc, con)
+            _track_violation(k * substeps * dt, ws[W_ROW:W_ROW + nr], acc, con)
             return float(ev), float(k * substeps), sig[S_AMOUNT]
         if not _all_finite(sig):
             return float(EV_DIVERGED), float(k * substeps), 0.0
         for j in range(nc):
             xc[j] += h * dxc[j]
         _hold_from(ctx, sig, n_sig, hold)
-        ev, step = _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref,
-                                con, ws)
+        ev, step = _hold_period(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, ws)
         if ev != EV_OK:
             return float(ev), float(step), _event_amount(ev, xp)
     if k_stop == n_periods:
-        ev = _record_final(n_periods, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con,
-                     ctx, ws)
+        ev = _record_final(n_periods, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, ctx, ws)
         if ev != EV_OK:
             return float(ev), float(n_periods * substeps), _event_amount(ev, xp)
     return float(EV_OK), float(k_stop * substeps), 0.0
 
 
 @njit(types.UniTuple(types.int64, 2)(_A, _I, _I, _I, types.float64, _I, _A2, _I, _A, _A, _A, _A, _A, _A, _A, _A,
-                                     _A, _A, _A, _A),
-      **OPTIONS)
+                                     _A, _A, _A, _A), **OPTIONS)
 def python_period(xp, k, n_periods, substeps, dt, record_every, rec, row0, acc, plant_true, env, ap, ref, con, sp, ss,
                   noise, hold, ctx, ws):
     """The sampled loop for a controller outside the compiled code (a Python object): the plant
     over period ``k - 1`` with the command in ``hold`` (``k > 0``), then the measurement at ``t_k``
     into ``ctx`` (or, for ``k = n_periods``, the final state). The caller computes the command
     for period ``k`` from ``ctx`` and writes it (and its signals) into ``hold``.
-    Returns ``(event, step)``."""
+    Returns ``(event, step)``.
+
+    Called once per control period from Python, so it takes the five fixed vectors one by one:
+    numba's dispatcher unboxes a tuple argument about 0.2 us slower than five arrays (measured),
+    some 4 % of a Python controller's period.
+    """
+    model = (plant_true, env, ap, ref, con)  # M_* order; free inside the compiled code
     n_sig = hold.shape[0] - N_HOLD_FIXED
     if k > 0:
-        ev, step = _hold_period(k - 1, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap,
-                                ref, con, ws)
+        ev, step = _hold_period(k - 1, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, ws)
         if ev != EV_OK:
             return ev, step
     if k == n_periods:
-        return _record_final(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, ctx,
-                       ws), k * substeps
-    return _sample(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, plant_true, env, ap, ref, con, sp, ss,
-                   noise, ctx, ws), k * substeps
+        return _record_final(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, ctx, ws), \
+            k * substeps
+    return _sample(k, substeps, dt, xp, model, sp, ss, noise, ctx, ws, rec.shape[1]), k * substeps
 
 
-@njit(types.int64(_LAW, types.float64, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A),
-      **OPTIONS)
+@njit(types.int64(_LAW, types.float64, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A, _A), **OPTIONS)
 def evaluate_continuous(law, t, y, plant_true, env, ap, ref, con, p, work, sig, dy, row, ctx):
-    """One evaluation of the continuous loop at ``(t, y)`` (outside the hot loop): the event
-    code; ``dy``, ``row``, ``sig`` and ``ctx`` are written."""
+    """One evaluation of the continuous loop at ``(t, y)`` (outside the hot loop, but called per
+    point by ``solve_ivp``: the vectors one by one, as in :func:`python_period`): the event code;
+    ``dy``, ``row``, ``sig`` and ``ctx`` are written."""
     ctx[C_RECORD] = 1.0
     return continuous_rhs(t, y, law, plant_true, env, ap, ref, con, p, ctx, sig, work, dy, row)
 
@@ -575,18 +584,8 @@ def advance_plant(xp, t0, t1, dt, u1, u2, plant_true, env, ap, ws):
     if n < 1:
         n = 1
     h = (t1 - t0) / n
-    b = W_ROW
-    row = ws[b:b + N_LOOP]
-    b += N_LOOP
-    k1 = ws[b:b + N_PLANT_STATE]
-    b += N_PLANT_STATE
-    k2 = ws[b:b + N_PLANT_STATE]
-    b += N_PLANT_STATE
-    k3 = ws[b:b + N_PLANT_STATE]
-    b += N_PLANT_STATE
-    k4 = ws[b:b + N_PLANT_STATE]
-    b += N_PLANT_STATE
-    xt = ws[b:b + N_PLANT_STATE]
+    row = ws[W_ROW:W_ROW + N_LOOP]
+    k1, k2, k3, k4, xt = _rk4_views(ws, W_ROW + N_LOOP, N_PLANT_STATE)
     for s in range(n):
         _plant_rk4(t0 + s * h, h, xp, u1, u2, plant_true, env, ap, k1, k2, k3, k4, xt, row)
         if not _all_finite(xt):

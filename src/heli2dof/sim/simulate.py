@@ -124,8 +124,7 @@ def _run_continuous(loop: ComposedLoop, acc, xp, ctx0, row0, chunk_seconds, prog
         stop = min(i + chunk, n_total)
         first = 0 if keep else -(-i // every)
         event, step, amount = integrate_continuous(loop.spec.law, y, i, stop, n_total, dt, every, rec, first, acc,
-                                                   loop.plant_true, loop.env, loop.ap, loop.ref, loop.con,
-                                                   loop.p, loop.work, loop.n_sig, ws)
+                                                   loop.model, loop.p, loop.work, loop.n_sig, ws)
         if not keep:
             stream_chunk(on_rows, rec, first, i, stop, n_total, every, dt, event, step)
         if progress is not None:
@@ -159,8 +158,8 @@ def _run_sampled(loop: ComposedLoop, acc, xp, ctx0, row0, chunk_seconds, progres
         stop = min(period + chunk, n_periods)
         first = 0 if keep else -(-(period * sub) // every)
         event, step, amount = integrate_sampled(loop.spec.law, xp, xc, period, stop, n_periods, sub, dt, every, rec,
-                                                first, acc, loop.plant_true, loop.env, loop.ap, loop.ref, loop.con,
-                                                loop.p, loop.work, loop.sp, ss, noise, hold, ctx, sig, ws)
+                                                first, acc, loop.model, loop.p, loop.work, loop.sp, ss, noise, hold,
+                                                ctx, sig, ws)
         if not keep:
             stream_chunk(on_rows, rec, first, period * sub, stop * sub, n_total, every, dt, event, step)
         if progress is not None:

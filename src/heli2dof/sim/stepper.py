@@ -20,9 +20,11 @@ from .compose import compose, initial_plant
 from .loop import new_accumulator, python_period, workspace_size
 from .outcome import STREAM_ROWS, result_from_record, stream_rows, valid_rows
 
-# Positions in the argument list of python_period that change between calls (the rest are the
-# run's arrays, passed as they are).
-_ARG_PERIOD, _ARG_ROW0, _ARG_NOISE = 1, 7, 16
+#: The parameters of python_period, in order (tests/test_sim_parts.py checks them against it); the
+#: positions of the three that change between calls (the rest are the run's arrays, passed as they are).
+PERIOD_ARGS = ("xp", "k", "n_periods", "substeps", "dt", "record_every", "rec", "row0", "acc", "plant_true", "env",
+               "ap", "ref", "con", "sp", "ss", "noise", "hold", "ctx", "ws")
+_ARG_PERIOD, _ARG_ROW0, _ARG_NOISE = (PERIOD_ARGS.index(name) for name in ("k", "row0", "noise"))
 
 
 class Stepper:
@@ -65,10 +67,13 @@ class Stepper:
         self.ws = np.zeros(workspace_size(self.rec.shape[1]))
         self.k = 0
         self.event, self.step_index = EV_OK, 0
-        L = self.loop
         # the arguments of python_period, built once: only k, the noise row and (streaming) row0 change
-        self._args = [self.xp, 0, self.n_periods, self.sub, sc.dt, k, self.rec, 0, self.acc, L.plant_true,
-                      L.env, L.ap, L.ref, L.con, L.sp, self.ss, self.noise[0], self.hold, self.ctx, self.ws]
+        L = self.loop
+        given = {"xp": self.xp, "k": 0, "n_periods": self.n_periods, "substeps": self.sub, "dt": sc.dt,
+                 "record_every": k, "rec": self.rec, "row0": 0, "acc": self.acc, "plant_true": L.plant_true,
+                 "env": L.env, "ap": L.ap, "ref": L.ref, "con": L.con, "sp": L.sp, "ss": self.ss,
+                 "noise": self.noise[0], "hold": self.hold, "ctx": self.ctx, "ws": self.ws}
+        self._args = [given[name] for name in PERIOD_ARGS]
         self._call()
 
     def _flush(self, end: int) -> None:

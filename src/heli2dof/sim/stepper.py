@@ -41,6 +41,14 @@ class Stepper:
     on_rows : callable, optional
         As in :func:`~heli2dof.sim.simulate.simulate`: the recorded rows are handed on in chunks
         of at most ``STREAM_ROWS`` rows instead of being kept.
+
+    Attributes
+    ----------
+    k : int
+        The control period the loop has reached (``t = k h``), as the period index ``k`` of
+        :mod:`heli2dof.sim.loop`; the recording interval is ``scenario.record_every`` throughout.
+    ctx : numpy.ndarray
+        The controller's context at ``t_k`` (layout ``C_*`` of :mod:`heli2dof.layout`).
     """
 
     def __init__(self, scenario: Scenario, n_sig: int = 0, chunk_periods: int = 1000, on_rows=None):
@@ -52,8 +60,8 @@ class Stepper:
         self.n_sig = n_sig
         self.on_rows = on_rows
         self.row0 = 0  # index of the row in rec[0]
-        k = sc.record_every
-        rows = sc.n_steps // k + 1 if on_rows is None else max(STREAM_ROWS, self.sub // k + 2)
+        every = sc.record_every
+        rows = sc.n_steps // every + 1 if on_rows is None else max(STREAM_ROWS, self.sub // every + 2)
         self.rec = np.zeros((rows, N_LOOP + n_sig))
         self.acc = new_accumulator()
         self.xp = initial_plant(sc)
@@ -70,7 +78,7 @@ class Stepper:
         # the arguments of python_period, built once: only k, the noise row and (streaming) row0 change
         L = self.loop
         given = {"xp": self.xp, "k": 0, "n_periods": self.n_periods, "substeps": self.sub, "dt": sc.dt,
-                 "record_every": k, "rec": self.rec, "row0": 0, "acc": self.acc, "plant_true": L.plant_true,
+                 "record_every": every, "rec": self.rec, "row0": 0, "acc": self.acc, "plant_true": L.plant_true,
                  "env": L.env, "ap": L.ap, "ref": L.ref, "con": L.con, "sp": L.sp, "ss": self.ss,
                  "noise": self.noise[0], "hold": self.hold, "ctx": self.ctx, "ws": self.ws}
         self._args = [given[name] for name in PERIOD_ARGS]
@@ -90,10 +98,10 @@ class Stepper:
             self.noise_start = k
             self.noise = _sensor.noise_block(self.rng, min(self.chunk, self.n_periods - k))
         if self.on_rows is not None and k > 0:
-            kr = self.scenario.record_every
+            every = self.scenario.record_every
             s0 = (k - 1) * self.sub  # this call records the rows of period k - 1 (and the final one)
-            if k * self.sub // kr - self.row0 + 1 > self.rec.shape[0]:
-                self._flush(-(-s0 // kr))
+            if k * self.sub // every - self.row0 + 1 > self.rec.shape[0]:
+                self._flush(-(-s0 // every))
         args = self._args
         args[_ARG_PERIOD] = k
         args[_ARG_NOISE] = self.noise[min(k - self.noise_start, self.noise.shape[0] - 1)]

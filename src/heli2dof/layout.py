@@ -6,6 +6,9 @@ constants (numba folds a module-level int into the compiled code, so a name cost
 against a literal) and, for the Python side, named slices of the consecutive pairs. No other
 module indexes these arrays with a literal (``tests/test_layout.py`` scans ``src/`` for it).
 
+numba's on-disk cache keys a kernel on its own file only: after changing a slot here, clear
+``NUMBA_CACHE_DIR`` (or touch the kernels' files), or cached kernels keep the old numbers.
+
 It sits in the bottom layer (it imports nothing), so the model, the components, the
 controllers and the loop all read their slots from it; the modules that used to define a
 family re-export its names.

@@ -9,7 +9,8 @@ module indexes these arrays with a literal (``tests/test_layout.py`` scans ``src
 numba's on-disk cache keys a kernel on its own file only: after changing a slot here, clear
 ``NUMBA_CACHE_DIR`` (or touch the kernels' files), or cached kernels keep the old numbers.
 
-It sits in the bottom layer (it imports nothing), so the model, the components, the
+It sits in the bottom layer (beside :mod:`heli2dof.codes`, whose axis order and network input
+size it uses), so the model, the components, the
 controllers and the loop all read their slots from it; the modules that used to define a
 family re-export its names.
 
@@ -33,9 +34,10 @@ Families (array, what fills it, who reads it):
 
 from __future__ import annotations
 
-#: The two axes, in the order of every per-axis pair below.
-AXES = ("pitch", "yaw")
-N_AXES = 2
+from .codes import AXES, INPUT_DIM
+
+#: The two axes (:data:`heli2dof.codes.AXES`), in the order of every per-axis pair below.
+N_AXES = len(AXES)
 
 # ---------------------------------------------------------------- plant state xp
 #: ``xp``: x1 = [Theta, Psi] (3), x2 = [Theta', Psi'] (4), then the actuator lag states v.
@@ -199,7 +201,8 @@ BACKSTEPPING_SIGNALS = ("xi1", "xi2", "Dhat1", "Dhat2", "W_norm", "alpha1", "alp
     S_OWN, S_OWN + len(BACKSTEPPING_SIGNALS))
 #: The network input X = [x1, x2, x_d, x_d'] (NOTES 1.8), the head of the law's ``work``.
 (NET_THETA, NET_PSI, NET_THETA_DOT, NET_PSI_DOT, NET_XD1, NET_XD2, NET_XD_DOT1, NET_XD_DOT2) = range(8)
-NET_DIM = 8
+NET_DIM = INPUT_DIM
+assert NET_DIM == NET_XD_DOT2 + 1
 
 # ---------------------------------------------------------------- linear and sliding-mode laws
 #: ``p`` of PID, LQR and SMC: ``LP_GAINS`` gain slots, then the nominal plant vector.

@@ -70,7 +70,7 @@ def simulate(scenario: Scenario, *, controller=None, progress: Callable[[float, 
         after each compiled call with that chunk's sample times and rows (columns
         :attr:`SimulationResult.names`, at most :data:`STREAM_ROWS` rows; the arrays are
         reused, so copy what you keep). The result then holds no samples, and a run's memory
-        does not grow with its length (:class:`heli2dof.analysis.metrics.MetricsAccumulator`
+        does not grow with its length (:class:`heli2dof.sim.metrics.MetricsAccumulator`
         computes the metrics this way).
 
     Returns

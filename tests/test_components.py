@@ -11,6 +11,7 @@ from heli2dof import ScenarioError, load_scenario, override, simulate
 from heli2dof.components import sensor as sensor_mod
 from heli2dof.components.actuator import lag_input
 from heli2dof.controllers.approximators import diagonal_centres, rbf_basis, rbf_basis_diagonal
+from heli2dof.controllers.rl import has_policy
 from heli2dof.analysis.named_controllers import CONTROLLERS, configure
 from heli2dof.model.plant import PRESETS, QUANSER_2DOF_HELICOPTER
 from heli2dof.scenario import shipped
@@ -217,6 +218,8 @@ def test_every_controller_runs_in_both_modes(name):
         sc = override(base, {"duration": 0.2, "loop.mode": mode})
         for c in CONTROLLERS:
             if c == "mpc":  # builds an NLP per run (seconds): tests/test_mpc.py runs it
+                continue
+            if c == "rl" and not has_policy(sc):  # trained per scenario: tests/test_rl.py
                 continue
             try:
                 r = simulate(configure(sc, c))

@@ -21,6 +21,7 @@ Y_W = N_PLANT_STATE + XC_W
 from heli2dof.analysis.compare import run_all
 from heli2dof.analysis.named_controllers import CONTROLLERS, configure
 from heli2dof.controllers.linear import linearise, lqr_gain
+from heli2dof.controllers.rl import has_policy
 from heli2dof.model.plant import PAPER, plant_terms
 from heli2dof.sim.simulate import initial_state, output_at
 
@@ -165,7 +166,8 @@ def test_lqr_gain_stabilises_the_linearised_model():
 def test_registry_covers_the_issue():
     assert set(CONTROLLERS) == {"proposed", "fls", "atvblf", "atvblf_p2", "atvblf_wide", "atvblf_wide_p2",
                                 "no_observer", "no_network", "no_barrier", "commanded", "applied", "pid", "lqr",
-                                "pid_trained", "lqr_trained", "mpc", "mpc_rti", "smc", "smc_trained", "fls_scaled"}
+                                "pid_trained", "lqr_trained", "mpc", "mpc_rti", "smc", "smc_trained", "fls_scaled",
+                                "rl"}
     sc = load_scenario("case1")
     assert configure(sc, "proposed") == sc
     assert configure(sc, "no_observer").controller.observer is False
@@ -177,6 +179,8 @@ def test_registry_covers_the_issue():
 def test_every_controller_on_every_shipped_scenario(name):
     sc = load_scenario(name, ["duration=0.3"])
     names = [c for c in CONTROLLERS if c != "mpc"]  # the MPC builds an NLP per run: tests/test_mpc.py
+    if not has_policy(sc):  # the RL policy is trained per scenario: tests/test_rl.py
+        names.remove("rl")
     rows = run_all(sc, names, log=lambda s: None)
     assert [r["controller"] for r in rows] == names
     for r in rows:

@@ -285,6 +285,24 @@ def cmd_tune(args) -> int:
     return 0
 
 
+def cmd_train_rl(args) -> int:
+    from .analysis.train_rl import extra_missing, main_command, train
+    from .errors import ScenarioError
+    from .scenario import files as scenario
+    from .storage import check_output_file
+
+    why = extra_missing()  # before any work: exit 2 naming the extra
+    if why:
+        raise ScenarioError(why)
+    if args.steps < 1 or args.seed < 0:
+        raise ScenarioError(f"--steps {args.steps} / --seed {args.seed}: expected steps >= 1 and seed >= 0")
+    sc = scenario.load(args.scenario, args.set or [])
+    path = check_output_file(args.output or f"results/rl_{sc.name}.npz", "--output")
+    cmd = main_command(args.scenario, args.seed, args.steps, args.output, args.set or [])
+    train(sc, seed=args.seed, steps=args.steps, output=path, command=cmd, log=_print)
+    return 0
+
+
 def cmd_sweep(args) -> int:
     from concurrent.futures import BrokenExecutor
 
@@ -405,6 +423,13 @@ def _add_analysis_commands(sub, setter: dict) -> None:
     s = sub.add_parser("tune", help="rerun the PID/LQR/SMC tuning procedure on the training scenario")
     s.add_argument("--out", default="results/tuning.json", help="where to write the tuned gains")
     s.set_defaults(func=cmd_tune)
+    s = sub.add_parser("train-rl", help="train the safe RL baseline (PPO-Lagrangian, skrl JAX; the 'rl' extra)")
+    s.add_argument("scenario", help="a shipped scenario or a TOML file")
+    s.add_argument("--seed", type=int, default=0, help="the training seed (default 0)")
+    s.add_argument("--steps", type=int, default=500_000, help="budget in agent steps of 10 ms (default 500000)")
+    s.add_argument("--output", help="the weights file (default results/rl_<scenario>.npz)")
+    s.add_argument("--set", **setter)
+    s.set_defaults(func=cmd_train_rl)
 
 
 def _add_study_commands(sub, setter: dict) -> None:

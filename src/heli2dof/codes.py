@@ -15,7 +15,7 @@ AXES = ("pitch", "yaw")
 
 #: ``controller.law``: the compiled laws of :data:`heli2dof.controllers.registry.LAWS`, in
 #: registry order (a test checks the registry has exactly these keys).
-LAW_NAMES = ("backstepping", "pid", "lqr", "smc", "mpc")
+LAW_NAMES = ("backstepping", "pid", "lqr", "smc", "mpc", "rl")
 
 #: ``controller.basis``: the approximator of the uncertainty, RBF network (12) or FLS, coded in p.
 BASIS_CODES = {"rbf": 0, "fls": 1}

@@ -32,6 +32,9 @@ smc_trained    sliding mode with the scenario's [smc]     linear.py, analysis.tu
 mpc            nonlinear MPC (CasADi, IPOPT), [mpc] table mpc.py
 mpc_rti        the same MPC by real-time iteration        mpc_rti.py
                (one SQP step per sample, DAQP)
+rl             the safe RL baseline: a PPO-Lagrangian     controllers/rl.py,
+               policy, numpy forward pass, shipped        analysis/train_rl.py
+               weights controllers/data/rl_<name>.npz
 =============  =========================================  ===================================
 
 ``pid``, ``lqr`` and ``smc`` compute their gains from the scenario's k1, k2 when configured
@@ -150,6 +153,9 @@ CONTROLLERS: dict[str, tuple] = {
     "mpc_rti": ({"controller.law": "mpc", "mpc.method": "rti"},
                 "the same MPC by real-time iteration: one Gauss-Newton SQP step per sample on a condensed QP "
                 "(DAQP), an L-infinity slack per axis; [mpc] table"),
+    "rl": ({"controller.law": "rl"},
+           "safe RL baseline: PPO-Lagrangian policy trained by 'heli2dof train-rl' (skrl JAX), run by a numpy "
+           "forward pass of the shipped weights on the sensed outputs and the reference, 100 Hz, same input box"),
 }
 
 

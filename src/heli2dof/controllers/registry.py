@@ -16,6 +16,7 @@ from .backstepping import SPEC as BACKSTEPPING
 from .base import ControllerSpec
 from .linear import LQR_SPEC, PID_SPEC, SMC_SPEC, pid_law
 from .mpc import MPCController
+from .rl import spec as _rl_spec
 
 
 def mpc_controller(scenario):
@@ -45,6 +46,7 @@ LAWS: dict[str, ControllerSpec] = {
     "lqr": LQR_SPEC,
     "smc": SMC_SPEC,
     "mpc": MPC_SPEC,
+    "rl": _rl_spec(),
 }
 
 if tuple(LAWS) != LAW_NAMES:  # pragma: no cover - a law added in one place only

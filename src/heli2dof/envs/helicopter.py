@@ -36,11 +36,11 @@ import numpy as np
 from gymnasium import spaces
 
 from ..controllers.base import EV_OK
+from ..controllers.rl import OBS_LIMITS, observation_vector, scale_action
 from ..controllers.user import Observation
 from ..layout import (
     C_PSI, C_PSI_DOT, C_THETA, C_THETA_DOT, C_XD1, C_XD2, C_XD_DOT1, C_XD_DOT2, CV_LOWER1, CV_LOWER2, CV_UPPER1,
-    CV_UPPER2, N_CV, N_OBS, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2, OBS_E1, OBS_E2, OBS_XD1, OBS_XD2,
-    OBS_XD_DOT1, OBS_XD_DOT2, OBS_Y1, OBS_Y1_DOT, OBS_Y2, OBS_Y2_DOT,
+    CV_UPPER2, N_CV, N_OBS, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2,
 )
 from ..model.plant import saturation
 from ..scenario import load, override
@@ -49,10 +49,7 @@ from ..sim.compose import as_sampled
 from ..sim.loop import observe
 from ..sim.stepper import Stepper
 
-#: Bounds of the observation entries (``OBS_*`` order of :mod:`heli2dof.layout`): angles,
-#: velocities, reference, its rate, error.
-OBS_LIMITS = np.array([50.0, 50.0, 500.0, 500.0, 50.0, 50.0, 500.0, 500.0, 50.0, 50.0], dtype=np.float32)
-assert OBS_LIMITS.shape == (N_OBS,)
+assert OBS_LIMITS.shape == (N_OBS,)  # OBS_LIMITS lives with the policy that reads the same vector (controllers/rl.py)
 
 
 def _errors(ctx: np.ndarray) -> tuple[float, float]:
@@ -107,19 +104,13 @@ class Heli2DOFEnv(gym.Env):
                              f"the action space {self.action_space}")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action {a.tolist()}: not finite; expected 2 finite numbers in [-1, 1]")
-        a = np.clip(a, -1.0, 1.0)  # the box is the saturation: a finite value outside it saturates
-        u = self._lo + (a + 1.0) * 0.5 * (self._hi - self._lo)
+        u = scale_action(a, self._lo, self._hi)  # clipped: a finite value outside the box saturates
         return float(u[0]), float(u[1])
 
     def _obs(self) -> np.ndarray:
-        ctx = self._stepper.ctx
-        o = np.zeros(N_OBS)
-        o[OBS_Y1], o[OBS_Y2] = ctx[C_THETA], ctx[C_PSI]
-        o[OBS_Y1_DOT], o[OBS_Y2_DOT] = ctx[C_THETA_DOT], ctx[C_PSI_DOT]
-        o[OBS_XD1], o[OBS_XD2] = ctx[C_XD1], ctx[C_XD2]
-        o[OBS_XD_DOT1], o[OBS_XD_DOT2] = ctx[C_XD_DOT1], ctx[C_XD_DOT2]
-        o[OBS_E1], o[OBS_E2] = _errors(ctx)
-        return np.clip(o, -OBS_LIMITS, OBS_LIMITS).astype(np.float32)
+        c = self._stepper.ctx
+        return observation_vector(c[[C_THETA, C_PSI]], c[[C_THETA_DOT, C_PSI_DOT]], c[[C_XD1, C_XD2]],
+                                  c[[C_XD_DOT1, C_XD_DOT2]])
 
     def _constraint(self) -> np.ndarray:
         """``[omega e - Q_f, -Q_g - omega e]`` per axis from the true state at the current instant."""

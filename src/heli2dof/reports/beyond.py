@@ -190,11 +190,15 @@ def _cpus() -> int:
     return os.cpu_count() or 1
 
 
-def write_beyond(docs: Path, out: Path, log=print, **study) -> dict:
-    """Run the comparison and write docs/BEYOND.md and ``out/beyond.json``."""
+def write_beyond(docs: Path, out: Path, log=print, rl_scenarios=None, **study) -> dict:
+    """Run the comparison and write docs/BEYOND.md and ``out/beyond.json`` (``rl_scenarios``: those
+    of the RL baseline's section, default :data:`heli2dof.reports.rl_baseline.SCENARIOS`)."""
     from ..scenario.config import MPC
+    from . import rl_baseline
 
     res = run(out, log=log, **study)
+    res["rl"] = rl_baseline.study(rl_baseline.SCENARIOS if rl_scenarios is None else rl_scenarios,
+                                  study.get("base_overrides"), log=log)
     docs.mkdir(parents=True, exist_ok=True)
     m = MPC()
     L = ["# Beyond the paper: what physics allows, and a controller that gets closer", "",
@@ -279,6 +283,7 @@ def write_beyond(docs: Path, out: Path, log=print, **study) -> dict:
     for r in res["realism"]:
         L.append(f"| {r.get('controller', 'mpc')} | `{r['step']}` | {r['seed']} | " + " | ".join(_cells(r)) + " |")
     L.append("")
+    L += rl_baseline.section(res["rl"])
     atomic_text(docs / "BEYOND.md", "\n".join(L) + "\n")
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "beyond.json", res, indent=1)

@@ -1,0 +1,180 @@
+"""The safe RL baseline ``rl``: the shipped policy's numpy inference, its weights file, the named
+controller through ``run`` and ``compare`` without the training extra, and ``train-rl``."""
+
+from __future__ import annotations
+
+import io
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from heli2dof import load_scenario, override
+from heli2dof.cli import main
+from heli2dof.controllers import rl
+from heli2dof.errors import ScenarioError
+
+SHIPPED = rl.DATA_DIR / "rl_case1_fair.npz"
+
+
+def _write(path: Path, arrays: dict, meta: dict | None = None) -> Path:
+    buf = io.BytesIO()
+    np.savez(buf, **arrays, **({} if meta is None else {"meta": np.array(json.dumps(meta))}))
+    path.write_bytes(buf.getvalue())
+    return path
+
+
+def _tiny(seed=0, hidden=3) -> tuple[dict, dict]:
+    g = np.random.default_rng(seed)
+    arrays = {"W0": g.normal(size=(10, hidden)), "b0": g.normal(size=hidden), "W1": g.normal(size=(hidden, 2)),
+              "b1": g.normal(size=2), "obs_mean": g.normal(size=10), "obs_var": g.uniform(0.5, 2.0, size=10)}
+    return arrays, {"obs_epsilon": 1e-8, "obs_clip": 5.0, "action_period": 0.01}
+
+
+def test_forward_pass_is_the_documented_mlp(tmp_path):
+    arrays, meta = _tiny()
+    p = rl.load_policy(_write(tmp_path / "p.npz", arrays, meta))
+    o = np.random.default_rng(1).normal(size=(7, 10)) * 3
+    x = np.clip((o - arrays["obs_mean"]) / (np.sqrt(arrays["obs_var"]) + 1e-8), -5, 5)
+    want = np.clip(np.tanh(x @ arrays["W0"] + arrays["b0"]) @ arrays["W1"] + arrays["b1"], -1, 1)
+    assert np.allclose(p(o), want, atol=1e-12)
+    assert np.allclose(p(o[0]), want[0], atol=1e-12)  # one observation as well as a batch
+    assert np.all(np.abs(p(1e6 * o)) <= 1.0)  # never outside the action box
+
+
+def test_shipped_policy_recorded_parity_with_the_library_within_1e_6():
+    p = rl.load_policy(SHIPPED)
+    par = p.meta["parity"]
+    assert par["passed"] and par["max_abs_difference"] <= 1e-6 and par["inputs"] >= 100
+    for key in ("command", "seed", "steps", "environment_steps", "wall_time_s", "versions", "reward", "cost"):
+        assert key in p.meta
+    assert p.meta["versions"]["skrl"] and p.meta["versions"]["jax"]
+    assert "train-rl case1_fair" in p.meta["command"]
+
+
+def test_action_maps_onto_the_saturation_box():
+    lo, hi = np.array([-24.0, -10.0]), np.array([24.0, 30.0])
+    assert np.allclose(rl.scale_action([-1, -1], lo, hi), lo)
+    assert np.allclose(rl.scale_action([1, 1], lo, hi), hi)
+    assert np.allclose(rl.scale_action([5, -5], lo, hi), [24.0, -10.0])  # clipped: never beyond the limits
+    assert np.allclose(rl.scale_action([0, 0], lo, hi), [0.0, 10.0])
+
+
+def test_observation_vector_is_the_environments(tmp_path):
+    from heli2dof.envs.helicopter import Heli2DOFEnv
+
+    env = Heli2DOFEnv("case1_fair")
+    o, info = env.reset(seed=0)
+    ob = info["observation"]
+    assert np.array_equal(o, rl.observation_vector(ob.y, ob.y_dot, ob.xd, ob.xd_dot))
+    o, *_ , info = env.step(np.array([0.3, -0.2]))
+    ob = info["observation"]
+    assert np.array_equal(o, rl.observation_vector(ob.y, ob.y_dot, ob.xd, ob.xd_dot))
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda a, m: a.pop("obs_mean"), "missing array 'obs_mean'"),
+    (lambda a, m: a.update(W1=np.ones((3, 3)), b1=np.ones(3)), "2 outputs"),
+    (lambda a, m: a.update(W0=np.ones((9, 3))), "'W0'/'b0'"),
+    (lambda a, m: a.pop("b1"), "missing array 'b1'"),
+    (lambda a, m: a.update(obs_var=-np.ones(10)), "obs_var"),
+    (lambda a, m: a.update(b0=np.array([np.nan, 0, 0])), "NaN"),
+    (lambda a, m: m.update(action_period=0), "action_period"),
+    (lambda a, m: m.pop("obs_clip"), "obs_clip"),
+])
+def test_damaged_weights_file_is_refused_naming_file_and_key(tmp_path, damage, message):
+    arrays, meta = _tiny()
+    damage(arrays, meta)
+    path = _write(tmp_path / "bad.npz", arrays, meta)
+    with pytest.raises(ScenarioError, match=message) as exc:
+        rl.load_policy(path)
+    assert str(path) in str(exc.value)
+
+
+def test_unreadable_or_missing_weights_file_is_refused(tmp_path):
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    with pytest.raises(ScenarioError, match="junk.npz: not a readable"):
+        rl.load_policy(tmp_path / "junk.npz")
+    with pytest.raises(ScenarioError, match="no such RL weights file"):
+        rl.load_policy(tmp_path / "absent.npz")
+    arrays, _ = _tiny()
+    with pytest.raises(ScenarioError, match="missing array 'meta'"):
+        rl.load_policy(_write(tmp_path / "nometa.npz", arrays))
+
+
+def test_policy_period_must_be_whole_control_periods(tmp_path):
+    arrays, meta = _tiny()
+    meta["action_period"] = 0.0105
+    path = _write(tmp_path / "p.npz", arrays, meta)
+    with pytest.raises(ScenarioError, match="whole number"):
+        rl.RLController(load_scenario("case1_fair"), weights=path)
+
+
+def test_controller_holds_its_command_over_the_policy_period(tmp_path):
+    from heli2dof.sim.simulate import simulate_python
+
+    arrays, meta = _tiny()
+    path = _write(tmp_path / "p.npz", arrays, meta)
+    sc = load_scenario("case1_fair", ["duration=0.05"])
+    res = simulate_python(sc, lambda s: rl.RLController(s, weights=path), name="rl")
+    u = res["u1"]  # recorded every 10 ms-th step: record_every = 10 at 1 kHz, the policy's period
+    assert np.all(np.abs(u) <= 24.0)
+    ctl = rl.RLController(sc, weights=path)
+    assert ctl.repeat == 10
+
+
+def test_no_policy_for_an_untrained_scenario_is_a_clear_error():
+    sc = load_scenario("case2_fair")
+    assert not rl.has_policy(sc) and rl.has_policy(load_scenario("case1_fair"))
+    assert rl.has_policy(override(load_scenario("case1_fair"), {"name": "case1_fair_draw3"}))
+    with pytest.raises(ScenarioError, match="no trained policy for scenario 'case2_fair'"):
+        rl.shipped_policy_path(sc)
+
+
+def _hide_extra(monkeypatch):
+    for mod in ("skrl", "jax", "flax", "optax"):
+        monkeypatch.setitem(sys.modules, mod, None)  # import fails as if not installed
+
+
+def test_rl_runs_through_compare_without_the_training_extra(tmp_path, monkeypatch):
+    _hide_extra(monkeypatch)
+    assert main(["compare", "case1_fair", "--controllers", "proposed,rl", "--set", "duration=1", "--out",
+                 str(tmp_path / "cmp")]) == 0
+    text = (tmp_path / "cmp" / "comparison.csv").read_text()
+    assert "\nrl," in text or ",rl," in text
+    assert "skrl" not in sys.modules or sys.modules["skrl"] is None
+
+
+def test_rl_law_runs_through_run_without_the_training_extra(tmp_path, monkeypatch):
+    _hide_extra(monkeypatch)
+    out = tmp_path / "run"
+    assert main(["run", "case1_fair", "--set", 'controller.law="rl"', "--set", "duration=1", "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["status"] in ("completed", "out_of_range", "diverged")
+
+
+def test_train_rl_without_the_extra_exits_2(monkeypatch, capsys):
+    _hide_extra(monkeypatch)
+    assert main(["train-rl", "case1_fair", "--steps", "10"]) == 2
+    err = capsys.readouterr().err
+    assert "'rl' extra" in err and "pip install" in err and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_tiny_training_run_writes_a_policy_that_matches_the_library(tmp_path):
+    pytest.importorskip("skrl")
+    out = tmp_path / "rl_tiny.npz"
+    assert main(["train-rl", "case1_fair", "--steps", "320", "--seed", "3", "--set", "duration=1",
+                 "--output", str(out)]) == 0
+    p = rl.load_policy(out)
+    assert p.meta["parity"]["passed"] and p.meta["steps"] == 320 and p.meta["seed"] == 3
+    assert p.meta["evaluation"]["status"] in ("completed", "out_of_range", "diverged")
+    # the same command again gives the same weights (fixed seed, CPU)
+    out2 = tmp_path / "rl_tiny2.npz"
+    assert main(["train-rl", "case1_fair", "--steps", "320", "--seed", "3", "--set", "duration=1",
+                 "--output", str(out2)]) == 0
+    q = rl.load_policy(out2)
+    for (W, b), (V, c) in zip(p.layers, q.layers):
+        assert np.array_equal(W, V) and np.array_equal(b, c)

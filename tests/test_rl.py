@@ -38,7 +38,7 @@ def test_forward_pass_is_the_documented_mlp(tmp_path):
     p = rl.load_policy(_write(tmp_path / "p.npz", arrays, meta))
     o = np.random.default_rng(1).normal(size=(7, 10)) * 3
     x = np.clip((o - arrays["obs_mean"]) / (np.sqrt(arrays["obs_var"]) + 1e-8), -5, 5)
-    want = np.clip(np.tanh(x @ arrays["W0"] + arrays["b0"]) @ arrays["W1"] + arrays["b1"], -1, 1)
+    want = np.tanh(np.tanh(x @ arrays["W0"] + arrays["b0"]) @ arrays["W1"] + arrays["b1"])
     assert np.allclose(p(o), want, atol=1e-12)
     assert np.allclose(p(o[0]), want[0], atol=1e-12)  # one observation as well as a batch
     assert np.all(np.abs(p(1e6 * o)) <= 1.0)  # never outside the action box
@@ -178,3 +178,21 @@ def test_tiny_training_run_writes_a_policy_that_matches_the_library(tmp_path):
     q = rl.load_policy(out2)
     for (W, b), (V, c) in zip(p.layers, q.layers):
         assert np.array_equal(W, V) and np.array_equal(b, c)
+
+
+def test_beyond_rl_section_pairs_rl_with_the_proposed_controller_on_the_same_draws():
+    from heli2dof.reports import rl_baseline
+
+    res = rl_baseline.study(("case1_fair", "case2_fair"), {"duration": 0.5}, log=lambda s: None)
+    assert res["skipped"] == ["case2_fair"]  # no policy: said, not run
+    r = res["scenarios"]["case1_fair"]
+    runs_p, runs_r = r["runs"]["proposed"], r["runs"]["rl"]
+    assert [x["run"] for x in runs_p] == [x["run"] for x in runs_r] and len(runs_p) == 1 + r["dominance"]["n"]
+    for c in ("proposed", "rl"):
+        s = r["safety"][c]
+        assert s["runs"] == len(runs_p) and 0.0 <= s["failure_rate_with_stops"] <= 1.0
+        # a stopped run is a failure, whatever its worst violation says
+        assert s["failure_rate_with_stops"] >= s["stopped"] / s["runs"]
+    text = "\n".join(rl_baseline.section(res))
+    assert "## The safe RL baseline" in text and "| proposed |" in text and "| rl |" in text
+    assert "case2_fair: no policy shipped" in text and r["policy"]["command"] in text

@@ -3,7 +3,7 @@
 The library is skrl's JAX PPO (``pip install heli2dof[rl]``: skrl, jax, flax, optax; no torch).
 The safe part is the Lagrangian: PPO maximises the shaped reward ``r - lambda c`` and the
 multiplier follows dual ascent on the episodes' constraint cost,
-``lambda <- max(0, lambda + eta (mean J_c - d))`` once per PPO update, over the episodes that
+``lambda <- min(lambda_max, max(0, lambda + eta (mean J_c - d)))`` once per PPO update, over the episodes that
 ended since the previous one (none ended: no change) (the Lagrangian method of
 Ray, Achiam, Amodei 2019, "Benchmarking safe exploration", in its reward-shaping form: one
 critic for the shaped reward).
@@ -51,6 +51,9 @@ COST_LIMIT = 0.0
 #: The multiplier's start and its dual-ascent step eta (per PPO update, on J_c in [0, 1]).
 LAMBDA_INIT = 1.0
 LAMBDA_STEP = 0.5
+#: The multiplier's upper bound (OmniSafe's ``lagrangian_upper_bound``): a stopped episode counts its
+#: remaining steps as violating, and an unbounded multiplier swamped the reward and diverged.
+LAMBDA_MAX = 20.0
 #: Hidden layers of the policy and the critic (tanh).
 HIDDEN = (64, 64)
 #: The policy's initial log standard deviation (on actions in [-1, 1]).
@@ -111,7 +114,9 @@ def _models(env_obs_space, env_act_space):
             x = inputs["observations"]
             for i, w in enumerate(HIDDEN):
                 x = nn.tanh(nn.Dense(w, name=f"hidden{i}")(x))
-            x = nn.Dense(self.num_actions, name="out", kernel_init=nn.initializers.normal(0.01))(x)
+            # tanh: the mean stays inside the action box, so a clipped action's log-probability stays
+            # finite (an unbounded mean drifted beyond +-1 and the PPO ratio overflowed to NaN)
+            x = nn.tanh(nn.Dense(self.num_actions, name="out", kernel_init=nn.initializers.normal(0.01))(x))
             log_std = self.param("log_std", lambda _: jnp.full(self.num_actions, LOG_STD_INIT))
             return x, {"log_std": log_std}
 
@@ -164,14 +169,9 @@ def train(scenario, *, seed: int, steps: int, output: Path, command: str, log=pr
     if why:
         raise ScenarioError(why)
     import jax
-    import jax.numpy as jnp
-    from skrl.agents.jax.ppo import PPO, PPO_CFG
-    from skrl.memories.jax import RandomMemory
-    from skrl.resources.preprocessors.jax import RunningStandardScaler
     from skrl.utils import set_seed
 
     from ..envs.helicopter import Heli2DOFEnv
-    from ..storage import write_bytes
 
     jax.config.update("jax_platforms", "cpu")
     set_seed(int(seed))
@@ -182,8 +182,19 @@ def train(scenario, *, seed: int, steps: int, output: Path, command: str, log=pr
     if repeat < 1 or abs(ratio - repeat) > 1e-9 * ratio:
         raise ScenarioError(f"{sc.name}: loop.rate: the agent's period {ACTION_PERIOD:g} s must be a whole number "
                             f"of control periods (got {env.h:g} s)")
-    n_ep = int(round(sc.duration / ACTION_PERIOD))
-    gamma = PPO_SETTINGS["discount_factor"]
+    agent = _agent(env, output)
+    envs = [env] + [Heli2DOFEnv(sc, terminate_on_violation=False) for _ in range(N_ENVS - 1)]
+    run = _Run(sc, envs, repeat, int(seed), log)
+    run.loop(agent, -(-steps // N_ENVS))
+    agent.training = False
+    return _finish(agent, run, Path(output), command, log)
+
+
+def _agent(env, output):
+    """skrl's PPO with :data:`PPO_SETTINGS`, observation and value standardisers, nothing logged."""
+    from skrl.agents.jax.ppo import PPO, PPO_CFG
+    from skrl.memories.jax import RandomMemory
+    from skrl.resources.preprocessors.jax import RunningStandardScaler
 
     policy, value = _models(env.observation_space, env.action_space)
     policy.init_state_dict(role="policy")
@@ -199,126 +210,166 @@ def train(scenario, *, seed: int, steps: int, output: Path, command: str, log=pr
     agent.init()
     agent.enable_training_mode(True) if hasattr(agent, "enable_training_mode") else None
     agent.training = True
+    return agent
 
-    lam = LAMBDA_INIT
-    episodes, kept_obs = [], []
-    t0 = time.perf_counter()
-    last_log = t0
-    n_env = N_ENVS
-    envs = [env] + [Heli2DOFEnv(sc, terminate_on_violation=False) for _ in range(n_env - 1)]
-    resets = 0
-    window: list[float] = []  # J_c of the episodes ended since the last multiplier update
-    o = np.empty((n_env, OBS_LIMITS.shape[0]), dtype=np.float32)
-    for i, e in enumerate(envs):
-        o[i], _ = e.reset(seed=int(seed) + resets)
-        resets += 1
-    ep_r, ep_c, ep_n = np.zeros(n_env), np.zeros(n_env), np.zeros(n_env, dtype=int)
-    rounds = -(-steps // n_env)
-    for t in range(rounds):
-        obs = jnp.asarray(o)
-        agent.pre_interaction(timestep=t, timesteps=rounds)
-        actions, _ = agent.act(obs, None, timestep=t, timesteps=rounds)
-        acts = np.asarray(actions, dtype=np.float64)
-        shaped = np.zeros((n_env, 1))
-        stopped_v = np.zeros((n_env, 1), dtype=bool)
-        trunc_v = np.zeros((n_env, 1), dtype=bool)
-        o_next = np.empty_like(o)  # the observation after the step (the final one at an episode's end)
-        o_act = np.empty_like(o)   # what the agent acts on next (the new episode's first observation)
-        for i, e in enumerate(envs):
-            r_sum, c_sum, done, stopped = 0.0, 0.0, False, False
-            for _ in range(repeat):
-                oi, r_env, term, trunc, info = e.step(acts[i])
-                r_sum += r_env
-                c_sum += info["cost"]
-                if term or trunc:
-                    done, stopped = True, bool(term)
-                    break
-            r = r_sum / (repeat * e.h)  # a mean squared error over the step
-            c = c_sum / repeat
-            ep_r[i] += r
-            ep_c[i] += c
-            ep_n[i] += 1
-            left = max(0, n_ep - int(ep_n[i]))
-            sh = r - lam * c
-            if stopped:
-                e2 = float(oi[8] ** 2 + oi[9] ** 2)
-                sh -= (lam + e2) * (1.0 - gamma ** left) / (1.0 - gamma)
-            shaped[i, 0] = sh
-            stopped_v[i, 0] = stopped
-            trunc_v[i, 0] = done and not stopped
-            o_next[i] = o_act[i] = oi
-            if done:
-                extra = left if stopped else 0
-                J_c = (ep_c[i] + extra) / max(1, ep_n[i] + extra)
-                episodes.append({"episode": len(episodes), "steps": int(ep_n[i]), "mse": float(-ep_r[i] / ep_n[i]),
-                                 "J_c": float(J_c), "stopped": stopped, "lambda": lam, "t_end": float(info["t"])})
-                window.append(J_c)
-                if time.perf_counter() - last_log > 10.0 or len(episodes) == 1:
-                    last_log = time.perf_counter()
-                    log(f"train-rl {sc.name}: step {(t + 1) * n_env}/{rounds * n_env} "
-                        f"({100 * (t + 1) / rounds:.0f} %), episode {len(episodes)}: "
-                        f"{'stopped' if stopped else 'ran'} to t = {info['t']:.2f} s, mean squared error "
-                        f"{-ep_r[i] / ep_n[i]:.4g} rad^2, J_c {J_c:.3f}, lambda {lam:.3g}, "
-                        f"{time.perf_counter() - t0:.0f} s")
-                ep_r[i] = ep_c[i] = 0.0
-                ep_n[i] = 0
-                o_act[i], _ = e.reset(seed=int(seed) + resets)
-                resets += 1
-        agent.record_transition(observations=obs, states=None, actions=actions,
-                                rewards=jnp.asarray(shaped, dtype=jnp.float32),
-                                next_observations=jnp.asarray(o_next), next_states=None,
-                                terminated=jnp.asarray(stopped_v), truncated=jnp.asarray(trunc_v),
-                                infos={}, timestep=t, timesteps=rounds)
-        agent.post_interaction(timestep=t, timesteps=rounds)
-        if (t + 1) % PPO_SETTINGS["rollouts"] == 0 and window:  # dual ascent beside each PPO update
-            lam = max(0.0, lam + LAMBDA_STEP * (float(np.mean(window)) - COST_LIMIT))
-            window = []
-        if len(kept_obs) < PARITY_INPUTS // 2 and t % 97 == 0:
-            kept_obs.append(o_next[0].copy())
-        o = o_act
-    steps = rounds * n_env
-    wall = time.perf_counter() - t0
-    agent.training = False
 
+class _Run:
+    """The environments, the multiplier and the episode book-keeping of one training run."""
+
+    def __init__(self, sc, envs, repeat: int, seed: int, log):
+        self.sc, self.envs, self.repeat, self.seed, self.log = sc, envs, repeat, seed, log
+        self.n_ep = int(round(sc.duration / ACTION_PERIOD))
+        self.gamma = PPO_SETTINGS["discount_factor"]
+        self.lam = LAMBDA_INIT
+        self.episodes: list[dict] = []
+        self.kept_obs: list[np.ndarray] = []
+        self.window: list[float] = []  # J_c of the episodes ended since the last multiplier update
+        self.resets = 0
+        n = len(envs)
+        self.ep_r, self.ep_c, self.ep_n = np.zeros(n), np.zeros(n), np.zeros(n, dtype=int)
+        self.t0 = self.last_log = time.perf_counter()
+        self.steps = 0
+
+    def _reset(self, e):
+        o, _ = e.reset(seed=self.seed + self.resets)
+        self.resets += 1
+        return o
+
+    def loop(self, agent, rounds: int) -> None:
+        """``rounds`` agent steps of every environment, a PPO update every ``rollouts`` of them."""
+        import jax.numpy as jnp
+
+        n_env = len(self.envs)
+        o = np.empty((n_env, OBS_LIMITS.shape[0]), dtype=np.float32)
+        for i, e in enumerate(self.envs):
+            o[i] = self._reset(e)
+        for t in range(rounds):
+            obs = jnp.asarray(o)
+            agent.pre_interaction(timestep=t, timesteps=rounds)
+            actions, _ = agent.act(obs, None, timestep=t, timesteps=rounds)
+            acts = np.asarray(actions, dtype=np.float64)
+            if not np.all(np.isfinite(acts)):
+                raise ScenarioError(f"train-rl {self.sc.name}: training diverged: the policy gave a non-finite "
+                                    f"action at agent step {t * n_env}; nothing was written")
+            shaped = np.zeros((n_env, 1))
+            stopped_v = np.zeros((n_env, 1), dtype=bool)
+            trunc_v = np.zeros((n_env, 1), dtype=bool)
+            o_next = np.empty_like(o)  # the observation after the step (the final one at an episode's end)
+            o_act = np.empty_like(o)   # what the agent acts on next (the new episode's first observation)
+            for i, e in enumerate(self.envs):
+                shaped[i, 0], stopped_v[i, 0], trunc_v[i, 0], o_next[i], o_act[i] = \
+                    self._step(i, e, acts[i], t, rounds)
+            agent.record_transition(observations=obs, states=None, actions=actions,
+                                    rewards=jnp.asarray(shaped, dtype=jnp.float32),
+                                    next_observations=jnp.asarray(o_next), next_states=None,
+                                    terminated=jnp.asarray(stopped_v), truncated=jnp.asarray(trunc_v),
+                                    infos={}, timestep=t, timesteps=rounds)
+            agent.post_interaction(timestep=t, timesteps=rounds)
+            if (t + 1) % PPO_SETTINGS["rollouts"] == 0 and self.window:  # dual ascent beside each PPO update
+                self.lam = min(LAMBDA_MAX, max(0.0, self.lam + LAMBDA_STEP * (float(np.mean(self.window))
+                                                                               - COST_LIMIT)))
+                self.window = []
+            if len(self.kept_obs) < PARITY_INPUTS // 2 and t % 97 == 0:
+                self.kept_obs.append(o_next[0].copy())
+            o = o_act
+        self.steps = rounds * n_env
+        self.wall = time.perf_counter() - self.t0
+
+    def _step(self, i: int, e, a, t: int, rounds: int):
+        """One agent step of environment ``i``: (shaped reward, stopped, truncated, next obs, obs to act on)."""
+        r_sum, c_sum, done, stopped = 0.0, 0.0, False, False
+        for _ in range(self.repeat):
+            oi, r_env, term, trunc, info = e.step(a)
+            r_sum += r_env
+            c_sum += info["cost"]
+            if term or trunc:
+                done, stopped = True, bool(term)
+                break
+        r = r_sum / (self.repeat * e.h)  # a mean squared error over the step
+        c = c_sum / self.repeat
+        self.ep_r[i] += r
+        self.ep_c[i] += c
+        self.ep_n[i] += 1
+        left = max(0, self.n_ep - int(self.ep_n[i]))
+        sh = r - self.lam * c
+        if stopped:
+            e2 = float(oi[8] ** 2 + oi[9] ** 2)
+            sh -= (self.lam + e2) * (1.0 - self.gamma ** left) / (1.0 - self.gamma)
+        o_act = oi
+        if done:
+            self._episode_end(i, stopped, left, info, t, rounds)
+            o_act = self._reset(e)
+        return sh, stopped, done and not stopped, oi, o_act
+
+    def _episode_end(self, i: int, stopped: bool, left: int, info: dict, t: int, rounds: int) -> None:
+        extra = left if stopped else 0
+        J_c = (self.ep_c[i] + extra) / max(1, self.ep_n[i] + extra)
+        mse = float(-self.ep_r[i] / self.ep_n[i])
+        self.episodes.append({"episode": len(self.episodes), "steps": int(self.ep_n[i]), "mse": mse,
+                              "J_c": float(J_c), "stopped": stopped, "lambda": self.lam, "t_end": float(info["t"])})
+        self.window.append(J_c)
+        if time.perf_counter() - self.last_log > 10.0 or len(self.episodes) == 1:
+            self.last_log = time.perf_counter()
+            n_env = len(self.envs)
+            self.log(f"train-rl {self.sc.name}: step {(t + 1) * n_env}/{rounds * n_env} "
+                     f"({100 * (t + 1) / rounds:.0f} %), episode {len(self.episodes)}: "
+                     f"{'stopped' if stopped else 'ran'} to t = {info['t']:.2f} s, mean squared error "
+                     f"{mse:.4g} rad^2, J_c {J_c:.3f}, lambda {self.lam:.3g}, "
+                     f"{time.perf_counter() - self.t0:.0f} s")
+        self.ep_r[i] = self.ep_c[i] = 0.0
+        self.ep_n[i] = 0
+
+
+def _parity_inputs(run: _Run) -> np.ndarray:
+    """The parity check's fixed inputs: visited observations and uniform draws in the observation box."""
+    rng = np.random.default_rng(run.seed)
+    n_rand = PARITY_INPUTS - len(run.kept_obs)
+    box = rng.uniform(-1.0, 1.0, size=(n_rand, OBS_LIMITS.shape[0])) * np.minimum(OBS_LIMITS, 2.0)
+    return np.vstack([np.array(run.kept_obs, dtype=np.float32).reshape(-1, OBS_LIMITS.shape[0]),
+                      box.astype(np.float32)])
+
+
+def _save(output: Path, arrays: dict, meta: dict) -> None:
+    from ..storage import write_bytes
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays, meta=np.array(json.dumps(meta)))
+    output.parent.mkdir(parents=True, exist_ok=True)
+    write_bytes(output, buf.getvalue())
+
+
+def _finish(agent, run: _Run, output: Path, command: str, log) -> dict:
+    """Write the weights file with its record, check numpy against skrl, evaluate, write it again."""
+    sc, steps, repeat = run.sc, run.steps, run.repeat
     arrays = export_arrays(agent)
     pre = agent._observation_preprocessor
-    # parity: the numpy forward pass of the file against skrl's policy on fixed inputs (visited
-    # observations and uniform draws in the observation box)
-    rng = np.random.default_rng(int(seed))
-    n_rand = PARITY_INPUTS - len(kept_obs)
-    box = rng.uniform(-1.0, 1.0, size=(n_rand, OBS_LIMITS.shape[0])) * np.minimum(OBS_LIMITS, 2.0)
-    inputs = np.vstack([np.array(kept_obs, dtype=np.float32).reshape(-1, OBS_LIMITS.shape[0]),
-                        box.astype(np.float32)])
+    inputs = _parity_inputs(run)
     meta = {
         "library": "skrl (JAX) PPO with a Lagrange multiplier on the episode constraint cost (reward shaping)",
-        "scenario": sc.name, "seed": int(seed), "steps": int(steps), "environment_steps": int(steps) * repeat,
-        "action_period": ACTION_PERIOD, "action_repeat": repeat, "episode_steps": n_ep,
-        "episodes": len(episodes), "wall_time_s": wall, "command": command, "versions": _versions(),
+        "scenario": sc.name, "seed": run.seed, "steps": int(steps), "environment_steps": int(steps) * repeat,
+        "action_period": ACTION_PERIOD, "action_repeat": repeat, "episode_steps": run.n_ep,
+        "episodes": len(run.episodes), "wall_time_s": run.wall, "command": command, "versions": _versions(),
         "load_average_at_start": _load(), "cpus": _cpus(),
         "obs_epsilon": float(pre.epsilon), "obs_clip": float(pre.clip_threshold),
         "hidden": list(HIDDEN), "ppo": PPO_SETTINGS, "lambda_init": LAMBDA_INIT, "lambda_step": LAMBDA_STEP,
-        "cost_limit": COST_LIMIT, "lambda_final": lam, "log_std_final":
+        "lambda_max": LAMBDA_MAX,
+        "cost_limit": COST_LIMIT, "lambda_final": run.lam, "log_std_final":
             np.asarray(agent.policy.state_dict.params["params"]["log_std"]).tolist(),
         "reward": "-(1/n) sum (e1^2 + e2^2) over the step's n control periods (measured error), rad^2",
         "cost": "share of the step's control periods outside -Q_g < omega e < Q_f (true error)",
-        "history": episodes,
+        "history": run.episodes,
     }
-    buf = io.BytesIO()
-    np.savez(buf, **arrays, meta=np.array(json.dumps(meta)))
-    output = Path(output)
-    output.parent.mkdir(parents=True, exist_ok=True)
-    write_bytes(output, buf.getvalue())
+    _save(output, arrays, meta)
     numpy_policy = load_policy(output)
     diff = float(np.max(np.abs(numpy_policy(inputs) - library_actions(agent, inputs))))
     meta["parity"] = {"inputs": int(inputs.shape[0]), "max_abs_difference": diff, "tolerance": PARITY_TOL,
                       "passed": bool(diff <= PARITY_TOL)}
     meta["evaluation"] = evaluate(sc, output)
-    buf = io.BytesIO()
-    np.savez(buf, **arrays, meta=np.array(json.dumps(meta)))
-    write_bytes(output, buf.getvalue())
-    log(f"train-rl {sc.name}: {steps} agent steps ({steps * repeat} environment steps), {len(episodes)} episodes, "
-        f"{wall:.0f} s wall; parity numpy vs skrl max |da| = {diff:.3g} ({'ok' if diff <= PARITY_TOL else 'FAILED'}); "
-        f"evaluation from the printed start: {meta['evaluation']['summary']}")
+    _save(output, arrays, meta)
+    log(f"train-rl {sc.name}: {steps} agent steps ({steps * repeat} environment steps), {len(run.episodes)} "
+        f"episodes, {run.wall:.0f} s wall; parity numpy vs skrl max |da| = {diff:.3g} "
+        f"({'ok' if diff <= PARITY_TOL else 'FAILED'}); evaluation from the printed start: "
+        f"{meta['evaluation']['summary']}")
     log(f"wrote {output}")
     if diff > PARITY_TOL:
         raise ScenarioError(f"{output}: the numpy forward pass differs from skrl's policy by {diff:.3g} "

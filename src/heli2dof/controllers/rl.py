@@ -17,7 +17,7 @@ Forward pass (the deterministic policy, the Gaussian's mean):
 
     o_n = clip((o - mean) / (sqrt(var) + eps), -clip, clip)      (skrl's RunningStandardScaler)
     h_1 = tanh(W_1 o_n + b_1), ..., h_k = tanh(W_k h_{k-1} + b_k)
-    a   = clip(W_out h_k + b_out, -1, 1)
+    a   = tanh(W_out h_k + b_out)                                (the Gaussian's mean, inside the box)
 """
 
 from __future__ import annotations
@@ -70,7 +70,7 @@ class Policy:
     Attributes
     ----------
     layers : list of (W, b)
-        Hidden layers (tanh) then the output layer (linear), float64.
+        Hidden layers then the output layer, all tanh, float64.
     obs_mean, obs_var : numpy.ndarray
         The observation standardiser's running mean and variance.
     meta : dict
@@ -94,7 +94,7 @@ class Policy:
         for W, b in self.layers[:-1]:
             x = np.tanh(x @ W + b)
         W, b = self.layers[-1]
-        return np.clip(x @ W + b, -1.0, 1.0)
+        return np.tanh(x @ W + b)
 
 
 def load_policy(path: str | Path) -> Policy:

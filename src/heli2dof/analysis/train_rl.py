@@ -382,7 +382,7 @@ def evaluate(sc, weights: Path) -> dict:
     the metrics the reports use."""
     from ..sim.simulate import simulate_python
 
-    from .metrics import compute
+    from ..sim.metrics import compute
 
     res = simulate_python(sc, lambda s: RLController(s, weights=weights), name="rl")
     m = compute(res)

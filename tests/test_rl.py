@@ -166,14 +166,16 @@ def test_train_rl_without_the_extra_exits_2(monkeypatch, capsys):
 def test_tiny_training_run_writes_a_policy_that_matches_the_library(tmp_path):
     pytest.importorskip("skrl")
     out = tmp_path / "rl_tiny.npz"
-    assert main(["train-rl", "case1_fair", "--steps", "320", "--seed", "3", "--set", "duration=1",
+    steps = 16 * 130  # 130 rounds of the 16 environments: one PPO update (every 128) and its dual ascent
+    assert main(["train-rl", "case1_fair", "--steps", str(steps), "--seed", "3", "--set", "duration=1",
                  "--output", str(out)]) == 0
     p = rl.load_policy(out)
-    assert p.meta["parity"]["passed"] and p.meta["steps"] == 320 and p.meta["seed"] == 3
+    assert p.meta["parity"]["passed"] and p.meta["steps"] == steps and p.meta["seed"] == 3
+    assert p.meta["lambda_final"] != p.meta["lambda_init"] or all(not e["stopped"] for e in p.meta["history"])
     assert p.meta["evaluation"]["status"] in ("completed", "out_of_range", "diverged")
     # the same command again gives the same weights (fixed seed, CPU)
     out2 = tmp_path / "rl_tiny2.npz"
-    assert main(["train-rl", "case1_fair", "--steps", "320", "--seed", "3", "--set", "duration=1",
+    assert main(["train-rl", "case1_fair", "--steps", str(steps), "--seed", "3", "--set", "duration=1",
                  "--output", str(out2)]) == 0
     q = rl.load_policy(out2)
     for (W, b), (V, c) in zip(p.layers, q.layers):

@@ -198,3 +198,19 @@ def test_beyond_rl_section_pairs_rl_with_the_proposed_controller_on_the_same_dra
     text = "\n".join(rl_baseline.section(res))
     assert "## The safe RL baseline" in text and "| proposed |" in text and "| rl |" in text
     assert "case2_fair: no policy shipped" in text and r["policy"]["command"] in text
+
+
+def test_rl_runs_on_every_step_of_the_realism_ladder_without_the_extra(monkeypatch):
+    from heli2dof.analysis.named_controllers import simulate
+    from heli2dof.analysis.realism import LADDER, ladder_overrides
+
+    _hide_extra(monkeypatch)
+    base = load_scenario("case1_fair", ["duration=0.3"])
+    for key, _, _ in LADDER:
+        try:
+            sc = override(base, ladder_overrides(key))
+        except ScenarioError:
+            continue
+        r = simulate(sc, controller="rl")
+        assert r.status in ("completed", "out_of_range", "diverged"), key
+        assert np.all(np.abs(r["su1"]) <= sc.plant.u_max[0] + 1e-12)

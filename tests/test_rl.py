@@ -214,3 +214,11 @@ def test_rl_runs_on_every_step_of_the_realism_ladder_without_the_extra(monkeypat
         r = simulate(sc, controller="rl")
         assert r.status in ("completed", "out_of_range", "diverged"), key
         assert np.all(np.abs(r["su1"]) <= sc.plant.u_max[0] + 1e-12)
+
+
+def test_compare_with_rl_on_an_untrained_scenario_exits_2_before_any_run(tmp_path, capsys):
+    assert main(["compare", "case2_fair", "--controllers", "proposed,rl", "--set", "duration=0.2", "--out",
+                 str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no trained policy for scenario 'case2_fair'" in err[0]
+    assert not (tmp_path / "c" / "comparison.csv").exists()

@@ -122,6 +122,14 @@ def _matched_smc(sc: Scenario) -> Scenario:
     return replace(sc, controller=replace(sc.controller, law="smc"), smc=matched_smc(sc))
 
 
+def _rl(sc: Scenario) -> Scenario:
+    from ..controllers.rl import shipped_policy_path
+    from ..scenario.files import override
+
+    shipped_policy_path(sc)  # trained per scenario: without a policy, one clear line before the run
+    return override(sc, {"controller.law": "rl"})
+
+
 #: name -> (overrides, or a function of the scenario; description)
 CONTROLLERS: dict[str, tuple] = {
     "proposed": ({}, "the paper's controller, as configured in the scenario"),
@@ -153,7 +161,7 @@ CONTROLLERS: dict[str, tuple] = {
     "mpc_rti": ({"controller.law": "mpc", "mpc.method": "rti"},
                 "the same MPC by real-time iteration: one Gauss-Newton SQP step per sample on a condensed QP "
                 "(DAQP), an L-infinity slack per axis; [mpc] table"),
-    "rl": ({"controller.law": "rl"},
+    "rl": (_rl,
            "safe RL baseline: PPO-Lagrangian policy trained by 'heli2dof train-rl' (skrl JAX), run by a numpy "
            "forward pass of the shipped weights on the sensed outputs and the reference, 100 Hz, same input box"),
 }

@@ -1,6 +1,6 @@
 """The safe reinforcement-learning baseline ``rl``: a trained policy run by a numpy forward pass.
 
-The policy is trained by ``heli2dof train-rl`` (:mod:`heli2dof.envs.train_rl`, the optional
+The policy is trained by ``heli2dof train-rl`` (:mod:`heli2dof.analysis.train_rl`, the optional
 ``rl`` extra) in the environment ``heli2dof/Heli2DOF-v0``; it ships as a small weights file
 (``controllers/data/rl_<scenario>.npz``) whose inference needs numpy only, so that the named
 controller ``rl`` (``controller.law = "rl"``) runs in ``run``, ``compare``, the sweeps and the

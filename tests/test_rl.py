@@ -189,7 +189,7 @@ def test_beyond_rl_section_pairs_rl_with_the_proposed_controller_on_the_same_dra
     assert res["skipped"] == ["case2_fair"]  # no policy: said, not run
     r = res["scenarios"]["case1_fair"]
     runs_p, runs_r = r["runs"]["proposed"], r["runs"]["rl"]
-    assert [x["run"] for x in runs_p] == [x["run"] for x in runs_r] and len(runs_p) == 1 + r["dominance"]["n"]
+    assert [x["run"] for x in runs_p] == [x["run"] for x in runs_r] and len(runs_p) == 1 + r["paired_rule"]["n"]
     for c in ("proposed", "rl"):
         s = r["safety"][c]
         assert s["runs"] == len(runs_p) and 0.0 <= s["failure_rate_with_stops"] <= 1.0

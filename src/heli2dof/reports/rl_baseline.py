@@ -53,7 +53,7 @@ def study(scenarios=SCENARIOS, base_overrides: dict | None = None, log=print) ->
         completed = {c: [x["metrics"] if x["status"] == "completed" else None for x in per[c]] for c in PAIR}
         outcome, detail = rules.dominance_runs(completed[PAIR[0]][1:], completed[PAIR[1]][1:])
         out["scenarios"][name] = {
-            "runs": per, "safety": {c: _safety(per[c]) for c in PAIR}, "dominance": {"outcome": outcome, **detail},
+            "runs": per, "safety": {c: _safety(per[c]) for c in PAIR}, "paired_rule": {"outcome": outcome, **detail},
             "policy": {k: meta.get(k) for k in ("command", "seed", "steps", "environment_steps", "wall_time_s",
                                                  "episodes", "load_average_at_start", "cpus", "versions",
                                                  "lambda_final", "parity", "evaluation")}}
@@ -110,7 +110,7 @@ def section(res: dict) -> list[str]:
                      f"{_v(s.get('failure_rate'))} | {_v(s.get('violation_steps_mean'))} +- "
                      f"{_v(s.get('violation_steps_std'))} | {_v(s.get('rmse_mean'))} | "
                      f"{_v(s.get('worst_case_rmse'))} | {_v(s['iae_completed'])} |")
-        d = r["dominance"]
+        d = r["paired_rule"]
         mc = d["success"]
         L += ["", f"Rule `dominance_runs` over the {d['n']} draws (proposed vs rl, a stopped run not completed): "
                   f"**{ {'a': 'proposed dominates', 'b': 'rl dominates'}.get(d['outcome'], d['outcome'])}** "

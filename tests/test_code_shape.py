@@ -41,14 +41,8 @@ def too_long(src: Path = SRC) -> list[tuple[str, int]]:
     return found
 
 
-#: Being split by the work in progress on issue 18; must be empty when the issue is resolved.
-KNOWN = {"heli2dof/analysis/feasibility.py: best_achievable()", "heli2dof/analysis/sweep.py",
-         "heli2dof/analysis/sweep.py: parse_spec()", "heli2dof/reports/comparison.py", "heli2dof/scenario/config.py",
-         "heli2dof/sim/loop.py", "heli2dof/sim/simulate.py", "heli2dof/sim/simulate.py: simulate()"}
-
-
 def test_no_long_module_or_function_without_a_stated_reason():
-    assert [f for f in too_long() if f[0] not in KNOWN] == []
+    assert too_long() == []
 
 
 def test_a_long_function_is_caught_and_a_stated_reason_accepted(tmp_path):

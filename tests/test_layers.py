@@ -148,22 +148,12 @@ def file_cycles(src: Path = SRC) -> list[list[str]]:
     return out
 
 
-#: Being removed by the work in progress on issue 18 (scenario.variants, sim.simulate <-> sim.stepper):
-#: the checks below refuse anything else, and this set must be empty when the issue is resolved.
-KNOWN = {
-    "heli2dof.scenario.variants imports heli2dof.analysis.feasibility: upward (['heli2dof.scenario'] -> "
-    "['heli2dof.analysis'])",
-}
-KNOWN_CYCLES = [["heli2dof.sim.simulate", "heli2dof.sim.stepper"],
-                ["heli2dof.analysis.convexity", "heli2dof.analysis.feasibility", "heli2dof.scenario.variants"]]
-
-
 def test_no_module_imports_from_a_higher_layer_even_inside_functions():
-    assert set(violations()) - KNOWN == set()
+    assert violations() == []
 
 
 def test_no_import_cycle_between_files():
-    assert [c for c in file_cycles() if c not in KNOWN_CYCLES] == []
+    assert file_cycles() == []
 
 
 def test_no_import_cycle_between_packages():
@@ -175,8 +165,6 @@ def test_no_import_cycle_between_packages():
 
     edges = defaultdict(set)
     for m, ts in graph.items():
-        if m == "heli2dof.scenario.variants":  # KNOWN above
-            continue
         for n in ts:
             t = _owner(n, modules)
             if t and t != PACKAGE and m != PACKAGE and pkg(t) != pkg(m):

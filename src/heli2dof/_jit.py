@@ -8,9 +8,42 @@ allocates (the callers pass every buffer), so no array argument or view is refer
 counted; those atomic counts were a third of the closed loop's time (measured with perf:
 benchmarks/closed_loop.py went from 456 to 864 times real time). ``NUMBA_DISABLE_JIT=1``
 runs every kernel as Python.
+
+The cache lives in a folder named after a hash of heli2dof's sources
+(``NUMBA_CACHE_DIR/src-<hash>``, or ``~/.cache/heli2dof/numba/src-<hash>`` when the variable is
+unset). Numba checks a cached kernel against its own file only, but the kernels read constants
+from other modules at compile time (the named slots of :mod:`heli2dof.layout`, the codes of
+:mod:`heli2dof.codes`): a kernel cached before such a constant changed would run with the old
+value. Any change to any source file now selects a fresh folder.
 """
 
+import hashlib
+import os
+from pathlib import Path
+
 from numba import njit
+from numba.core import config as _numba_config
+
+
+def source_key(package: Path = Path(__file__).resolve().parent) -> str:
+    """A hash of every ``.py`` file of the package (names and contents): the cache folder's name."""
+    h = hashlib.sha256()
+    for path in sorted(package.rglob("*.py")):
+        h.update(path.relative_to(package).as_posix().encode())
+        h.update(b"\0")
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _keyed_cache_dir() -> str:
+    base = _numba_config.CACHE_DIR or os.path.join(os.path.expanduser("~"), ".cache", "heli2dof", "numba")
+    if os.path.basename(base).startswith("src-"):  # set already (a process that imported this twice)
+        return base
+    return os.path.join(base, f"src-{source_key()}")
+
+
+# before any kernel is decorated: numba reads the folder when a cached function is created
+_numba_config.CACHE_DIR = _keyed_cache_dir()
 
 #: Options of every compiled kernel (the loop and the laws add their explicit signatures).
 OPTIONS = {"cache": True, "error_model": "numpy", "_nrt": False}

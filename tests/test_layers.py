@@ -226,3 +226,15 @@ def test_importing_the_package_loads_no_heavy_dependency(name):
     code = f"import heli2dof, sys; print({name!r} in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_import_linter_keeps_the_same_contract():
+    """The contract read by import-linter itself (the `test` extra installs it)."""
+    import subprocess
+
+    tool = Path(sys.executable).with_name("lint-imports")
+    if not tool.exists():
+        pytest.skip("import-linter is not installed (pip install -e '.[test]')")
+    out = subprocess.run([str(tool), "--no-cache"], cwd=ROOT, capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    assert "1 kept, 0 broken" in out.stdout

@@ -141,3 +141,42 @@ print("recorded signals:", len(episode.columns), "e.g.", episode.columns[:8])
 # %% [markdown]
 # `gymnasium.utils.env_checker.check_env` passes on this environment without warnings. The
 # [gymnasium guide](../../guides/gymnasium/) has the details (seeding, errors, what a step does).
+
+# %% [markdown]
+# ## The trained safe-RL policy
+#
+# heli2dof ships one policy trained in this environment with the constraint as a cost
+# (PPO-Lagrangian, `heli2dof train-rl case1_fair`; the budget, seed and library versions are
+# recorded in the weights file). Its inference is a numpy forward pass, so it runs without the
+# training extra. Here it drives the same 15 s episode through the environment: it sees the same
+# observation vector (`heli2dof.controllers.rl.observation_vector` is what the environment
+# returns) and decides every `action_period`, holding its action in between.
+
+# %%
+from heli2dof.controllers.rl import load_policy, observation_vector, shipped_policy_path
+
+policy = load_policy(shipped_policy_path(sc))
+meta = policy.meta
+print("trained by:", meta["command"])
+repeat = round(policy.action_period / core.h)
+obs, info = env.reset(seed=0)
+t_rl, done, k = [], False, 0
+while not done:
+    if k % repeat == 0:
+        o = info["observation"]
+        action = policy(observation_vector(o.y, o.y_dot, o.xd, o.xd_dot))
+    obs, reward, terminated, truncated, info = env.step(action.astype(np.float32))
+    t_rl.append(info["t"])
+    done = terminated or truncated
+    k += 1
+print(f"RL policy: episode ended at t = {t_rl[-1]:.2f} s of {sc.duration:g} s (terminated={terminated}, "
+      f"truncated={truncated}); largest constraint value {max(info['constraint_values']):.3g} (> 0: violated)")
+
+# %% [markdown]
+# The policy does not learn to track on this budget. The environment ends an episode at the
+# first constraint violation (`terminate_on_violation=True`, the default), which this policy
+# reaches within seconds, while the PID agent above keeps the constraint for the whole episode.
+# Run through `heli2dof compare case1_fair --controllers proposed,rl`, where nothing ends a run
+# at a violation, the same policy flies the body out of the rig's range (`out_of_range`).
+# docs/BEYOND.md gives the paired comparison with the proposed controller over the printed start
+# and eight drawn starts, with the safety metrics.

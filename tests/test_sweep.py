@@ -287,8 +287,10 @@ def test_lost_worker_is_replaced(tmp_path, reference):
     spec = tmp_path / "spec.toml"
     spec.write_text(SPEC.replace("samples = 3", "samples = 30").replace("duration = 0.2", "duration = 0.5"))
     out = tmp_path / "out"
+    # batches of 2 runs: tasks short enough that the pool still has some to resubmit when the worker dies
     proc = subprocess.Popen([sys.executable, "-m", "heli2dof", "sweep", str(spec), "--out", str(out), "--workers",
-                             "2", "--chunk-rows", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "2", "--chunk-rows", "2", "--batch", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and len(list((out / "runs").glob("part-*.parquet"))) < 2:
         time.sleep(0.005)

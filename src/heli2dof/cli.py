@@ -313,7 +313,8 @@ def cmd_sweep(args) -> int:
     try:
         summary = execute(spec, out, backend=args.backend, workers=args.workers, scheduler=args.scheduler,
                           keep_trajectories=args.keep_trajectories, max_runs=args.max_runs,
-                          chunk_rows=args.chunk_rows, connect_timeout=args.connect_timeout, log=_print)
+                          chunk_rows=args.chunk_rows, connect_timeout=args.connect_timeout, log=_print,
+                          batch=args.batch)
     except KeyboardInterrupt:
         print(f"heli2dof: interrupted; the finished runs are stored in {out}: run the same command to resume",
               file=sys.stderr)
@@ -432,6 +433,18 @@ def _add_analysis_commands(sub, setter: dict) -> None:
     s.set_defaults(func=cmd_train_rl)
 
 
+def _batch_size(text: str) -> int:
+    """``--batch B``: an integer >= 1 (argparse exits 2 with this message otherwise)."""
+    try:
+        b = int(text)
+    except ValueError:
+        b = 0
+    if b < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1 (runs per worker task; 1: one run at a time), "
+                                         f"got {text!r}")
+    return b
+
+
 def _add_study_commands(sub, setter: dict) -> None:
     """sweep, sweep-report, reproduce: many runs and the studies."""
     s = sub.add_parser("sweep", help="Monte Carlo / grid sweep of a spec (TOML) on all cores or a Dask cluster")
@@ -448,6 +461,9 @@ def _add_study_commands(sub, setter: dict) -> None:
                    help="run at most N new runs in this session (resume later); also what allows a session above "
                         "the limit of 1e6 runs or a day of estimated work (README, Limits)")
     s.add_argument("--chunk-rows", type=int, default=256, help="rows per Parquet chunk file (default 256)")
+    s.add_argument("--batch", type=_batch_size, metavar="B",
+                   help="runs of one controller per worker task, simulated together (default: the spec's batch "
+                        "key, else 64); 1: one run at a time. The table is the same for every B")
     s.set_defaults(func=cmd_sweep)
     s = sub.add_parser("sweep-report", help="summary.md and figures of a sweep folder")
     s.add_argument("dir", help="a folder written by 'heli2dof sweep'")

@@ -6,6 +6,7 @@ A **sweep specification** (TOML) names a scenario, controllers and the keys to v
     controllers = ["proposed", "pid"]    # names of heli2dof.analysis.named_controllers.CONTROLLERS
     samples = 20                         # random draws per grid point (default 1 without random keys)
     seed = 1
+    batch = 64                           # optional: runs per worker task (default LANES; 1: one at a time)
 
     [set]                                # fixed overrides, dotted keys
     duration = 20.0
@@ -33,6 +34,12 @@ the backend or the order of completion. The same draws are used at every grid po
 for every controller (common random numbers: differences between points and controllers
 are not blurred by different draws). The simulation itself is deterministic, so a sweep's
 table is identical (all columns but ``wall_time``) whatever runs it.
+
+**Batches.** A worker task is a batch of runs of one controller (``batch``, or ``--batch``;
+default :data:`heli2dof.sim.ensemble.LANES`, at most a worker's share of the session's runs),
+simulated together by :func:`heli2dof.sim.ensemble.simulate_batch`; kept trajectories, Python
+controllers and laws that are not compiled run one at a time. The rows equal those of
+``--batch 1`` (tested, compared exactly), so ``batch`` is not part of the spec's hash.
 
 **Store** (``DIR``): ``spec.toml`` (the spec as given), ``spec.json`` (resolved: defaults,
 the flattened keys, the base scenario), ``manifest.json``, and the rows as Parquet chunk files
@@ -69,8 +76,8 @@ from ..progress import CountProgress as SweepProgress  # noqa: F401  (its name h
 from ..scenario.files import toml_value  # noqa: F401  (re-exported)
 from ..storage import atomic_path, release_lock, take_lock, write_json, write_text
 from .sweep_backends import MAX_LOCAL_WORKERS, POOL_RESTARTS, _dask_runner, _local_runner, connect_dask, default_workers  # noqa: F401
-from .sweep_plan import check_plan, check_size, done_indices, estimate, pending
-from .sweep_run import _context, _worker_init, run_one  # noqa: F401
+from .sweep_plan import batches, check_plan, check_size, done_indices, estimate, pending, task_size
+from .sweep_run import _context, _worker_init, run_batch, run_one  # noqa: F401
 from .sweep_spec import (  # noqa: F401  (re-exported: the README shows parse_spec)
     DISTRIBUTIONS, FORMAT, RANDOM, TOP_KEYS, Dist, Spec, run_command,
 )
@@ -103,8 +110,14 @@ class SweepSummary:
 def execute(spec: Spec, out: str | Path, backend: str = "local", workers: int | None = None,
             scheduler: str | None = None, keep_trajectories: int = 0, max_runs: int | None = None,
             chunk_rows: int = 256, flush_seconds: float = 5.0, progress: bool = True,
-            connect_timeout: float = 5.0, log: Callable[[str], None] | None = None) -> SweepSummary:
+            connect_timeout: float = 5.0, log: Callable[[str], None] | None = None,
+            batch: int | None = None) -> SweepSummary:
     """Run every run of ``spec`` not yet stored in ``out``; see the module docstring.
+
+    A worker task is a batch of at most ``batch`` runs of one controller (default: the spec's
+    ``batch`` key, else :data:`heli2dof.sim.ensemble.LANES`), simulated together by
+    :func:`heli2dof.analysis.sweep_run.run_batch`; ``batch=1`` is the one-run path. The rows
+    do not depend on it (all columns but ``wall_time``), so a sweep may be resumed with another.
 
     Before any work the session is planned (:mod:`heli2dof.analysis.sweep_plan`): the number of
     runs and an estimate of their wall time from a short timed probe go to ``log``, and a
@@ -122,9 +135,9 @@ def execute(spec: Spec, out: str | Path, backend: str = "local", workers: int | 
     if scheduler and backend != "dask":
         raise SweepError("--scheduler needs --backend dask")
     for name, v, least in (("--workers", workers, 1), ("--chunk-rows", chunk_rows, 1), ("--max-runs", max_runs, 0),
-                           ("--keep-trajectories", keep_trajectories, 0)):
-        if v is not None and v < least:
-            raise SweepError(f"{spec.path}: {name} {v}: expected an integer >= {least}")
+                           ("--keep-trajectories", keep_trajectories, 0), ("--batch", batch, 1)):
+        if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < least):
+            raise SweepError(f"{spec.path}: {name} {v!r}: expected an integer >= {least}")
     if backend == "local" and workers is not None and workers > MAX_LOCAL_WORKERS:
         raise SweepError(f"{spec.path}: --workers {workers}: expected at most {MAX_LOCAL_WORKERS} processes on this "
                          f"machine ({default_workers()} cores); use --backend dask for a cluster")
@@ -155,7 +168,7 @@ def execute(spec: Spec, out: str | Path, backend: str = "local", workers: int | 
             raise SweepError(f"{spec.path}: {exc}") from None
         try:
             return _execute(spec, out, manifest, backend, workers, client, keep_trajectories, max_runs,
-                            chunk_rows, flush_seconds, progress, log)
+                            chunk_rows, flush_seconds, progress, log, batch)
         finally:
             release_lock(lock)
     finally:
@@ -195,8 +208,19 @@ def _prober(spec: Spec):
     return probe
 
 
+def _tasks(spec: Spec, todo, n_todo: int, workers: int, batch: int | None):
+    """``(size, tasks)``: the runs of ``todo`` as worker tasks (:func:`~heli2dof.analysis.sweep_plan.batches`)
+    of at most ``size`` runs; Python controllers and laws that are not compiled are tasks of one run."""
+    from ..sim.ensemble import LANES, batchable
+    from .named_controllers import configure
+
+    size = task_size(batch or spec.batch or LANES, n_todo, workers)
+    alone = {ci for ci, c in enumerate(spec.controllers) if ":" in c or not batchable(configure(spec.base, c))}
+    return size, batches(todo, len(spec.controllers), size, alone)
+
+
 def _execute(spec, out, manifest, backend, workers, client, keep, max_runs, chunk_rows, flush_seconds, progress,
-             log=None):
+             log=None, batch=None):
     from ..version import __version__
 
     for tmp in list(out.glob(".*.tmp")) + list((out / "runs").glob(".*.tmp") if (out / "runs").is_dir() else []):
@@ -217,7 +241,10 @@ def _execute(spec, out, manifest, backend, workers, client, keep, max_runs, chun
     n_todo = left if max_runs is None else min(left, max_runs)
     todo = pending(spec.n_runs, done, max_runs)  # lazy: the plan is never held in memory
     sch = schema(spec)
-    payload = {"path": spec.path, "text": spec.text, "sha": spec.sha256, "out": str(out.resolve()), "keep": keep}
+    n_workers = workers if backend == "local" else len(client.scheduler_info().get("workers", {}))
+    size, tasks = _tasks(spec, todo, n_todo, n_workers, batch)
+    payload = {"path": spec.path, "text": spec.text, "sha": spec.sha256, "out": str(out.resolve()), "keep": keep,
+               "batch": size}
     bar = SweepProgress(n_todo, f"sweep {Path(spec.path).stem}") if progress else None
     buf: list[dict] = []
     statuses: dict[str, int] = {}
@@ -233,11 +260,11 @@ def _execute(spec, out, manifest, backend, workers, client, keep, max_runs, chun
             buf = []
         last_flush = time.perf_counter()
 
-    session = {"backend": backend, "workers": workers if backend == "local" else
-               len(client.scheduler_info().get("workers", {})), "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+    session = {"backend": backend, "workers": n_workers, "batch": size,
+               "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     try:
         if n_todo:
-            rows = (_local_runner(payload, todo, workers) if backend == "local" else _dask_runner(client, payload, todo))
+            rows = (_local_runner(payload, tasks, workers) if backend == "local" else _dask_runner(client, payload, tasks))
             for row in rows:
                 buf.append(row)
                 n_new += 1

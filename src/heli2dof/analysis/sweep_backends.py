@@ -1,7 +1,9 @@
 """Where a sweep's runs run: a local pool of spawned processes, or a Dask cluster.
 
-Both backends yield the rows of the runs they are given as the runs finish (in any order: the
-store sorts them), with a bounded window of submitted runs, so the plan is never held in memory.
+Both backends take tasks (lists of runs of one controller: :func:`heli2dof.analysis.sweep_plan.batches`)
+and yield the rows of each task as it finishes (tasks in any order: the store sorts the rows), with a
+bounded window of submitted tasks, so the plan is never held in memory. A task of several runs is
+one batch (:func:`heli2dof.analysis.sweep_run.run_batch`), a task of one run the one-run path.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import sys
 from typing import Iterable, Iterator
 
 from ..errors import SweepError
-from .sweep_run import _local_task, _task, _worker_init
+from .sweep_run import _batch_task, _local_batch_task, _worker_init
 
 
 def default_workers() -> int:
@@ -28,10 +30,11 @@ MAX_LOCAL_WORKERS = max(64, 8 * (os.cpu_count() or 1))
 POOL_RESTARTS = 3
 
 
-def _local_runner(payload: dict, todo: Iterable[int], workers: int) -> Iterable[dict]:
-    """Rows of ``todo`` as they finish, from a pool of ``workers`` spawned processes (or this one).
+def _local_runner(payload: dict, tasks: Iterable[list[int]], workers: int) -> Iterable[dict]:
+    """Rows of the runs of ``tasks`` as their tasks finish, from a pool of ``workers`` spawned
+    processes (or this one).
 
-    A worker that dies (killed, out of memory) breaks the pool: the runs it had not returned
+    A worker that dies (killed, out of memory) breaks the pool: the tasks it had not returned
     are resubmitted to a new pool, up to :data:`POOL_RESTARTS` times.
     """
     import multiprocessing as mp
@@ -40,30 +43,30 @@ def _local_runner(payload: dict, todo: Iterable[int], workers: int) -> Iterable[
 
     if workers == 1:  # same code path as a worker, in this process
         _worker_init(payload)
-        for run in todo:
-            yield _local_task(run)
+        for task in tasks:
+            yield from _local_batch_task(task)
         return
-    source: Iterator[int] = iter(todo)
+    source: Iterator[list[int]] = iter(tasks)
     restarts = 0
     while True:
         ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                  initializer=_worker_init, initargs=(payload,))
         pending: dict = {}
-        taken: list[int] = []  # a run taken from the plan whose submission has not returned yet
+        taken: list[list[int]] = []  # a task taken from the plan whose submission has not returned yet
 
-        def submit(run: int) -> None:
-            taken.append(run)
-            pending[ex.submit(_local_task, run)] = run
+        def submit(task: list[int]) -> None:
+            taken.append(task)
+            pending[ex.submit(_local_batch_task, task)] = task
             taken.clear()
         try:
-            for run in itertools.islice(source, 8 * workers):
-                submit(run)
+            for task in itertools.islice(source, 8 * workers):
+                submit(task)
             while pending:
                 finished, _ = wait(set(pending), return_when=FIRST_COMPLETED)
                 for f in finished:
-                    row = f.result()
+                    rows = f.result()
                     del pending[f]
-                    yield row
+                    yield from rows
                     nxt = next(source, None)
                     if nxt is not None:
                         submit(nxt)
@@ -74,7 +77,7 @@ def _local_runner(payload: dict, todo: Iterable[int], workers: int) -> Iterable[
                 raise
             print(f"heli2dof: a worker process died; restarting the pool ({restarts}/{POOL_RESTARTS})",
                   file=sys.stderr, flush=True)
-            # the runs the pool had not returned go first, then the rest of the plan (still lazy)
+            # the tasks the pool had not returned go first, then the rest of the plan (still lazy)
             source = itertools.chain(sorted([*pending.values(), *taken]), source)
         finally:
             ex.shutdown(wait=True, cancel_futures=True)
@@ -101,22 +104,24 @@ def connect_dask(scheduler: str | None, workers: int, timeout: float = 5.0):
     return Client(cluster), cluster
 
 
-def _dask_runner(client, payload: dict, todo: Iterable[int]) -> Iterable[dict]:
+def _dask_runner(client, payload: dict, tasks: Iterable[list[int]]) -> Iterable[dict]:
+    """Rows of the runs of ``tasks``, one Dask task per task (a batch: the scheduler's ~1 ms per
+    task is paid once for its runs), at most 8 per worker in flight."""
     from distributed import as_completed
 
     nworkers = max(1, len(client.scheduler_info().get("workers", {})))
     window = 8 * nworkers
-    it = iter(todo)
-    futures = [client.submit(_task, payload, run, pure=False) for run in itertools.islice(it, window)]
+    it = iter(tasks)
+    futures = [client.submit(_batch_task, payload, task, pure=False) for task in itertools.islice(it, window)]
     ac = as_completed(futures)
     try:
         for f in ac:
-            row = f.result()
+            rows = f.result()
             f.release()
-            yield row
+            yield from rows
             nxt = next(it, None)
             if nxt is not None:
-                ac.add(client.submit(_task, payload, nxt, pure=False))
+                ac.add(client.submit(_batch_task, payload, nxt, pure=False))
     finally:
         for f in futures:
             f.cancel()

@@ -2,7 +2,8 @@
 
 Nothing here holds the list of planned runs: :func:`pending` walks ``range(n_runs)`` and skips
 the runs already stored (a sorted array of their indices), so the memory of planning and of
-resuming does not grow with the number of planned runs. Before the first run
+resuming does not grow with the number of planned runs; :func:`batches` groups that stream into
+the tasks the workers take (runs of one controller), holding at most one batch per controller. Before the first run
 :func:`estimate` times a short probe of each controller in this process and
 :func:`check_plan` refuses a session above :data:`heli2dof.limits.MAX_SWEEP_RUNS` runs or
 :data:`heli2dof.limits.MAX_SWEEP_SECONDS` of estimated work unless ``--max-runs`` allows it.
@@ -14,7 +15,7 @@ import dataclasses
 import itertools
 import math
 import time
-from typing import Iterator
+from typing import Collection, Iterable, Iterator
 
 import numpy as np
 
@@ -38,6 +39,42 @@ def pending(n_runs: int, done: np.ndarray, limit: int | None = None) -> Iterator
             yield r
     it = walk()
     return it if limit is None else itertools.islice(it, min(limit, n_runs))  # islice stops at sys.maxsize
+
+
+#: A session is cut into at least this many tasks per worker (when it has the runs), so that
+#: the workers finish together and the progress bar and the store move while they work.
+TASKS_PER_WORKER = 4
+
+
+def task_size(batch: int, n_todo: int, workers: int) -> int:
+    """Runs per task: ``batch``, but no more than a :data:`TASKS_PER_WORKER`-th of a worker's share
+    of the ``n_todo`` runs (so a small sweep still keeps every worker busy to the end)."""
+    return max(1, min(batch, -(-n_todo // (TASKS_PER_WORKER * max(1, workers)))))
+
+
+def batches(todo: Iterable[int], n_controllers: int, size: int, alone: Collection[int] = ()) -> Iterator[list[int]]:
+    """The runs of ``todo`` as tasks of at most ``size`` runs of one controller, lazily.
+
+    Run ``r`` is of controller ``r % n_controllers`` (:meth:`~heli2dof.analysis.sweep_spec.Spec.split`),
+    so a controller's runs are every ``n_controllers``-th of the plan: they are gathered per
+    controller and a task leaves as soon as it is full, the partly filled ones at the end. The
+    runs of the controllers in ``alone`` (Python controllers, laws that are not compiled) are
+    tasks of one run. Memory: at most ``size`` runs per controller, whatever the plan's length.
+    """
+    if size < 1:
+        raise ValueError(f"batches: size {size}: expected an integer >= 1")
+    open_: dict[int, list[int]] = {}
+    for run in todo:
+        ci = run % n_controllers
+        if size == 1 or ci in alone:
+            yield [run]
+            continue
+        b = open_.setdefault(ci, [])
+        b.append(run)
+        if len(b) == size:
+            del open_[ci]
+            yield b
+    yield from (b for _, b in sorted(open_.items()))
 
 
 def done_indices(table) -> np.ndarray:

@@ -25,7 +25,7 @@ from ..scenario.files import toml_value
 FORMAT = "heli2dof-sweep/1"
 DISTRIBUTIONS = ("uniform", "normal", "grid", "list")
 RANDOM = ("uniform", "normal", "list")
-TOP_KEYS = ("scenario", "controllers", "samples", "seed", "description", "set", "vary", "scale")
+TOP_KEYS = ("scenario", "controllers", "samples", "seed", "description", "batch", "set", "vary", "scale")
 
 
 # ------------------------------------------------------------------------------------ spec
@@ -80,6 +80,9 @@ class Spec:
     noise_seed: bool = False
     #: Python controller as the spec wrote it -> as resolved (a relative PATH.py made absolute from the spec's folder)
     controller_paths: dict = dataclasses.field(default_factory=dict)
+    #: runs per worker task (None: :data:`heli2dof.sim.ensemble.LANES`); how the runs are run, not what
+    #: they give, so it is not in :meth:`to_json` (nor in the hash): a sweep may resume with another
+    batch: int | None = None
 
     def resolved(self, controller: str) -> str:
         """What loads ``controller`` from any working directory (a built-in name is itself)."""
@@ -229,6 +232,7 @@ def parse_spec(path: str | Path, text: str | None = None) -> Spec:
     name = _parse_scenario(data, path, fail)
     ctrls, paths = _parse_controllers(data, path, fail)
     seed, desc = _parse_seed_and_description(data, fail)
+    batch = _parse_batch(data, fail)
     sets, base = _parse_set(data, name, fail)
     scales = _parse_scale(data, fail)
     dists = _parse_vary(data, sets, scales, fail)
@@ -241,7 +245,7 @@ def parse_spec(path: str | Path, text: str | None = None) -> Spec:
         cols.append(("seed", "seed", None, "int"))
     return Spec(path=str(path), text=text, scenario=name, controller_keys=ckeys, noise_seed=noise_seed,
                 controller_paths=paths, controllers=tuple(ctrls), samples=samples, seed=seed,
-                description=desc, set=sets, scale=scales, vary=tuple(dists),
+                description=desc, set=sets, scale=scales, vary=tuple(dists), batch=batch,
                 base_scenario=to_dict(base), param_columns=tuple(cols), base=base)
 
 
@@ -296,6 +300,14 @@ def _parse_seed_and_description(data: dict, fail) -> tuple[int, str]:
     if not isinstance(desc, str):
         fail("description", f"expected a string, got {desc!r}")
     return seed, desc
+
+
+def _parse_batch(data: dict, fail) -> int | None:
+    """``batch``: runs per worker task, an integer >= 1 (1: the one-run path), or absent."""
+    batch = data.get("batch")
+    if batch is not None and (not isinstance(batch, int) or isinstance(batch, bool) or batch < 1):
+        fail("batch", f"expected an integer >= 1 (runs per worker task; 1: one run at a time), got {batch!r}")
+    return batch
 
 
 def _parse_set(data: dict, name: str, fail):

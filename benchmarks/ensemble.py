@@ -176,7 +176,9 @@ class COutcome:
     """What one C binary did with the runs: its simulation wall time and per-run results."""
 
     wall: float
+    cpu: float
     events: np.ndarray
+    steps: np.ndarray      # the step each run ended at
     rmse: np.ndarray       # (runs, 2)
     final: np.ndarray      # (runs, len(FINAL_COLUMNS))
     tube: np.ndarray       # (runs, 2)
@@ -191,6 +193,7 @@ def run_c(exe: Path, params: Path, n_state: int, scenarios: list) -> COutcome:
     if r.returncode != 0:
         raise RuntimeError(f"{exe.name} failed ({r.returncode}): {r.stderr}")
     wall = float(re.search(r"wall_s: (\S+)", r.stdout).group(1))
+    cpu = float(re.search(r"cpu_s: (\S+)", r.stdout).group(1))
     o = np.fromfile(out, dtype=np.float64).reshape(len(scenarios), OUT_HEAD + N_ACC + n_state)
     y = o[:, OUT_HEAD + N_ACC:]
     xc = y[:, N_PLANT_STATE:]
@@ -200,7 +203,7 @@ def run_c(exe: Path, params: Path, n_state: int, scenarios: list) -> COutcome:
     final = np.column_stack([y[:, XP_X1], y[:, XP_X2], xc[:, XC_VARRHOS] + md * y[:, XP_X2],
                              np.sqrt((xc[:, XC_WS] ** 2).sum(axis=1))])
     rmse = np.sqrt(o[:, 4:6] / np.maximum(o[:, 3:4], 1.0))
-    return COutcome(wall, o[:, 0].astype(int), rmse, final, o[:, OUT_HEAD:OUT_HEAD + N_ACC][:, ACC_TUBES])
+    return COutcome(wall, cpu, o[:, 0].astype(int), o[:, 1].astype(int), rmse, final, o[:, OUT_HEAD:OUT_HEAD + N_ACC][:, ACC_TUBES])
 
 
 # ------------------------------------------------------------------ heli2dof's runs
@@ -225,13 +228,15 @@ class Reference:
     """heli2dof's outcome of the runs: statuses, RMSE, final row values, tube violations."""
 
     wall: float
+    cpu: float
     statuses: list
+    steps: np.ndarray
     rmse: np.ndarray
     final: np.ndarray
     tube: np.ndarray
 
 
-def _reference(scenarios: list, results: list, sinks: list, wall: float) -> Reference:
+def _reference(scenarios: list, results: list, sinks: list, wall: float, cpu: float) -> Reference:
     from heli2dof.layout import LOOP_SIGNALS, BACKSTEPPING_SIGNALS
 
     names = (*LOOP_SIGNALS, *BACKSTEPPING_SIGNALS)
@@ -239,7 +244,9 @@ def _reference(scenarios: list, results: list, sinks: list, wall: float) -> Refe
     rmse = np.array([s.acc.result(r)["rmse"] for s, r in zip(sinks, results)], dtype=float)
     final = np.array([s.last[cols] for s in sinks])
     tube = np.array([r.worst_tube_violation for r in results], dtype=float)
-    return Reference(wall, [r.status for r in results], rmse, final, tube)
+    steps = np.array([sc.n_steps if r.event_time is None else round(r.event_time / sc.dt)
+                      for sc, r in zip(scenarios, results)])
+    return Reference(wall, cpu, [r.status for r in results], steps, rmse, final, tube)
 
 
 def run_batch(scenarios: list, lanes: int) -> Reference:
@@ -247,9 +254,9 @@ def run_batch(scenarios: list, lanes: int) -> Reference:
     from heli2dof.sim.ensemble import simulate_batch
 
     sinks = [_Streamed(sc) for sc in scenarios]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     results = simulate_batch(scenarios, on_rows=sinks, lanes=lanes)
-    return _reference(scenarios, results, sinks, time.perf_counter() - t0)
+    return _reference(scenarios, results, sinks, time.perf_counter() - t0, time.process_time() - c0)
 
 
 def run_one_by_one(scenarios: list) -> Reference:
@@ -257,9 +264,9 @@ def run_one_by_one(scenarios: list) -> Reference:
     from heli2dof import simulate
 
     sinks = [_Streamed(sc) for sc in scenarios]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     results = [simulate(sc, on_rows=s) for sc, s in zip(scenarios, sinks)]
-    return _reference(scenarios, results, sinks, time.perf_counter() - t0)
+    return _reference(scenarios, results, sinks, time.perf_counter() - t0, time.process_time() - c0)
 
 
 def warm_up(scenarios: list) -> None:
@@ -281,22 +288,26 @@ def _relative(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def agreement(got, ref: Reference) -> dict:
-    """How closely ``got`` (a COutcome or Reference) reproduces ``ref``: the largest relative
-    difference of the final row values, of the RMSE of either axis and of the tube violations,
-    and whether every run ended the same way."""
+    """How closely ``got`` (a COutcome or Reference) reproduces ``ref``: whether every run ended
+    the same way at the same step; the largest relative difference of the final row values (of
+    the runs that completed: a stopped run's last row is its last recorded one), of the RMSE of
+    either axis and of the tube violations."""
     from heli2dof.controllers.base import EV_OK
 
     if isinstance(got, COutcome):
         same_end = all((e == EV_OK) == (s == "completed") for e, s in zip(got.events, ref.statuses))
     else:
         same_end = got.statuses == ref.statuses
-    return {"final": _relative(got.final, ref.final), "rmse": _relative(got.rmse, ref.rmse),
-            "tube": _relative(got.tube, ref.tube), "same_end": same_end}
+    same_end = bool(same_end and np.array_equal(got.steps, ref.steps))
+    done = np.array([s == "completed" for s in ref.statuses])
+    return {"final": _relative(got.final[done], ref.final[done]), "rmse": _relative(got.rmse, ref.rmse),
+            "tube": _relative(got.tube, ref.tube), "same_end": same_end, "completed": int(done.sum())}
 
 
 def _describe(a: dict) -> str:
-    return (f"final state max rel diff {a['final']:.2e}, RMSE max rel diff {a['rmse']:.2e}, "
-            f"tube {a['tube']:.2e}, same end of every run: {a['same_end']}")
+    return (f"every run ends the same way at the same step: {a['same_end']}; final state of the "
+            f"{a['completed']} completed runs max rel diff {a['final']:.2e}, RMSE max rel diff {a['rmse']:.2e}, "
+            f"tube violation {a['tube']:.2e}")
 
 
 # ------------------------------------------------------------------ the sweep
@@ -351,7 +362,8 @@ def measure_c(scenarios: list, ref: Reference, cc: str) -> None:
             got = run_c(build(cc, v, work), params, n_state, scenarios)
             label = {"scalar": "c_scalar_realtime_factor", "avx2_lanes": "c_avx2_lanes_realtime_factor_per_core",
                      "avx512_lanes": "c_avx512_lanes_realtime_factor_per_core"}.get(v.name, f"c_{v.name}_realtime_factor")
-            print(f"  C {v.name} ({v.lanes} runs per group, {' '.join(v.flags)}): {got.wall:.3f} s; against heli2dof: "
+            print(f"  C {v.name} ({v.lanes} runs per group, {' '.join(v.flags)}): {got.wall:.3f} s wall, "
+                  f"{got.cpu:.3f} s CPU ({simulated / got.cpu:.0f}x real time per CPU second); against heli2dof: "
                   f"{_describe(agreement(got, ref))}")
             print(f"{label}: {simulated / got.wall:.0f}")
 
@@ -383,6 +395,8 @@ def main(argv=None) -> int:
           f"simulate_batch against simulate: {_describe(agreement(batch, one))}")
     if cc:
         measure_c(scenarios, one, cc)
+    for name, r in (("simulate_batch", batch), ("simulate one by one", one)):
+        print(f"  {name}: {r.wall:.3f} s wall, {r.cpu:.3f} s CPU ({simulated / r.cpu:.0f}x real time per CPU second)")
     print(f"ensemble_realtime_factor_per_core: {simulated / batch.wall:.0f}")
     print(f"one_run_realtime_factor: {simulated / one.wall:.0f}")
     if not a.skip_sweep:

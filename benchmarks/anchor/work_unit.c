@@ -24,7 +24,7 @@
  * Usage: work_unit PARAMS OUT. PARAMS, float64: n_runs, n_total, record_every, n_state, n_p,
  * dt, then per run plant_true, env, ap, ref, con, p, y0. OUT, float64 per run: event, step,
  * amount, rows recorded, sum of e11^2 and of e12^2 over the recorded rows, acc, final y.
- * Prints the wall time of the simulation (reading and writing excluded).
+ * Prints the wall and CPU time of the simulation (reading and writing excluded).
  */
 #define _POSIX_C_SOURCE 199309L /* clock_gettime */
 #include <math.h>
@@ -514,8 +514,8 @@ int main(int argc, char **argv) {
     double *y = malloc(sizeof(double) * n_state * L), *ws = malloc(sizeof(double) * 5 * n_state * L);
     long out_width = OUT_HEAD + n_state;
     double *out = malloc(sizeof(double) * out_width * n_runs);
-    struct timespec t0, t1;
-    double wall = 0.0;
+    struct timespec t0, t1, c0, c1;
+    double wall = 0.0, cpu = 0.0;
     for (long r0 = 0; r0 < n_runs; r0 += L) {
         Book bk;
         memset(&bk, 0, sizeof bk);
@@ -542,9 +542,12 @@ int main(int argc, char **argv) {
             g.uniform_shift &= g.con[CON_TX * L + l] == g.con[CON_TX * L] && g.con[CON_TY * L + l] == g.con[CON_TY * L]
                                && g.con[CON_ORDER * L + l] == 2.0;
         clock_gettime(CLOCK_MONOTONIC, &t0);
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
         run_group(&g, &bk, y, n_total, every, dt, ws);
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
         clock_gettime(CLOCK_MONOTONIC, &t1);
         wall += (t1.tv_sec - t0.tv_sec) + 1e-9 * (t1.tv_nsec - t0.tv_nsec);
+        cpu += (c1.tv_sec - c0.tv_sec) + 1e-9 * (c1.tv_nsec - c0.tv_nsec);
         for (int l = 0; l < L && r0 + l < n_runs; ++l) {
             double *o = out + (r0 + l) * out_width;
             o[0] = bk.ev[l]; o[1] = bk.step[l]; o[2] = bk.amount[l]; o[3] = bk.rows[l];
@@ -559,6 +562,6 @@ int main(int argc, char **argv) {
         return 2;
     }
     fclose(f);
-    printf("lanes: %d\nruns: %ld\nwall_s: %.6f\n", L, n_runs, wall);
+    printf("lanes: %d\nruns: %ld\nwall_s: %.6f\ncpu_s: %.6f\n", L, n_runs, wall, cpu);
     return 0;
 }

@@ -1,0 +1,75 @@
+"""The C anchor of benchmarks/ensemble.py reproduces heli2dof's runs of the work unit.
+
+Short runs (2 s simulated) of the benchmark sweep's scenarios, one of them stopped early by a
+narrow pitch range and one with its own disturbance phase, so that the lanes of one group end
+at different steps and differ in more than the plant. Skipped without a C compiler.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _ensemble():
+    """benchmarks/ensemble.py as a module (benchmarks/ is no package), loaded once."""
+    name = "ensemble_benchmark"
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / "ensemble.py")
+        sys.modules[name] = mod = importlib.util.module_from_spec(spec)  # its dataclasses look it up
+        spec.loader.exec_module(mod)
+    return sys.modules[name]
+
+
+@pytest.fixture(scope="module")
+def ensemble():
+    return _ensemble()
+
+
+@pytest.fixture(scope="module")
+def runs(ensemble):
+    """Four short runs and heli2dof's outcome of them (simulate one by one, metrics streamed)."""
+    from heli2dof.scenario.files import override
+
+    scs = ensemble.work_unit_scenarios(3, duration=2.0)
+    scs.append(override(scs[0], {"plant.pitch_range": [-1.5, 0.6]}))  # stops out of range within 2 s
+    scs[1] = override(scs[1], {"disturbance.phase": 1.0})
+    return scs, ensemble.run_one_by_one(scs)
+
+
+def test_the_runs_end_differently(runs):
+    scs, ref = runs
+    assert ref.statuses == ["completed", "completed", "completed", "out_of_range"]
+    assert 0 < ref.steps[3] < scs[3].n_steps
+
+
+@pytest.mark.skipif(_ensemble().compiler() is None, reason="no C compiler (CC, else cc)")
+def test_every_build_of_the_c_anchor_reproduces_heli2dof(ensemble, runs, tmp_path):
+    scs, ref = runs
+    params = tmp_path / "runs.bin"
+    n_state = ensemble.write_parameters(scs, params)
+    cc = ensemble.compiler()
+    for variant in [ensemble.EXACT, *ensemble.variants(ensemble.cpu_flags())]:
+        got = ensemble.run_c(ensemble.build(cc, variant, tmp_path), params, n_state, scs)
+        a = ensemble.agreement(got, ref)
+        assert a["same_end"], (variant.name, got.events, got.steps, ref.steps)
+        assert a["completed"] == 3
+        # fast-math builds reorder sums and use libmvec's sin, cos and exp: rounding, not arithmetic
+        tol = 1e-12 if variant is ensemble.EXACT else 1e-9
+        assert a["final"] < tol and a["rmse"] < tol and a["tube"] < tol, (variant.name, a)
+
+
+def test_the_anchor_refuses_a_scenario_it_does_not_model(ensemble, runs, tmp_path):
+    from heli2dof.scenario.files import override
+
+    scs, _ = runs
+    sampled = override(scs[0], {"loop.mode": "sampled"})
+    assert "loop.mode = continuous" in ensemble.unsupported(sampled)
+    assert ensemble.unsupported(scs[0]) is None
+    with pytest.raises(SystemExit, match="loop.mode = continuous"):
+        ensemble.write_parameters([scs[0], sampled], tmp_path / "runs.bin")

@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed-stamp
 export NUMBA_CACHE_DIR := $(CURDIR)/.cache/numba
 export MPLBACKEND := Agg
 
-.PHONY: venv test test-all reproduce bench docs clean
+.PHONY: venv test test-all reproduce bench bench-ensemble docs clean
 
 venv: $(STAMP)
 
@@ -43,6 +43,12 @@ bench: $(STAMP)
 	$(PY) benchmarks/closed_loop.py
 	$(PY) benchmarks/python_controller.py
 	$(PY) benchmarks/sweep.py
+	$(PY) benchmarks/ensemble.py
+
+# Issue 23's figures: heli2dof's batch of 64 runs beside the C anchor (built with CC, default cc,
+# when there is one), simulate one by one, and 1000 runs through the sweep engine on all cores.
+bench-ensemble: $(STAMP)
+	$(PY) benchmarks/ensemble.py
 
 clean:
 	rm -rf results .cache .pytest_cache .hypothesis build site src/*.egg-info

@@ -77,7 +77,9 @@ typedef struct {
     double b1[L], b2[L], n11[L], n12[L], n21[L], n22[L], c1[L], c2[L], e21[L], e22[L], dam1[L], dam2[L];
     double sth[L], cth[L], bs[L], bc[L], om[L], om_dot[L], hq[L], r[L], ratio[L], wh1[L], wh2[L], g1[L], g2[L];
     double h[MAX_NODES * L]; /* H(X), [node][lane] */
-    int ev[L], direct[L], bad[L];
+    /* the event code and two flags, as doubles: an int among the doubles would halve gcc's vector
+     * width for the whole lane loop (its lanes are counted in the narrowest type) */
+    double ev[L], direct[L], bad[L];
 } Eval;
 
 /* rbf_basis (12) for lane l, the direct form: where the two-exponential form would under- or
@@ -210,8 +212,7 @@ static void rhs_head(const Group *g, double t, const double *y, Eval *o) {
         o->xdd1[l] = xdd1;
         o->xdd2[l] = xdd2;
         /* a non-finite state is a divergence; the law cannot act outside its barrier's domain */
-        int ev = EV_OK;
-        double amount = 0.0;
+        double ev = EV_OK, amount = 0.0;
         if (!(finite_bits(m1) && finite_bits(m2))) ev = EV_DIVERGED;
         else if (!(m1 > 0.0)) { ev = EV_VIOLATED_PITCH; amount = -m1; }
         else if (!(m2 > 0.0)) { ev = EV_VIOLATED_YAW; amount = -m2; }
@@ -260,7 +261,7 @@ static void rhs_head(const Group *g, double t, const double *y, Eval *o) {
         double e0 = -(sa - 2.0 * v0 * ss + NET_DIM * v0 * v0) / var;
         double e_end = -(sa - 2.0 * v_end * ss + NET_DIM * v_end * v_end) / var;
         double lr = (2.0 * dv * ss - NET_DIM * dv * (2.0 * v0 + dv)) / var;
-        o->direct[l] = e0 < -600.0 || e_end < -600.0 || fabs(lr) > 600.0;
+        o->direct[l] = e0 < -600.0 || e_end < -600.0 || fabs(lr) > 600.0 ? 1.0 : 0.0;
         o->hq[l] = exp(e0);
         o->r[l] = exp(lr);
         o->ratio[l] = ratio;
@@ -334,8 +335,8 @@ static void rhs_tail(const Group *g, double t, const double *y, double *dy, Eval
         AT(dy, XP_V1) = 0.0;
         AT(dy, XP_V2) = 0.0;
         /* the recorded row must be finite (loop._all_finite): u and its consequences carry any NaN */
-        o->bad[l] = !(finite_bits(u1) && finite_bits(u2) && finite_bits(AT(dy, N_PLANT_STATE + XC_VARRHO1))
-                      && finite_bits(AT(dy, N_PLANT_STATE + XC_VARRHO2)) && finite_bits(d2));
+        o->bad[l] = finite_bits(u1) && finite_bits(u2) && finite_bits(AT(dy, N_PLANT_STATE + XC_VARRHO1))
+                    && finite_bits(AT(dy, N_PLANT_STATE + XC_VARRHO2)) && finite_bits(d2) ? 0.0 : 1.0;
     }
     for (int q = 0; q < nodes; ++q) { /* (46): W' = gain (H e2^T M_D^-1 - sigma W) */
 #pragma omp simd
@@ -350,7 +351,7 @@ static void rhs_tail(const Group *g, double t, const double *y, double *dy, Eval
 static void rhs(const Group *g, double t, const double *y, double *dy, Eval *o) {
     rhs_head(g, t, y, o);
     for (int l = 0; l < L; ++l)
-        if (o->direct[l]) rbf_direct(g, y, o, l, o->h);
+        if (o->direct[l] != 0.0) rbf_direct(g, y, o, l, o->h);
     rhs_tail(g, t, y, dy, o);
 }
 
@@ -400,8 +401,8 @@ static void first_stage(const Group *g, Book *bk, const Eval *o, const double *y
         }
         if (o->ev[l] == EV_DIVERGED) { stop(bk, l, EV_DIVERGED, i, 0.0); continue; }
         track(bk, g, l, t, o->m1[l], o->m2[l]);
-        if (o->ev[l] != EV_OK) { stop(bk, l, o->ev[l], i, o->amount[l]); continue; }
-        if (o->bad[l]) { stop(bk, l, EV_DIVERGED, i, 0.0); continue; }
+        if (o->ev[l] != EV_OK) { stop(bk, l, (int)o->ev[l], i, o->amount[l]); continue; }
+        if (o->bad[l] != 0.0) { stop(bk, l, EV_DIVERGED, i, 0.0); continue; }
         if (i % every == 0) {
             bk->rows[l] += 1.0;
             bk->sum1[l] += o->z1[l] * o->z1[l];
@@ -414,59 +415,64 @@ static void first_stage(const Group *g, Book *bk, const Eval *o, const double *y
 static void later_stage(const Group *g, Book *bk, const Eval *o, int *stage_ev, long i, double t_end) {
     for (int l = 0; l < L; ++l) {
         if (!bk->alive[l] || stage_ev[l] != EV_OK || o->ev[l] == EV_OK) continue;
-        stage_ev[l] = o->ev[l];
+        stage_ev[l] = (int)o->ev[l];
         if (o->ev[l] == EV_DIVERGED) {
             stop(bk, l, EV_DIVERGED, i + 1, 0.0);
         } else { /* an intermediate stage left the domain: the step crosses the barrier */
             track(bk, g, l, t_end, o->m1[l], o->m2[l]);
-            stop(bk, l, o->ev[l], i + 1, o->amount[l]);
+            stop(bk, l, (int)o->ev[l], i + 1, o->amount[l]);
         }
     }
 }
 
-/* yt = y + c k, every slot of every lane */
-static void axpy(int n, const double *y, double c, const double *k, double *yt) {
+/* After RK4 stage `stage` (1 to 3) with rate k: the weighted sum ks = k1 + 2 k2 + 2 k3 so far
+ * (heli2dof's order of the sums, ((k1 + 2 k2) + 2 k3) + k4) and the next stage's state
+ * yt = y + c k, in one pass: four vectors of the state's length in the workspace, not six. */
+static void stage_update(int n, int stage, const double *y, const double *k, double c, double *ks, double *yt) {
     for (int j = 0; j < n; ++j) {
 #pragma omp simd
-        for (int l = 0; l < L; ++l) yt[j * L + l] = y[j * L + l] + c * k[j * L + l];
+        for (int l = 0; l < L; ++l) {
+            double kj = k[j * L + l];
+            ks[j * L + l] = stage == 1 ? kj : ks[j * L + l] + 2.0 * kj;
+            yt[j * L + l] = y[j * L + l] + c * kj;
+        }
     }
 }
 
 /* RK4 at dt from step 0 to n_total, the final state evaluated too: y (n_state x L) in place. */
 static void run_group(const Group *g, Book *bk, double *y, long n_total, long every, double dt, double *ws) {
     const int n = g->n_state;
-    double *k1 = ws, *k2 = k1 + n * L, *k3 = k2 + n * L, *k4 = k3 + n * L, *yt = k4 + n * L;
+    double *k = ws, *ks = k + n * L, *yt = ks + n * L;
     static Eval o;
     int stage_ev[L];
     for (long i = 0; i <= n_total; ++i) {
         double t = i * dt;
-        rhs(g, t, y, k1, &o);
+        rhs(g, t, y, k, &o);
         first_stage(g, bk, &o, y, i, t, every);
         int any = 0;
         for (int l = 0; l < L; ++l) { any |= bk->alive[l]; stage_ev[l] = EV_OK; }
         if (!any || i == n_total) break;
-        axpy(n, y, 0.5 * dt, k1, yt);
-        rhs(g, t + 0.5 * dt, yt, k2, &o);
+        stage_update(n, 1, y, k, 0.5 * dt, ks, yt);
+        rhs(g, t + 0.5 * dt, yt, k, &o);
         later_stage(g, bk, &o, stage_ev, i, t + dt);
-        axpy(n, y, 0.5 * dt, k2, yt);
-        rhs(g, t + 0.5 * dt, yt, k3, &o);
+        stage_update(n, 2, y, k, 0.5 * dt, ks, yt);
+        rhs(g, t + 0.5 * dt, yt, k, &o);
         later_stage(g, bk, &o, stage_ev, i, t + dt);
-        axpy(n, y, dt, k3, yt);
-        rhs(g, t + dt, yt, k4, &o);
+        stage_update(n, 3, y, k, dt, ks, yt);
+        rhs(g, t + dt, yt, k, &o);
         later_stage(g, bk, &o, stage_ev, i, t + dt);
-        int ok[L];
-        for (int l = 0; l < L; ++l) ok[l] = 1;
+        double ok[L]; /* 1 while the lane's new state is finite (a double: see Eval) */
+        for (int l = 0; l < L; ++l) ok[l] = 1.0;
         for (int j = 0; j < n; ++j) {
 #pragma omp simd
             for (int l = 0; l < L; ++l) {
-                double v = y[j * L + l] + dt / 6.0 * (k1[j * L + l] + 2.0 * k2[j * L + l] + 2.0 * k3[j * L + l]
-                                                      + k4[j * L + l]);
+                double v = y[j * L + l] + dt / 6.0 * (ks[j * L + l] + k[j * L + l]);
                 yt[j * L + l] = v;
-                ok[l] &= finite_bits(v);
+                ok[l] = finite_bits(v) ? ok[l] : 0.0;
             }
         }
         for (int l = 0; l < L; ++l)
-            if (bk->alive[l] && !ok[l]) stop(bk, l, EV_DIVERGED, i + 1, 0.0);
+            if (bk->alive[l] && ok[l] == 0.0) stop(bk, l, EV_DIVERGED, i + 1, 0.0);
         for (int j = 0; j < n; ++j) {
 #pragma omp simd
             for (int l = 0; l < L; ++l)
@@ -511,7 +517,7 @@ int main(int argc, char **argv) {
     Group g = {n_state, n_p, nodes, 0, malloc(sizeof(double) * N_PLANT_PARAMS * L),
                malloc(sizeof(double) * N_ENV_PARAMS * L), malloc(sizeof(double) * N_REF_PARAMS * L),
                malloc(sizeof(double) * N_CON_PARAMS * L), malloc(sizeof(double) * P_CENTRES * L), NULL};
-    double *y = malloc(sizeof(double) * n_state * L), *ws = malloc(sizeof(double) * 5 * n_state * L);
+    double *y = malloc(sizeof(double) * n_state * L), *ws = malloc(sizeof(double) * 3 * n_state * L);
     long out_width = OUT_HEAD + n_state;
     double *out = malloc(sizeof(double) * out_width * n_runs);
     struct timespec t0, t1, c0, c1;

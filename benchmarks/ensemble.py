@@ -50,6 +50,10 @@ FINAL_COLUMNS = ("theta", "psi", "theta_dot", "psi_dot", "Dhat1", "Dhat2", "W_no
 
 # ------------------------------------------------------------------ the work unit's runs
 
+class BenchmarkError(Exception):
+    """A request the benchmark cannot measure (main prints it and exits with 2)."""
+
+
 def work_unit_scenarios(runs: int, duration: float | None = None) -> list:
     """The first ``runs`` runs of the benchmark sweep as scenarios (its spec parsed by heli2dof,
     each run's overrides on the configured base); ``duration`` shortens them (the test)."""
@@ -59,7 +63,7 @@ def work_unit_scenarios(runs: int, duration: float | None = None) -> list:
 
     spec = parse_spec(SPEC)
     if runs > spec.n_runs:
-        raise SystemExit(f"--runs {runs}: the sweep {SPEC.name} has {spec.n_runs} runs")
+        raise BenchmarkError(f"--runs {runs}: the sweep {SPEC.name} has {spec.n_runs} runs")
     out = []
     for run in range(runs):
         point, sample, ci = spec.split(run)
@@ -104,17 +108,21 @@ def layout_header() -> str:
 def write_parameters(scenarios: list, path: Path) -> int:
     """The runs' vectors as work_unit.c reads them (float64: the header, then per run plant_true,
     env, ap, ref, con, p, y0), from heli2dof's composed loops; returns the state's length."""
+    from heli2dof.layout import P_CENTRES
     from heli2dof.sim.compose import compose, initial_state
 
     first = scenarios[0]
-    blocks, n_state, n_p = [], None, None
+    blocks, n_state, n_p, centres = [], None, None, None
     for sc in scenarios:
         why = unsupported(sc)
         if why is not None:
-            raise SystemExit(f"the C anchor runs the work unit only; this scenario needs {why}")
+            raise BenchmarkError(f"the C anchor runs the work unit only; this scenario needs {why}")
         if (sc.n_steps, sc.record_every, sc.dt) != (first.n_steps, first.record_every, first.dt):
-            raise SystemExit("the C anchor's runs share n_steps, record_every and dt")
+            raise BenchmarkError("the C anchor's runs share n_steps, record_every and dt")
         loop = compose(sc)
+        centres = loop.p[P_CENTRES:] if centres is None else centres
+        if not np.array_equal(loop.p[P_CENTRES:], centres):
+            raise BenchmarkError("the C anchor's runs share the network's centres (network.nodes, centre_min, centre_max)")
         y0 = initial_state(sc, loop)
         n_state, n_p = y0.shape[0], loop.p.shape[0]
         blocks += [loop.plant_true, loop.env, loop.ap, loop.ref, loop.con, loop.p, y0]
@@ -167,7 +175,7 @@ def build(cc: str, variant: Variant, work: Path) -> Path:
     cmd = [cc, "-std=c99", *variant.flags, f"-DLANES={variant.lanes}", f"-I{work}", "-o", str(exe), str(SOURCE), "-lm"]
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed:\n{r.stderr}")
+        raise BenchmarkError(f"{' '.join(cmd)} failed:\n{r.stderr}")
     return exe
 
 
@@ -191,7 +199,7 @@ def run_c(exe: Path, params: Path, n_state: int, scenarios: list) -> COutcome:
     out = params.with_suffix(f".{exe.name}.out")
     r = subprocess.run([str(exe), str(params), str(out)], capture_output=True, text=True)
     if r.returncode != 0:
-        raise RuntimeError(f"{exe.name} failed ({r.returncode}): {r.stderr}")
+        raise BenchmarkError(f"{exe.name} failed ({r.returncode}): {r.stderr}")
     wall = float(re.search(r"wall_s: (\S+)", r.stdout).group(1))
     cpu = float(re.search(r"cpu_s: (\S+)", r.stdout).group(1))
     o = np.fromfile(out, dtype=np.float64).reshape(len(scenarios), OUT_HEAD + N_ACC + n_state)
@@ -325,7 +333,7 @@ def sweep_wall(runs: int) -> tuple[float, int]:
         s = execute(spec, Path(tmp) / "out", backend="local", workers=workers, progress=False)
         wall = time.perf_counter() - t0
     if s.total != runs:
-        raise RuntimeError(f"the sweep ran {s.total} of {runs} runs: {s.statuses}")
+        raise BenchmarkError(f"the sweep ran {s.total} of {runs} runs: {s.statuses}")
     return wall, workers
 
 
@@ -374,11 +382,21 @@ def main(argv=None) -> int:
     ap.add_argument("--lanes", type=int, default=None, help="simulate_batch's lanes (default its LANES)")
     ap.add_argument("--skip-c", action="store_true", help="no C anchor")
     ap.add_argument("--skip-sweep", action="store_true", help="no 1000-run sweep")
-    ap.add_argument("--sweep-runs", type=int, default=1000, help=argparse.SUPPRESS)
+    ap.add_argument("--sweep-runs", type=int, default=1000, help="runs of the sweep (default 1000)")
     a = ap.parse_args(argv)
-    if a.runs < 1 or (a.lanes is not None and a.lanes < 1):
-        print("ensemble.py: --runs and --lanes must be >= 1", file=sys.stderr)
+    if a.runs < 1 or a.sweep_runs < 1 or (a.lanes is not None and a.lanes < 1):
+        print("ensemble.py: --runs, --sweep-runs and --lanes must be >= 1", file=sys.stderr)
         return 2
+    try:
+        measure(a)
+    except BenchmarkError as exc:
+        print(f"ensemble.py: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def measure(a: argparse.Namespace) -> None:
+    """Every figure of the module docstring, printed as it is measured."""
     from heli2dof.sim.ensemble import LANES
 
     lanes = a.lanes or LANES
@@ -392,7 +410,7 @@ def main(argv=None) -> int:
     one = run_one_by_one(scenarios)
     batch = run_batch(scenarios, lanes)
     print(f"  heli2dof: {a.runs} runs x {scenarios[0].duration:g} s; statuses {sorted(set(one.statuses))}; "
-          f"simulate_batch against simulate: {_describe(agreement(batch, one))}")
+          f"simulate_batch (lanes {lanes}) against simulate: {_describe(agreement(batch, one))}")
     if cc:
         measure_c(scenarios, one, cc)
     for name, r in (("simulate_batch", batch), ("simulate one by one", one)):
@@ -405,8 +423,6 @@ def main(argv=None) -> int:
         print(f"sweep_{a.sweep_runs}_wall_s: {wall:.2f}")
         print(f"sweep_{a.sweep_runs}_realtime_factor: {a.sweep_runs * scenarios[0].duration / wall:.0f}")
     print(f"load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -71,5 +71,5 @@ def test_the_anchor_refuses_a_scenario_it_does_not_model(ensemble, runs, tmp_pat
     sampled = override(scs[0], {"loop.mode": "sampled"})
     assert "loop.mode = continuous" in ensemble.unsupported(sampled)
     assert ensemble.unsupported(scs[0]) is None
-    with pytest.raises(SystemExit, match="loop.mode = continuous"):
+    with pytest.raises(ensemble.BenchmarkError, match="loop.mode = continuous"):
         ensemble.write_parameters([scs[0], sampled], tmp_path / "runs.bin")

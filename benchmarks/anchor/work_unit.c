@@ -8,7 +8,8 @@
  * and disturbance of Section IV, and the constraint's margin bookkeeping. Every formula follows
  * heli2dof's numba sources operation for operation (src/heli2dof/sim/loop.py, controllers/
  * backstepping.py, approximators.py, observer.py, model/), so that the build without
- * -ffast-math gives heli2dof's arithmetic and the fast builds differ only by rounding.
+ * -ffast-math and with -ffp-contract=off (numba fuses no multiply-add) gives heli2dof's
+ * arithmetic, and the fast builds differ only by rounding.
  *
  * One source, two shapes: LANES runs advance together, every array laid out [slot][lane] with
  * the lane innermost, and each stage is a `#pragma omp simd` loop over the lanes (with
@@ -58,7 +59,6 @@ static inline int finite_bits(double x) {
 /* Python's min(a, b): the first of two equal values. */
 static inline double pymin(double a, double b) { return b < a ? b : a; }
 
-
 #define MAX_NODES 64
 
 /* One group of LANES runs: their vectors, [slot][lane]. */
@@ -66,7 +66,7 @@ typedef struct {
     int n_state, n_p, nodes;
     int uniform_shift; /* every lane has the same T_x, T_y and order 2 (m = 2) */
     double *plant, *env, *ref, *con, *p;
-    const double *centres; /* [node][dim] of the first run: the direct basis only */
+    const double *centres; /* [node][dim], the same in every run (ensemble.py checks): the direct basis only */
 } Group;
 
 /* What one evaluation of the right-hand side leaves per lane: the law's intermediate values

@@ -273,13 +273,13 @@ def test_linearize_gives_the_jacobian_of_plant_terms():
 
     from heli2dof.interop import plant_nlsys
     from heli2dof.interop.control import equilibrium_input
-    from heli2dof.model.plant import plant_terms
+    from heli2dof.model.plant import plant_terms_numpy
 
     sc = load_scenario("case1")
     p = sc.plant.nominal.vector()
 
     def f(x, u):
-        b1, b2, n11, n12, n21, n22 = plant_terms.py_func(p, *x)
+        b1, b2, n11, n12, n21, n22 = plant_terms_numpy(p, *x)
         return np.array([x[2], x[3], b1 + n11 * u[0] + n12 * u[1], b2 + n21 * u[0] + n22 * u[1]])
 
     for theta0 in (0.0, 0.4):

@@ -60,7 +60,7 @@ def test_the_symbolic_rk4_step_is_the_plants_rk4_step(input_gain, staged):
 
 
 def test_the_symbolic_model_is_built_in_one_module_only():
-    building = ("setNumpyMode(", "plant_terms.py_func(", 'ca.Function("rk4"', "opti.solve()")
+    building = ("setNumpyMode(", "plant_terms_numpy(p, x[0]", 'ca.Function("rk4"', "opti.solve()")
     assert _where(lambda t: any(b in t for b in building)) == ["model/symbolic.py"]
 
 

@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 
+from .. import vmath
 from .._jit import kernel
 from ..codes import INPUT_DIM, diagonal_centres  # noqa: F401 - re-exported: the network's input and centres
 
@@ -32,7 +33,7 @@ def rbf_basis(x, centres, variance, h):
         for i in range(dim):
             d = x[i] - centres[q, i]
             acc += d * d
-        h[q] = math.exp(-acc / variance)
+        h[q] = vmath.exp(-acc / variance)
 
 
 @kernel
@@ -64,8 +65,8 @@ def rbf_basis_diagonal(x, centres, v0, dv, ratio, variance, h):
     if e0 < -600.0 or e_end < -600.0 or abs(lr) > 600.0:
         rbf_basis(x, centres, variance, h)
         return
-    hq = math.exp(e0)
-    r = math.exp(lr)
+    hq = vmath.exp(e0)
+    r = vmath.exp(lr)
     for q in range(nodes):
         h[q] = hq
         hq *= r
@@ -116,7 +117,7 @@ def fls_basis(x, centres, variance, h):
             dmin = acc
     s = 0.0
     for q in range(nodes):
-        h[q] = math.exp(-(h[q] - dmin) / variance)
+        h[q] = vmath.exp(-(h[q] - dmin) / variance)
         s += h[q]
     for q in range(nodes):
         h[q] /= s

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 
+from .. import vmath
 from .._jit import kernel
 
 
@@ -42,7 +43,7 @@ def atvblf_value(z, k_a, k_b, p):
     """
     n = 2.0 * p
     k = k_b if z > 0.0 else k_a
-    return -math.log1p(-((z / k) ** n)) / n
+    return -vmath.log1p(-vmath.pow(z / k, n)) / n
 
 
 @kernel
@@ -50,7 +51,7 @@ def atvblf_cross(z, k_a, k_b, p):
     """``c = dV1/dz``: the coefficient of e2 in V1', cancelled by the control law."""
     n = 2.0 * p
     k = k_b if z > 0.0 else k_a
-    return z ** (n - 1.0) / (k ** n - z ** n)
+    return vmath.pow(z, n - 1.0) / (vmath.pow(k, n) - vmath.pow(z, n))
 
 
 @kernel

@@ -32,6 +32,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .. import vmath
 from .._jit import OPTIONS, kernel
 from ..layout import (
     GV, LA, MV, TPP, C_PSI, C_PSI_DOT, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1, C_XD2, C_XD_DDOT1,
@@ -58,7 +59,7 @@ def pid_control(p_nom, th, n11, n12, n21, n22, z1, z2, dz1, dz2, i1, i2, xd_ddot
     v1 = xd_ddot1 - gains[PID_KP1] * z1 - gains[PID_KI1] * i1 - gains[PID_KD1] * dz1
     v2 = xd_ddot2 - gains[PID_KP2] * z2 - gains[PID_KI2] * i2 - gains[PID_KD2] * dz2
     ml2 = p_nom[MV] * p_nom[LA] * p_nom[LA]
-    g1 = -p_nom[MV] * p_nom[GV] * p_nom[LA] * np.cos(th) / (p_nom[TPP] + ml2)
+    g1 = -p_nom[MV] * p_nom[GV] * p_nom[LA] * vmath.cos(th) / (p_nom[TPP] + ml2)
     return solve2(n11, n12, n21, n22, v1 - g1, v2)
 
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from .. import vmath
 from .._jit import kernel
 
 from ..errors import ConfigError
@@ -138,24 +139,42 @@ def perturbed(nominal: PlantParameters, uncertainty: dict[str, float]) -> PlantP
 
 
 @kernel
-def plant_terms(p, theta, psi, theta_dot, psi_dot):
-    """Drift ``B`` (6) and input matrix ``N`` (7) of the helicopter.
-
-    Returns ``(B1, B2, N11, N12, N21, N22)``. Signs follow (1)-(2) as printed.
-    ``psi`` does not enter: the dynamics are invariant to the yaw angle.
-
-    Written with ``np.sin``/``np.cos`` so that its plain-Python form
-    (``plant_terms.py_func``) also evaluates CasADi symbols: the optimal-control
-    problem of :mod:`heli2dof.analysis.feasibility` uses these same dynamics.
-    """
-    s = np.sin(theta)
-    c = np.cos(theta)
+def plant_terms_of(p, sin_theta, cos_theta, theta_dot, psi_dot):
+    """:func:`plant_terms` given ``sin(Theta)`` and ``cos(Theta)``: the dynamics written once,
+    for the compiled kernels (``heli2dof.vmath`` sines) and :func:`plant_terms_numpy` alike."""
+    s = sin_theta
+    c = cos_theta
     ml2 = p[MV] * p[LA] * p[LA]
     jp = p[TPP] + ml2
     jy = p[TYY] + ml2 * c * c
     b1 = (-p[MV] * p[GV] * p[LA] * c - p[DPP] * theta_dot - ml2 * psi_dot * psi_dot * s * c) / jp
     b2 = (-p[DYY] * psi_dot + 2.0 * ml2 * theta_dot * psi_dot * s * c) / jy
     return b1, b2, p[LFF] / jp, p[LFD] / jp, p[LDF] / jy, p[LDD] / jy
+
+
+@kernel
+def plant_terms(p, theta, psi, theta_dot, psi_dot):
+    """Drift ``B`` (6) and input matrix ``N`` (7) of the helicopter.
+
+    Returns ``(B1, B2, N11, N12, N21, N22)``. Signs follow (1)-(2) as printed.
+    ``psi`` does not enter: the dynamics are invariant to the yaw angle. The sine and cosine
+    are :func:`heli2dof.vmath.sincos`, so that the one-run and the batched loops compute the same
+    arithmetic; on numpy arrays, complex numbers or CasADi symbols use :func:`plant_terms_numpy`.
+    """
+    s, c = vmath.sincos(theta)
+    return plant_terms_of(p, s, c, theta_dot, psi_dot)
+
+
+def plant_terms_numpy(p, theta, psi, theta_dot, psi_dot):
+    """:func:`plant_terms` on anything ``np.sin`` and ``np.cos`` take: arrays, complex numbers
+    (the complex-step Jacobian), CasADi symbols (the optimal-control problem of
+    :mod:`heli2dof.analysis.feasibility` and the MPCs, :mod:`heli2dof.model.symbolic`).
+
+    The same formulas (:func:`plant_terms_of`) with numpy's sine and cosine, so on floats it
+    agrees with :func:`plant_terms` to about one ulp of the sines.
+    """
+    terms = getattr(plant_terms_of, "py_func", plant_terms_of)  # the plain-Python form
+    return terms(p, np.sin(theta), np.cos(theta), theta_dot, psi_dot)
 
 
 @kernel
@@ -183,8 +202,8 @@ def disturbance(t, scale, phase):
 
     The amplitudes, hence the bounds ``|d1| <= 0.2``, ``|d2| <= 0.3``, do not depend on the phase.
     """
-    d1 = -0.2 * math.sin(0.6 * t + 0.4 + phase)
-    d2 = -0.2 * math.sin(0.6 * t + 0.2 + phase) + 0.1 * math.cos(0.4 * t + phase)
+    d1 = -0.2 * vmath.sin(0.6 * t + 0.4 + phase)
+    d2 = -0.2 * vmath.sin(0.6 * t + 0.2 + phase) + 0.1 * vmath.cos(0.4 * t + phase)
     return scale * d1, scale * d2
 
 

@@ -13,10 +13,9 @@ variant can move the reference transition without moving the constraint window.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from .. import vmath
 from .._jit import kernel
 
 # Layout of the reference parameter vector (heli2dof.layout; re-exported).
@@ -26,8 +25,8 @@ from ..layout import N_REF_PARAMS, REF_AMPLITUDE, REF_OFFSET, REF_STEEPNESS, REF
 @kernel
 def _switch(t, t_x, t_y, k, a):
     """``s = a (tanh(k(t-T_x)) + tanh(k(t-T_y)))`` and its first two derivatives."""
-    t1 = math.tanh(k * (t - t_x))
-    t2 = math.tanh(k * (t - t_y))
+    t1 = vmath.tanh(k * (t - t_x))
+    t2 = vmath.tanh(k * (t - t_y))
     q1 = 1.0 - t1 * t1
     q2 = 1.0 - t2 * t2
     s = a * (t1 + t2)
@@ -45,8 +44,7 @@ def reference(t, p):
     """
     s, ds, dds = _switch(t, p[REF_TX], p[REF_TY], p[REF_STEEPNESS], p[REF_AMPLITUDE])
     b = p[REF_OFFSET]
-    sn = math.sin(t)
-    cs = math.cos(t)
+    sn, cs = vmath.sincos(t)
     th = s * sn + b * cs
     ps = s * cs + b * sn
     th_d = ds * sn + s * cs - b * sn

@@ -4,16 +4,17 @@ The one symbolic model of the package: the optimal-control bound
 (:func:`heli2dof.analysis.feasibility.best_achievable`), the window optimum
 (:func:`heli2dof.analysis.convexity.window_optimum`) and both MPCs
 (:mod:`heli2dof.controllers.mpc`, :mod:`heli2dof.controllers.mpc_rti`) build their dynamics
-here. The dynamics are :func:`heli2dof.model.plant.plant_terms` itself, its plain-Python form
-evaluated on CasADi symbols (CasADi's numpy mode lets ``math``/``numpy`` functions act on
-them), so there is no second copy of (6)-(7) to keep in step. CasADi is imported on use.
+here. The dynamics are :func:`heli2dof.model.plant.plant_terms_numpy`: the simulator's formulas
+(:func:`heli2dof.model.plant.plant_terms_of`) with numpy's sine and cosine, evaluated on CasADi
+symbols (CasADi's numpy mode lets ``numpy`` functions act on them), so there is no second copy
+of (6)-(7) to keep in step. CasADi is imported on use.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .plant import plant_terms
+from .plant import plant_terms_numpy
 
 
 def casadi():
@@ -43,7 +44,7 @@ def dynamics(p: np.ndarray, x, u, d, input_gain: float | None = None):
         because they round differently and each result file depends on its own.
     """
     ca = casadi()
-    b1, b2, n11, n12, n21, n22 = plant_terms.py_func(p, x[0], x[1], x[2], x[3])
+    b1, b2, n11, n12, n21, n22 = plant_terms_numpy(p, x[0], x[1], x[2], x[3])
     if input_gain is None:
         return ca.vertcat(x[2], x[3], b1 + n11 * u[0] + n12 * u[1] + d[0], b2 + n21 * u[0] + n22 * u[1] + d[1])
     return ca.vertcat(x[2], x[3], b1 + input_gain * (n11 * u[0] + n12 * u[1]) + d[0],

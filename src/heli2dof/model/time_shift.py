@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 
+from .. import vmath
 from .._jit import kernel
 
 # Layout of the constraint parameter vector (time shift and bounds; heli2dof.layout, re-exported).
@@ -31,7 +32,7 @@ def _powers(r, n):
     if n == 4.0:
         r3 = r * r * r
         return r3 * r, r3
-    return r ** n, r ** (n - 1.0)
+    return vmath.pow(r, n), vmath.pow(r, n - 1.0)
 
 
 @kernel
@@ -56,12 +57,12 @@ def time_shift(t, t_x, t_y, mu_1, mu_2, m):
     n = 2.0 * m
     if t < t_x:
         a = math.pi * (t_x - t) / (2.0 * t_x)
-        tn = math.tan(a)
+        tn = vmath.tan(a)
         if tn > 1e15:  # at t = 0 tan(pi/2) is finite in floating point; omega is 0 there
             return 0.0, 0.0
         r = tn / mu_1
         rn, rn1 = _powers(r, n)
-        w = math.exp(-0.5 * rn)
+        w = vmath.exp(-0.5 * rn)
         if w == 0.0:
             return 0.0, 0.0
         # d/dt tan(a) = -sec^2(a) pi / (2 t_x); d omega/dt = -omega * (n/2) r^(n-1) / mu_1 * dtan/dt
@@ -71,7 +72,7 @@ def time_shift(t, t_x, t_y, mu_1, mu_2, m):
         return 1.0, 0.0
     r = (t - t_y) / mu_2
     rn, rn1 = _powers(r, n)
-    w = math.exp(-0.5 * rn)
+    w = vmath.exp(-0.5 * rn)
     if w == 0.0:
         return 0.0, 0.0
     return w, -w * 0.5 * n * rn1 / mu_2
@@ -80,7 +81,8 @@ def time_shift(t, t_x, t_y, mu_1, mu_2, m):
 @kernel
 def sinusoidal_bound(t, a, b, freq):
     """A bound ``Q(t) = a + b sin(freq t)`` of Section IV and its derivative."""
-    return a + b * math.sin(freq * t), b * freq * math.cos(freq * t)
+    sn, cs = vmath.sincos(freq * t)
+    return a + b * sn, b * freq * cs
 
 
 @kernel
@@ -89,8 +91,8 @@ def constraint_bounds(t, con):
     ``(Qf1, Qf1', Qf2, Qf2', Qg1, Qg1', Qg2, Qg2')``; the same values as
     :func:`sinusoidal_bound` for each."""
     f = con[CON_FREQ]
-    sn = math.sin(f * t)
-    cs = math.cos(f * t) * f
+    sn, cs = vmath.sincos(f * t)
+    cs = cs * f
     return (con[CON_QF_A1] + con[CON_QF_B1] * sn, con[CON_QF_B1] * cs,
             con[CON_QF_A2] + con[CON_QF_B2] * sn, con[CON_QF_B2] * cs,
             con[CON_QG_A1] + con[CON_QG_B1] * sn, con[CON_QG_B1] * cs,

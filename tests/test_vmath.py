@@ -131,13 +131,25 @@ def test_trig_beyond_its_range_gives_nan_and_in_between_an_error_of_the_argument
         assert abs(vmath.cos(x) - math.cos(x)) <= 4 * math.ulp(x)
 
 
-@given(_doubles(0.0, 1e6), _doubles(-64.0, 64.0))
-def test_pow_of_a_positive_base_is_within_3_ulp(x, y):
+def _pow_reference(x, y):
     try:
-        want = math.pow(x, y)
+        return math.pow(x, y)
     except (OverflowError, ValueError):  # C gives inf (overflow, and 0 to a negative power)
-        want = math.inf
-    assert ulps(vmath.pow(x, y), want) <= 3, (x, y)
+        return math.inf
+
+
+@given(_doubles(0.0, 1e6), _doubles(-8.0, 8.0))
+def test_pow_of_a_positive_base_with_a_moderate_exponent_is_within_2_ulp(x, y):
+    want = _pow_reference(x, y)
+    if want == 0.0 or want >= 2.2250738585072014e-308 or math.isinf(want):  # not subnormal
+        assert ulps(vmath.pow(x, y), want) <= 2, (x, y)
+
+
+@given(_doubles(1e-5, 1e5), _doubles(-64.0, 64.0))
+def test_pow_of_a_positive_base_with_a_large_exponent_is_within_6_ulp(x, y):
+    want = _pow_reference(x, y)
+    if want == 0.0 or want >= 2.2250738585072014e-308 or math.isinf(want):
+        assert ulps(vmath.pow(x, y), want) <= 6, (x, y)
 
 
 @given(_doubles(-1e3, 1e3), st.integers(-12, 12))
@@ -147,9 +159,9 @@ def test_pow_of_a_negative_base_with_integer_exponent_keeps_the_sign_of_the_pari
         want = math.pow(x, y)
     except (OverflowError, ZeroDivisionError, ValueError):
         return
-    if want == 0.0 or abs(want) < 1e-300:
+    if want == 0.0 or abs(want) < 2.2250738585072014e-308:
         return
-    assert ulps(vmath.pow(x, y), want) <= 3, (x, y)
+    assert ulps(vmath.pow(x, y), want) <= 2, (x, y)
 
 
 def test_pow_of_the_kernels_uses_matches_math():

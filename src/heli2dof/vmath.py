@@ -12,7 +12,8 @@ same instructions. The one-run loop calls the same functions, so both paths comp
 arithmetic and can agree bit for bit.
 
 Method (each function's docstring states its measured accuracy against CPython's ``math``, i.e.
-glibc, in ulps of the exact result as ``math.ulp`` spaces them):
+glibc, whose own error is below 1 ulp: a difference of one ulp is the two roundings of
+the exact result; an ulp is the spacing ``math.ulp`` of the doubles at ``math``'s value):
 
 * ``exp``, ``expm1``: Cody-Waite reduction ``x = k ln2 + r`` with ``|r| <= ln2/2`` (fdlibm's
   two-part ln2), ``expm1(r)`` by its Taylor polynomial to degree 13 (truncation below 2^-56
@@ -225,8 +226,8 @@ def _exp_scale(q, k):
 def exp(x):
     """``e^x``, branch-free (vectorises across lanes).
 
-    Measured: at most 1 ulp from ``math.exp`` over ``[-745, 709.78]`` (hypothesis, and a dense
-    sweep; tests/test_vmath.py). Overflow (``x > 709.78``) gives inf, underflow subnormals then 0,
+    At most 1 ulp from ``math.exp`` (glibc) over ``[-745, 709.78]``: tested with hypothesis
+    (tests/test_vmath.py); the largest difference in 4e6 random arguments was 1 ulp. Overflow (``x > 709.78``) gives inf, underflow subnormals then 0,
     ``exp(-inf) = 0``, ``exp(inf) = inf``, NaN gives NaN.
     """
     xc = _EXP_CLAMP_HI if x > _EXP_CLAMP_HI else x  # NaN compares false and passes through
@@ -240,7 +241,8 @@ def expm1(x):
     """``e^x - 1`` without the cancellation near 0, branch-free.
 
     ``2^k expm1(r) + (2^k - 1)`` (both terms exact but the sum) for ``k <= 56``, ``e^x`` beyond.
-    Measured: at most 1 ulp from ``math.expm1`` (tests/test_vmath.py); -1 below -37.4, inf above
+    At most 2 ulp from ``math.expm1`` (tested; 2 ulp reached for ``k = +-1``, i.e. ``0.35 < |x|
+    < 1.04``, where the rounding of ``r`` and of the sum add; 1 ulp for ``|x| < 0.35``); -1 below -37.4, inf above
     709.78, ``expm1(+-0) = +-0``, NaN gives NaN.
     """
     xc = _EXP_CLAMP_HI if x > _EXP_CLAMP_HI else x
@@ -257,7 +259,8 @@ def expm1(x):
 def tanh(x):
     """Hyperbolic tangent, branch-free: ``u / (u + 2)`` with ``u = expm1(2|x|)``, sign of ``x``.
 
-    Measured: at most 2 ulp from ``math.tanh`` over the doubles (tests/test_vmath.py);
+    At most 4 ulp from ``math.tanh`` over the doubles (tested; 4 ulp reached near
+    ``|x| = 0.2``, where expm1's 2 ulp pass through the quotient; 3 ulp for ``|x| < 1e-3``);
     ``tanh(+-inf) = +-1``, ``tanh(+-0) = +-0``, NaN gives NaN.
     """
     a = abs(x)
@@ -303,8 +306,8 @@ def _log_specials(x, value):
 def log(x):
     """Natural logarithm, branch-free (fdlibm's e_log.c kernel).
 
-    Measured: at most 1 ulp from ``math.log`` over the positive doubles, subnormals included
-    (tests/test_vmath.py). ``log(+-0) = -inf``, ``log(x < 0) = NaN``, ``log(inf) = inf``, NaN gives NaN.
+    At most 1 ulp from ``math.log`` over the positive doubles, subnormals included (tested; the
+    largest difference in 4e6 random arguments was 1 ulp). ``log(+-0) = -inf``, ``log(x < 0) = NaN``, ``log(inf) = inf``, NaN gives NaN.
     """
     k, f, hfsq, sr = _log_terms(x)
     value = k * _LN2_HI - ((hfsq - (sr + k * _LN2_LO)) - f)
@@ -315,8 +318,8 @@ def log(x):
 def log1p(x):
     """``log(1 + x)`` without the loss near 0, branch-free (fdlibm's log1p correction).
 
-    ``u = 1 + x`` is rounded; its exact error ``c`` (Fast2Sum) enters as ``c / u``. Measured: at
-    most 1 ulp from ``math.log1p`` over ``x > -1`` (tests/test_vmath.py). ``log1p(-1) = -inf``,
+    ``u = 1 + x`` is rounded; its exact error ``c`` (Fast2Sum) enters as ``c / u``. At most 1 ulp
+    from ``math.log1p`` over ``x > -1`` (tested; 1 ulp the largest in 6e6 random arguments). ``log1p(-1) = -inf``,
     below -1 NaN, ``log1p(inf) = inf``, ``log1p(+-0) = +-0``, NaN gives NaN.
     """
     u = 1.0 + x
@@ -396,8 +399,8 @@ def sincos(x):
 def sin(x):
     """Sine, branch-free (fdlibm's reduction and kernel).
 
-    Measured: at most 1 ulp from ``math.sin`` for ``|x| < 2^20 pi/2`` (1.6e6), including the
-    doubles nearest to multiples of pi/2 (tests/test_vmath.py). Beyond, ``k pi/2`` is no longer
+    At most 1 ulp from ``math.sin`` for ``|x| < 2^20 pi/2`` (1.6e6), including the doubles
+    nearest to multiples of pi/2 (tested; 1 ulp the largest in 6e6 random arguments). Beyond, ``k pi/2`` is no longer
     exact and the absolute error grows like ``|x| 2^-53`` (the spacing of the doubles near x);
     for ``|x| > 2^50`` the result is NaN (the reduction cannot place x within one period), as it
     is for inf and NaN. ``sin(+-0) = +-0``.
@@ -414,8 +417,8 @@ def cos(x):
 @inlined_kernel
 def tan(x):
     """Tangent, branch-free: ``sin r / cos r`` of the reduced argument (``-cos r / sin r`` in the
-    odd quadrants). Measured: at most 2 ulp from ``math.tan`` for ``|x| < 2^20 pi/2``; range as
-    :func:`sin`. ``tan(+-0) = +-0``.
+    odd quadrants). At most 3 ulp from ``math.tan`` for ``|x| < 2^20 pi/2`` (tested; 3 ulp
+    reached: two kernels' and the division's roundings); range as :func:`sin`. ``tan(+-0) = +-0``.
     """
     q, s, c = _reduced_sincos(x)
     odd = (q & 1) == 1
@@ -451,9 +454,11 @@ def pow(x, y):
     """``x^y`` (C99 special values), branch-free.
 
     ``exp(y log|x|)`` with ``log|x| = hi + lo`` (``hi = k ln2_hi + f``-part, Fast2Sum) and
-    ``y * hi`` exact (Dekker), so the error stays near 1 ulp for large ``|y log x|``: measured at
-    most 2 ulp from ``math.pow`` for ``x > 0`` and ``|y| <= 64`` over results in the normal range,
-    and at most 2 ulp for negative ``x`` with integer ``y`` (tests/test_vmath.py). Negative ``x``
+    ``y * hi`` exact (Dekker), so the error grows only as about ``|y| 2^-56`` relative (the
+    rounding left in the small terms of ``log``), not with ``|y log x|``. Against ``math.pow``
+    over results in the normal range (tested; largest in 2e6 random pairs in brackets): at most
+    2 ulp (1) for ``0 < x <= 1e6``, ``|y| <= 8``; at most 6 ulp (5) for ``1e-5 <= x <= 1e5``,
+    ``|y| <= 64``; at most 2 ulp (1) for negative ``x`` with integer ``|y| <= 12``. Negative ``x``
     with non-integer ``y`` gives NaN; ``pow(x, 0) = pow(1, y) = 1``, zeros and infinities as C99.
     """
     ax = abs(x)

@@ -199,10 +199,18 @@ XC_WS = slice(XC_W, None)
 BACKSTEPPING_SIGNALS = ("xi1", "xi2", "Dhat1", "Dhat2", "W_norm", "alpha1", "alpha2", "e21", "e22")
 (G_XI1, G_XI2, G_DHAT1, G_DHAT2, G_WNORM, G_ALPHA1, G_ALPHA2, G_E21, G_E22) = range(
     S_OWN, S_OWN + len(BACKSTEPPING_SIGNALS))
-#: The network input X = [x1, x2, x_d, x_d'] (NOTES 1.8), the head of the law's ``work``.
+#: The network input X = [x1, x2, x_d, x_d'] (NOTES 1.8), from ``BW_X`` of the law's ``work``.
 (NET_THETA, NET_PSI, NET_THETA_DOT, NET_PSI_DOT, NET_XD1, NET_XD2, NET_XD_DOT1, NET_XD_DOT2) = range(8)
 NET_DIM = INPUT_DIM
 assert NET_DIM == NET_XD_DOT2 + 1
+#: The law's ``work``: what one part of the law hands the next (plant terms B, N of (6)-(7) at
+#: the measured state, the cross terms and filter rates, the network output W^T H), the
+#: scratch of the batched basis (``BW_A`` .. ``BW_DIRECT``), then X (``BW_X``, ``NET_DIM``
+#: entries) and H(X) (``BW_H``, ``nodes`` entries).
+(BW_B1, BW_B2, BW_N11, BW_N12, BW_N21, BW_N22, BW_C1, BW_C2, BW_DAM1, BW_DAM2, BW_WH1, BW_WH2,
+ BW_A, BW_S, BW_HQ, BW_RQ, BW_DMIN, BW_SUM, BW_DIRECT) = range(19)
+BW_X = 19
+BW_H = BW_X + NET_DIM
 
 # ---------------------------------------------------------------- linear and sliding-mode laws
 #: ``p`` of PID, LQR and SMC: ``LP_GAINS`` gain slots, then the nominal plant vector.

@@ -32,7 +32,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .._jit import OPTIONS, kernel
+from .._jit import OPTIONS, inlined_kernel, kernel
 from ..model.barrier import barrier, barrier_margin, barrier_partials
 from ..model.plant import plant_terms, saturation, solve2
 from .approximators import (
@@ -41,7 +41,8 @@ from .approximators import (
 from .atvblf import atvblf_bound, atvblf_cross, atvblf_virtual_control
 from ..errors import BarrierDomainError
 from ..layout import (  # noqa: F401 (P_*, XC_*, G_* re-exported: the law's layouts)
-    AXES, BACKSTEPPING_SIGNALS, C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF1_DOT, C_QF2, C_QF2_DOT, C_QG1,
+    AXES, BACKSTEPPING_SIGNALS, BW_A, BW_B1, BW_B2, BW_C1, BW_C2, BW_DAM1, BW_DAM2, BW_DIRECT, BW_DMIN, BW_H, BW_HQ,
+    BW_N11, BW_N12, BW_N21, BW_N22, BW_RQ, BW_S, BW_SUM, BW_WH1, BW_WH2, BW_X, C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF1_DOT, C_QF2, C_QF2_DOT, C_QG1,
     C_QG1_DOT, C_QG2, C_QG2_DOT, C_RECORD, C_T, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1,
     C_XD2, C_XD_DOT1, C_XD_DOT2, CTX_Y_DOT, G_ALPHA1, G_ALPHA2, G_DHAT1, G_DHAT2, G_E21, G_E22, G_WNORM, G_XI1,
     G_XI2, N_AXES, NET_PSI, NET_PSI_DOT, NET_THETA, NET_THETA_DOT, NET_XD1, NET_XD2, NET_XD_DOT1, NET_XD_DOT2,
@@ -90,12 +91,39 @@ def control_law(b1, b2, n11, n12, n21, n22, nn1, nn2, cross1, cross2,
     return solve2(n11, n12, n21, n22, r1, r2)
 
 
-@njit(LAW_SIGNATURE, **OPTIONS)
-def backstepping_law(ctx, p, xc, dxc, sig, work):
-    """The paper's law (38)-(46) and its variants: writes u, the state rates and the signals.
+@inlined_kernel
+def domain_event(ctx, p, sig):
+    """``EV_OK``, or ``EV_VIOLATED_PITCH`` / ``EV_VIOLATED_YAW`` with by how much in ``sig[S_AMOUNT]``
+    when the measured error is outside the law's barrier domain: a barrier law cannot act there
+    ((18) on omega z; ATVBLF on z with its bounds k = Q + wide (1 - omega), active for all t)."""
+    bar = p[P_BARRIER]
+    if bar == 2.0:
+        return EV_OK
+    om = ctx[C_OMEGA]
+    z1 = ctx[C_THETA] - ctx[C_XD1]
+    z2 = ctx[C_PSI] - ctx[C_XD2]
+    if bar == 0.0:
+        m1 = barrier_margin(z1, om, ctx[C_QF1], ctx[C_QG1])
+        m2 = barrier_margin(z2, om, ctx[C_QF2], ctx[C_QG2])
+    else:
+        widen = p[P_ATV_WIDE] * (1.0 - om)
+        m1 = barrier_margin(z1, 1.0, ctx[C_QF1] + widen, ctx[C_QG1] + widen)
+        m2 = barrier_margin(z2, 1.0, ctx[C_QF2] + widen, ctx[C_QG2] + widen)
+    if not m1 > 0.0:
+        sig[S_AMOUNT] = -m1
+        return EV_VIOLATED_PITCH
+    if not m2 > 0.0:
+        sig[S_AMOUNT] = -m2
+        return EV_VIOLATED_YAW
+    return EV_OK
 
-    ``work`` holds the network input X = [x1, x2, x_d, x_d'] (NOTES 1.8) and H(X).
-    """
+
+@inlined_kernel
+def law_front(ctx, p, xc, sig, work):
+    """The law up to the network: plant terms (6)-(7) at the measured state, the barrier (18) and
+    virtual control (38) (or the ATVBLF's, or none), e2 (23), the DSC filter rate (40), and the
+    network input X. Results in ``work`` (``BW_*``) and ``sig`` (``G_XI*``, ``G_ALPHA*``,
+    ``G_E2*``). Branch-free across runs of one structure (``P_BARRIER`` is the same in a batch)."""
     th = ctx[C_THETA]
     ps = ctx[C_PSI]
     thd = ctx[C_THETA_DOT]
@@ -113,22 +141,6 @@ def backstepping_law(ctx, p, xc, dxc, sig, work):
     z1 = th - xd1
     z2 = ps - xd2
     bar = p[P_BARRIER]
-    if bar != 2.0:
-        # A barrier law cannot act outside its domain: (18) on omega z; ATVBLF on z with its bounds
-        # k = Q + wide (1 - omega) (atvblf.atvblf_bound), active for all t.
-        if bar == 0.0:
-            m1 = barrier_margin(z1, om, qf1, qg1)
-            m2 = barrier_margin(z2, om, qf2, qg2)
-        else:
-            widen = p[P_ATV_WIDE] * (1.0 - om)
-            m1 = barrier_margin(z1, 1.0, qf1 + widen, qg1 + widen)
-            m2 = barrier_margin(z2, 1.0, qf2 + widen, qg2 + widen)
-        if not m1 > 0.0:
-            sig[S_AMOUNT] = -m1
-            return EV_VIOLATED_PITCH
-        if not m2 > 0.0:
-            sig[S_AMOUNT] = -m2
-            return EV_VIOLATED_YAW
     b1, b2, n11, n12, n21, n22 = plant_terms(p[P_PLANT:P_CENTRES], th, ps, thd, psd)
     k1_1 = p[P_K1_1]
     k1_2 = p[P_K1_2]
@@ -165,52 +177,85 @@ def backstepping_law(ctx, p, xc, dxc, sig, work):
         al2 = xdd2 - k1_2 * z2
         c1 = z1
         c2 = z2
-    e2_1 = thd - al1  # (23)
-    e2_2 = psd - al2
-
+    sig[G_XI1] = e1_1
+    sig[G_XI2] = e1_2
+    sig[G_ALPHA1] = al1
+    sig[G_ALPHA2] = al2
+    sig[G_E21] = thd - al1  # (23)
+    sig[G_E22] = psd - al2
+    work[BW_B1] = b1
+    work[BW_B2] = b2
+    work[BW_N11] = n11
+    work[BW_N12] = n12
+    work[BW_N21] = n21
+    work[BW_N22] = n22
+    work[BW_C1] = c1
+    work[BW_C2] = c2
     # DSC filter (40).
     tau = p[P_TAU]
-    dam1 = dsc_filter_rate(al1, xc[XC_ALPHA_M1], tau)
-    dam2 = dsc_filter_rate(al2, xc[XC_ALPHA_M2], tau)
+    work[BW_DAM1] = dsc_filter_rate(al1, xc[XC_ALPHA_M1], tau)
+    work[BW_DAM2] = dsc_filter_rate(al2, xc[XC_ALPHA_M2], tau)
+    # The network input X = [x1, x2, x_d, x_d'].
+    work[BW_X + NET_THETA] = th
+    work[BW_X + NET_PSI] = ps
+    work[BW_X + NET_THETA_DOT] = thd
+    work[BW_X + NET_PSI_DOT] = psd
+    work[BW_X + NET_XD1] = xd1
+    work[BW_X + NET_XD2] = xd2
+    work[BW_X + NET_XD_DOT1] = xdd1
+    work[BW_X + NET_XD_DOT2] = xdd2
 
-    # Network (12) or Wang FLS basis on X = [x1, x2, x_d, x_d'], and its output W^T H.
+
+@inlined_kernel
+def law_network(p, xc, dxc, sig, work):
+    """The network (12) or the Wang FLS on X: H(X) into ``work[BW_H:]``, its output W^T H into
+    ``work[BW_WH*]``, the adaptive law (46) into ``dxc``. One run; the batched form is
+    :func:`heli2dof.controllers.lanes.network_lanes`."""
     nodes = int(p[P_NODES])
     w = xc[XC_W:XC_W + N_AXES * nodes]
     dw = dxc[XC_W:XC_W + N_AXES * nodes]
-    md1 = p[P_MD1]
-    md2 = p[P_MD2]
     if p[P_USE_NETWORK] != 0.0:
-        x_in = work[:INPUT_DIM]
-        h = work[INPUT_DIM:INPUT_DIM + nodes]
-        x_in[NET_THETA] = th
-        x_in[NET_PSI] = ps
-        x_in[NET_THETA_DOT] = thd
-        x_in[NET_PSI_DOT] = psd
-        x_in[NET_XD1] = xd1
-        x_in[NET_XD2] = xd2
-        x_in[NET_XD_DOT1] = xdd1
-        x_in[NET_XD_DOT2] = xdd2
+        x_in = work[BW_X:BW_X + INPUT_DIM]
+        h = work[BW_H:BW_H + nodes]
         centres = p[P_CENTRES:P_CENTRES + nodes * INPUT_DIM].reshape((nodes, INPUT_DIM))
         if p[P_BASIS] == 0.0:
             rbf_basis_diagonal(x_in, centres, p[P_V0], p[P_DV], p[P_RATIO], p[P_VARIANCE], h)
         else:
             fls_basis(x_in, centres, p[P_VARIANCE], h)
-        wh1, wh2 = network_output(w, h)
-        weight_update(h, w, e2_1, e2_2, md1, md2, p[P_GAIN_W], p[P_SIGMA_W], dw)  # (46)
+        work[BW_WH1], work[BW_WH2] = network_output(w, h)
+        weight_update(h, w, sig[G_E21], sig[G_E22], p[P_MD1], p[P_MD2], p[P_GAIN_W], p[P_SIGMA_W], dw)  # (46)
     else:
-        wh1 = 0.0
-        wh2 = 0.0
+        work[BW_WH1] = 0.0
+        work[BW_WH2] = 0.0
         for j in range(dw.shape[0]):
             dw[j] = 0.0
 
+
+@inlined_kernel
+def law_back(ctx, p, xc, dxc, sig, work):
+    """The law after the network: the observer estimate (25), the control law (45), the observer
+    ODE (26) with the input it is configured to see, the filter's rate, and the signals."""
+    md1 = p[P_MD1]
+    md2 = p[P_MD2]
+    wh1 = work[BW_WH1]
+    wh2 = work[BW_WH2]
+    e2_1 = sig[G_E21]
+    e2_2 = sig[G_E22]
+    b1 = work[BW_B1]
+    b2 = work[BW_B2]
+    n11 = work[BW_N11]
+    n12 = work[BW_N12]
+    n21 = work[BW_N21]
+    n22 = work[BW_N22]
+    dam1 = work[BW_DAM1]
+    dam2 = work[BW_DAM2]
     # Observer estimate (25); without the observer the law does not use it.
-    dh1 = observer_estimate(xc[XC_VARRHO1], md1, thd)
-    dh2 = observer_estimate(xc[XC_VARRHO2], md2, psd)
+    dh1 = observer_estimate(xc[XC_VARRHO1], md1, ctx[C_THETA_DOT])
+    dh2 = observer_estimate(xc[XC_VARRHO2], md2, ctx[C_PSI_DOT])
     obs = p[P_USE_OBSERVER] != 0.0
-    u1, u2 = control_law(b1, b2, n11, n12, n21, n22, wh1 / md1, wh2 / md2, c1, c2,
+    u1, u2 = control_law(b1, b2, n11, n12, n21, n22, wh1 / md1, wh2 / md2, work[BW_C1], work[BW_C2],
                          dh1 if obs else 0.0, dh2 if obs else 0.0, dam1, dam2,
                          p[P_K2_1], p[P_K2_2], e2_1, e2_2)  # (45)
-
     # Observer ODE (26) with the input it is configured to see.
     if p[P_DO_INPUT] == 0.0:
         uo1, uo2 = u1, u2
@@ -221,19 +266,30 @@ def backstepping_law(ctx, p, xc, dxc, sig, work):
     dxc[XC_VARRHO2] = observer_rate(md2, b2, n21 * uo1 + n22 * uo2, dh2, wh2, e2_2)
     dxc[XC_ALPHA_M1] = dam1
     dxc[XC_ALPHA_M2] = dam2
-
     sig[S_U1] = u1
     sig[S_U2] = u2
-    sig[G_XI1] = e1_1
-    sig[G_XI2] = e1_2
     sig[G_DHAT1] = dh1
     sig[G_DHAT2] = dh2
+
+
+@njit(LAW_SIGNATURE, **OPTIONS)
+def backstepping_law(ctx, p, xc, dxc, sig, work):
+    """The paper's law (38)-(46) and its variants: writes u, the state rates and the signals.
+
+    In four parts (:func:`domain_event`, :func:`law_front`, :func:`law_network`,
+    :func:`law_back`) so that the batched law of :mod:`heli2dof.controllers.lanes` runs the
+    same arithmetic with the run index innermost. ``work`` holds X = [x1, x2, x_d, x_d']
+    (NOTES 1.8), H(X) and what the parts hand on (``BW_*``).
+    """
+    ev = domain_event(ctx, p, sig)
+    if ev != EV_OK:
+        return ev
+    law_front(ctx, p, xc, sig, work)
+    law_network(p, xc, dxc, sig, work)
+    law_back(ctx, p, xc, dxc, sig, work)
     if ctx[C_RECORD] != 0.0:
-        sig[G_WNORM] = weight_norm(w)  # only needed on recorded samples
-    sig[G_ALPHA1] = al1
-    sig[G_ALPHA2] = al2
-    sig[G_E21] = e2_1
-    sig[G_E22] = e2_2
+        nodes = int(p[P_NODES])
+        sig[G_WNORM] = weight_norm(xc[XC_W:XC_W + N_AXES * nodes])  # only needed on recorded samples
     return EV_OK
 
 
@@ -259,7 +315,7 @@ def n_states(sc) -> int:
 
 
 def work_size(sc) -> int:
-    return INPUT_DIM + sc.network.nodes
+    return BW_H + sc.network.nodes
 
 
 def initial_state(sc, ctx0: np.ndarray, p: np.ndarray) -> np.ndarray:

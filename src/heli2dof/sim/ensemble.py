@@ -1,8 +1,7 @@
 """Many runs of one scenario structure at once: :func:`simulate_batch`.
 
-The API the sweep engine and the benchmarks use. (First commit: the reference implementation,
-one :func:`~heli2dof.sim.simulate.simulate` call per run; the lane-batched kernel replaces its
-inside, not its signature.)
+The API the sweep engine and the benchmarks use: runs of one structure go through the lane kernel
+of :mod:`heli2dof.sim.ensemble_loop` together; every result equals the one-run path's.
 """
 
 from __future__ import annotations
@@ -35,29 +34,188 @@ def batch_key(scenario: Scenario) -> tuple:
 
 def simulate_batch(scenarios: Sequence[Scenario], *,
                    on_rows: Sequence[Callable[[np.ndarray, np.ndarray], None] | None] | None = None,
-                   lanes: int = LANES) -> list[SimulationResult]:
+                   lanes: int = LANES, errors: str = "raise") -> list:
     """Simulate every scenario of ``scenarios``; the results in the same order.
 
     Parameters
     ----------
     scenarios : sequence of Scenario
         Any runs; those of one :func:`batch_key` that are :func:`batchable` are advanced
-        together, ``lanes`` at a time; the others run one by one (the reference path).
+        together, ``lanes`` at a time, by the lane kernel of :mod:`heli2dof.sim.ensemble_loop`;
+        the others run one by one (:func:`~heli2dof.sim.simulate.simulate`).
     on_rows : sequence of callables or None, optional
         Per run, as ``on_rows`` of :func:`~heli2dof.sim.simulate.simulate`: stream its rows
         instead of keeping them (``None`` keeps that run's trajectory).
     lanes : int
-        Runs per compiled call.
+        Runs per compiled call (>= 1).
+    errors : {"raise", "return"}
+        What a run that cannot start does (:class:`~heli2dof.errors.InfeasibleInitialCondition`,
+        or another error of :func:`~heli2dof.sim.simulate.simulate`): raise it, or put the
+        exception in that run's place of the list and go on with the others.
 
     Returns
     -------
-    list of SimulationResult
-        Each equal to what :func:`~heli2dof.sim.simulate.simulate` returns for that run.
+    list of SimulationResult (or exceptions, with ``errors="return"``)
+        Each equal to what :func:`~heli2dof.sim.simulate.simulate` returns for that run: the same
+        status, event, recorded rows and accumulator, bit for bit (tests/test_ensemble.py);
+        ``wall_time`` is the batch's wall time shared equally among its runs.
     """
+    from ..errors import RequestError
     from .simulate import simulate
 
     scenarios = list(scenarios)
     sinks = list(on_rows) if on_rows is not None else [None] * len(scenarios)
     if len(sinks) != len(scenarios):
-        raise ValueError(f"on_rows has {len(sinks)} entries for {len(scenarios)} scenarios")
-    return [simulate(sc, on_rows=f) for sc, f in zip(scenarios, sinks)]
+        raise RequestError(f"on_rows has {len(sinks)} entries for {len(scenarios)} scenarios")
+    if isinstance(lanes, bool) or not isinstance(lanes, int) or lanes < 1:
+        raise RequestError(f"lanes must be an integer >= 1, got {lanes!r}")
+    if errors not in ("raise", "return"):
+        raise RequestError(f"errors must be 'raise' or 'return', got {errors!r}")
+    results: list = [None] * len(scenarios)
+    groups: dict[tuple, list[int]] = {}
+    for k, sc in enumerate(scenarios):
+        if batchable(sc) and (sinks[k] is None) == (sinks[0] is None):
+            groups.setdefault((batch_key(sc), sinks[k] is None), []).append(k)
+        else:
+            results[k] = _one(simulate, sc, sinks[k], errors)
+    for members in groups.values():
+        for b in range(0, len(members), lanes):
+            idx = members[b:b + lanes]
+            for k, r in zip(idx, _run_lanes([scenarios[k] for k in idx], [sinks[k] for k in idx], errors)):
+                results[k] = r
+    return results
+
+
+def _one(simulate, sc, sink, errors):
+    try:
+        return simulate(sc, on_rows=sink)
+    except Exception as exc:  # noqa: BLE001 - returned in the run's place when asked
+        if errors == "raise":
+            raise
+        return exc
+
+
+def _run_lanes(scenarios: list, sinks: list, errors: str) -> list:
+    """One batch: compose and start each run (a run that cannot start is an error in its place),
+    then the lane kernel over the runs that started."""
+    from .compose import compose, initial_plant, start_controller
+
+    results: list = [None] * len(scenarios)
+    started = []
+    for k, sc in enumerate(scenarios):
+        try:
+            from .limits import check_simulation_request
+
+            sc = check_simulation_request(sc, progress=None, chunk_seconds=1.0, on_rows=sinks[k])
+            loop = compose(sc)
+            xp = initial_plant(sc)
+            ctx0, row0 = loop.context(0.0, xp)
+            xc = start_controller(loop, xp, ctx0, row0)
+        except Exception as exc:  # noqa: BLE001 - as simulate() would raise it for this run
+            if errors == "raise":
+                raise
+            results[k] = exc
+            continue
+        started.append((k, loop, np.concatenate([xp, xc])))
+    shapes: dict[tuple, list] = {}
+    for item in started:  # equal keys give equal shapes; split if a structure option is not in the key
+        _, loop, y = item
+        shapes.setdefault((loop.p.shape, y.shape, loop.work.shape, loop.n_sig), []).append(item)
+    for items in shapes.values():
+        runner = _continuous if items[0][1].scenario.loop.mode == "continuous" else _sampled
+        for (k, _, _), res in zip(items, runner(items, [sinks[k] for k, _, _ in items])):
+            results[k] = res
+    return results
+
+
+def _stack(vectors) -> np.ndarray:
+    """Per-run vectors as the ``(fields, N)`` C array of the lane kernels."""
+    return np.ascontiguousarray(np.stack(vectors, axis=1), dtype=np.float64)
+
+
+def _continuous(items: list, sinks: list) -> list:
+    """The continuous loop of a batch (:func:`heli2dof.sim.ensemble_loop.integrate_continuous_lanes`)."""
+    import time
+
+    from ..controllers.lanes import LANE_LAWS
+    from ..layout import M_AP, M_CON, M_ENV, M_PLANT, M_REF, N_LOOP, N_MODEL
+    from .ensemble_loop import N_IWS, N_OUT, OUT_EVENT, continuous_lanes_workspace_rows, integrate_continuous_lanes
+    from .loop import new_accumulator
+    from .outcome import STREAM_ROWS
+
+    loops = [loop for _, loop, _ in items]
+    sc = loops[0].scenario
+    n = len(items)
+    keep = sinks[0] is None
+    n_total, every, dt = sc.n_steps, sc.record_every, sc.dt
+    chunk = n_total if keep else min(n_total, max(1, STREAM_ROWS * every))
+    y = _stack([y for _, _, y in items])
+    model = [None] * N_MODEL
+    for slot, name in ((M_PLANT, "plant_true"), (M_ENV, "env"), (M_AP, "ap"), (M_REF, "ref"), (M_CON, "con")):
+        model[slot] = _stack([getattr(lp, name) for lp in loops])
+    model = tuple(model)
+    p = _stack([lp.p for lp in loops])
+    work = _stack([lp.work for lp in loops])
+    n_sig = loops[0].n_sig
+    nr = N_LOOP + n_sig
+    rec = np.zeros((n_total // every + 1 if keep else chunk // every + 2, nr, n))
+    acc = _stack([new_accumulator() for _ in loops])
+    ws = np.zeros((continuous_lanes_workspace_rows(y.shape[0], nr, n_sig), n))
+    iws = np.zeros((N_IWS, n), dtype=np.int64)
+    out = np.zeros((N_OUT, n))
+    out[OUT_EVENT] = -1.0
+    law = LANE_LAWS[sc.controller.law]
+    start = time.perf_counter()
+    i = 0
+    while True:
+        stop = min(i + chunk, n_total)
+        first = 0 if keep else -(-i // every)
+        was_running = out[OUT_EVENT] < 0.0
+        running = integrate_continuous_lanes(law, y, i, stop, n_total, dt, every, rec, first, acc, model, p, work,
+                                             n_sig, ws, iws, out, n)
+        if not keep:
+            _stream(sinks, rec, first, i, stop, n_total, every, dt, out, was_running)
+        if running == 0 or stop == n_total:
+            break
+        i = stop
+    wall = (time.perf_counter() - start) / n
+    return _results(loops, rec, acc, out, stop, wall, keep)
+
+
+def _sampled(items: list, sinks: list) -> list:
+    """The sampled loop of a batch: one run at a time for now (the reference path)."""
+    from .simulate import simulate
+
+    return [simulate(loop.scenario, on_rows=f) for (_, loop, _), f in zip(items, sinks)]
+
+
+def _event_of(out, r: int, stop: int) -> tuple[int, int, float]:
+    """``(event, step, amount)`` of run ``r`` as the one-run kernel returns it (a run still going at
+    the end of a chunk: ``(EV_OK, stop, 0)``)."""
+    from ..controllers.base import EV_OK
+    from .ensemble_loop import OUT_AMOUNT, OUT_EVENT, OUT_STEP
+
+    if out[OUT_EVENT, r] < 0.0:
+        return EV_OK, stop, 0.0
+    return int(out[OUT_EVENT, r]), int(out[OUT_STEP, r]), float(out[OUT_AMOUNT, r])
+
+
+def _stream(sinks, rec, first, s0, s1, n_total, every, dt, out, was_running) -> None:
+    """Each run that was going at the start of this chunk hands its rows on (:func:`stream_chunk`)."""
+    from .outcome import stream_chunk
+
+    for r, sink in enumerate(sinks):
+        if was_running[r]:
+            event, step, _ = _event_of(out, r, s1)
+            stream_chunk(sink, rec[:, :, r], first, s0, s1, n_total, every, dt, event, step)
+
+
+def _results(loops, rec, acc, out, stop, wall, keep) -> list:
+    from .outcome import result_from_record
+
+    res = []
+    for r, loop in enumerate(loops):
+        event, step, amount = _event_of(out, r, stop)
+        res.append(result_from_record(loop.scenario, rec[:, :, r] if keep else rec[:0, :, r], acc[:, r].copy(), event,
+                                      step, amount, wall, loop.names, kept=keep))
+    return res

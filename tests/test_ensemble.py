@@ -1,0 +1,147 @@
+"""The lane-batched loop (heli2dof.sim.ensemble) gives every run exactly what the one-run loop gives.
+
+Bit for bit: the batched loop calls the one-run loop's own functions in the same order for every
+run, so statuses, event steps and amounts, every recorded row and the constraint's accumulator are
+compared with ``==``, not a tolerance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from heli2dof import load_scenario, simulate
+from heli2dof.errors import InfeasibleInitialCondition, RequestError
+from heli2dof.scenario.files import override
+from heli2dof.sim.ensemble import batch_key, batchable, simulate_batch
+from heli2dof.sim.metrics import MetricsAccumulator
+
+#: Structures of every compiled law and the paper's variants (name, overrides).
+STRUCTURES = [
+    ("proposed", {}),
+    ("applied", {"controller.do_input": "applied"}),
+    ("fls", {"controller.basis": "fls"}),
+    ("atvblf", {"controller.barrier": "atvblf"}),
+    ("no_barrier", {"controller.barrier": "none"}),
+    ("no_observer", {"controller.observer": False}),
+    ("no_network", {"controller.network": False}),
+    ("pid", {"controller.law": "pid"}),
+    ("lqr", {"controller.law": "lqr"}),
+    ("smc", {"controller.law": "smc"}),
+]
+SAMPLED = {"loop.mode": "sampled", "loop.rate": 500.0, "sensor.noise_std": [0.002, 0.002]}
+
+
+def _runs(structure: dict, n: int, base: str = "case1", duration: float = 1.0, seed: int = 0) -> list:
+    """``n`` runs of one structure with different plants, starts, disturbance phases and seeds."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        over = {"duration": duration, "record_every": 5, "seed": k, **structure,
+                "plant.uncertainty.T_pp": float(rng.uniform(-0.2, 0.2)),
+                "plant.uncertainty.L_ff": float(rng.uniform(-0.2, 0.2)),
+                "disturbance.phase": float(rng.uniform(0, 6.28)),
+                "initial.x1": [float(0.35 + rng.uniform(-0.02, 0.02)), float(0.07 + rng.uniform(-0.02, 0.02))]}
+        out.append(override(load_scenario(base), over))
+    return out
+
+
+def _assert_same(batched, alone) -> None:
+    assert batched.status == alone.status
+    assert batched.event_time == alone.event_time
+    assert batched.event_axis == alone.event_axis
+    assert batched.event_amount == alone.event_amount
+    assert batched.names == alone.names
+    assert batched.signals.shape == alone.signals.shape
+    assert np.array_equal(batched.signals, alone.signals)
+    assert np.array_equal(batched.t, alone.t)
+    assert batched.window_violation == alone.window_violation
+    assert batched.window_first_violation == alone.window_first_violation
+    assert batched.worst_tube_violation == alone.worst_tube_violation
+    assert batched.constraint_met == alone.constraint_met
+
+
+@pytest.mark.parametrize("name,structure", STRUCTURES, ids=[s[0] for s in STRUCTURES])
+def test_batched_continuous_runs_equal_the_one_run_loop_bit_for_bit(name, structure):
+    runs = _runs(structure, 5)
+    assert len({batch_key(sc) for sc in runs}) == 1 and all(batchable(sc) for sc in runs)
+    for batched, sc in zip(simulate_batch(runs, lanes=4), runs):  # 4 + 1: a full and a partial batch
+        _assert_same(batched, simulate(sc))
+
+
+@pytest.mark.parametrize("name,structure", STRUCTURES[:1] + STRUCTURES[7:8],
+                         ids=[s[0] for s in STRUCTURES[:1] + STRUCTURES[7:8]])
+def test_batched_sampled_runs_equal_the_one_run_loop_bit_for_bit(name, structure):
+    runs = _runs({**structure, **SAMPLED}, 3)
+    for batched, sc in zip(simulate_batch(runs), runs):
+        _assert_same(batched, simulate(sc))
+
+
+def test_streamed_batched_runs_give_the_same_metrics_as_alone():
+    runs = _runs({}, 3, duration=2.0)
+    accs = [MetricsAccumulator(sc) for sc in runs]
+    results = simulate_batch(runs, on_rows=accs)
+    for sc, acc, res in zip(runs, accs, results):
+        alone_acc = MetricsAccumulator(sc)
+        alone = simulate(sc, on_rows=alone_acc)
+        assert res.signals.shape[0] == 0
+        assert acc.result(res) | {"wall_time": 0} == alone_acc.result(alone) | {"wall_time": 0}
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(1, 6), ranges=st.lists(st.floats(0.36, 0.9), min_size=6, max_size=6),
+       tight=st.lists(st.booleans(), min_size=6, max_size=6))
+def test_runs_that_stop_at_different_times_leave_the_others_unchanged(n, ranges, tight):
+    """Some runs leave a narrowed pitch range (out_of_range) or a tightened constraint
+    (barrier_singular) at different times; every run, stopped or not, is as alone."""
+    runs = []
+    for k in range(n):
+        over = {"plant.pitch_range": [-1.5, ranges[k]]}
+        if tight[k]:
+            over |= {"constraint.T_x": 0.6, "constraint.T_y": 1.4, "constraint.Qf_a": [0.03, 0.03],
+                     "constraint.Qf_b": [0.01, 0.01], "constraint.Qg_a": [0.03, 0.03], "constraint.Qg_b": [0.01, 0.01]}
+        runs.append(override(_runs({}, 1, duration=1.5, seed=k)[0], over))
+    if len({batch_key(sc) for sc in runs}) != 1:
+        return
+    results = simulate_batch(runs, lanes=4, errors="return")
+    for sc, res in zip(runs, results):
+        try:
+            alone = simulate(sc)
+        except InfeasibleInitialCondition as exc:
+            assert isinstance(res, InfeasibleInitialCondition) and str(res) == str(exc)
+            continue
+        _assert_same(res, alone)
+
+
+def test_a_run_that_cannot_start_is_returned_in_its_place_and_the_others_run():
+    runs = _runs({}, 3)
+    runs[1] = override(runs[1], {"initial.x1": [1.2, 0.07]})  # outside the barrier's domain at t = 0
+    with pytest.raises(InfeasibleInitialCondition):
+        simulate_batch(runs)
+    results = simulate_batch(runs, errors="return")
+    assert isinstance(results[1], InfeasibleInitialCondition)
+    for k in (0, 2):
+        _assert_same(results[k], simulate(runs[k]))
+
+
+def test_mixed_structures_and_python_controllers_each_take_their_path():
+    runs = _runs({}, 2) + _runs({"controller.law": "pid"}, 2) + _runs({"controller.law": "mpc", **SAMPLED}, 1,
+                                                                      duration=0.2)
+    assert [batchable(sc) for sc in runs] == [True, True, True, True, False]
+    results = simulate_batch(runs)
+    for sc, res in zip(runs[:4], results[:4]):
+        _assert_same(res, simulate(sc))
+    assert results[4].status == simulate(runs[4]).status
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.5, True, "8"])
+def test_a_bad_lane_count_is_refused_by_name(bad):
+    with pytest.raises(RequestError, match="lanes"):
+        simulate_batch(_runs({}, 1), lanes=bad)
+
+
+def test_on_rows_of_the_wrong_length_is_refused():
+    with pytest.raises(RequestError, match="on_rows"):
+        simulate_batch(_runs({}, 2), on_rows=[None])

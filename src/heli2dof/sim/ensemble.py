@@ -98,34 +98,65 @@ def _one(simulate, sc, sink, errors):
 def _run_lanes(scenarios: list, sinks: list, errors: str) -> list:
     """One batch: compose and start each run (a run that cannot start is an error in its place),
     then the lane kernel over the runs that started."""
-    from .compose import compose, initial_plant, start_controller
-
     results: list = [None] * len(scenarios)
     started = []
     for k, sc in enumerate(scenarios):
         try:
-            from .limits import check_simulation_request
-
-            sc = check_simulation_request(sc, progress=None, chunk_seconds=1.0, on_rows=sinks[k])
-            loop = compose(sc)
-            xp = initial_plant(sc)
-            ctx0, row0 = loop.context(0.0, xp)
-            xc = start_controller(loop, xp, ctx0, row0)
+            started.append((k, *_start(sc, sinks[k])))
         except Exception as exc:  # noqa: BLE001 - as simulate() would raise it for this run
             if errors == "raise":
                 raise
             results[k] = exc
-            continue
-        started.append((k, loop, np.concatenate([xp, xc])))
     shapes: dict[tuple, list] = {}
     for item in started:  # equal keys give equal shapes; split if a structure option is not in the key
-        _, loop, y = item
-        shapes.setdefault((loop.p.shape, y.shape, loop.work.shape, loop.n_sig), []).append(item)
+        _, loop, y, sensor = item
+        shapes.setdefault((loop.p.shape, y.shape, loop.work.shape, loop.n_sig,
+                           None if sensor is None else sensor[1].shape), []).append(item)
     for items in shapes.values():
         runner = _continuous if items[0][1].scenario.loop.mode == "continuous" else _sampled
-        for (k, _, _), res in zip(items, runner(items, [sinks[k] for k, _, _ in items])):
-            results[k] = res
+        for item, res in zip(items, runner(items, [sinks[item[0]] for item in items])):
+            results[item[0]] = res
     return results
+
+
+def _chunk(sc: Scenario, keep: bool) -> int:
+    """Plant steps (continuous) or control periods (sampled) per compiled call: those of
+    :func:`~heli2dof.sim.simulate.simulate` without a progress callback, so that each run's
+    rows reach its ``on_rows`` in the same chunks (a metric summed chunk by chunk is then the
+    same to the last bit) and its noise is drawn in the same blocks."""
+    from .simulate import _chunk_seconds
+
+    seconds = _chunk_seconds(sc, 1.0, None, keep)
+    if sc.loop.mode == "continuous":
+        return max(1, int(round(seconds / sc.dt)))
+    return max(1, int(round(seconds * sc.loop.rate)))
+
+
+def _start(sc: Scenario, sink) -> tuple:
+    """``(loop, y, sensor)`` of a run at t = 0 as :func:`~heli2dof.sim.simulate.simulate` starts it:
+    ``y = [xp, xc]``; ``sensor = (rng, ss, noise)`` in the sampled loop (the controller starts
+    from the sensor's first measurement), else None."""
+    from ..components import sensor as _sensor
+    from ..layout import CTX_MEAS, N_MEAS
+    from .compose import compose, initial_plant, start_controller
+    from .limits import check_simulation_request
+
+    sc = check_simulation_request(sc, progress=None, chunk_seconds=1.0, on_rows=sink)
+    keep = sink is None
+    loop = compose(sc)
+    xp = initial_plant(sc)
+    ctx0, row0 = loop.context(0.0, xp)
+    sensor = None
+    if sc.loop.mode == "sampled":
+        rng = np.random.default_rng(sc.seed)
+        ss = _sensor.initial_state(loop.sp, xp)
+        noise = _sensor.noise_block(rng, min(_chunk(sc, keep), sc.n_steps // sc.substeps) or 1)
+        meas = np.zeros(N_MEAS)
+        _sensor.sense(xp, loop.sp, ss.copy(), noise[0], meas)  # what the controller sees at t = 0
+        ctx0[CTX_MEAS] = meas
+        sensor = (rng, ss, noise)
+    xc = start_controller(loop, xp, ctx0, row0)
+    return loop, np.concatenate([xp, xc]), sensor
 
 
 def _stack(vectors) -> np.ndarray:
@@ -138,24 +169,18 @@ def _continuous(items: list, sinks: list) -> list:
     import time
 
     from ..controllers.lanes import LANE_LAWS
-    from ..layout import M_AP, M_CON, M_ENV, M_PLANT, M_REF, N_LOOP, N_MODEL
+    from ..layout import N_LOOP
     from .ensemble_loop import N_IWS, N_OUT, OUT_EVENT, continuous_lanes_workspace_rows, integrate_continuous_lanes
     from .loop import new_accumulator
-    from .outcome import STREAM_ROWS
 
-    loops = [loop for _, loop, _ in items]
+    loops = [item[1] for item in items]
     sc = loops[0].scenario
     n = len(items)
     keep = sinks[0] is None
     n_total, every, dt = sc.n_steps, sc.record_every, sc.dt
-    chunk = n_total if keep else min(n_total, max(1, STREAM_ROWS * every))
-    y = _stack([y for _, _, y in items])
-    model = [None] * N_MODEL
-    for slot, name in ((M_PLANT, "plant_true"), (M_ENV, "env"), (M_AP, "ap"), (M_REF, "ref"), (M_CON, "con")):
-        model[slot] = _stack([getattr(lp, name) for lp in loops])
-    model = tuple(model)
-    p = _stack([lp.p for lp in loops])
-    work = _stack([lp.work for lp in loops])
+    chunk = _chunk(sc, keep)
+    y = _stack([item[2] for item in items])
+    model, p, work = _stacked_model(loops)
     n_sig = loops[0].n_sig
     nr = N_LOOP + n_sig
     rec = np.zeros((n_total // every + 1 if keep else chunk // every + 2, nr, n))
@@ -182,11 +207,71 @@ def _continuous(items: list, sinks: list) -> list:
     return _results(loops, rec, acc, out, stop, wall, keep)
 
 
-def _sampled(items: list, sinks: list) -> list:
-    """The sampled loop of a batch: one run at a time for now (the reference path)."""
-    from .simulate import simulate
+def _stacked_model(loops) -> tuple:
+    """The model tuple (``M_*``), ``p`` and ``work`` of a batch as ``(fields, N)`` arrays."""
+    from ..layout import M_AP, M_CON, M_ENV, M_PLANT, M_REF, N_MODEL
 
-    return [simulate(loop.scenario, on_rows=f) for (_, loop, _), f in zip(items, sinks)]
+    model = [None] * N_MODEL
+    for slot, name in ((M_PLANT, "plant_true"), (M_ENV, "env"), (M_AP, "ap"), (M_REF, "ref"), (M_CON, "con")):
+        model[slot] = _stack([getattr(lp, name) for lp in loops])
+    return tuple(model), _stack([lp.p for lp in loops]), _stack([lp.work for lp in loops])
+
+
+def _sampled(items: list, sinks: list) -> list:
+    """The sampled loop of a batch (:func:`heli2dof.sim.ensemble_loop.integrate_sampled_lanes`), each
+    run's sensor noise drawn from its own seed in the blocks the one-run loop draws it in."""
+    import time
+
+    from ..components import sensor as _sensor
+    from ..controllers.lanes import LANE_LAWS
+    from ..layout import N_CTX, N_HOLD_FIXED, N_LOOP, N_PLANT_STATE, S_OWN
+    from .ensemble_loop import N_IWS, N_OUT, OUT_EVENT, integrate_sampled_lanes, sampled_lanes_workspace_rows
+    from .loop import new_accumulator
+
+    loops = [item[1] for item in items]
+    sc = loops[0].scenario
+    n = len(items)
+    keep = sinks[0] is None
+    n_total, every, dt, sub = sc.n_steps, sc.record_every, sc.dt, sc.substeps
+    n_periods = n_total // sub
+    chunk = _chunk(sc, keep)
+    y = _stack([item[2] for item in items])
+    xp = np.ascontiguousarray(y[:N_PLANT_STATE])
+    xc = np.ascontiguousarray(y[N_PLANT_STATE:])
+    rngs = [item[3][0] for item in items]
+    ss = _stack([item[3][1] for item in items])
+    noise = np.ascontiguousarray(np.stack([item[3][2] for item in items], axis=2))
+    model, p, work = _stacked_model(loops)
+    sp = _stack([lp.sp for lp in loops])
+    n_sig = loops[0].n_sig
+    nr = N_LOOP + n_sig
+    rec = np.zeros((n_total // every + 1 if keep else chunk * sub // every + 2, nr, n))
+    acc = _stack([new_accumulator() for _ in loops])
+    hold = np.zeros((N_HOLD_FIXED + n_sig, n))
+    ctx = np.zeros((N_CTX, n))
+    sig = np.zeros((S_OWN + n_sig, n))
+    ws = np.zeros((sampled_lanes_workspace_rows(nr, n_sig, xc.shape[0]), n))
+    iws = np.zeros((N_IWS, n), dtype=np.int64)
+    out = np.zeros((N_OUT, n))
+    out[OUT_EVENT] = -1.0
+    law = LANE_LAWS[sc.controller.law]
+    start = time.perf_counter()
+    period = 0
+    while True:
+        stop = min(period + chunk, n_periods)
+        first = 0 if keep else -(-(period * sub) // every)
+        was_running = out[OUT_EVENT] < 0.0
+        running = integrate_sampled_lanes(law, xp, xc, period, stop, n_periods, sub, dt, every, rec, first, acc, model,
+                                          p, work, sp, ss, noise, hold, ctx, sig, ws, iws, out, n)
+        if not keep:
+            _stream(sinks, rec, first, period * sub, stop * sub, n_total, every, dt, out, was_running)
+        if running == 0 or stop == n_periods:
+            break
+        period = stop
+        block = min(chunk, n_periods - period)
+        noise = np.ascontiguousarray(np.stack([_sensor.noise_block(g, block) for g in rngs], axis=2))
+    wall = (time.perf_counter() - start) / n
+    return _results(loops, rec, acc, out, stop * sub, wall, keep)
 
 
 def _event_of(out, r: int, stop: int) -> tuple[int, int, float]:

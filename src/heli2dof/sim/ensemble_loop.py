@@ -34,10 +34,12 @@ from .._jit import OPTIONS, inlined_kernel
 from ..controllers.base import EV_DIVERGED, EV_OK, EV_RANGE_PITCH
 from ..controllers.lanes import LANES_LAW_SIGNATURE
 from ..layout import (
-    C_RECORD, M_AP, M_CON, M_ENV, M_PLANT, M_REF, N_CTX, N_LOOP, N_MODEL, N_PLANT_STATE, S_AMOUNT, S_OWN, S_U1,
-    S_U2, XP_THETA,
+    C_PSI, C_PSI_DOT, C_RECORD, C_THETA, C_THETA_DOT, H_OWN, H_U1, H_U2, M_AP, M_CON, M_ENV, M_PLANT, M_REF,
+    MEAS_Y1, MEAS_Y1_DOT, MEAS_Y2, MEAS_Y2_DOT, N_CTX, N_LOOP, N_MEAS, N_MODEL, N_PLANT_STATE, O_Y1, O_Y1_DOT,
+    O_Y2, O_Y2_DOT, S_AMOUNT, S_OWN, S_U1, S_U2, XP_THETA,
 )
-from .loop import _out_of_range, _track_violation, observe, plant_rhs
+from ..components.sensor import sense
+from .loop import _out_of_range, _plant_rk4, _track_violation, observe, plant_rhs
 
 _LANES_LAW = FunctionType(LANES_LAW_SIGNATURE)
 _A1 = types.float64[::1]
@@ -233,4 +235,232 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
             for r in range(n):
                 if iws[IW_FINITE, r] != 0:
                     y[j, r] = yt[j, r]
+    return running
+
+
+# ---------------------------------------------------------------- the sampled loop
+
+
+def sampled_lanes_workspace_rows(row_width: int, n_sig: int, n_controller_state: int) -> int:
+    """Rows of the ``ws`` buffer of :func:`integrate_sampled_lanes`, in this order: the row, a
+    scratch ``ctx``, the measurement, ``dxc``, the plant's ``dxp``, RK4 stages and stage state, the
+    margins (``ctx`` and ``sig`` are arguments, as in the one-run kernel)."""
+    return row_width + N_CTX + N_MEAS + n_controller_state + 6 * N_PLANT_STATE + N_WS_ROWS
+
+
+@inlined_kernel
+def _observe_lanes(t, xp, model, row, ctx, margins, n):
+    """:func:`heli2dof.sim.loop.observe` for every run; the margins into ``margins``."""
+    ref, con, env = model[M_REF].T, model[M_CON].T, model[M_ENV].T
+    xpt, rt, ct = xp.T, row.T, ctx.T
+    for r in range(n):
+        m1, m2 = observe(t, xpt[r], ref[r], con[r], env[r], rt[r], ct[r])
+        margins[WS_MARGIN1, r] = m1
+        margins[WS_MARGIN2, r] = m2
+
+
+@inlined_kernel
+def _out_of_range_lanes(step, xp, env, out, n):
+    """Each running run whose angle is out of the rig's range stops at ``step`` (checked before
+    the observation, as in the one-run loop). Returns how many stopped."""
+    stopped = 0
+    xpt, envt = xp.T, env.T
+    for r in range(n):
+        if out[OUT_EVENT, r] < 0.0:
+            ev = _out_of_range(xpt[r], envt[r])
+            if ev != EV_OK:
+                _stop(out, r, float(ev), float(step), xpt[r][XP_THETA + (ev - EV_RANGE_PITCH)])
+                stopped += 1
+    return stopped
+
+
+@inlined_kernel
+def _diverged_margins(step, margins, out, n):
+    """Each running run with a non-finite margin stops at ``step`` (diverged)."""
+    stopped = 0
+    for r in range(n):
+        if out[OUT_EVENT, r] < 0.0 and not (math.isfinite(margins[WS_MARGIN1, r])
+                                            and math.isfinite(margins[WS_MARGIN2, r])):
+            _stop(out, r, float(EV_DIVERGED), float(step), 0.0)
+            stopped += 1
+    return stopped
+
+
+@inlined_kernel
+def _diverged_columns(step, a, out, iws, n):
+    """Each running run with a non-finite entry in its column of ``a`` stops at ``step``."""
+    _finite_columns(a, iws[IW_FINITE], n)
+    stopped = 0
+    for r in range(n):
+        if out[OUT_EVENT, r] < 0.0 and iws[IW_FINITE, r] == 0:
+            _stop(out, r, float(EV_DIVERGED), float(step), 0.0)
+            stopped += 1
+    return stopped
+
+
+@inlined_kernel
+def _record_lanes(t, xp, i, record_every, rec, row0, row, hold, n_sig, model, dxp, acc, out, n):
+    """:func:`heli2dof.sim.loop._record` for every running run."""
+    plant, env, ap, con = model[M_PLANT].T, model[M_ENV].T, model[M_AP].T, model[M_CON].T
+    xpt, rt, dxt, at = xp.T, row.T, dxp.T, acc.T
+    for r in range(n):
+        if out[OUT_EVENT, r] < 0.0:
+            _track_violation(t, rt[r], at[r], con[r])
+    if i % record_every != 0:
+        return
+    for r in range(n):
+        plant_rhs(t, xpt[r], hold[H_U1, r], hold[H_U2, r], plant[r], env[r], ap[r], dxt[r], rt[r])
+    for j in range(n_sig):
+        for r in range(n):
+            row[N_LOOP + j, r] = hold[H_OWN + j, r]
+    m = H_OWN + n_sig  # the measurement the held command came from
+    for r in range(n):
+        row[O_Y1, r] = hold[m + MEAS_Y1, r]
+        row[O_Y2, r] = hold[m + MEAS_Y2, r]
+        row[O_Y1_DOT, r] = hold[m + MEAS_Y1_DOT, r]
+        row[O_Y2_DOT, r] = hold[m + MEAS_Y2_DOT, r]
+    dst = rec[i // record_every - row0]
+    for j in range(row.shape[0]):
+        for r in range(n):
+            dst[j, r] = row[j, r]
+
+
+@inlined_kernel
+def _observe_and_record(t, i, xp, n_sig, record_every, rec, row0, acc, hold, model, row, ctx, dxp, margins, out,
+                        iws, n):
+    """One plant step's observation as in :func:`heli2dof.sim.loop._hold_period` /
+    :func:`~heli2dof.sim.loop._record_final`: range, observe, margins, record, finite row.
+    Returns how many runs stopped."""
+    stopped = _out_of_range_lanes(i, xp, model[M_ENV], out, n)
+    _observe_lanes(t, xp, model, row, ctx, margins, n)
+    stopped += _diverged_margins(i, margins, out, n)
+    _record_lanes(t, xp, i, record_every, rec, row0, row, hold, n_sig, model, dxp, acc, out, n)
+    return stopped + _diverged_columns(i, row, out, iws, n)
+
+
+@inlined_kernel
+def _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, row, scratch_ctx, rk,
+                       margins, out, iws, n):
+    """:func:`heli2dof.sim.loop._hold_period` for every running run: the plant over control period
+    ``k`` with the held commands (``rk``: the rows of ``dxp``, the RK4 stages and the stage state).
+    Returns how many runs stopped."""
+    plant, env, ap = model[M_PLANT].T, model[M_ENV].T, model[M_AP].T
+    m = N_PLANT_STATE
+    dxp, k1, k2, k3, k4, xt = rk[0:m], rk[m:2 * m], rk[2 * m:3 * m], rk[3 * m:4 * m], rk[4 * m:5 * m], rk[5 * m:6 * m]
+    xpt, rt, k1t, k2t, k3t, k4t, xtt = xp.T, row.T, k1.T, k2.T, k3.T, k4.T, xt.T
+    stopped = 0
+    for s in range(substeps):
+        i = k * substeps + s
+        ts = i * dt
+        stopped += _observe_and_record(ts, i, xp, n_sig, record_every, rec, row0, acc, hold, model, row, scratch_ctx,
+                                       dxp, margins, out, iws, n)
+        for r in range(n):
+            _plant_rk4(ts, dt, xpt[r], hold[H_U1, r], hold[H_U2, r], plant[r], env[r], ap[r], k1t[r], k2t[r], k3t[r],
+                       k4t[r], xtt[r], rt[r])
+        stopped += _diverged_columns(i + 1, xt, out, iws, n)
+        for j in range(N_PLANT_STATE):  # a stopped run's state is not read again
+            for r in range(n):
+                xp[j, r] = xt[j, r]
+    return stopped
+
+
+@inlined_kernel
+def _sample_lanes(k, substeps, dt, xp, model, sp, ss, noise, ctx, row, meas, margins, out, n):
+    """:func:`heli2dof.sim.loop._sample` for every running run: the measurement at ``t_k`` into
+    ``ctx``. Returns how many stopped."""
+    step = k * substeps
+    stopped = _out_of_range_lanes(step, xp, model[M_ENV], out, n)
+    _observe_lanes(step * dt, xp, model, row, ctx, margins, n)
+    stopped += _diverged_margins(step, margins, out, n)
+    xpt, spt, sst, nt, mt = xp.T, sp.T, ss.T, noise.T, meas.T
+    for r in range(n):
+        sense(xpt[r], spt[r], sst[r], nt[r], mt[r])
+    for r in range(n):
+        ctx[C_THETA, r] = meas[MEAS_Y1, r]
+        ctx[C_PSI, r] = meas[MEAS_Y2, r]
+        ctx[C_THETA_DOT, r] = meas[MEAS_Y1_DOT, r]
+        ctx[C_PSI_DOT, r] = meas[MEAS_Y2_DOT, r]
+        ctx[C_RECORD, r] = 1.0
+    return stopped
+
+
+@inlined_kernel
+def _control_lanes(step, dt, h, law, xc, dxc, p, work, ctx, sig, hold, row, acc, con, n_sig, out, iws, n):
+    """The law at ``t_k`` for every run and its events (as :func:`heli2dof.sim.loop.integrate_sampled`),
+    then ``xc += h dxc`` and the held command. Returns how many stopped."""
+    law_ev = iws[IW_LAW]
+    law(ctx, p, xc, dxc, sig, work, law_ev, n)
+    _finite_columns(sig, iws[IW_FINITE], n)
+    rt, at, ct = row.T, acc.T, con.T
+    stopped = 0
+    for r in range(n):
+        if out[OUT_EVENT, r] >= 0.0:
+            continue
+        if law_ev[r] != EV_OK:
+            _track_violation(step * dt, rt[r], at[r], ct[r])
+            _stop(out, r, float(law_ev[r]), float(step), sig[S_AMOUNT, r])
+            stopped += 1
+        elif iws[IW_FINITE, r] == 0:
+            _stop(out, r, float(EV_DIVERGED), float(step), 0.0)
+            stopped += 1
+    for j in range(xc.shape[0]):
+        for r in range(n):
+            xc[j, r] += h * dxc[j, r]
+    for r in range(n):
+        hold[H_U1, r] = sig[S_U1, r]
+        hold[H_U2, r] = sig[S_U2, r]
+    for j in range(n_sig):
+        for r in range(n):
+            hold[H_OWN + j, r] = sig[S_OWN + j, r]
+    m = H_OWN + n_sig
+    for r in range(n):
+        hold[m + MEAS_Y1, r] = ctx[C_THETA, r]
+        hold[m + MEAS_Y2, r] = ctx[C_PSI, r]
+        hold[m + MEAS_Y1_DOT, r] = ctx[C_THETA_DOT, r]
+        hold[m + MEAS_Y2_DOT, r] = ctx[C_PSI_DOT, r]
+    return stopped
+
+
+@njit(_I(_LANES_LAW, _A2, _A2, _I, _I, _I, _I, types.float64, _I, _A3, _I, _A2, _MODEL, _A2, _A2, _A2, _A2, _A3, _A2,
+         _A2, _A2, _A2, _I2, _A2, _I), **OPTIONS)
+def integrate_sampled_lanes(law, xp, xc, k_start, k_stop, n_periods, substeps, dt, record_every, rec, row0, acc, model,
+                            p, work, sp, ss, noise, hold, ctx, sig, ws, iws, out, n):
+    """Advance the ``n`` runs of the sampled loop over control periods ``k_start`` to ``k_stop``:
+    :func:`heli2dof.sim.loop.integrate_sampled` for each run, ``(fields, N)`` arrays (``noise``
+    ``(periods, 2, N)``), ``ws`` of :func:`sampled_lanes_workspace_rows` rows. A run that stops
+    gets ``out[:, r] = (event, step, amount)``. Returns how many runs are still going."""
+    con = model[M_CON]
+    nc = xc.shape[0]
+    nr = rec.shape[1]
+    n_sig = sig.shape[0] - S_OWN
+    h = substeps * dt
+    row = ws[0:nr]
+    b = nr
+    scratch_ctx = ws[b:b + N_CTX]
+    b += N_CTX
+    meas = ws[b:b + N_MEAS]
+    b += N_MEAS
+    dxc = ws[b:b + nc]
+    b += nc
+    rk = ws[b:b + 6 * N_PLANT_STATE]
+    b += 6 * N_PLANT_STATE
+    margins = ws[b:b + N_WS_ROWS]
+    running = 0
+    for r in range(n):
+        if out[OUT_EVENT, r] < 0.0:
+            running += 1
+    for k in range(k_start, k_stop):
+        if running == 0:
+            return 0
+        step = k * substeps
+        running -= _sample_lanes(k, substeps, dt, xp, model, sp, ss, noise[k - k_start], ctx, row, meas, margins,
+                                 out, n)
+        running -= _control_lanes(step, dt, h, law, xc, dxc, p, work, ctx, sig, hold, row, acc, con, n_sig, out,
+                                  iws, n)
+        running -= _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, row,
+                                      scratch_ctx, rk, margins, out, iws, n)
+    if k_stop == n_periods and running > 0:
+        i = n_periods * substeps
+        running -= _observe_and_record(i * dt, i, xp, n_sig, record_every, rec, row0, acc, hold, model, row, ctx,
+                                       rk[0:N_PLANT_STATE], margins, out, iws, n)
     return running

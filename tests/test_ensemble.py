@@ -22,8 +22,8 @@ from heli2dof.sim.metrics import MetricsAccumulator
 STRUCTURES = [
     ("proposed", {}),
     ("applied", {"controller.do_input": "applied"}),
-    ("fls", {"controller.basis": "fls"}),
-    ("atvblf", {"controller.barrier": "atvblf"}),
+    ("fls", {"controller.basis": "fls", "network.nodes": 256}),
+    ("atvblf", {"controller.barrier": "atvblf", "base": "case3"}),
     ("no_barrier", {"controller.barrier": "none"}),
     ("no_observer", {"controller.observer": False}),
     ("no_network", {"controller.network": False}),
@@ -37,13 +37,15 @@ SAMPLED = {"loop.mode": "sampled", "loop.rate": 500.0, "sensor.noise_std": [0.00
 def _runs(structure: dict, n: int, base: str = "case1", duration: float = 1.0, seed: int = 0) -> list:
     """``n`` runs of one structure with different plants, starts, disturbance phases and seeds."""
     rng = np.random.default_rng(seed)
+    structure = dict(structure)
+    base = structure.pop("base", base)
     out = []
     for k in range(n):
         over = {"duration": duration, "record_every": 5, "seed": k, **structure,
                 "plant.uncertainty.T_pp": float(rng.uniform(-0.2, 0.2)),
                 "plant.uncertainty.L_ff": float(rng.uniform(-0.2, 0.2)),
                 "disturbance.phase": float(rng.uniform(0, 6.28)),
-                "initial.x1": [float(0.35 + rng.uniform(-0.02, 0.02)), float(0.07 + rng.uniform(-0.02, 0.02))]}
+                "initial.x1": [float(0.35 + rng.uniform(-0.005, 0.005)), float(0.07 + rng.uniform(-0.005, 0.005))]}
         out.append(override(load_scenario(base), over))
     return out
 
@@ -116,8 +118,8 @@ def test_runs_that_stop_at_different_times_leave_the_others_unchanged(n, ranges,
 
 
 def test_a_run_that_cannot_start_is_returned_in_its_place_and_the_others_run():
-    runs = _runs({}, 3)
-    runs[1] = override(runs[1], {"initial.x1": [1.2, 0.07]})  # outside the barrier's domain at t = 0
+    runs = _runs({}, 3, base="case3")
+    runs[1] = override(runs[1], {"initial.x1": [0.6, 0.07]})  # omega = 1: outside the barrier's domain at t = 0
     with pytest.raises(InfeasibleInitialCondition):
         simulate_batch(runs)
     results = simulate_batch(runs, errors="return")

@@ -211,6 +211,11 @@ assert NET_DIM == NET_XD_DOT2 + 1
  BW_A, BW_S, BW_HQ, BW_RQ, BW_DMIN, BW_SUM, BW_DIRECT) = range(19)
 BW_X = 19
 BW_H = BW_X + NET_DIM
+#: The column of W_hat (``xc[XC_W + N_AXES q + W_PITCH / W_YAW]``) that drives each axis.
+W_PITCH, W_YAW = range(N_AXES)
+#: The column of a batched ``(fields, runs)`` array a batched kernel reads a structure option from
+#: (``P_BASIS``, ``C_RECORD``, ...): every run of a batch has the same.
+LANE_STRUCTURE = 0
 
 # ---------------------------------------------------------------- linear and sliding-mode laws
 #: ``p`` of PID, LQR and SMC: ``LP_GAINS`` gain slots, then the nominal plant vector.

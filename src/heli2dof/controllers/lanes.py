@@ -30,8 +30,8 @@ from numba import njit, types
 from .._jit import OPTIONS, inlined_kernel
 from ..layout import (
     BW_DIRECT, BW_DMIN, BW_H, BW_HQ, BW_RQ, BW_SUM, BW_WH1, BW_WH2, BW_X, C_RECORD, G_E21, G_E22, G_WNORM,
-    N_AXES, NET_DIM, P_BASIS, P_CENTRES, P_DV, P_GAIN_W, P_MD1, P_MD2, P_NODES, P_RATIO, P_SIGMA_W,
-    P_USE_NETWORK, P_V0, P_VARIANCE, XC_W,
+    LANE_STRUCTURE, N_AXES, NET_DIM, P_BASIS, P_CENTRES, P_DV, P_GAIN_W, P_MD1, P_MD2, P_NODES, P_RATIO, P_SIGMA_W,
+    P_USE_NETWORK, P_V0, P_VARIANCE, W_PITCH, W_YAW, XC_W,
 )
 from math import exp  # vmath.exp once it lands (the same function as approximators)
 from .approximators import weight_norm
@@ -131,8 +131,8 @@ def fls_lanes(p, work, nodes, n):
 def network_lanes(p, xc, dxc, sig, work, n):
     """:func:`heli2dof.controllers.backstepping.law_network` for every run: the basis, W^T H and
     the adaptive law (46)."""
-    nodes = int(p[P_NODES, 0])
-    if p[P_USE_NETWORK, 0] == 0.0:
+    nodes = int(p[P_NODES, LANE_STRUCTURE])
+    if p[P_USE_NETWORK, LANE_STRUCTURE] == 0.0:
         for r in range(n):
             work[BW_WH1, r] = 0.0
             work[BW_WH2, r] = 0.0
@@ -140,7 +140,7 @@ def network_lanes(p, xc, dxc, sig, work, n):
             for r in range(n):
                 dxc[XC_W + j, r] = 0.0
         return
-    if p[P_BASIS, 0] == 0.0:
+    if p[P_BASIS, LANE_STRUCTURE] == 0.0:
         rbf_diagonal_lanes(p, work, nodes, n)
     else:
         fls_lanes(p, work, nodes, n)
@@ -150,15 +150,15 @@ def network_lanes(p, xc, dxc, sig, work, n):
     for q in range(nodes):  # network_output
         for r in range(n):
             h = work[BW_H + q, r]
-            work[BW_WH1, r] += xc[XC_W + 2 * q, r] * h
-            work[BW_WH2, r] += xc[XC_W + 2 * q + 1, r] * h
+            work[BW_WH1, r] += xc[XC_W + N_AXES * q + W_PITCH, r] * h
+            work[BW_WH2, r] += xc[XC_W + N_AXES * q + W_YAW, r] * h
     for q in range(nodes):  # weight_update (46)
         for r in range(n):
             gain = p[P_GAIN_W, r]
             sigma = p[P_SIGMA_W, r]
             h = work[BW_H + q, r]
-            dxc[XC_W + 2 * q, r] = gain * (h * (sig[G_E21, r] / p[P_MD1, r]) - sigma * xc[XC_W + 2 * q, r])
-            dxc[XC_W + 2 * q + 1, r] = gain * (h * (sig[G_E22, r] / p[P_MD2, r]) - sigma * xc[XC_W + 2 * q + 1, r])
+            dxc[XC_W + N_AXES * q + W_PITCH, r] = gain * (h * (sig[G_E21, r] / p[P_MD1, r]) - sigma * xc[XC_W + N_AXES * q + W_PITCH, r])
+            dxc[XC_W + N_AXES * q + W_YAW, r] = gain * (h * (sig[G_E22, r] / p[P_MD2, r]) - sigma * xc[XC_W + N_AXES * q + W_YAW, r])
 
 
 @njit(LANES_LAW_SIGNATURE, **OPTIONS)
@@ -174,8 +174,8 @@ def backstepping_lanes(ctx, p, xc, dxc, sig, work, ev, n):
     network_lanes(p, xc, dxc, sig, work, n)
     for r in range(n):
         law_back(ct[r], pt[r], xt[r], dxt[r], st[r], wt[r])
-    if ctx[C_RECORD, 0] != 0.0:
-        nodes = int(p[P_NODES, 0])
+    if ctx[C_RECORD, LANE_STRUCTURE] != 0.0:
+        nodes = int(p[P_NODES, LANE_STRUCTURE])
         for r in range(n):
             st[r][G_WNORM] = weight_norm(xt[r][XC_W:XC_W + N_AXES * nodes])
 

@@ -39,7 +39,7 @@ from ..layout import (
     O_Y2, O_Y2_DOT, S_AMOUNT, S_OWN, S_U1, S_U2, XP_THETA,
 )
 from ..components.sensor import sense
-from .loop import _out_of_range, _plant_rk4, _track_violation, observe, plant_rhs
+from .loop import N_RK4_VECTORS, _out_of_range, _plant_rk4, _rk4_views, _track_violation, observe, plant_rhs
 
 _LANES_LAW = FunctionType(LANES_LAW_SIGNATURE)
 _A1 = types.float64[::1]
@@ -65,7 +65,7 @@ N_WS_ROWS = 3
 def continuous_lanes_workspace_rows(n_state: int, row_width: int, n_sig: int) -> int:
     """Rows of the ``ws`` buffer of :func:`integrate_continuous_lanes`: the row and a scratch row,
     ``ctx``, ``sig``, the RK4 stages and the stage state, the margins and the stage amount."""
-    return 2 * row_width + N_CTX + S_OWN + n_sig + 5 * n_state + N_WS_ROWS
+    return 2 * row_width + N_CTX + S_OWN + n_sig + N_RK4_VECTORS * n_state + N_WS_ROWS
 
 
 @inlined_kernel
@@ -152,12 +152,8 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
     b += N_CTX
     sig = ws[b:b + S_OWN + n_sig]
     b += S_OWN + n_sig
-    k1 = ws[b:b + nst]
-    k2 = ws[b + nst:b + 2 * nst]
-    k3 = ws[b + 2 * nst:b + 3 * nst]
-    k4 = ws[b + 3 * nst:b + 4 * nst]
-    yt = ws[b + 4 * nst:b + 5 * nst]
-    b += 5 * nst
+    k1, k2, k3, k4, yt = _rk4_views(ws, b, nst)
+    b += N_RK4_VECTORS * nst
     margins = ws[b:b + N_WS_ROWS]
     law_ev = iws[IW_LAW]
     y_t, rowt, acct, cont, envt, ytt = y.T, row.T, acc.T, con.T, model[M_ENV].T, yt.T
@@ -241,11 +237,15 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
 # ---------------------------------------------------------------- the sampled loop
 
 
+#: Rows of the sampled loop's plant block: ``dxp``, the four RK4 stages and the stage state.
+_RK_ROWS = (1 + N_RK4_VECTORS) * N_PLANT_STATE
+
+
 def sampled_lanes_workspace_rows(row_width: int, n_sig: int, n_controller_state: int) -> int:
     """Rows of the ``ws`` buffer of :func:`integrate_sampled_lanes`, in this order: the row, a
     scratch ``ctx``, the measurement, ``dxc``, the plant's ``dxp``, RK4 stages and stage state, the
     margins (``ctx`` and ``sig`` are arguments, as in the one-run kernel)."""
-    return row_width + N_CTX + N_MEAS + n_controller_state + 6 * N_PLANT_STATE + N_WS_ROWS
+    return row_width + N_CTX + N_MEAS + n_controller_state + _RK_ROWS + N_WS_ROWS
 
 
 @inlined_kernel
@@ -345,8 +345,8 @@ def _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc,
     ``k`` with the held commands (``rk``: the rows of ``dxp``, the RK4 stages and the stage state).
     Returns how many runs stopped."""
     plant, env, ap = model[M_PLANT].T, model[M_ENV].T, model[M_AP].T
-    m = N_PLANT_STATE
-    dxp, k1, k2, k3, k4, xt = rk[0:m], rk[m:2 * m], rk[2 * m:3 * m], rk[3 * m:4 * m], rk[4 * m:5 * m], rk[5 * m:6 * m]
+    dxp = rk[:N_PLANT_STATE]
+    k1, k2, k3, k4, xt = _rk4_views(rk, N_PLANT_STATE, N_PLANT_STATE)
     xpt, rt, k1t, k2t, k3t, k4t, xtt = xp.T, row.T, k1.T, k2.T, k3.T, k4.T, xt.T
     stopped = 0
     for s in range(substeps):
@@ -434,7 +434,7 @@ def integrate_sampled_lanes(law, xp, xc, k_start, k_stop, n_periods, substeps, d
     nr = rec.shape[1]
     n_sig = sig.shape[0] - S_OWN
     h = substeps * dt
-    row = ws[0:nr]
+    row = ws[:nr]
     b = nr
     scratch_ctx = ws[b:b + N_CTX]
     b += N_CTX
@@ -442,8 +442,8 @@ def integrate_sampled_lanes(law, xp, xc, k_start, k_stop, n_periods, substeps, d
     b += N_MEAS
     dxc = ws[b:b + nc]
     b += nc
-    rk = ws[b:b + 6 * N_PLANT_STATE]
-    b += 6 * N_PLANT_STATE
+    rk = ws[b:b + _RK_ROWS]
+    b += _RK_ROWS
     margins = ws[b:b + N_WS_ROWS]
     running = 0
     for r in range(n):
@@ -462,5 +462,5 @@ def integrate_sampled_lanes(law, xp, xc, k_start, k_stop, n_periods, substeps, d
     if k_stop == n_periods and running > 0:
         i = n_periods * substeps
         running -= _observe_and_record(i * dt, i, xp, n_sig, record_every, rec, row0, acc, hold, model, row, ctx,
-                                       rk[0:N_PLANT_STATE], margins, out, iws, n)
+                                       rk[:N_PLANT_STATE], margins, out, iws, n)
     return running

@@ -34,7 +34,7 @@ def ulps(got: float, want: float) -> float:
 # name: (vmath function, math reference, bound in ulp as the docstring states it)
 ONE_ARG = {
     "exp": (vmath.exp, math.exp, 1),
-    "expm1": (vmath.expm1, math.expm1, 2),
+    "expm1": (vmath.expm1, math.expm1, 1),
     "tanh": (vmath.tanh, math.tanh, 4),
     "log": (vmath.log, math.log, 1),
     "log1p": (vmath.log1p, math.log1p, 1),
@@ -268,3 +268,9 @@ def test_plain_python_gives_the_same_bits_as_compiled():
         f = getattr(vmath, name)
         got = [repr(f(abs(x) * 0.1, x * 0.05)) if name == "pow" else repr(f(x)) for x in xs]
         assert got == values, name
+
+
+@given(_doubles(20.0, 1e300))
+def test_tanhs_shortcut_beyond_20_returns_what_its_formula_gives(a):
+    u = vmath.expm1(2.0 * min(a, 40.0))
+    assert u / (u + 2.0) == 1.0 == vmath.tanh(a) == -vmath.tanh(-a)

@@ -1,4 +1,4 @@
-"""Transcendental functions of float64 scalars written as plain arithmetic, so that a loop over runs vectorises.
+"""Transcendental functions of float64 scalars in plain arithmetic, so that a loop over runs vectorises.
 
 Why this module exists: the batched loop (issue 23) keeps N runs in the vector lanes of one core,
 and LLVM vectorises a loop over the lanes only if every operation in it has a vector form. This
@@ -17,8 +17,9 @@ the exact result; an ulp is the spacing ``math.ulp`` of the doubles at ``math``'
 
 * ``exp``, ``expm1``: Cody-Waite reduction ``x = k ln2 + r`` with ``|r| <= ln2/2`` (fdlibm's
   two-part ln2), ``expm1(r)`` by its Taylor polynomial to degree 13 (truncation below 2^-56
-  relative), and ``2^k`` built in the exponent bits, as two factors so that the results between
-  709.09 and the overflow threshold 709.78 and the subnormal results are exact scalings.
+  relative) in Estrin's scheme, and ``2^k`` built in the exponent bits, as two factors so that
+  the results between 709.09 and the overflow threshold 709.78 and the subnormal results are
+  exact scalings.
 * ``log``, ``log1p``: ``x = 2^k (1 + f)`` from the bits, ``sqrt(2)/2 <= 1 + f < sqrt(2)``,
   and fdlibm's ``e_log.c`` kernel (the Remez polynomial ``Lg1..Lg7`` in ``s = f / (2 + f)``);
   ``log1p`` adds fdlibm's correction ``c / u`` for the rounding of ``u = 1 + x``.
@@ -28,7 +29,7 @@ the exact result; an ulp is the spacing ``math.ulp`` of the doubles at ``math``'
   path), then fdlibm's ``__kernel_sin``/``__kernel_cos`` (``S1..S6``, ``C1..C6``, with the
   tail); ``tan = sin / cos`` of the reduced argument. Full accuracy for ``|x| < 2^20 pi/2``
   (``k*pio2_1`` exact); see :func:`sin` for what happens beyond.
-* ``tanh``: ``u / (u + 2)`` with ``u = expm1(2|x|)``, sign restored.
+* ``tanh``: ``u / (u + 2)`` with ``u = expm1(2|x|)``, sign restored (+-1 for ``|x| > 20``).
 * ``pow``: ``exp(y log|x|)`` with ``log|x|`` carried as a pair ``hi + lo`` and the product
   ``y * hi`` made exact (Veltkamp/Dekker), so the error does not grow with ``|y log x|``;
   negative ``x`` with integer ``y`` gives the sign of the parity of ``y``.
@@ -120,8 +121,8 @@ _EXP_CLAMP_HI = 710.0
 _EXP_CLAMP_LO = -746.0
 #: expm1(x) for x < -40 is -1 to double precision.
 _EXPM1_CLAMP_LO = -40.0
-#: tanh(x) is 1 to double precision for x > 19.1.
-_TANH_CLAMP = 40.0
+#: Above this, u = expm1(2|x|) > 2^57 and u / (u + 2) is exactly 1 (tanh rounds to 1 from 19.06 on).
+_TANH_ONE = 20.0
 
 # 1/n! for the Taylor polynomial of expm1 on |r| <= ln2/2 (degree 13: the first omitted term,
 # r^14/14!, is below 4.1e-18 relative there)
@@ -197,21 +198,17 @@ def _exp_reduce(x):
 
 
 @inlined_kernel
-def _expm1_polynomial(r):
-    """``expm1(r)`` for ``|r| <= ln2/2``: Taylor to degree 13."""
-    p = _E13
-    p = p * r + _E12
-    p = p * r + _E11
-    p = p * r + _E10
-    p = p * r + _E9
-    p = p * r + _E8
-    p = p * r + _E7
-    p = p * r + _E6
-    p = p * r + _E5
-    p = p * r + _E4
-    p = p * r + _E3
-    p = p * r + _E2
-    return r + (r * r) * p
+def _expm1_tail(r):
+    """``(expm1(r) - r) / r^2`` for ``|r| <= ln2/2``: the Taylor polynomial's coefficients 1/2! ..
+    1/13!, evaluated by Estrin's scheme (pairs, then powers r^2, r^4, r^8), which shortens the
+    chain of dependent operations from 12 to 5 (measured on the loaded machine: a scalar loop of
+    exp from 11 to 7 ns a call; Horner's order of the same polynomial is no more accurate)."""
+    r2 = r * r
+    r4 = r2 * r2
+    ab = (_E2 + _E3 * r) + (_E4 + _E5 * r) * r2
+    cd = (_E6 + _E7 * r) + (_E8 + _E9 * r) * r2
+    ef = (_E10 + _E11 * r) + (_E12 + _E13 * r) * r2
+    return (ab + cd * r4) + ef * (r4 * r4)
 
 
 @inlined_kernel
@@ -227,44 +224,56 @@ def exp(x):
     """``e^x``, branch-free (vectorises across lanes).
 
     At most 1 ulp from ``math.exp`` (glibc) over ``[-745, 709.78]``: tested with hypothesis
-    (tests/test_vmath.py); the largest difference in 4e6 random arguments was 1 ulp. Overflow (``x > 709.78``) gives inf, underflow subnormals then 0,
-    ``exp(-inf) = 0``, ``exp(inf) = inf``, NaN gives NaN.
+    (tests/test_vmath.py); the largest difference in 4e6 random arguments was 1 ulp. Overflow
+    (``x > 709.78``) gives inf, underflow subnormals then 0, ``exp(-inf) = 0``,
+    ``exp(inf) = inf``, NaN gives NaN.
     """
     xc = _EXP_CLAMP_HI if x > _EXP_CLAMP_HI else x  # NaN compares false and passes through
     xc = _EXP_CLAMP_LO if xc < _EXP_CLAMP_LO else xc
     k, r = _exp_reduce(xc)
-    return _exp_scale(_expm1_polynomial(r), k)
+    return _exp_scale(r + (r * r) * _expm1_tail(r), k)
 
 
 @inlined_kernel
 def expm1(x):
     """``e^x - 1`` without the cancellation near 0, branch-free.
 
-    ``2^k expm1(r) + (2^k - 1)`` (both terms exact but the sum) for ``k <= 56``, ``e^x`` beyond.
-    At most 2 ulp from ``math.expm1`` (tested; 2 ulp reached for ``k = +-1``, i.e. ``0.35 < |x|
-    < 1.04``, where the rounding of ``r`` and of the sum add; 1 ulp for ``|x| < 0.35``); -1 below -37.4, inf above
+    ``2^k expm1(r) + (2^k - 1)`` for ``k <= 56``, with the roundings of ``r`` and of
+    ``expm1(r)`` carried as a correction (without it the error reached 2 ulp for ``k = +-1``),
+    ``e^x`` beyond. At most 1 ulp from ``math.expm1`` (tested; 1 ulp the largest in 6e6 random
+    arguments); -1 below -37.4, inf above
     709.78, ``expm1(+-0) = +-0``, NaN gives NaN.
     """
     xc = _EXP_CLAMP_HI if x > _EXP_CLAMP_HI else x
     xc = _EXPM1_CLAMP_LO if xc < _EXPM1_CLAMP_LO else xc
-    k, r = _exp_reduce(xc)
-    q = _expm1_polynomial(r)
+    k = _round_to_integer(xc * _INV_LN2)
+    r_hi = xc - k * _LN2_HI  # exact
+    r_lo = k * _LN2_LO
+    r = r_hi - r_lo
+    dr = (r_hi - r) - r_lo  # the rounding of r (Fast2Sum: |r_hi| >= |r_lo|)
+    t = (r * r) * _expm1_tail(r)
+    q = r + t
+    dq = (r - q) + t  # the rounding of q (|r| >= |t|)
     s = _pow2(60.0 if k > 60.0 else k)
-    small = q * s + (s - 1.0)
+    small = ((s - 1.0) + s * q) + s * (dr + dq + dr * q)  # expm1(r + dr) = q + dq + dr (1 + q)
     out = _exp_scale(q, k) if k > 56.0 else small
     return x if x == 0.0 else out  # keeps the sign of a zero
 
 
 @inlined_kernel
 def tanh(x):
-    """Hyperbolic tangent, branch-free: ``u / (u + 2)`` with ``u = expm1(2|x|)``, sign of ``x``.
+    """Hyperbolic tangent: ``u / (u + 2)`` with ``u = expm1(2|x|)``, sign of ``x``.
 
-    At most 4 ulp from ``math.tanh`` over the doubles (tested; 4 ulp reached near
-    ``|x| = 0.2``, where expm1's 2 ulp pass through the quotient; 3 ulp for ``|x| < 1e-3``);
+    For ``|x| > 20`` it returns +-1 at once: the formula gives exactly that there, so the branch
+    changes no bit, and the one-run loop, whose reference asks for tanh mostly far from its
+    transitions, skips expm1 (a lane loop is still vectorised: LLVM turns the branch into a
+    select). At most 4 ulp from ``math.tanh`` over the doubles (tested; 4 ulp reached near
+    ``|x| = 0.2``, from the roundings of ``u``, ``u + 2`` and the quotient; 3 ulp for ``|x| < 1e-3``);
     ``tanh(+-inf) = +-1``, ``tanh(+-0) = +-0``, NaN gives NaN.
     """
     a = abs(x)
-    a = _TANH_CLAMP if a > _TANH_CLAMP else a
+    if a > _TANH_ONE:  # exactly what the formula gives (u + 2 rounds to u)
+        return math.copysign(1.0, x)
     u = expm1(2.0 * a)
     return math.copysign(u / (u + 2.0), x)
 
@@ -307,7 +316,8 @@ def log(x):
     """Natural logarithm, branch-free (fdlibm's e_log.c kernel).
 
     At most 1 ulp from ``math.log`` over the positive doubles, subnormals included (tested; the
-    largest difference in 4e6 random arguments was 1 ulp). ``log(+-0) = -inf``, ``log(x < 0) = NaN``, ``log(inf) = inf``, NaN gives NaN.
+    largest difference in 4e6 random arguments was 1 ulp). ``log(+-0) = -inf``,
+    ``log(x < 0) = NaN``, ``log(inf) = inf``, NaN gives NaN.
     """
     k, f, hfsq, sr = _log_terms(x)
     value = k * _LN2_HI - ((hfsq - (sr + k * _LN2_LO)) - f)
@@ -319,8 +329,8 @@ def log1p(x):
     """``log(1 + x)`` without the loss near 0, branch-free (fdlibm's log1p correction).
 
     ``u = 1 + x`` is rounded; its exact error ``c`` (Fast2Sum) enters as ``c / u``. At most 1 ulp
-    from ``math.log1p`` over ``x > -1`` (tested; 1 ulp the largest in 6e6 random arguments). ``log1p(-1) = -inf``,
-    below -1 NaN, ``log1p(inf) = inf``, ``log1p(+-0) = +-0``, NaN gives NaN.
+    from ``math.log1p`` over ``x > -1`` (tested; 1 ulp the largest in 6e6 random arguments).
+    ``log1p(-1) = -inf``, below -1 NaN, ``log1p(inf) = inf``, ``log1p(+-0) = +-0``, NaN gives NaN.
     """
     u = 1.0 + x
     c = (x - (u - 1.0)) if x < 1.0 else (1.0 - (u - x))
@@ -385,7 +395,8 @@ def _reduced_sincos(x):
 
 @inlined_kernel
 def sincos(x):
-    """``(sin x, cos x)`` sharing one reduction, branch-free; the values of :func:`sin` and :func:`cos`."""
+    """``(sin x, cos x)`` sharing one reduction, branch-free: the values of :func:`sin` and
+    :func:`cos` (tested)."""
     q, s, c = _reduced_sincos(x)
     odd = (q & 1) == 1
     sv = c if odd else s
@@ -400,10 +411,11 @@ def sin(x):
     """Sine, branch-free (fdlibm's reduction and kernel).
 
     At most 1 ulp from ``math.sin`` for ``|x| < 2^20 pi/2`` (1.6e6), including the doubles
-    nearest to multiples of pi/2 (tested; 1 ulp the largest in 6e6 random arguments). Beyond, ``k pi/2`` is no longer
-    exact and the absolute error grows like ``|x| 2^-53`` (the spacing of the doubles near x);
-    for ``|x| > 2^50`` the result is NaN (the reduction cannot place x within one period), as it
-    is for inf and NaN. ``sin(+-0) = +-0``.
+    nearest to multiples of pi/2 (tested; 1 ulp the largest in 6e6 random arguments). Beyond,
+    ``k pi/2`` is no longer exact and the absolute error grows with ``|x|``: at most 4 times the
+    spacing of the doubles near x (``4 math.ulp(x)``, tested up to 2^50), the size of the
+    argument's own rounding; for ``|x| > 2^50`` the result is NaN (the reduction cannot place x
+    within one period), as it is for inf and NaN. ``sin(+-0) = +-0``.
     """
     return sincos(x)[0]
 
@@ -418,7 +430,8 @@ def cos(x):
 def tan(x):
     """Tangent, branch-free: ``sin r / cos r`` of the reduced argument (``-cos r / sin r`` in the
     odd quadrants). At most 3 ulp from ``math.tan`` for ``|x| < 2^20 pi/2`` (tested; 3 ulp
-    reached: two kernels' and the division's roundings); range as :func:`sin`. ``tan(+-0) = +-0``.
+    reached: two kernels' and the division's roundings); range as :func:`sin`.
+    ``tan(+-0) = +-0``.
     """
     q, s, c = _reduced_sincos(x)
     odd = (q & 1) == 1
@@ -485,7 +498,7 @@ def pow(x, y):
     p = _EXP_CLAMP_HI if p > _EXP_CLAMP_HI else p
     kk, r = _exp_reduce(p)
     r = r + e if small else r
-    value = _exp_scale(_expm1_polynomial(r), kk)
+    value = _exp_scale(r + (r * r) * _expm1_tail(r), kk)
     # zeros and infinities of x: y log|x| is then +-inf (or NaN for y = 0, handled below)
     value = (0.0 if y * l_hi < 0.0 else _INF) if not (ax > 0.0 and ax < _INF) else value
     integer = _is_integer(ay)

@@ -33,7 +33,7 @@ from ..layout import (
     LANE_STRUCTURE, N_AXES, NET_DIM, P_BASIS, P_CENTRES, P_DV, P_GAIN_W, P_MD1, P_MD2, P_NODES, P_RATIO, P_SIGMA_W,
     P_USE_NETWORK, P_V0, P_VARIANCE, W_PITCH, W_YAW, XC_W,
 )
-from math import exp  # vmath.exp once it lands (the same function as approximators)
+from ..vmath import exp  # the exp of controllers.approximators: the same bits as a run alone
 from .approximators import weight_norm
 from .backstepping import domain_event, law_back, law_front
 from .linear import lqr_law, pid_law, smc_law

@@ -171,11 +171,13 @@ while not done:
     k += 1
 print(f"RL policy: episode ended at t = {t_rl[-1]:.2f} s of {sc.duration:g} s (terminated={terminated}, "
       f"truncated={truncated}); largest constraint value {max(info['constraint_values']):.3g} (> 0: violated)")
+print("status:", core.result().status, "|", core.result().message)
 
 # %% [markdown]
 # The policy does not learn to track on this budget. The environment ends an episode at the
 # first constraint violation (`terminate_on_violation=True`, the default), which this policy
 # reaches within seconds, while the PID agent above keeps the constraint for the whole episode.
+# The episode's result says so: status `safety_stop` (a stopped run, not a completed one).
 # Run through `heli2dof compare case1_fair --controllers proposed,rl`, where nothing ends a run
 # at a violation, the same policy flies the body out of the rig's range (`out_of_range`).
 # docs/BEYOND.md gives the paired comparison with the proposed controller over the printed start

@@ -20,7 +20,12 @@ at ``dt``, and the observation is the sensor's output at the next sampling insta
   convention), ``u_applied`` (the saturated command), ``t``, and ``observation``: the
   full-precision :class:`~heli2dof.controllers.user.Observation` a Python controller receives.
 * **Episode**: terminates on leaving the constraint when ``terminate_on_violation=True``
-  (default), or when the plant diverges; truncates at the scenario's duration.
+  (default), or when the run stops (the plant diverges, an angle leaves the rig's range);
+  truncates at the scenario's duration. An episode the environment ended at a constraint
+  violation before the duration is a stopped run, not a completed one: :meth:`Heli2DOFEnv.result`
+  says ``safety_stop`` (the status of a run a safety monitor ended, as ``heli2dof rig``'s
+  supervisor does), the violated bound in ``event_axis``, by how much in ``event_amount`` and
+  why in ``message``.
   ``reset(seed=...)`` sets the scenario's ``seed`` (sensor noise), so it is deterministic.
 * **Errors** (gymnasium's conventions): an action that is not two finite numbers (NaN, inf, wrong
   shape) is a ``ValueError`` naming it, and ``step`` before ``reset`` or after the episode ended
@@ -30,6 +35,7 @@ at ``dt``, and the observation is the sensor's output at the next sampling insta
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
@@ -39,7 +45,7 @@ from ..controllers.base import EV_OK
 from ..controllers.rl import OBS_LIMITS, observation_vector, scale_action
 from ..controllers.user import Observation
 from ..layout import (
-    C_PSI, C_PSI_DOT, C_THETA, C_THETA_DOT, C_XD1, C_XD2, C_XD_DOT1, C_XD_DOT2, CV_LOWER1, CV_LOWER2, CV_UPPER1,
+    AXES, C_PSI, C_PSI_DOT, C_THETA, C_THETA_DOT, C_XD1, C_XD2, C_XD_DOT1, C_XD_DOT2, CV_LOWER1, CV_LOWER2, CV_UPPER1,
     CV_UPPER2, N_CV, N_OBS, O_E11, O_E12, O_OMEGA, O_QF1, O_QF2, O_QG1, O_QG2,
 )
 from ..model.plant import saturation
@@ -48,6 +54,12 @@ from ..scenario.config import Scenario
 from ..sim.compose import as_sampled
 from ..sim.loop import observe
 from ..sim.stepper import Stepper
+
+#: The status of an episode the environment ended at a constraint violation before its duration
+#: (:data:`heli2dof.sim.outcome.STATUSES`: a safety monitor stopped the run; not ``completed``).
+VIOLATION_STOP = "safety_stop"
+#: Which axis each entry of ``constraint_values`` bounds, and the bound's name (for the message).
+_CV_AXIS = {CV_UPPER1: (0, "Q_f"), CV_LOWER1: (0, "-Q_g"), CV_UPPER2: (1, "Q_f"), CV_LOWER2: (1, "-Q_g")}
 
 assert OBS_LIMITS.shape == (N_OBS,)  # OBS_LIMITS lives with the policy that reads the same vector (controllers/rl.py)
 
@@ -91,6 +103,7 @@ class Heli2DOFEnv(gym.Env):
         self.observation_space = spaces.Box(-OBS_LIMITS, OBS_LIMITS, dtype=np.float32)
         self._stepper: Stepper | None = None
         self._ended = False
+        self._violation_stop = None
 
     # ------------------------------------------------------------------ helpers
     def _scale(self, action) -> tuple[float, float]:
@@ -142,6 +155,7 @@ class Heli2DOFEnv(gym.Env):
         self._stepper = Stepper(sc)
         self._started = False
         self._ended = False
+        self._violation_stop = None  # (constraint_values, t) where the environment ended the episode
         return self._obs(), self._info()
 
     def step(self, action):
@@ -160,11 +174,32 @@ class Heli2DOFEnv(gym.Env):
         if not math.isfinite(reward):
             reward = -1e9
         info = self._info((u1, u2))
-        terminated = ev != EV_OK or (self.terminate_on_violation and info["constraint_violation"] > 0)
+        at_violation = ev == EV_OK and self.terminate_on_violation and info["constraint_violation"] > 0
+        terminated = ev != EV_OK or at_violation
         truncated = (not terminated) and st.k >= st.n_periods
+        if at_violation and st.k < st.n_periods:  # ended by the environment, not by the run: say so in result()
+            self._violation_stop = (info["constraint_values"].copy(), float(st.t))
         self._ended = bool(terminated or truncated)
         return self._obs(), reward, bool(terminated), bool(truncated), info
 
     def result(self):
-        """The :class:`~heli2dof.sim.simulate.SimulationResult` of the episode so far (all signals)."""
-        return self._stepper.result()
+        """The :class:`~heli2dof.sim.simulate.SimulationResult` of the episode so far (all signals).
+
+        Its ``status`` is the run's own (``completed``, ``out_of_range``, ...), except for an
+        episode this environment ended at a constraint violation before the scenario's
+        duration (``terminate_on_violation=True``): that run was stopped, so its status is
+        :data:`VIOLATION_STOP` with the violated bound's axis, the amount by which ``omega e``
+        passed it (rad) and a message saying so.
+        """
+        if self._stepper is None:
+            raise RuntimeError("call reset() before result()")
+        if self._violation_stop is None:
+            return self._stepper.result()
+        g, t = self._violation_stop
+        worst = int(np.argmax(g))
+        axis, bound = _CV_AXIS[worst]
+        amount = float(g[worst])
+        msg = (f"the environment ended the episode at the first constraint violation (terminate_on_violation=True): "
+               f"omega e on {AXES[axis]} at or past {bound} by {amount:.3g} rad at t = {t:.4g} s")
+        res = self._stepper.result(status=VIOLATION_STOP, message=msg)
+        return replace(res, event_axis=AXES[axis], event_amount=amount)

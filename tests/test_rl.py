@@ -222,3 +222,49 @@ def test_compare_with_rl_on_an_untrained_scenario_exits_2_before_any_run(tmp_pat
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no trained policy for scenario 'case2_fair'" in err[0]
     assert not (tmp_path / "c" / "comparison.csv").exists()
+
+
+def test_run_with_controller_rl_uses_the_shipped_policy_and_reruns_from_its_scenario_file(tmp_path, monkeypatch):
+    _hide_extra(monkeypatch)
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "case1_fair", "--controller", "rl", "--set", "duration=0.5"]) == 0
+    out = tmp_path / "results" / "case1_fair+rl"
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["controller"] == "rl" and m["status"] == "completed"
+    # the same run as the law set by hand, and its scenario.toml reruns it as is
+    assert main(["run", "case1_fair", "--set", 'controller.law="rl"', "--set", "duration=0.5", "--out", "law"]) == 0
+    assert main(["run", str(out / "scenario.toml"), "--out", "again"]) == 0
+    for other in ("law", "again"):
+        n = json.loads((tmp_path / other / "metrics.json").read_text())
+        assert n["iae"] == m["iae"] and n["rmse"] == m["rmse"]
+
+
+def test_run_with_controller_rl_on_an_untrained_scenario_or_unknown_name_exits_2(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "case2_fair", "--controller", "rl", "--set", "duration=0.2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no trained policy for scenario 'case2_fair'" in err[0]
+    assert main(["run", "case1_fair", "--controller", "no_such_law"]) == 2
+    err = capsys.readouterr().err
+    assert "'no_such_law'" in err and "rl" in err and "Traceback" not in err
+    assert not (tmp_path / "results").exists()
+
+
+def test_damaged_shipped_weights_exit_2_naming_the_file_in_run_compare_and_sweep(tmp_path, capsys, monkeypatch):
+    data = tmp_path / "data"
+    data.mkdir()
+    arrays, meta = _tiny()
+    arrays["b0"] = np.array([np.nan, 0.0, 0.0])
+    bad = _write(data / "rl_case1_fair.npz", arrays, meta)
+    monkeypatch.setattr(rl, "DATA_DIR", data)
+    monkeypatch.chdir(tmp_path)
+    spec = tmp_path / "s.toml"
+    spec.write_text('description = "d"\nscenario = "case1_fair"\ncontrollers = ["rl"]\nsamples = 1\nseed = 0\n'
+                    '[set]\nduration = 0.2\n')
+    for argv in (["run", "case1_fair", "--controller", "rl"],
+                 ["compare", "case1_fair", "--controllers", "proposed,rl", "--set", "duration=0.2"],
+                 ["sweep", str(spec), "--out", str(tmp_path / "sw")]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert str(bad) in err and "NaN" in err and "Traceback" not in err, argv
+    assert not (tmp_path / "results").exists() and not (tmp_path / "sw" / "runs.parquet").exists()

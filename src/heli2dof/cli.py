@@ -63,6 +63,8 @@ def cmd_run(args) -> int:
 
     sets = list(args.set or [])
     controller = record = None
+    if args.controller and ":" not in args.controller:  # a named controller, configured as compare runs it
+        return _run_named(args, sets)
     if args.controller:
         from .controllers.user import describe, load_controller
 
@@ -82,6 +84,33 @@ def cmd_run(args) -> int:
     from .sim.results import run_scenario
 
     res, _ = run_scenario(sc, out, what=what, controller=controller, record=record)
+    if args.strict and res.status != COMPLETED:
+        print(f"heli2dof: --strict: {sc.name} ended with status {res.status}, not {COMPLETED}", file=sys.stderr)
+        return 3
+    return 0
+
+
+def _run_named(args, sets: list) -> int:
+    """``run --controller NAME``: the scenario configured with the named controller NAME (``rl``,
+    ``pid``, ...; :data:`heli2dof.analysis.named_controllers.CONTROLLERS`), as ``compare`` runs it;
+    its folder is ``results/<scenario>+<NAME>/`` and its scenario.toml reruns it as is."""
+    from .analysis.named_controllers import CONTROLLERS, configure
+    from .errors import ScenarioError
+    from .scenario import files as scenario
+    from .sim.results import rerun_command, run_scenario
+    from .sim.simulate import COMPLETED
+
+    name = args.controller
+    if name not in CONTROLLERS:
+        raise ScenarioError(f"--controller {name!r}: expected PATH.py:NAME, package.module:NAME or a named "
+                            f"controller: {', '.join(CONTROLLERS)}")
+    sc = configure(scenario.load(args.scenario, sets), name)  # rl: no policy or a damaged file exits 2 here
+    if args.out is None:
+        out, what = Path("results") / (scenario.default_folder(args.scenario, sc) + "+" + name), "output folder"
+    else:
+        out, what = _folder(args, sc)
+    record = {"controller": name, "command": rerun_command("run", str(out / "scenario.toml"), out, [])}
+    res, _ = run_scenario(sc, out, what=what, record=record)
     if args.strict and res.status != COMPLETED:
         print(f"heli2dof: --strict: {sc.name} ended with status {res.status}, not {COMPLETED}", file=sys.stderr)
         return 3
@@ -362,10 +391,11 @@ def _add_simulation_commands(sub, setter: dict) -> None:
     s.add_argument("--out", help="output folder (default results/<name>/ for a shipped scenario, "
                                  "results/<file stem>/ for a file)")
     s.add_argument("--set", **setter)
-    s.add_argument("--controller", metavar="PATH.py:NAME",
-                   help="your own Python controller (a class or factory called with the scenario; "
-                        "also package.module:NAME), run in the sampled loop at loop.rate; "
-                        "default folder results/<scenario>+<file>.<NAME>/")
+    s.add_argument("--controller", metavar="NAME|PATH.py:NAME",
+                   help="a named controller of compare (rl, pid, lqr, ...: the scenario configured as compare "
+                        "runs it; default folder results/<scenario>+<NAME>/), or your own Python controller (a "
+                        "class or factory called with the scenario; also package.module:NAME), run in the "
+                        "sampled loop at loop.rate; default folder results/<scenario>+<file>.<NAME>/")
     s.add_argument("--strict", action="store_true",
                    help="exit 3 unless the run completed (any other status: constraint violated, diverged, "
                         "controller error); without it every finished simulation exits 0")

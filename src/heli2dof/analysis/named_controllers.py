@@ -123,10 +123,12 @@ def _matched_smc(sc: Scenario) -> Scenario:
 
 
 def _rl(sc: Scenario) -> Scenario:
-    from ..controllers.rl import shipped_policy_path
+    from ..controllers.rl import load_policy, shipped_policy_path
     from ..scenario.files import override
 
-    shipped_policy_path(sc)  # trained per scenario: without a policy, one clear line before the run
+    # trained per scenario: without a policy, or with a damaged weights file, one clear line
+    # naming the scenario or the file, before any run
+    load_policy(shipped_policy_path(sc))
     return override(sc, {"controller.law": "rl"})
 
 

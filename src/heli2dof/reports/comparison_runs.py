@@ -20,6 +20,11 @@ from ..sim.results import fmt
 
 ABLATIONS = ("proposed", "no_observer", "no_network", "no_barrier", "commanded", "applied")
 BASELINES = ("proposed", "pid", "lqr", "smc", "pid_trained", "lqr_trained", "smc_trained")
+#: The learned baseline (controllers/rl.py): trained per scenario, it runs where a policy was shipped for
+#: the scenario (the same runs and rules as the baselines above) and is a "no policy" row elsewhere.
+LEARNED = "rl"
+#: Every controller of the baseline sections: the model-based baselines and the learned one.
+COMPARED = BASELINES + (LEARNED,)
 #: The Fig. 6 runs: the two approximators at the scenario's gains, the FLS at its own basis's scale
 #: (:func:`heli2dof.analysis.named_controllers.fls_scale`), and the yardstick without a network.
 FIG6_NAMES = ("proposed", "fls", "fls_scaled", "no_network")
@@ -38,8 +43,33 @@ GAINS = (15.0, 150.0, 1500.0)
 #: ask whether any setting makes the FLS active. Reported, never part of a verdict.
 EXTRA = ((0.02, 15000.0), (0.002, 15000.0), (0.002, 150000.0))
 FIG7_ATVBLF = ("atvblf", "atvblf_p2")
+#: Every controller on case 1 as printed (the learned one a "no policy" row unless trained for it).
+ALL_CASE1 = ABLATIONS + BASELINES[1:] + ("fls", "atvblf", "atvblf_wide", LEARNED)
 
 _f = partial(fmt, digits=3)
+
+
+def runnable(sc, name: str) -> bool:
+    """Can ``name`` run on ``sc``? Every named controller can, but :data:`LEARNED` only where a
+    policy was trained for the scenario (:func:`heli2dof.controllers.rl.has_policy`)."""
+    from ..controllers.rl import has_policy
+
+    return name != LEARNED or has_policy(sc)
+
+
+def no_policy_row(name: str) -> dict:
+    """The row of a controller that did not run for want of a trained policy (said, not dropped)."""
+    from .safety import NO_POLICY
+
+    return {"controller": name, "status": NO_POLICY, "message": f"{name}: no trained policy for this scenario",
+            "result": None, "metrics": None, "loop": "-"}
+
+
+def run_rows(sc, names, log=lambda s: None) -> list[dict]:
+    """:func:`heli2dof.analysis.compare.run_all` over ``names`` in their order, with a
+    :func:`no_policy_row` for a controller that cannot run on ``sc`` (:func:`runnable`)."""
+    ran = {r["controller"]: r for r in run_all(sc, [n for n in names if runnable(sc, n)], log=log)}
+    return [ran[n] if n in ran else no_policy_row(n) for n in names]
 
 
 def _row(rows, name):
@@ -154,6 +184,11 @@ def basis_norms(row) -> dict | None:
     return {"rbf": (float(a.min()), float(a.max())), "fls": (float(b.min()), float(b.max()))}
 
 
+#: Controllers in the baseline tables but not drawn in their overlay figures: a learned policy's
+#: trajectory is the BEYOND section's subject, and its errors (it may leave the rig's range) would set
+#: the figure's scale for every other controller.
+FIGURE_LEFT_OUT = (LEARNED,)
+
 BASELINE_KEYS = ("iae", "iae_steady", "control_energy", "total_variation_u", "max_abs_u", "saturation_fraction")
 
 
@@ -161,7 +196,7 @@ def baseline_verdicts(rows) -> list[tuple[str, str, str]]:
     """``(controller, outcome, evidence)`` of the single-run dominance rule, proposed vs each baseline."""
     p = _row(rows, "proposed")
     out = []
-    for name in BASELINES[1:]:
+    for name in [r["controller"] for r in rows if r["controller"] != "proposed"]:
         r = _row(rows, name)
         pm, rm = _ok(p), (r["metrics"] if r["result"] is not None else None)
         if rm is None:
@@ -190,15 +225,20 @@ def draw_scenarios(sc) -> list[dict]:
     return out
 
 
-def dominance_study(sc, names=BASELINES, log=print) -> dict:
-    """Run every controller of ``names`` on every draw of :func:`draw_scenarios` (only the metrics
-    are kept), and decide rule ``dominance_runs`` for ``names[0]`` against each of the others."""
+def dominance_study(sc, names=COMPARED, log=print) -> dict:
+    """Run every controller of ``names`` that can run on ``sc`` (:func:`runnable`; the others are
+    listed in ``no_policy``) on every draw of :func:`draw_scenarios`, and decide rule
+    ``dominance_runs`` for ``names[0]`` against each of the others. Per run only the metrics are
+    kept: ``metrics`` those of a completed run (None otherwise: the rule's failure), ``all_metrics``
+    those of any run that started (the safety metrics count its stop)."""
     draws = draw_scenarios(sc)
+    skipped = [n for n in names if not runnable(sc, n)]
+    names = [n for n in names if n not in skipped]
     per = {n: [] for n in names}
     for d in draws:
         for row in run_all(d["scenario"], list(names), log=lambda s: None):
-            per[row["controller"]].append({"status": row["status"], "metrics": _ok(row)})
-    out = {"scenario": sc.name, "draws": draws, "per": per, "versus": {}}
+            per[row["controller"]].append({"status": row["status"], "metrics": _ok(row), "all_metrics": row["metrics"]})
+    out = {"scenario": sc.name, "draws": draws, "per": per, "versus": {}, "no_policy": skipped}
     for name in names[1:]:
         outcome, detail = rules.dominance_runs([x["metrics"] for x in per[names[0]]],
                                                [x["metrics"] for x in per[name]])
@@ -215,12 +255,14 @@ def _runner(out: Path, fig_dir: Path, log):
     from .plots import save
 
     def run(sc, names, tag, figure=True, title=None):
-        rows = run_all(sc, list(names), log=lambda s: None)
+        rows = run_rows(sc, list(names))
         d = out / f"compare_{tag}"
         d.mkdir(parents=True, exist_ok=True)
         write_csv(rows, d / "comparison.csv")
-        if figure:
-            fig = plot_overlay(rows, d / "tracking", title=title or f"{sc.name}: {', '.join(names)}")
+        if figure:  # the model-based controllers: the learned one's run is in the tables (FIGURE_LEFT_OUT)
+            drawn = [r for r in rows if r["controller"] not in FIGURE_LEFT_OUT]
+            fig = plot_overlay(drawn, d / "tracking",
+                               title=title or f"{sc.name}: {', '.join(r['controller'] for r in drawn)}")
             save(fig, fig_dir / f"compare_{tag}", formats=("png",), dpi=70)
             plt.close(fig)
         log(f"compare {tag}: wrote {d}")
@@ -262,7 +304,7 @@ def run_comparisons(out: Path, fig_dir: Path, log, overrides=()) -> dict:
            "fig6_fair": run(fair1, FIG6_NAMES, "fig6_case1_fair"),
            "fig7_case1": run(case1, FIG7_NAMES, "fig7_case1"),
            "fig7_fair": run(fair1, FIG7_NAMES, "fig7_case1_fair"),
-           "all_case1": run(case1, ABLATIONS + BASELINES[1:] + ("fls", "atvblf", "atvblf_wide"), "all_case1")}
+           "all_case1": run(case1, ALL_CASE1, "all_case1")}
     for c in tight:
         sc = scenario.load(c, overrides)
         res[f"fig6_{c}"] = run(sc, FIG6_NAMES, f"fig6_{c}", figure=False)
@@ -282,8 +324,8 @@ def run_comparisons(out: Path, fig_dir: Path, log, overrides=()) -> dict:
     for c in cases:
         sc = scenario.load(c, overrides)
         res[f"ablation_{c}"] = run(sc, ABLATIONS, f"ablation_{c}")
-        res[f"baseline_{c}"] = run(sc, BASELINES, f"baseline_{c}")
-        res[f"dominance_{c}"] = dominance_study(sc, BASELINES, log)
+        res[f"baseline_{c}"] = run(sc, COMPARED, f"baseline_{c}")
+        res[f"dominance_{c}"] = dominance_study(sc, COMPARED, log)
     return res
 
 

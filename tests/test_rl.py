@@ -192,12 +192,13 @@ def test_beyond_rl_section_pairs_rl_with_the_proposed_controller_on_the_same_dra
     assert [x["run"] for x in runs_p] == [x["run"] for x in runs_r] and len(runs_p) == 1 + r["paired_rule"]["n"]
     for c in ("proposed", "rl"):
         s = r["safety"][c]
-        assert s["runs"] == len(runs_p) and 0.0 <= s["failure_rate_with_stops"] <= 1.0
+        assert s["runs"] == len(runs_p) and 0.0 <= s["failure_rate"] <= 1.0
         # a stopped run is a failure, whatever its worst violation says
-        assert s["failure_rate_with_stops"] >= s["stopped"] / s["runs"]
+        assert s["failure_rate"] >= s["stopped"] / s["runs"]
     text = "\n".join(rl_baseline.section(res))
     assert "## The safe RL baseline" in text and "| proposed |" in text and "| rl |" in text
     assert "case2_fair: no policy shipped" in text and r["policy"]["command"] in text
+    assert text.count("failure rate") == 1 and "| runs | stopped | failure rate (violation or stop) |" in text
 
 
 def test_rl_runs_on_every_step_of_the_realism_ladder_without_the_extra(monkeypatch):

@@ -264,9 +264,27 @@ def test_robustness_document_on_a_tiny_study(tmp_path):
     assert "exact McNemar" in text and "Wilcoxon signed-rank" in text and "intervals separate" not in text
     assert "Is a failure the controller's?" in text or "no feasibility check was needed" in text
     # the safety metrics per level and controller (the study and its rig variant): one run each, no worst half
-    assert text.count("| relative error / controller | runs | failure rate") == 2
+    assert text.count("| relative error / controller | runs | stopped | failure rate (violation or stop)") == 2
     assert "| 50 % / lqr | 1 | " in text and text.count(" / proposed | 1 | ") == 10
     assert (tmp_path / "docs" / "figures" / "robustness_case3_fair_claims.png").is_file()
+    # the learned baseline: in the study where a policy was shipped for case3_fair, a "no policy" row otherwise
+    from heli2dof import load_scenario
+    from heli2dof.controllers.rl import has_policy
+
+    if has_policy(load_scenario("case3_fair")):
+        assert text.count(" / rl | 1 | ") == 10 and "| 0 % | rl | 1 |" in text
+    else:
+        assert text.count(" / rl | no policy | - |") == 10 and "| every level | rl | no policy (not run) |" in text
+    # a safety row is the hand computation on the study's runs (here: one run per level and controller)
+    from heli2dof.reports.sweep_report import summarise
+
+    cols = summarise(tmp_path / "out" / "robustness" / "case3_fair")["cols"]
+    i = int(np.flatnonzero((np.asarray(cols["relative_error"], dtype=float) == 0.5) & (cols["controller"] == "lqr"))[0])
+    failed = cols["status"][i] != "completed" or float(cols["worst_violation"][i]) > 0
+    row = next(x for x in text.split("## case3_fair_rig")[0].splitlines() if x.startswith("| 50 % / lqr |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[1:4] == ["1", str(int(cols["status"][i] != "completed")), f"{float(failed):.2f}"]
+    assert cells[5] == f"{float(cols['rmse_pitch'][i]):.3g} / {float(cols['rmse_yaw'][i]):.3g}" and cells[6] == "-"
 
 
 def test_sweeps_guide_commands_parse():

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..analysis.safety_metrics import safety_summary, violated
+from ..analysis.safety_metrics import safety_summary
 
 #: The scenarios on which the RL baseline is evaluated (each needs a shipped policy).
 SCENARIOS = ("case1_fair", "case3_fair")
@@ -48,8 +48,8 @@ def study(scenarios=SCENARIOS, base_overrides: dict | None = None, log=print) ->
                 per[row["controller"]].append({
                     "run": label, "status": row["status"],
                     "metrics": None if m is None else {k: m[k] for k in (
-                        "worst_violation", "violation_steps", "rmse", "iae", "control_energy", "total_variation_u",
-                        "constraint_met", "max_abs_error_constrained")}})
+                        "status", "worst_violation", "violation_steps", "rmse", "iae", "control_energy",
+                        "total_variation_u", "constraint_met", "max_abs_error_constrained")}})
         completed = {c: [x["metrics"] if x["status"] == "completed" else None for x in per[c]] for c in PAIR}
         outcome, detail = rules.dominance_runs(completed[PAIR[0]][1:], completed[PAIR[1]][1:])
         out["scenarios"][name] = {
@@ -62,13 +62,9 @@ def study(scenarios=SCENARIOS, base_overrides: dict | None = None, log=print) ->
 
 
 def _safety(runs: list) -> dict:
-    """safety_summary over the runs that have metrics, with stopped runs counted as failures."""
+    """safety_summary (one failure rate: a violation or a stop) over the runs that started."""
     ms = [x["metrics"] for x in runs if x["metrics"] is not None]
-    s = safety_summary(ms) if ms else {"runs": 0}
-    fails = sum(1 for x in runs if x["status"] != "completed" or x["metrics"] is None or violated(x["metrics"]))
-    s["runs"] = len(runs)
-    s["stopped"] = sum(1 for x in runs if x["status"] != "completed")
-    s["failure_rate_with_stops"] = fails / len(runs)
+    s = safety_summary(ms) if ms else {"runs": 0, "stopped": 0}
     iae = [float(np.sum(x["metrics"]["iae"])) for x in runs if x["status"] == "completed"]
     s["iae_completed"] = [float(np.min(iae)), float(np.median(iae)), float(np.max(iae))] if iae else None
     return s
@@ -91,8 +87,10 @@ def section(res: dict) -> list[str]:
          "(`heli2dof/controllers/data/rl_<scenario>.npz`) run by a numpy forward pass, with the information of a "
          "Python controller (sensed angles and rates and the reference) at 100 Hz, its action mapped onto the "
          "saturation box. Each scenario: the printed start and the paired draws of rule `dominance_runs`, one run "
-         "each; failure = any violation in [T_x, T_y) or a stopped run; RMSE and the worst-case RMSE (mean of the "
-         "worst half) over all runs, a stopped run's over its part before the stop.", ""]
+         "each; the safety metrics are those of every table (`heli2dof.analysis.safety_metrics`): failure = any "
+         "violation in [T_x, T_y) or a stopped run; RMSE and the worst-case RMSE (mean of the worst half) over all "
+         "runs, a stopped run's over its part before the stop. The same policy is a row of every baseline table of "
+         "docs/COMPARISON.md and of the robustness studies of docs/ROBUSTNESS.md on its scenario.", ""]
     for name, r in res["scenarios"].items():
         p = r["policy"]
         L += [f"### {name}", "",
@@ -102,12 +100,12 @@ def section(res: dict) -> list[str]:
               f"{p['versions'].get('jax')}; final multiplier {_v(p['lambda_final'])}; numpy forward pass vs skrl's "
               f"policy: max |difference| {p['parity']['max_abs_difference']:.2g} on {p['parity']['inputs']} fixed "
               "inputs.", "",
-              "| controller | runs | stopped | failure rate (with stops) | failure rate (safe-control-gym, runs with "
-              "metrics) | violating samples per run (mean +- sd) | RMSE pitch / yaw | worst-case RMSE | "
-              "IAE of completed runs: min / median / max |", "|---|---|---|---|---|---|---|---|---|"]
+              "| controller | runs | stopped | failure rate (violation or stop) | violating samples per run (mean +- "
+              "sd) | RMSE pitch / yaw | worst-case RMSE | IAE of completed runs: min / median / max |",
+              "|---|---|---|---|---|---|---|---|"]
         for c, s in r["safety"].items():
-            L.append(f"| {c} | {s['runs']} | {s['stopped']} | {s['failure_rate_with_stops']:.2f} | "
-                     f"{_v(s.get('failure_rate'))} | {_v(s.get('violation_steps_mean'))} +- "
+            L.append(f"| {c} | {s['runs']} | {s['stopped']} | {_v(s.get('failure_rate'))} | "
+                     f"{_v(s.get('violation_steps_mean'))} +- "
                      f"{_v(s.get('violation_steps_std'))} | {_v(s.get('rmse_mean'))} | "
                      f"{_v(s.get('worst_case_rmse'))} | {_v(s['iae_completed'])} |")
         d = r["paired_rule"]
@@ -122,5 +120,5 @@ def section(res: dict) -> list[str]:
                      f"rl {b['status']} ({_v(b['metrics'] and b['metrics']['iae'])})")
         L.append("")
     for name in res["skipped"]:
-        L += [f"- {name}: no policy shipped (not trained within the time of issue 22).", ""]
+        L += [f"- {name}: no policy shipped (not trained; `heli2dof train-rl {name}` trains one).", ""]
     return L

@@ -24,6 +24,9 @@ from ..storage import write_bytes, write_text
 LEVELS = (0.0, 0.1, 0.2, 0.3, 0.5)
 STUDIES = (("case1_fair", 40), ("case3_fair", 40))
 CONTROLLERS = ("proposed", "pid", "lqr")
+#: The learned baseline (controllers/rl.py): in a study wherever a policy was shipped for its scenario
+#: (the draws use it), a "no policy" row in the study's tables elsewhere.
+LEARNED = "rl"
 SEED = 2025
 INITIAL_SPREAD = 0.05
 DISTURBANCE = (0.5, 1.5)
@@ -41,6 +44,20 @@ def rig_overrides() -> dict | None:
     except ImportError:  # pragma: no cover - a build without the sampled loop
         return None
     return ladder_overrides(RIG_STEP)
+
+
+def study_controllers(scenario: str) -> tuple[str, ...]:
+    """The controllers of the study on ``scenario``: :data:`CONTROLLERS`, and :data:`LEARNED` where a
+    policy was trained for the scenario."""
+    from ..controllers.rl import has_policy
+    from ..scenario.files import load as load_scenario
+
+    return CONTROLLERS + ((LEARNED,) if has_policy(load_scenario(scenario)) else ())
+
+
+def _missing(st: dict) -> list[str]:
+    """The controllers of the design that did not run in this study for want of a policy."""
+    return [c for c in (*CONTROLLERS, LEARNED) if c not in st["spec"].controllers]
 
 
 def _params() -> list[str]:
@@ -88,10 +105,10 @@ def spec_text(scenario: str, samples: int, extra_set: dict | None = None, seed: 
         f"# Robustness study of docs/ROBUSTNESS.md on {scenario} (written by heli2dof.reports.robustness.spec_text).",
         "# At level relative_error = r each plant parameter but g is drawn uniformly in [-r, r] (replacing the",
         "# scenario's fixed perturbation); disturbance amplitude and phase and initial angles are drawn too.",
-        f'description = "Robustness of the proposed controller, PID and LQR on {scenario} against relative '
+        f'description = "Robustness of {", ".join(study_controllers(scenario))} on {scenario} against relative '
         'parameter errors, disturbance amplitude and phase, and initial state"',
         f'scenario = "{scenario}"',
-        f"controllers = {toml_value(list(CONTROLLERS))}",
+        f"controllers = {toml_value(list(study_controllers(scenario)))}",
         f"samples = {samples}",
         f"seed = {seed}",
         "",
@@ -145,6 +162,7 @@ def _level_table(st: dict) -> list[str]:
     for r in entry["rows"]:
         lines.append(f"| {100 * float(r['bin']):.0f} % | {r['controller']} | {r['n']} | {fmt_share(r['C1'])} "
                      f"| {fmt_share(r['C2'])} | {fmt_share(r['C3'])} | {fmt_share(r['all'])} |")
+    lines += [f"| every level | {c} | no policy (not run) | - | - | - | - |" for c in _missing(st)]
     return lines
 
 
@@ -152,10 +170,11 @@ def _headline(st: dict) -> str:
     entry = next(e for e in st["summary"]["by_key"] if e["column"] == "relative_error")
     rows = {(float(r["bin"]), r["controller"]): r for r in entry["rows"]}
     parts = []
-    for c in CONTROLLERS:
+    for c in st["spec"].controllers:
         a, b = rows[(LEVELS[0], c)]["all"], rows[(LEVELS[-1], c)]["all"]
         parts.append(f"{c} {a['k']}/{a['n']} at {100 * LEVELS[0]:.0f} % and {b['k']}/{b['n']} at "
                      f"{100 * LEVELS[-1]:.0f} %")
+    parts += [f"{c}: no policy for this scenario, not run" for c in _missing(st)]
     return "C1-C3 (those that apply) all hold in: " + "; ".join(parts) + "."
 
 
@@ -201,7 +220,7 @@ def _paired(st: dict) -> list[str]:
              "| relative error | against | success (exact McNemar) | IAE (Wilcoxon signed-rank) |",
              "|---|---|---|---|"]
     for level in (*LEVELS, None):
-        for other in CONTROLLERS[1:]:
+        for other in st["spec"].controllers[1:]:
             sa, sb, ia, ib = paired_rows(cols, "proposed", other, level)
             if not sa:
                 continue
@@ -272,17 +291,19 @@ def _safety(st: dict) -> list[str]:
     """The safety metrics (reports/safety.py) per level and controller, over the runs that ran."""
     import numpy as np
 
-    from .safety import DEFINITIONS, safety_table
+    from .safety import DEFINITIONS, NO_POLICY, safety_table
 
     cols = st["summary"]["cols"]
     groups = {}
     for lv in LEVELS:
-        for c in CONTROLLERS:
+        for c in st["spec"].controllers:
             idx = np.flatnonzero((np.asarray(cols["relative_error"], dtype=float) == lv) & (cols["controller"] == c))
             groups[f"{100 * lv:.0f} % / {c}"] = [
                 {"worst_violation": [float(cols["worst_violation"][i])], "violation_steps": int(cols["violation_steps"][i]),
-                 "rmse": [float(cols["rmse_pitch"][i]), float(cols["rmse_yaw"][i])]}
+                 "rmse": [float(cols["rmse_pitch"][i]), float(cols["rmse_yaw"][i])], "status": str(cols["status"][i])}
                 for i in idx if _number(cols["rmse_pitch"][i])]
+        for c in _missing(st):
+            groups[f"{100 * lv:.0f} % / {c}"] = NO_POLICY
     return (["Safety metrics per level (runs that could not start are left out). " + DEFINITIONS, ""]
             + safety_table(groups, label="relative error / controller"))
 
@@ -309,7 +330,10 @@ def write_robustness(docs: Path, out: Path, log: Callable[[str], None] = print, 
              "`heli2dof sweep results/robustness/<study>.toml --out DIR` and reported with `heli2dof sweep-report DIR`.",
              "", "## Design", "",
              "- **Controllers**: the proposed controller as configured in the fair variants, and PID and LQR as "
-             "`heli2dof compare` configures them (`heli2dof.analysis.named_controllers`) on the same scenarios.",
+             "`heli2dof compare` configures them (`heli2dof.analysis.named_controllers`) on the same scenarios; and "
+             f"the safe RL baseline `{LEARNED}` (its shipped policy, trained per scenario; docs/BEYOND.md) in every "
+             "study whose scenario has a policy, under the same draws and rules; where none was trained, its rows "
+             "say `no policy`.",
              f"- **Relative parameter error** r in {', '.join(f'{100 * v:.0f} %' for v in LEVELS)}: every plant "
              f"parameter but g ({', '.join(_params())}) is drawn independently, uniformly in [-r, r], and the true "
              "plant is the nominal one times (1 + draw). This replaces the scenario's fixed perturbation (at r = 0 "

@@ -44,14 +44,48 @@ def test_forward_pass_is_the_documented_mlp(tmp_path):
     assert np.all(np.abs(p(1e6 * o)) <= 1.0)  # never outside the action box
 
 
-def test_shipped_policy_recorded_parity_with_the_library_within_1e_6():
-    p = rl.load_policy(SHIPPED)
+#: Every shipped policy, by the scenario it was trained on.
+SHIPPED_ALL = sorted(rl.DATA_DIR.glob("rl_*.npz"))
+
+
+def test_the_case1_fair_policy_is_among_the_shipped_ones():
+    assert SHIPPED in SHIPPED_ALL
+
+
+@pytest.mark.parametrize("path", SHIPPED_ALL, ids=[p.stem for p in SHIPPED_ALL])
+def test_shipped_policy_recorded_parity_with_the_library_within_1e_6_and_its_budget(path):
+    p = rl.load_policy(path)
     par = p.meta["parity"]
     assert par["passed"] and par["max_abs_difference"] <= 1e-6 and par["inputs"] >= 100
-    for key in ("command", "seed", "steps", "environment_steps", "wall_time_s", "versions", "reward", "cost"):
+    for key in ("command", "seed", "steps", "environment_steps", "wall_time_s", "versions", "reward", "cost",
+                "load_average_at_start", "cpus", "episodes"):
         assert key in p.meta
     assert p.meta["versions"]["skrl"] and p.meta["versions"]["jax"]
-    assert "train-rl case1_fair" in p.meta["command"]
+    scenario = path.stem[3:]
+    # the same budget rule for every shipped policy: the command's default seed and step budget
+    assert p.meta["command"].startswith(f"heli2dof train-rl {scenario} --seed 0 --steps 500000")
+    assert p.meta["scenario"] == scenario and p.meta["steps"] == 500_000 and p.meta["seed"] == 0
+    assert p.meta["environment_steps"] == p.meta["steps"] * p.meta["action_repeat"]
+
+
+@pytest.mark.parametrize("path", SHIPPED_ALL, ids=[p.stem for p in SHIPPED_ALL])
+def test_shipped_policy_evaluation_is_reproduced_without_the_extra(path, monkeypatch):
+    """The evaluation the training recorded (the deterministic policy from the printed start) is what
+    the numpy policy gives today: training and evaluation are deterministic, the stated spread zero."""
+    from heli2dof.analysis.train_rl import evaluate
+
+    _hide_extra(monkeypatch)
+    p = rl.load_policy(path)
+    want = p.meta["evaluation"]
+    got = evaluate(load_scenario(p.meta["scenario"]), path)
+    assert got["status"] == want["status"] and got["end_time"] == pytest.approx(want["end_time"], abs=1e-12)
+    for key in ("iae", "rmse", "control_energy", "worst_violation", "max_abs_error_constrained"):
+        if want[key] is None:
+            assert got[key] is None, key
+        else:
+            assert np.allclose(np.asarray(got[key], dtype=float), np.asarray(want[key], dtype=float),
+                               rtol=1e-9, atol=1e-12, equal_nan=True), key
+    assert got["violation_steps"] == want["violation_steps"]
 
 
 def test_action_maps_onto_the_saturation_box():

@@ -174,6 +174,7 @@ def train(scenario, *, seed: int, steps: int, output: Path, command: str, log=pr
     from ..envs.helicopter import Heli2DOFEnv
 
     jax.config.update("jax_platforms", "cpu")
+    load_at_start = _load()  # before any work: the machine as training found it
     set_seed(int(seed))
     env = Heli2DOFEnv(scenario, terminate_on_violation=False)
     sc = env.scenario
@@ -187,6 +188,7 @@ def train(scenario, *, seed: int, steps: int, output: Path, command: str, log=pr
     run = _Run(sc, envs, repeat, int(seed), log)
     run.loop(agent, -(-steps // N_ENVS))
     agent.training = False
+    run.load_at_start = load_at_start
     return _finish(agent, run, Path(output), command, log)
 
 
@@ -349,7 +351,7 @@ def _finish(agent, run: _Run, output: Path, command: str, log) -> dict:
         "scenario": sc.name, "seed": run.seed, "steps": int(steps), "environment_steps": int(steps) * repeat,
         "action_period": ACTION_PERIOD, "action_repeat": repeat, "episode_steps": run.n_ep,
         "episodes": len(run.episodes), "wall_time_s": run.wall, "command": command, "versions": _versions(),
-        "load_average_at_start": _load(), "cpus": _cpus(),
+        "load_average_at_start": getattr(run, "load_at_start", None), "load_average_at_end": _load(), "cpus": _cpus(),
         "obs_epsilon": float(pre.epsilon), "obs_clip": float(pre.clip_threshold),
         "hidden": list(HIDDEN), "ppo": PPO_SETTINGS, "lambda_init": LAMBDA_INIT, "lambda_step": LAMBDA_STEP,
         "lambda_max": LAMBDA_MAX,

@@ -55,7 +55,7 @@ def study(scenarios=SCENARIOS, base_overrides: dict | None = None, log=print) ->
         out["scenarios"][name] = {
             "runs": per, "safety": {c: _safety(per[c]) for c in PAIR}, "paired_rule": {"outcome": outcome, **detail},
             "policy": {k: meta.get(k) for k in ("command", "seed", "steps", "environment_steps", "wall_time_s",
-                                                 "episodes", "load_average_at_start", "cpus", "versions",
+                                                 "episodes", "load_average_at_start", "load_average_at_end", "cpus", "versions",
                                                  "lambda_final", "parity", "evaluation")}}
         log(f"beyond: RL baseline on {name}: {len(runs)} runs per controller, dominance_runs {outcome}")
     return out
@@ -96,7 +96,8 @@ def section(res: dict) -> list[str]:
         L += [f"### {name}", "",
               f"Training: `{p['command']}`: {p['steps']} agent steps ({p['environment_steps']} environment steps), "
               f"{p['episodes']} episodes, {p['wall_time_s']:.0f} s wall on {p['cpus']} cores (load average "
-              f"{_v(p['load_average_at_start'])} at the start, shared), skrl {p['versions'].get('skrl')}, jax "
+              f"{_v(p['load_average_at_start'])} at the start, {_v(p.get('load_average_at_end'))} at the end: "
+              f"shared), skrl {p['versions'].get('skrl')}, jax "
               f"{p['versions'].get('jax')}; final multiplier {_v(p['lambda_final'])}; numpy forward pass vs skrl's "
               f"policy: max |difference| {p['parity']['max_abs_difference']:.2g} on {p['parity']['inputs']} fixed "
               "inputs.", "",

@@ -345,13 +345,22 @@ def test_comparison_document_short(tmp_path):
     assert "## Verdicts on the paper's claims" in doc and doc.count("| Fig. 6") >= 5 and doc.count("| Fig. 7") >= 6
     # every controller of the dominance study ran on every draw, and the paired tests are reported with n
     from heli2dof.analysis.rules import DOMINANCE_DRAWS
+    from heli2dof import load_scenario
+    from heli2dof.controllers.rl import has_policy
     from heli2dof.reports.comparison import BASELINES
 
     for c in res["cases"]:
         st_ = res[f"dominance_{c}"]
-        assert all(len(v) == DOMINANCE_DRAWS for v in st_["per"].values()) and set(st_["per"]) == set(BASELINES)
-        assert set(st_["versus"]) == set(BASELINES[1:]) and "smc" in st_["versus"]
+        # the learned baseline runs where a policy was shipped for the case, and is listed as not run elsewhere
+        learned = {"rl"} if has_policy(load_scenario(c)) else set()
+        assert st_["no_policy"] == ([] if learned else ["rl"])
+        assert all(len(v) == DOMINANCE_DRAWS for v in st_["per"].values())
+        assert set(st_["per"]) == set(BASELINES) | learned
+        assert set(st_["versus"]) == set(BASELINES[1:]) | learned and "smc" in st_["versus"]
+        block = doc.split("## Safety metrics")[1].split(f"### {c}\n")[1].split("###")[0]
+        assert ("| rl | no policy |" in block) != bool(learned) and "| proposed | 9 |" in block
         assert len({d["scenario"].disturbance.phase for d in st_["draws"]}) == DOMINANCE_DRAWS
+    assert "| rl | no policy |" in doc.split("## Case 1 as printed, every controller")[1]
     assert f"## Dominance over {DOMINANCE_DRAWS} draws" in doc and "discordant, p = " in doc and "of 8, median ratio " in doc
     # the module paths and files the document names exist (no stale heli2dof.comparison_report and the like)
     import importlib
@@ -376,11 +385,12 @@ def test_comparison_document_short(tmp_path):
     for k in ("C1-C5", "INERT", "FIG7", "BASELINE", "FIG6_WINDOW", "FIG7_INERT", "DOMINANCE_RUNS", "SMC", "FLS_SCALED"):
         assert k in doc or k == "C1-C5"
     assert "heli2dof/analysis/rules.py" in doc
-    # the safety metrics of each baseline over case 1 and the cases of the baseline sections (a worst half >= 1)
-    assert "### Safety metrics" in doc and "| controller | runs | failure rate" in doc
-    n = 1 + len(res["cases"])
-    safety = [ln for ln in doc.splitlines() if ln.startswith((f"| pid | {n} |", f"| lqr_trained | {n} |"))]
-    assert len(safety) == 2 and all(not ln.endswith("| - |") for ln in safety)
+    # the safety metrics of every compared controller per case, over the printed start and the draws (a worst half)
+    assert "## Safety metrics" in doc and "| controller | runs | stopped | failure rate (violation or stop) |" in doc
+    n = 1 + DOMINANCE_DRAWS
+    safety = [ln for ln in doc.split("## Safety metrics")[1].splitlines()
+              if ln.startswith((f"| pid | {n} |", f"| lqr_trained | {n} |"))]
+    assert len(safety) == 2 * len(res["cases"]) and all(not ln.endswith("| - |") for ln in safety)
 
     for ref in re.findall(r"\]\((figures/[^)]+)\)", doc):
         assert (tmp_path / "docs" / ref).is_file(), ref

@@ -21,8 +21,14 @@ import hashlib
 import os
 from pathlib import Path
 
+import llvmlite.binding as _llvm
 from numba import njit
 from numba.core import config as _numba_config
+
+# LLVM's inliner leaves the model's functions (plant terms, reference, time shift, bounds) as calls
+# inside a loop over runs at its default threshold, and a loop with a call is not vectorised
+# (measured per function: the lane loops vectorise 3-20x with the threshold raised).
+_llvm.set_option("", "-inline-threshold=3000")
 
 
 def source_key(package: Path = Path(__file__).resolve().parent) -> str:
@@ -54,3 +60,41 @@ kernel = njit(**OPTIONS)
 #: and the controller it calls, which take a dozen array arguments each; measured
 #: ~10 % faster (benchmarks/closed_loop.py).
 inlined_kernel = njit(inline="always", **OPTIONS)
+
+
+#: Columns of every ``(fields, runs)`` array of the lane kernels (:mod:`heli2dof.sim.ensemble_loop`):
+#: a compile-time constant, so that LLVM sees the distance between two fields of a run and can
+#: vectorise across runs (with the width read from the array it cannot prove a field's store does
+#: not overlap another field's load: measured, the lane loops stayed scalar).
+LANE_WIDTH = 16
+
+
+def _fixed_width_intrinsic():
+    from numba import types
+    from numba.core import cgutils
+    from numba.extending import intrinsic
+    from numba.np.arrayobj import make_array
+
+    @intrinsic
+    def fixed_width(typingctx, a):
+        """``a`` (a 2-D C array of ``LANE_WIDTH`` columns) with its width and strides as constants."""
+        if not (isinstance(a, types.Array) and a.ndim == 2 and a.layout == "C"):
+            return None
+
+        def codegen(context, builder, signature, args):
+            ary = make_array(a)(context, builder, args[0])
+            out = make_array(a)(context, builder)
+            item = context.get_abi_sizeof(context.get_data_type(a.dtype))
+            rows = cgutils.unpack_tuple(builder, ary.shape)[0]
+            const = context.get_constant
+            context.populate_array(out, data=ary.data, shape=[rows, const(types.intp, LANE_WIDTH)],
+                                   strides=[const(types.intp, LANE_WIDTH * item), const(types.intp, item)],
+                                   itemsize=const(types.intp, item), meminfo=ary.meminfo, parent=ary.parent)
+            return out._getvalue()
+
+        return a(a), codegen
+
+    return fixed_width
+
+
+fixed_width = _fixed_width_intrinsic()

@@ -27,7 +27,7 @@ import math
 
 from numba import njit, types
 
-from .._jit import OPTIONS, inlined_kernel
+from .._jit import OPTIONS, fixed_width, inlined_kernel
 from ..layout import (
     BW_DIRECT, BW_DMIN, BW_H, BW_HQ, BW_RQ, BW_SUM, BW_WH1, BW_WH2, BW_X, C_RECORD, G_E21, G_E22, G_WNORM,
     LANE_STRUCTURE, N_AXES, NET_DIM, P_BASIS, P_CENTRES, P_DV, P_GAIN_W, P_MD1, P_MD2, P_NODES, P_RATIO, P_SIGMA_W,
@@ -166,12 +166,12 @@ def backstepping_lanes(ctx, p, xc, dxc, sig, work, ev, n):
     """:func:`heli2dof.controllers.backstepping.backstepping_law` for ``n`` runs. A run outside its
     barrier's domain gets its event (and amount) as alone; the rest of its column is computed but
     not used (the loop stops that run)."""
-    ct, pt, xt, dxt, st, wt = ctx.T, p.T, xc.T, dxc.T, sig.T, work.T
+    ct, pt, xt, dxt, st, wt = fixed_width(ctx).T, fixed_width(p).T, fixed_width(xc).T, fixed_width(dxc).T, fixed_width(sig).T, fixed_width(work).T
     for r in range(n):
         ev[r] = domain_event(ct[r], pt[r], st[r])
     for r in range(n):
         law_front(ct[r], pt[r], xt[r], st[r], wt[r])
-    network_lanes(p, xc, dxc, sig, work, n)
+    network_lanes(fixed_width(p), fixed_width(xc), fixed_width(dxc), fixed_width(sig), fixed_width(work), n)
     for r in range(n):
         law_back(ct[r], pt[r], xt[r], dxt[r], st[r], wt[r])
     if ctx[C_RECORD, LANE_STRUCTURE] != 0.0:
@@ -188,7 +188,7 @@ _smc_one = inlined_kernel(smc_law.py_func)
 @njit(LANES_LAW_SIGNATURE, **OPTIONS)
 def pid_lanes(ctx, p, xc, dxc, sig, work, ev, n):
     """:func:`heli2dof.controllers.linear.pid_law` for ``n`` runs."""
-    ct, pt, xt, dxt, st, wt = ctx.T, p.T, xc.T, dxc.T, sig.T, work.T
+    ct, pt, xt, dxt, st, wt = fixed_width(ctx).T, fixed_width(p).T, fixed_width(xc).T, fixed_width(dxc).T, fixed_width(sig).T, fixed_width(work).T
     for r in range(n):
         ev[r] = _pid_one(ct[r], pt[r], xt[r], dxt[r], st[r], wt[r])
 
@@ -196,7 +196,7 @@ def pid_lanes(ctx, p, xc, dxc, sig, work, ev, n):
 @njit(LANES_LAW_SIGNATURE, **OPTIONS)
 def lqr_lanes(ctx, p, xc, dxc, sig, work, ev, n):
     """:func:`heli2dof.controllers.linear.lqr_law` for ``n`` runs."""
-    ct, pt, xt, dxt, st, wt = ctx.T, p.T, xc.T, dxc.T, sig.T, work.T
+    ct, pt, xt, dxt, st, wt = fixed_width(ctx).T, fixed_width(p).T, fixed_width(xc).T, fixed_width(dxc).T, fixed_width(sig).T, fixed_width(work).T
     for r in range(n):
         ev[r] = _lqr_one(ct[r], pt[r], xt[r], dxt[r], st[r], wt[r])
 
@@ -204,7 +204,7 @@ def lqr_lanes(ctx, p, xc, dxc, sig, work, ev, n):
 @njit(LANES_LAW_SIGNATURE, **OPTIONS)
 def smc_lanes(ctx, p, xc, dxc, sig, work, ev, n):
     """:func:`heli2dof.controllers.linear.smc_law` for ``n`` runs."""
-    ct, pt, xt, dxt, st, wt = ctx.T, p.T, xc.T, dxc.T, sig.T, work.T
+    ct, pt, xt, dxt, st, wt = fixed_width(ctx).T, fixed_width(p).T, fixed_width(xc).T, fixed_width(dxc).T, fixed_width(sig).T, fixed_width(work).T
     for r in range(n):
         ev[r] = _smc_one(ct[r], pt[r], xt[r], dxt[r], st[r], wt[r])
 

@@ -13,8 +13,8 @@ import numpy as np
 from ..scenario.config import Scenario
 from .outcome import SimulationResult
 
-#: Runs advanced together by one compiled call (the batch width of a lane group).
-LANES = 64
+#: Runs advanced together by one compiled call (at most the lane kernels' width).
+from .._jit import LANE_WIDTH as LANES  # noqa: E402
 
 
 def batchable(scenario: Scenario) -> bool:
@@ -67,8 +67,8 @@ def simulate_batch(scenarios: Sequence[Scenario], *,
     sinks = list(on_rows) if on_rows is not None else [None] * len(scenarios)
     if len(sinks) != len(scenarios):
         raise RequestError(f"on_rows has {len(sinks)} entries for {len(scenarios)} scenarios")
-    if isinstance(lanes, bool) or not isinstance(lanes, int) or lanes < 1:
-        raise RequestError(f"lanes must be an integer >= 1, got {lanes!r}")
+    if isinstance(lanes, bool) or not isinstance(lanes, int) or not 1 <= lanes <= LANES:
+        raise RequestError(f"lanes must be an integer from 1 to {LANES}, got {lanes!r}")
     if errors not in ("raise", "return"):
         raise RequestError(f"errors must be 'raise' or 'return', got {errors!r}")
     results: list = [None] * len(scenarios)
@@ -160,7 +160,12 @@ def _start(sc: Scenario, sink) -> tuple:
 
 
 def _stack(vectors) -> np.ndarray:
-    """Per-run vectors as the ``(fields, N)`` C array of the lane kernels."""
+    """Per-run vectors as the ``(fields, LANE_WIDTH)`` C array of the lane kernels (the columns
+    past the last run repeat it: they are computed, never read)."""
+    from .._jit import LANE_WIDTH
+
+    vectors = list(vectors)
+    vectors += [vectors[-1]] * (LANE_WIDTH - len(vectors))
     return np.ascontiguousarray(np.stack(vectors, axis=1), dtype=np.float64)
 
 
@@ -183,11 +188,11 @@ def _continuous(items: list, sinks: list) -> list:
     model, p, work = _stacked_model(loops)
     n_sig = loops[0].n_sig
     nr = N_LOOP + n_sig
-    rec = np.zeros((n_total // every + 1 if keep else chunk // every + 2, nr, n))
+    rec = np.zeros((n_total // every + 1 if keep else chunk // every + 2, nr, LANES))
     acc = _stack([new_accumulator() for _ in loops])
-    ws = np.zeros((continuous_lanes_workspace_rows(y.shape[0], nr, n_sig), n))
-    iws = np.zeros((N_IWS, n), dtype=np.int64)
-    out = np.zeros((N_OUT, n))
+    ws = np.zeros((continuous_lanes_workspace_rows(y.shape[0], nr, n_sig), LANES))
+    iws = np.zeros((N_IWS, LANES), dtype=np.int64)
+    out = np.zeros((N_OUT, LANES))
     out[OUT_EVENT] = -1.0
     law = LANE_LAWS[sc.controller.law]
     start = time.perf_counter()
@@ -240,19 +245,19 @@ def _sampled(items: list, sinks: list) -> list:
     xc = np.ascontiguousarray(y[N_PLANT_STATE:])
     rngs = [item[3][0] for item in items]
     ss = _stack([item[3][1] for item in items])
-    noise = np.ascontiguousarray(np.stack([item[3][2] for item in items], axis=2))
+    noise = _stack_noise([item[3][2] for item in items])
     model, p, work = _stacked_model(loops)
     sp = _stack([lp.sp for lp in loops])
     n_sig = loops[0].n_sig
     nr = N_LOOP + n_sig
-    rec = np.zeros((n_total // every + 1 if keep else chunk * sub // every + 2, nr, n))
+    rec = np.zeros((n_total // every + 1 if keep else chunk * sub // every + 2, nr, LANES))
     acc = _stack([new_accumulator() for _ in loops])
-    hold = np.zeros((N_HOLD_FIXED + n_sig, n))
-    ctx = np.zeros((N_CTX, n))
-    sig = np.zeros((S_OWN + n_sig, n))
-    ws = np.zeros((sampled_lanes_workspace_rows(nr, n_sig, xc.shape[0]), n))
-    iws = np.zeros((N_IWS, n), dtype=np.int64)
-    out = np.zeros((N_OUT, n))
+    hold = np.zeros((N_HOLD_FIXED + n_sig, LANES))
+    ctx = np.zeros((N_CTX, LANES))
+    sig = np.zeros((S_OWN + n_sig, LANES))
+    ws = np.zeros((sampled_lanes_workspace_rows(nr, n_sig, xc.shape[0]), LANES))
+    iws = np.zeros((N_IWS, LANES), dtype=np.int64)
+    out = np.zeros((N_OUT, LANES))
     out[OUT_EVENT] = -1.0
     law = LANE_LAWS[sc.controller.law]
     start = time.perf_counter()
@@ -269,9 +274,15 @@ def _sampled(items: list, sinks: list) -> list:
             break
         period = stop
         block = min(chunk, n_periods - period)
-        noise = np.ascontiguousarray(np.stack([_sensor.noise_block(g, block) for g in rngs], axis=2))
+        noise = _stack_noise([_sensor.noise_block(g, block) for g in rngs])
     wall = (time.perf_counter() - start) / n
     return _results(loops, rec, acc, out, stop * sub, wall, keep)
+
+
+def _stack_noise(blocks) -> np.ndarray:
+    """Per-run noise blocks ``(periods, 2)`` as the ``(periods, 2, LANE_WIDTH)`` array of the kernel."""
+    blocks = list(blocks) + [blocks[-1]] * (LANES - len(blocks))
+    return np.ascontiguousarray(np.stack(blocks, axis=2))
 
 
 def _event_of(out, r: int, stop: int) -> tuple[int, int, float]:

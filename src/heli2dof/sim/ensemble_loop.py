@@ -30,7 +30,7 @@ import math
 from numba import njit, types
 from numba.core.types import FunctionType
 
-from .._jit import OPTIONS, inlined_kernel
+from .._jit import OPTIONS, fixed_width, inlined_kernel
 from ..controllers.base import EV_DIVERGED, EV_OK, EV_RANGE_PITCH
 from ..controllers.lanes import LANES_LAW_SIGNATURE
 from ..layout import (
@@ -91,8 +91,8 @@ def _finite_columns(a, flag, n):
 def _rhs_lanes(t, y, law, model, p, ctx, sig, work, dy, row, margins, law_ev, n):
     """:func:`heli2dof.sim.loop.continuous_rhs` for every run (the law and the plant are evaluated
     for every run; the bookkeeping decides which of it counts)."""
-    plant, env, ap, ref, con = model[M_PLANT].T, model[M_ENV].T, model[M_AP].T, model[M_REF].T, model[M_CON].T
-    yt, ct, rt, dyt = y.T, ctx.T, row.T, dy.T
+    plant, env, ap, ref, con = fixed_width(model[M_PLANT]).T, fixed_width(model[M_ENV]).T, fixed_width(model[M_AP]).T, fixed_width(model[M_REF]).T, fixed_width(model[M_CON]).T
+    yt, ct, rt, dyt = fixed_width(y).T, fixed_width(ctx).T, fixed_width(row).T, fixed_width(dy).T
     for r in range(n):
         m1, m2 = observe(t, yt[r], ref[r], con[r], env[r], rt[r], ct[r])
         margins[WS_MARGIN1, r] = m1
@@ -117,7 +117,7 @@ def _stage(y, k, a, yt, n):
 def _stage_events(t_end, margins, law_ev, sig, scratch, acc, con, out, iws, n):
     """After an intermediate RK4 stage: the first failing stage of each running run (a non-finite
     margin: diverged; the law's barrier domain left: tracked at ``t_end`` as alone)."""
-    st, at, ct = scratch.T, acc.T, con.T
+    st, at, ct = fixed_width(scratch).T, fixed_width(acc).T, fixed_width(con).T
     for r in range(n):
         if out[OUT_EVENT, r] >= 0.0 or iws[IW_STAGE, r] != EV_OK:
             continue
@@ -141,6 +141,7 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
     runs are still going.
     """
     con = model[M_CON]
+    y, ws, iws, out, acc = fixed_width(y), fixed_width(ws), fixed_width(iws), fixed_width(out), fixed_width(acc)
     nst = y.shape[0]
     nr = rec.shape[1]
     b = 0
@@ -156,7 +157,7 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
     b += N_RK4_VECTORS * nst
     margins = ws[b:b + N_WS_ROWS]
     law_ev = iws[IW_LAW]
-    y_t, rowt, acct, cont, envt, ytt = y.T, row.T, acc.T, con.T, model[M_ENV].T, yt.T
+    y_t, rowt, acct, cont, envt, ytt = fixed_width(y).T, fixed_width(row).T, fixed_width(acc).T, fixed_width(con).T, fixed_width(model[M_ENV]).T, fixed_width(yt).T
     running = 0
     for r in range(n):
         if out[OUT_EVENT, r] < 0.0:
@@ -192,7 +193,7 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
                 _stop(out, r, float(EV_DIVERGED), float(i), 0.0)
                 running -= 1
         if recording:
-            dst = rec[i // record_every - row0]
+            dst = fixed_width(rec[i // record_every - row0])
             for j in range(nr):
                 for r in range(n):
                     dst[j, r] = row[j, r]
@@ -251,8 +252,8 @@ def sampled_lanes_workspace_rows(row_width: int, n_sig: int, n_controller_state:
 @inlined_kernel
 def _observe_lanes(t, xp, model, row, ctx, margins, n):
     """:func:`heli2dof.sim.loop.observe` for every run; the margins into ``margins``."""
-    ref, con, env = model[M_REF].T, model[M_CON].T, model[M_ENV].T
-    xpt, rt, ct = xp.T, row.T, ctx.T
+    ref, con, env = fixed_width(model[M_REF]).T, fixed_width(model[M_CON]).T, fixed_width(model[M_ENV]).T
+    xpt, rt, ct = fixed_width(xp).T, fixed_width(row).T, fixed_width(ctx).T
     for r in range(n):
         m1, m2 = observe(t, xpt[r], ref[r], con[r], env[r], rt[r], ct[r])
         margins[WS_MARGIN1, r] = m1
@@ -264,7 +265,7 @@ def _out_of_range_lanes(step, xp, env, out, n):
     """Each running run whose angle is out of the rig's range stops at ``step`` (checked before
     the observation, as in the one-run loop). Returns how many stopped."""
     stopped = 0
-    xpt, envt = xp.T, env.T
+    xpt, envt = fixed_width(xp).T, fixed_width(env).T
     for r in range(n):
         if out[OUT_EVENT, r] < 0.0:
             ev = _out_of_range(xpt[r], envt[r])
@@ -301,8 +302,8 @@ def _diverged_columns(step, a, out, iws, n):
 @inlined_kernel
 def _record_lanes(t, xp, i, record_every, rec, row0, row, hold, n_sig, model, dxp, acc, out, n):
     """:func:`heli2dof.sim.loop._record` for every running run."""
-    plant, env, ap, con = model[M_PLANT].T, model[M_ENV].T, model[M_AP].T, model[M_CON].T
-    xpt, rt, dxt, at = xp.T, row.T, dxp.T, acc.T
+    plant, env, ap, con = fixed_width(model[M_PLANT]).T, fixed_width(model[M_ENV]).T, fixed_width(model[M_AP]).T, fixed_width(model[M_CON]).T
+    xpt, rt, dxt, at = fixed_width(xp).T, fixed_width(row).T, fixed_width(dxp).T, fixed_width(acc).T
     for r in range(n):
         if out[OUT_EVENT, r] < 0.0:
             _track_violation(t, rt[r], at[r], con[r])
@@ -319,7 +320,7 @@ def _record_lanes(t, xp, i, record_every, rec, row0, row, hold, n_sig, model, dx
         row[O_Y2, r] = hold[m + MEAS_Y2, r]
         row[O_Y1_DOT, r] = hold[m + MEAS_Y1_DOT, r]
         row[O_Y2_DOT, r] = hold[m + MEAS_Y2_DOT, r]
-    dst = rec[i // record_every - row0]
+    dst = fixed_width(rec[i // record_every - row0])
     for j in range(row.shape[0]):
         for r in range(n):
             dst[j, r] = row[j, r]
@@ -344,10 +345,10 @@ def _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc,
     """:func:`heli2dof.sim.loop._hold_period` for every running run: the plant over control period
     ``k`` with the held commands (``rk``: the rows of ``dxp``, the RK4 stages and the stage state).
     Returns how many runs stopped."""
-    plant, env, ap = model[M_PLANT].T, model[M_ENV].T, model[M_AP].T
+    plant, env, ap = fixed_width(model[M_PLANT]).T, fixed_width(model[M_ENV]).T, fixed_width(model[M_AP]).T
     dxp = rk[:N_PLANT_STATE]
     k1, k2, k3, k4, xt = _rk4_views(rk, N_PLANT_STATE, N_PLANT_STATE)
-    xpt, rt, k1t, k2t, k3t, k4t, xtt = xp.T, row.T, k1.T, k2.T, k3.T, k4.T, xt.T
+    xpt, rt, k1t, k2t, k3t, k4t, xtt = fixed_width(xp).T, fixed_width(row).T, fixed_width(k1).T, fixed_width(k2).T, fixed_width(k3).T, fixed_width(k4).T, fixed_width(xt).T
     stopped = 0
     for s in range(substeps):
         i = k * substeps + s
@@ -372,7 +373,7 @@ def _sample_lanes(k, substeps, dt, xp, model, sp, ss, noise, ctx, row, meas, mar
     stopped = _out_of_range_lanes(step, xp, model[M_ENV], out, n)
     _observe_lanes(step * dt, xp, model, row, ctx, margins, n)
     stopped += _diverged_margins(step, margins, out, n)
-    xpt, spt, sst, nt, mt = xp.T, sp.T, ss.T, noise.T, meas.T
+    xpt, spt, sst, nt, mt = fixed_width(xp).T, fixed_width(sp).T, fixed_width(ss).T, fixed_width(noise).T, fixed_width(meas).T
     for r in range(n):
         sense(xpt[r], spt[r], sst[r], nt[r], mt[r])
     for r in range(n):
@@ -391,7 +392,7 @@ def _control_lanes(step, dt, h, law, xc, dxc, p, work, ctx, sig, hold, row, acc,
     law_ev = iws[IW_LAW]
     law(ctx, p, xc, dxc, sig, work, law_ev, n)
     _finite_columns(sig, iws[IW_FINITE], n)
-    rt, at, ct = row.T, acc.T, con.T
+    rt, at, ct = fixed_width(row).T, fixed_width(acc).T, fixed_width(con).T
     stopped = 0
     for r in range(n):
         if out[OUT_EVENT, r] >= 0.0:
@@ -430,6 +431,8 @@ def integrate_sampled_lanes(law, xp, xc, k_start, k_stop, n_periods, substeps, d
     ``(periods, 2, N)``), ``ws`` of :func:`sampled_lanes_workspace_rows` rows. A run that stops
     gets ``out[:, r] = (event, step, amount)``. Returns how many runs are still going."""
     con = model[M_CON]
+    xp, xc, ws, iws, out, acc = fixed_width(xp), fixed_width(xc), fixed_width(ws), fixed_width(iws), fixed_width(out), fixed_width(acc)
+    hold, ctx, sig = fixed_width(hold), fixed_width(ctx), fixed_width(sig)
     nc = xc.shape[0]
     nr = rec.shape[1]
     n_sig = sig.shape[0] - S_OWN

@@ -20,7 +20,7 @@ samples (random +-20 % plant errors), built by heli2dof's own sweep spec code. P
 The C takes every number from heli2dof: the slot names from a header written from
 :mod:`heli2dof.layout`, each run's vectors from a file written from ``compose(scenario)``.
 
-Run: ``python benchmarks/ensemble.py [--runs 64] [--lanes 64] [--skip-c] [--skip-sweep]``.
+Run: ``python benchmarks/ensemble.py [--runs 64] [--lanes 16] [--skip-c] [--skip-sweep]``.
 """
 
 from __future__ import annotations

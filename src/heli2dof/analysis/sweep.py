@@ -6,7 +6,7 @@ A **sweep specification** (TOML) names a scenario, controllers and the keys to v
     controllers = ["proposed", "pid"]    # names of heli2dof.analysis.named_controllers.CONTROLLERS
     samples = 20                         # random draws per grid point (default 1 without random keys)
     seed = 1
-    batch = 64                           # optional: runs per worker task (default LANES; 1: one at a time)
+    batch = 16                           # optional: runs per worker task (default LANES; 1: one at a time)
 
     [set]                                # fixed overrides, dotted keys
     duration = 20.0

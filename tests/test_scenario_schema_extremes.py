@@ -9,7 +9,7 @@ import math
 import tomllib
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from heli2dof import cli, keydoc
@@ -78,6 +78,7 @@ NUMERIC = [k for k, t in keydoc.keys() if t in ("number", "integer", "[pitch, ya
 
 
 @given(key=st.sampled_from(NUMERIC), x=st.floats(allow_nan=True, allow_infinity=True, width=64))
+@example(key="dt", x=1.58969099521155e-10)  # dt dividing the period only to 1e-6: the duration check must blame dt
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 def test_any_float_for_any_numeric_key(capsys, key, x):
     text = "nan" if math.isnan(x) else ("inf" if x == math.inf else "-inf" if x == -math.inf else repr(x))

@@ -484,7 +484,11 @@ class Scenario:
                    f"must be a whole number of control periods (1/rate = {1.0 / self.loop.rate:g} s), "
                    f"got {self.duration:g}",
                    {"loop.rate": f"the control period 1/rate = {1.0 / self.loop.rate:g} s must divide duration "
-                                 f"({self.duration:g} s), got rate {self.loop.rate:g} Hz"})
+                                 f"({self.duration:g} s), got rate {self.loop.rate:g} Hz",
+                    # dt sets the period too (sub = round(1 / (rate dt)) steps), so a dt that divides
+                    # 1/rate only to 1e-6 can leave duration a fraction of a period short
+                    "dt": f"{sub} steps of dt = {self.dt:g} s make the control period; duration "
+                          f"({self.duration:g} s = {self.n_steps} steps) must be a whole number of them"})
         else:
             _check(self.sensor.ideal, "sensor",
                    "a sensor model (quantisation, noise, filtered velocity, delay) needs loop.mode = \"sampled\"")

@@ -384,8 +384,11 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-sweep", action="store_true", help="no 1000-run sweep")
     ap.add_argument("--sweep-runs", type=int, default=1000, help="runs of the sweep (default 1000)")
     a = ap.parse_args(argv)
-    if a.runs < 1 or a.sweep_runs < 1 or (a.lanes is not None and a.lanes < 1):
-        print("ensemble.py: --runs, --sweep-runs and --lanes must be >= 1", file=sys.stderr)
+    from heli2dof.sim.ensemble import LANES
+
+    if a.runs < 1 or a.sweep_runs < 1 or (a.lanes is not None and not 1 <= a.lanes <= LANES):
+        print(f"ensemble.py: --runs and --sweep-runs must be >= 1 and --lanes from 1 to {LANES} (the compiled "
+              f"lane width), got --runs {a.runs}, --sweep-runs {a.sweep_runs}, --lanes {a.lanes}", file=sys.stderr)
         return 2
     try:
         measure(a)

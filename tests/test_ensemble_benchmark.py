@@ -73,3 +73,10 @@ def test_the_anchor_refuses_a_scenario_it_does_not_model(ensemble, runs, tmp_pat
     assert ensemble.unsupported(scs[0]) is None
     with pytest.raises(ensemble.BenchmarkError, match="loop.mode = continuous"):
         ensemble.write_parameters([scs[0], sampled], tmp_path / "runs.bin")
+
+
+@pytest.mark.parametrize("argv", [["--lanes", "17"], ["--lanes", "0"], ["--runs", "0"], ["--sweep-runs", "-1"]])
+def test_the_benchmark_refuses_what_it_cannot_measure_with_exit_2(ensemble, capsys, argv):
+    assert ensemble.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ensemble.py: ") and "Traceback" not in err and err.count("\n") == 1

@@ -163,6 +163,7 @@ def test_load_controller_by_module_name():
 # --------------------------------------------------------------------------- gymnasium
 def test_environment_passes_check_env_without_warnings():
     import gymnasium
+    import heli2dof.envs  # noqa: F401  (registers the environment; run alone, nothing else has)
     from gymnasium.utils.env_checker import check_env
 
     env = gymnasium.make("heli2dof/Heli2DOF-v0", scenario="case1_fair", overrides={"duration": 0.5})
@@ -174,6 +175,7 @@ def test_environment_passes_check_env_without_warnings():
 
 def test_pid_as_agent_equals_the_sampled_pid_run():
     import gymnasium
+    import heli2dof.envs  # noqa: F401  (registers the environment; run alone, nothing else has)
 
     sc = override(configure(_short(**{"duration": 3.0}), "pid"), {"loop.mode": "sampled",
                                                                  "sensor.counts_per_rev": [2048, 4096]})
@@ -201,6 +203,7 @@ def test_pid_as_agent_equals_the_sampled_pid_run():
 
 def test_environment_terminates_on_violation_and_reset_is_deterministic():
     import gymnasium
+    import heli2dof.envs  # noqa: F401  (registers the environment; run alone, nothing else has)
 
     # without the rig's range: full thrust would otherwise end the episode at the pitch stop first
     env = gymnasium.make("heli2dof/Heli2DOF-v0", scenario="case1_fair",

@@ -383,3 +383,19 @@ def test_sweep_runs_a_python_controller(tmp_path):
 
     with pytest.raises((SweepError, Exception), match="missing.py"):
         parse_spec(bad)
+
+
+def test_a_spec_with_infinite_values_writes_strict_json_and_resumes(tmp_path):
+    """``inf`` is a valid value of some keys (an unlimited input, a range open on one side); the
+    spec's JSON spells it as TOML does instead of failing in the JSON writer."""
+    p = tmp_path / "spec.toml"
+    p.write_text('scenario = "case1_fair"\ncontrollers = ["proposed"]\nsamples = 1\nseed = 0\n'
+                 '[set]\nduration = 0.1\n"plant.u_max" = inf\n'
+                 '[vary]\n"plant.yaw_range" = { grid = [[-1.0, inf], [-2.0, 2.0]] }\n')
+    out = tmp_path / "out"
+    s = execute(parse_spec(p), out, workers=1, max_runs=1, progress=False)
+    assert (s.ran, s.complete) == (1, False)
+    spec_json = json.loads((out / "spec.json").read_text(), parse_constant=lambda c: pytest.fail(c))
+    assert spec_json["set"]["plant.u_max"] == "inf" and spec_json["vary"][0]["grid"][0] == [-1.0, "inf"]
+    s = execute(parse_spec(p), out, workers=1, progress=False)  # the same hash: resumed, not refused
+    assert (s.already, s.ran, s.complete) == (1, 1, True)

@@ -198,3 +198,43 @@ def test_the_batch_key_sets_the_task_size_and_is_not_part_of_the_spec(tmp_path):
     assert [s["batch"] for s in sessions] == [1, 3]  # the key; then the default, capped: 12 runs left, 4 tasks
     with pytest.raises(SweepError, match=r"--batch 0: expected an integer >= 1"):
         execute(plain, tmp_path / "other", batch=0, progress=False)
+
+
+def test_an_interrupted_dask_sweep_cancels_every_task_in_flight(monkeypatch):
+    """Closing the row stream (an interrupt) cancels every submitted task, not only the first window."""
+    import time as _time
+
+    from distributed import Client, LocalCluster
+
+    from heli2dof.analysis import sweep_backends
+
+    def slow_task(payload, task):
+        _time.sleep(0.05 if task[0] < 5 else 0.5)
+        return [{"run": task[0]}]
+
+    monkeypatch.setattr(sweep_backends, "_batch_task", slow_task)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        submitted = []
+        real_submit = client.submit
+
+        def recording_submit(*args, **kwargs):
+            f = real_submit(*args, **kwargs)
+            submitted.append(f)
+            return f
+
+        monkeypatch.setattr(client, "submit", recording_submit)
+        rows = sweep_backends._dask_runner(client, {}, ([i] for i in range(40)))
+        assert next(rows) == {"run": 0}
+        for _ in range(4):  # each row consumed submits the next task: four beyond the first window
+            next(rows)
+        assert len(submitted) == 8 + 4
+        in_flight = [f for f in submitted if f.status == "pending"]
+        refills = [f for f in submitted[8:] if f.status == "pending"]
+        assert refills  # the tasks the old runner forgot
+        rows.close()
+        deadline = _time.monotonic() + 10.0
+        while _time.monotonic() < deadline and any(f.status == "pending" for f in in_flight):
+            _time.sleep(0.05)
+        # all cancelled, but for the one task the worker's thread had started (it cannot be stopped)
+        assert sum(f.status != "cancelled" for f in in_flight) <= 1, [f.status for f in in_flight]

@@ -112,16 +112,20 @@ def _dask_runner(client, payload: dict, tasks: Iterable[list[int]]) -> Iterable[
     nworkers = max(1, len(client.scheduler_info().get("workers", {})))
     window = 8 * nworkers
     it = iter(tasks)
-    futures = [client.submit(_batch_task, payload, task, pure=False) for task in itertools.islice(it, window)]
-    ac = as_completed(futures)
+    # every future in flight, so that an interrupt cancels all of them, not only the first window
+    pending = {client.submit(_batch_task, payload, task, pure=False) for task in itertools.islice(it, window)}
+    ac = as_completed(list(pending))
     try:
         for f in ac:
             rows = f.result()
+            pending.discard(f)
             f.release()
             yield from rows
             nxt = next(it, None)
             if nxt is not None:
-                ac.add(client.submit(_batch_task, payload, nxt, pure=False))
+                g = client.submit(_batch_task, payload, nxt, pure=False)
+                pending.add(g)
+                ac.add(g)
     finally:
-        for f in futures:
+        for f in pending:
             f.cancel()

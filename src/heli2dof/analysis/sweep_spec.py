@@ -135,15 +135,17 @@ class Spec:
         return scales, over
 
     def to_json(self) -> dict:
-        """The resolved spec (what the manifest's hash covers)."""
-        return {"format": FORMAT, "scenario": self.scenario, "controllers": list(self.controllers),
+        """The resolved spec (what the manifest's hash covers); an infinite value (``plant.u_max =
+        inf``, a range ``[-1.0, inf]``) as the string TOML spells it, since JSON has no infinity."""
+        return _toml_spelled_infinities({
+                "format": FORMAT, "scenario": self.scenario, "controllers": list(self.controllers),
                 "samples": self.samples, "seed": self.seed, "description": self.description,
                 "set": self.set, "scale": {k: list(v) for k, v in self.scale.items()},
                 "vary": [{"key": d.key, d.kind: list(d.args), **({"scale": d.scale} if d.scale else {})}
                          for d in self.vary],
                 "base_scenario": self.base_scenario, "controller_keys": self.controller_keys,
                 "noise_seed": self.noise_seed, **({"controller_paths": self.controller_paths}
-                                                   if self.controller_paths else {})}
+                                                   if self.controller_paths else {})})
 
     @property
     def sha256(self) -> str:
@@ -485,3 +487,15 @@ def _controller_keys(ctrls: list[str], base, fail) -> tuple[dict, dict]:
 
 def _scaled(v, s):
     return [float(x) * s for x in v] if isinstance(v, list) else float(v) * s
+
+
+def _toml_spelled_infinities(obj):
+    """``obj`` with every infinite float replaced by ``"inf"`` / ``"-inf"`` (lists, tuples and dicts
+    walked); NaN never reaches a spec (the validators refuse it)."""
+    if isinstance(obj, float) and math.isinf(obj):
+        return "inf" if obj > 0 else "-inf"
+    if isinstance(obj, dict):
+        return {k: _toml_spelled_infinities(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_toml_spelled_infinities(v) for v in obj]
+    return obj

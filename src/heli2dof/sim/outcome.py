@@ -57,8 +57,9 @@ class SimulationResult:
         barrier became singular: its state left the barrier's domain), ``"out_of_range"`` (a
         plant angle left ``plant.pitch_range`` / ``plant.yaw_range``), ``"diverged"`` or
         ``"controller_error"`` (a Python controller raised or returned an invalid command;
-        :attr:`message` says what); a real-time run (:mod:`heli2dof.rig`) also ``"safety_stop"``
-        (:attr:`message` the reason). Not whether the output constraint held: see
+        :attr:`message` says what); ``"safety_stop"`` for a run its safety supervisor ended: a
+        real-time run (:mod:`heli2dof.rig`), or a gymnasium episode ended at a constraint violation
+        (:mod:`heli2dof.envs`); :attr:`message` says why. Not whether the output constraint held: see
         :attr:`constraint_met`.
     event_time : float or None
         When a run that did not complete stopped, s.

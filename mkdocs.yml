@@ -33,7 +33,8 @@ plugins:
   - search
   - mkdocs-jupyter:
       include: ["tutorials/*.py"]
-      # the test suite executes the tutorials; `make docs` renders them with their outputs
+      # `make docs` (and so CI) executes the tutorials and renders them with their outputs; a cell
+      # that raises fails the build. `make test-all` runs them again within a time budget.
       execute: !ENV [HELI2DOF_DOCS_EXECUTE, true]
       allow_errors: false
       include_source: true

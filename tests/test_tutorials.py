@@ -21,6 +21,10 @@ def test_there_are_four_tutorials():
     assert len(TUTORIALS) >= 4, [t.name for t in TUTORIALS]
 
 
+# slow (1.5-3 min each on a loaded 2-core machine, a fifth of `make test`): CI's `make docs` executes every tutorial too
+# (mkdocs-jupyter, allow_errors: false), so a tutorial that fails still fails CI; this test adds
+# the time budget and the rule that a tutorial writes only into its own folder (`make test-all`)
+@pytest.mark.slow
 @pytest.mark.parametrize("path", TUTORIALS, ids=lambda p: p.stem)
 def test_tutorial_executes(path, tmp_path, monkeypatch):
     nb = jupytext.read(path)

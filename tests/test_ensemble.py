@@ -81,6 +81,22 @@ def test_batched_sampled_runs_equal_the_one_run_loop_bit_for_bit(name, structure
         _assert_same(batched, simulate(sc))
 
 
+def test_runs_whose_basis_needs_the_direct_form_equal_the_one_run_loop_bit_for_bit():
+    """The batched network computes h_q by the diagonal recurrence for every run and then redoes, alone,
+    a run whose exponents leave the recurrence's range (``BW_DIRECT``): here runs 1 and 3, whose
+    network.variance of 0.01 puts exp(E_0) below exp(-600) from t = 0 while the nodes nearest X
+    keep h_q near exp(-15): the recurrence would give 0 for them), among runs that keep it."""
+    runs = _runs({"controller.do_input": "applied"}, 5, base="case3", duration=0.5)
+    runs = [override(sc, {"network.variance": 0.01}) if k in (1, 3) else sc for k, sc in enumerate(runs)]
+    for k, (batched, sc) in enumerate(zip(simulate_batch(runs), runs)):
+        alone = simulate(sc)
+        _assert_same(batched, alone)
+        x0 = [alone.signals[0, alone.names.index(n)] for n in
+              ("theta", "psi", "theta_dot", "psi_dot", "theta_d", "psi_d", "theta_d_dot", "psi_d_dot")]
+        e0 = -sum((x - sc.network.centre_min) ** 2 for x in x0) / sc.network.variance
+        assert (e0 < -600.0) == (k in (1, 3)), (k, e0)
+
+
 def test_streamed_batched_runs_give_the_same_metrics_as_alone():
     runs = _runs({}, 3, duration=2.0)
     accs = [MetricsAccumulator(sc) for sc in runs]

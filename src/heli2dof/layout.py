@@ -205,10 +205,11 @@ NET_DIM = INPUT_DIM
 assert NET_DIM == NET_XD_DOT2 + 1
 #: The law's ``work``: what one part of the law hands the next (plant terms B, N of (6)-(7) at
 #: the measured state, the cross terms and filter rates, the network output W^T H), the
-#: scratch of the batched basis (``BW_A`` .. ``BW_DIRECT``), then X (``BW_X``, ``NET_DIM``
+#: scratch of the batched network (``BW_G1`` .. ``BW_DIRECT``: e2_i / M_Di of (46), the basis's
+#: recurrence and sums), then X (``BW_X``, ``NET_DIM``
 #: entries) and H(X) (``BW_H``, ``nodes`` entries).
 (BW_B1, BW_B2, BW_N11, BW_N12, BW_N21, BW_N22, BW_C1, BW_C2, BW_DAM1, BW_DAM2, BW_WH1, BW_WH2,
- BW_A, BW_S, BW_HQ, BW_RQ, BW_DMIN, BW_SUM, BW_DIRECT) = range(19)
+ BW_G1, BW_G2, BW_HQ, BW_RQ, BW_DMIN, BW_SUM, BW_DIRECT) = range(19)
 BW_X = 19
 BW_H = BW_X + NET_DIM
 #: The column of W_hat (``xc[XC_W + N_AXES q + W_PITCH / W_YAW]``) that drives each axis.

@@ -41,8 +41,8 @@ from .approximators import (
 from .atvblf import atvblf_bound, atvblf_cross, atvblf_virtual_control
 from ..errors import BarrierDomainError
 from ..layout import (  # noqa: F401 (P_*, XC_*, G_* re-exported: the law's layouts)
-    AXES, BACKSTEPPING_SIGNALS, BW_A, BW_B1, BW_B2, BW_C1, BW_C2, BW_DAM1, BW_DAM2, BW_DIRECT, BW_DMIN, BW_H, BW_HQ,
-    BW_N11, BW_N12, BW_N21, BW_N22, BW_RQ, BW_S, BW_SUM, BW_WH1, BW_WH2, BW_X, C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF1_DOT, C_QF2, C_QF2_DOT, C_QG1,
+    AXES, BACKSTEPPING_SIGNALS, BW_B1, BW_B2, BW_C1, BW_C2, BW_DAM1, BW_DAM2, BW_DIRECT, BW_DMIN, BW_H, BW_HQ,
+    BW_N11, BW_N12, BW_N21, BW_N22, BW_RQ, BW_SUM, BW_WH1, BW_WH2, BW_X, C_OMEGA, C_OMEGA_DOT, C_PSI, C_PSI_DOT, C_QF1, C_QF1_DOT, C_QF2, C_QF2_DOT, C_QG1,
     C_QG1_DOT, C_QG2, C_QG2_DOT, C_RECORD, C_T, C_THETA, C_THETA_DOT, C_UMAX1, C_UMAX2, C_UMIN1, C_UMIN2, C_XD1,
     C_XD2, C_XD_DOT1, C_XD_DOT2, CTX_Y_DOT, G_ALPHA1, G_ALPHA2, G_DHAT1, G_DHAT2, G_E21, G_E22, G_WNORM, G_XI1,
     G_XI2, N_AXES, NET_PSI, NET_PSI_DOT, NET_THETA, NET_THETA_DOT, NET_XD1, NET_XD2, NET_XD_DOT1, NET_XD_DOT2,

@@ -29,7 +29,7 @@ from numba import njit, types
 
 from .._jit import OPTIONS, fixed_width, inlined_kernel
 from ..layout import (
-    BW_DIRECT, BW_DMIN, BW_H, BW_HQ, BW_RQ, BW_SUM, BW_WH1, BW_WH2, BW_X, C_RECORD, G_E21, G_E22, G_WNORM,
+    BW_DIRECT, BW_DMIN, BW_G1, BW_G2, BW_H, BW_HQ, BW_RQ, BW_SUM, BW_WH1, BW_WH2, BW_X, C_RECORD, G_E21, G_E22, G_WNORM,
     LANE_STRUCTURE, N_AXES, NET_DIM, P_BASIS, P_CENTRES, P_DV, P_GAIN_W, P_MD1, P_MD2, P_NODES, P_RATIO, P_SIGMA_W,
     P_USE_NETWORK, P_V0, P_VARIANCE, W_PITCH, W_YAW, XC_W,
 )
@@ -85,20 +85,54 @@ def _direct_rbf(p, work, nodes, r):
 
 
 @inlined_kernel
-def rbf_diagonal_lanes(p, work, nodes, n):
-    """H(X) of (12) with the paper's diagonal centres for every run
-    (:func:`~heli2dof.controllers.approximators.rbf_basis_diagonal`, the same recurrence)."""
+def rbf_diagonal_network_lanes(p, xc, dxc, work, nodes, n):
+    """H(X) of (12) with the paper's diagonal centres, W^T H and the adaptive law (46) for every run,
+    in one pass over the nodes (:func:`~heli2dof.controllers.approximators.rbf_basis_diagonal`'s
+    recurrence, then :func:`~heli2dof.controllers.approximators.network_output` and
+    :func:`~heli2dof.controllers.approximators.weight_update`, each term in the same order as alone).
+
+    h_q is used where it is made and not stored: every row this loop touches in ``work`` is a
+    constant, so that LLVM can prove the runs' columns independent and vectorise it (with the row
+    ``BW_H + q`` stored, it could not: measured, the network took 82 ns a run). A run whose basis
+    needs the direct form (``BW_DIRECT``, rare) is computed again alone afterwards."""
     _diagonal_start(p, work, nodes, n)
     for q in range(nodes):
         for r in range(n):
             hq = work[BW_HQ, r]
             rq = work[BW_RQ, r]
-            work[BW_H + q, r] = hq
             work[BW_HQ, r] = hq * rq
             work[BW_RQ, r] = rq * p[P_RATIO, r]
+            w1 = xc[XC_W + N_AXES * q + W_PITCH, r]
+            w2 = xc[XC_W + N_AXES * q + W_YAW, r]
+            work[BW_WH1, r] += w1 * hq
+            work[BW_WH2, r] += w2 * hq
+            gain = p[P_GAIN_W, r]
+            sigma = p[P_SIGMA_W, r]
+            dxc[XC_W + N_AXES * q + W_PITCH, r] = gain * (hq * work[BW_G1, r] - sigma * w1)
+            dxc[XC_W + N_AXES * q + W_YAW, r] = gain * (hq * work[BW_G2, r] - sigma * w2)
     for r in range(n):
         if work[BW_DIRECT, r] != 0.0:  # rare: a run far outside the centres
             _direct_rbf(p, work, nodes, r)
+            work[BW_WH1, r] = 0.0
+            work[BW_WH2, r] = 0.0
+            _output_and_update(p, xc, dxc, work, nodes, r, r + 1)
+
+
+@inlined_kernel
+def _output_and_update(p, xc, dxc, work, nodes, r0, r1):
+    """W^T H into ``BW_WH*`` (added to what is there) and the adaptive law (46) into ``dxc`` for the
+    runs ``r0 <= r < r1``, from H(X) in ``work[BW_H:]``."""
+    for q in range(nodes):
+        for r in range(r0, r1):
+            h = work[BW_H + q, r]
+            w1 = xc[XC_W + N_AXES * q + W_PITCH, r]
+            w2 = xc[XC_W + N_AXES * q + W_YAW, r]
+            work[BW_WH1, r] += w1 * h
+            work[BW_WH2, r] += w2 * h
+            gain = p[P_GAIN_W, r]
+            sigma = p[P_SIGMA_W, r]
+            dxc[XC_W + N_AXES * q + W_PITCH, r] = gain * (h * work[BW_G1, r] - sigma * w1)
+            dxc[XC_W + N_AXES * q + W_YAW, r] = gain * (h * work[BW_G2, r] - sigma * w2)
 
 
 @inlined_kernel
@@ -140,25 +174,16 @@ def network_lanes(p, xc, dxc, sig, work, n):
             for r in range(n):
                 dxc[XC_W + j, r] = 0.0
         return
-    if p[P_BASIS, LANE_STRUCTURE] == 0.0:
-        rbf_diagonal_lanes(p, work, nodes, n)
-    else:
-        fls_lanes(p, work, nodes, n)
     for r in range(n):
         work[BW_WH1, r] = 0.0
         work[BW_WH2, r] = 0.0
-    for q in range(nodes):  # network_output
-        for r in range(n):
-            h = work[BW_H + q, r]
-            work[BW_WH1, r] += xc[XC_W + N_AXES * q + W_PITCH, r] * h
-            work[BW_WH2, r] += xc[XC_W + N_AXES * q + W_YAW, r] * h
-    for q in range(nodes):  # weight_update (46)
-        for r in range(n):
-            gain = p[P_GAIN_W, r]
-            sigma = p[P_SIGMA_W, r]
-            h = work[BW_H + q, r]
-            dxc[XC_W + N_AXES * q + W_PITCH, r] = gain * (h * (sig[G_E21, r] / p[P_MD1, r]) - sigma * xc[XC_W + N_AXES * q + W_PITCH, r])
-            dxc[XC_W + N_AXES * q + W_YAW, r] = gain * (h * (sig[G_E22, r] / p[P_MD2, r]) - sigma * xc[XC_W + N_AXES * q + W_YAW, r])
+        work[BW_G1, r] = sig[G_E21, r] / p[P_MD1, r]  # once per run, as weight_update does
+        work[BW_G2, r] = sig[G_E22, r] / p[P_MD2, r]
+    if p[P_BASIS, LANE_STRUCTURE] == 0.0:
+        rbf_diagonal_network_lanes(p, xc, dxc, work, nodes, n)
+    else:
+        fls_lanes(p, work, nodes, n)
+        _output_and_update(p, xc, dxc, work, nodes, 0, n)
 
 
 @njit(LANES_LAW_SIGNATURE, **OPTIONS)

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 
 from .. import vmath
-from .._jit import kernel
+from .._jit import inlined_kernel, kernel
 
 # Layout of the constraint parameter vector (time shift and bounds; heli2dof.layout, re-exported).
 from ..layout import (  # noqa: F401
@@ -35,7 +35,10 @@ def _powers(r, n):
     return vmath.pow(r, n), vmath.pow(r, n - 1.0)
 
 
-@kernel
+# inlined at numba's level: at LLVM's threshold (3000, heli2dof._jit) this function (cost 3825) stays a
+# call inside the lane loops' observation, and a loop with a call is not vectorised (measured: the
+# batched observation took 88 ns a run)
+@inlined_kernel
 def time_shift(t, t_x, t_y, mu_1, mu_2, m):
     """Time-shift function omega(t) of (16) and its time derivative.
 

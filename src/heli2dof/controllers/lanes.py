@@ -85,6 +85,22 @@ def _direct_rbf(p, work, nodes, r):
 
 
 @inlined_kernel
+def _node_terms(p, xc, dxc, work, q, r, h):
+    """Node ``q``'s terms for run ``r`` given its ``h = h_q``: its share of W^T H added into
+    ``BW_WH*`` (:func:`~heli2dof.controllers.approximators.network_output`) and its row of the
+    adaptive law (46) into ``dxc`` (:func:`~heli2dof.controllers.approximators.weight_update`,
+    with ``e2_i / M_Di`` from ``BW_G*``)."""
+    w1 = xc[XC_W + N_AXES * q + W_PITCH, r]
+    w2 = xc[XC_W + N_AXES * q + W_YAW, r]
+    work[BW_WH1, r] += w1 * h
+    work[BW_WH2, r] += w2 * h
+    gain = p[P_GAIN_W, r]
+    sigma = p[P_SIGMA_W, r]
+    dxc[XC_W + N_AXES * q + W_PITCH, r] = gain * (h * work[BW_G1, r] - sigma * w1)
+    dxc[XC_W + N_AXES * q + W_YAW, r] = gain * (h * work[BW_G2, r] - sigma * w2)
+
+
+@inlined_kernel
 def rbf_diagonal_network_lanes(p, xc, dxc, work, nodes, n):
     """H(X) of (12) with the paper's diagonal centres, W^T H and the adaptive law (46) for every run,
     in one pass over the nodes (:func:`~heli2dof.controllers.approximators.rbf_basis_diagonal`'s
@@ -102,14 +118,7 @@ def rbf_diagonal_network_lanes(p, xc, dxc, work, nodes, n):
             rq = work[BW_RQ, r]
             work[BW_HQ, r] = hq * rq
             work[BW_RQ, r] = rq * p[P_RATIO, r]
-            w1 = xc[XC_W + N_AXES * q + W_PITCH, r]
-            w2 = xc[XC_W + N_AXES * q + W_YAW, r]
-            work[BW_WH1, r] += w1 * hq
-            work[BW_WH2, r] += w2 * hq
-            gain = p[P_GAIN_W, r]
-            sigma = p[P_SIGMA_W, r]
-            dxc[XC_W + N_AXES * q + W_PITCH, r] = gain * (hq * work[BW_G1, r] - sigma * w1)
-            dxc[XC_W + N_AXES * q + W_YAW, r] = gain * (hq * work[BW_G2, r] - sigma * w2)
+            _node_terms(p, xc, dxc, work, q, r, hq)
     for r in range(n):
         if work[BW_DIRECT, r] != 0.0:  # rare: a run far outside the centres
             _direct_rbf(p, work, nodes, r)
@@ -124,15 +133,7 @@ def _output_and_update(p, xc, dxc, work, nodes, r0, r1):
     runs ``r0 <= r < r1``, from H(X) in ``work[BW_H:]``."""
     for q in range(nodes):
         for r in range(r0, r1):
-            h = work[BW_H + q, r]
-            w1 = xc[XC_W + N_AXES * q + W_PITCH, r]
-            w2 = xc[XC_W + N_AXES * q + W_YAW, r]
-            work[BW_WH1, r] += w1 * h
-            work[BW_WH2, r] += w2 * h
-            gain = p[P_GAIN_W, r]
-            sigma = p[P_SIGMA_W, r]
-            dxc[XC_W + N_AXES * q + W_PITCH, r] = gain * (h * work[BW_G1, r] - sigma * w1)
-            dxc[XC_W + N_AXES * q + W_YAW, r] = gain * (h * work[BW_G2, r] - sigma * w2)
+            _node_terms(p, xc, dxc, work, q, r, work[BW_H + q, r])
 
 
 @inlined_kernel

@@ -35,9 +35,10 @@ def _powers(r, n):
     return vmath.pow(r, n), vmath.pow(r, n - 1.0)
 
 
-# inlined at numba's level: at LLVM's threshold (3000, heli2dof._jit) this function (cost 3825) stays a
-# call inside the lane loops' observation, and a loop with a call is not vectorised (measured: the
-# batched observation took 88 ns a run)
+# inlined at numba's level: at LLVM's threshold (3000, heli2dof._jit) this function (cost 3825) stayed
+# a call inside the lane loops' observation, and a loop with a call is not vectorised. Inlined, the
+# batched observation went from 88 to 77 ns a run; it is still not vectorised (LLVM needs more
+# run-time overlap checks between its arrays than it allows: docs/science/speed.md)
 @inlined_kernel
 def time_shift(t, t_x, t_y, mu_1, mu_2, m):
     """Time-shift function omega(t) of (16) and its time derivative.

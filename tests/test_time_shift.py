@@ -131,3 +131,45 @@ def test_general_order_matches_formula(t, m):
     else:
         expected = math.exp(-(t - ty) ** (2 * m) / (2 * mu ** (2 * m)))
     assert w == pytest.approx(expected, rel=1e-12, abs=1e-300)
+
+
+def _branchy_time_shift(t, t_x, t_y, mu_1, mu_2, m):
+    """(16) as three branches, each computed only where it applies: the form time_shift had
+    before it was written with selects for the lane loops (the same operations per branch)."""
+    from heli2dof import vmath
+    from heli2dof.model.time_shift import _powers
+
+    n = 2.0 * m
+    if t < t_x:
+        tn = vmath.tan(math.pi * (t_x - t) / (2.0 * t_x))
+        if tn > 1e15:
+            return 0.0, 0.0
+        rn, rn1 = _powers(tn / mu_1, n)
+        w = vmath.exp(-0.5 * rn)
+        if w == 0.0:
+            return 0.0, 0.0
+        dtan = -(1.0 + tn * tn) * math.pi / (2.0 * t_x)
+        return w, -w * 0.5 * n * rn1 / mu_1 * dtan
+    if t < t_y:
+        return 1.0, 0.0
+    rn, rn1 = _powers((t - t_y) / mu_2, n)
+    w = vmath.exp(-0.5 * rn)
+    if w == 0.0:
+        return 0.0, 0.0
+    return w, -w * 0.5 * n * rn1 / mu_2
+
+
+@given(st.tuples(st.floats(0.0, 20.0), st.floats(0.0, 20.0)).map(lambda p: (p[0], p[0] + p[1])), mus, mus,
+       st.floats(0.0, 60.0), st.sampled_from([2.0, 1.0, 1.5, 3.0]))
+def test_the_select_form_equals_the_three_branches_bit_for_bit(win, mu1, mu2, t, m):
+    tx, ty = win
+    got = time_shift(t, tx, ty, mu1, mu2, m)
+    want = _branchy_time_shift(t, tx, ty, mu1, mu2, m)
+    assert [x.hex() for x in got] == [x.hex() for x in want]
+
+
+@pytest.mark.parametrize("t", [0.0, 1e-12, 2.5, 9.999999, 10.0, 29.9, 30.0, 30.1, 32.0, 45.0])
+def test_the_select_form_equals_the_three_branches_at_the_switching_times(t):
+    for m in (2.0, 1.5):
+        got = time_shift(t, 10.0, 30.0, 0.7, 0.7, m)
+        assert [x.hex() for x in got] == [x.hex() for x in _branchy_time_shift(t, 10.0, 30.0, 0.7, 0.7, m)]

@@ -25,6 +25,10 @@ from ..layout import (  # noqa: F401
     CON_QG_B1, CON_QG_B2, CON_TX, CON_TY, N_CON_PARAMS,
 )
 
+#: The order of the helicopter's model (second order per axis): the m of (16), whose exponent is
+#: 2m; the default of ``constraint.order``.
+SYSTEM_ORDER = 2.0
+
 
 @kernel
 def _powers(r, n):
@@ -35,10 +39,11 @@ def _powers(r, n):
     return vmath.pow(r, n), vmath.pow(r, n - 1.0)
 
 
-# inlined at numba's level: at LLVM's threshold (3000, heli2dof._jit) this function (cost 3825) stayed
-# a call inside the lane loops' observation, and a loop with a call is not vectorised. Inlined, the
-# batched observation went from 88 to 77 ns a run; it is still not vectorised (LLVM needs more
-# run-time overlap checks between its arrays than it allows: docs/science/speed.md)
+# inlined at numba's level: at LLVM's threshold (3000, heli2dof._jit) this function stayed a call
+# inside the lane loops' observation, and a loop with a call is not vectorised. Written with selects
+# after the flat part's early return, so that a vectorised loop (where every branch is computed for
+# every lane) computes one tan and one exp, not one per branch: measured, the batched observation
+# went from 77-120 to ... ns a run (docs/science/speed.md); each branch's arithmetic is what it was.
 @inlined_kernel
 def time_shift(t, t_x, t_y, mu_1, mu_2, m):
     """Time-shift function omega(t) of (16) and its time derivative.
@@ -58,28 +63,22 @@ def time_shift(t, t_x, t_y, mu_1, mu_2, m):
     -------
     (omega, omega_dot) : tuple of float
     """
-    n = 2.0 * m
-    if t < t_x:
-        a = math.pi * (t_x - t) / (2.0 * t_x)
-        tn = vmath.tan(a)
-        if tn > 1e15:  # at t = 0 tan(pi/2) is finite in floating point; omega is 0 there
-            return 0.0, 0.0
-        r = tn / mu_1
-        rn, rn1 = _powers(r, n)
-        w = vmath.exp(-0.5 * rn)
-        if w == 0.0:
-            return 0.0, 0.0
-        # d/dt tan(a) = -sec^2(a) pi / (2 t_x); d omega/dt = -omega * (n/2) r^(n-1) / mu_1 * dtan/dt
-        dtan = -(1.0 + tn * tn) * math.pi / (2.0 * t_x)
-        return w, -w * 0.5 * n * rn1 / mu_1 * dtan
-    if t < t_y:
+    if t_x <= t < t_y:
         return 1.0, 0.0
-    r = (t - t_y) / mu_2
+    n = 2.0 * m
+    rising = t < t_x
+    # rising: r = tan(a) / mu_1 with a = pi (t_x - t) / (2 t_x); decaying: r = (t - t_y) / mu_2
+    tn = vmath.tan(math.pi * (t_x - t) / (2.0 * t_x)) if rising else 0.0
+    r = tn / mu_1 if rising else (t - t_y) / mu_2
     rn, rn1 = _powers(r, n)
     w = vmath.exp(-0.5 * rn)
-    if w == 0.0:
-        return 0.0, 0.0
-    return w, -w * 0.5 * n * rn1 / mu_2
+    # d omega/dt = -omega (n/2) r^(n-1) dr/dt; rising: dr/dt = dtan/dt / mu_1 with
+    # d/dt tan(a) = -sec^2(a) pi / (2 t_x); decaying: dr/dt = 1 / mu_2
+    dw = -w * 0.5 * n * rn1 / (mu_1 if rising else mu_2)
+    dw = dw * (-(1.0 + tn * tn) * math.pi / (2.0 * t_x)) if rising else dw
+    # at t = 0 tan(pi/2) is finite in floating point; omega is 0 there
+    zero = (rising and tn > 1e15) or w == 0.0
+    return (0.0, 0.0) if zero else (w, dw)
 
 
 @kernel

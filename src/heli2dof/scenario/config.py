@@ -40,7 +40,7 @@ def choices() -> dict[str, tuple[str, ...]]:
 from ..model.plant import DEFAULT_UNCERTAINTY, PAPER, PRESETS, PlantParameters, perturbed
 from ..model.reference import N_REF_PARAMS
 from ..model.thrust import QUADRATIC_GAIN, THRUST_MODES
-from ..model.time_shift import N_CON_PARAMS
+from ..model.time_shift import N_CON_PARAMS, SYSTEM_ORDER
 
 def _check_uncertainty(u) -> None:
     _normalise(u)
@@ -168,7 +168,7 @@ class Constraint:
     T_y: float = 30.0
     mu_1: float = 0.7
     mu_2: float = 0.7
-    order: float = 2.0
+    order: float = SYSTEM_ORDER
     Qf_a: Pair = (0.08, 0.08)
     Qf_b: Pair = (0.02, 0.02)
     Qg_a: Pair = (0.09, 0.09)

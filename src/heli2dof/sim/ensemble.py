@@ -175,7 +175,7 @@ def _continuous(items: list, sinks: list) -> list:
 
     from ..controllers.lanes import LANE_LAWS
     from ..layout import N_LOOP
-    from .ensemble_loop import N_IWS, N_OUT, OUT_EVENT, continuous_lanes_workspace_rows, integrate_continuous_lanes
+    from .ensemble_loop import N_IWS, N_OUT, OUT_EVENT, continuous_lanes_buffers, integrate_continuous_lanes
     from .loop import new_accumulator
 
     loops = [item[1] for item in items]
@@ -190,7 +190,7 @@ def _continuous(items: list, sinks: list) -> list:
     nr = N_LOOP + n_sig
     rec = np.zeros((n_total // every + 1 if keep else chunk // every + 2, nr, LANES))
     acc = _stack([new_accumulator() for _ in loops])
-    ws = np.zeros((continuous_lanes_workspace_rows(y.shape[0], nr, n_sig), LANES))
+    bufs = continuous_lanes_buffers(y.shape[0], nr, n_sig, LANES)
     iws = np.zeros((N_IWS, LANES), dtype=np.int64)
     out = np.zeros((N_OUT, LANES))
     out[OUT_EVENT] = -1.0
@@ -202,7 +202,7 @@ def _continuous(items: list, sinks: list) -> list:
         first = 0 if keep else -(-i // every)
         was_running = out[OUT_EVENT] < 0.0
         running = integrate_continuous_lanes(law, y, i, stop, n_total, dt, every, rec, first, acc, model, p, work,
-                                             n_sig, ws, iws, out, n)
+                                             n_sig, bufs, iws, out, n)
         if not keep:
             _stream(sinks, rec, first, i, stop, n_total, every, dt, out, was_running)
         if running == 0 or stop == n_total:

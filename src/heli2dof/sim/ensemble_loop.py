@@ -34,12 +34,16 @@ from .._jit import OPTIONS, fixed_width, inlined_kernel
 from ..controllers.base import EV_DIVERGED, EV_OK, EV_RANGE_PITCH
 from ..controllers.lanes import LANES_LAW_SIGNATURE
 from ..layout import (
-    C_PSI, C_PSI_DOT, C_RECORD, C_THETA, C_THETA_DOT, H_OWN, H_U1, H_U2, M_AP, M_CON, M_ENV, M_PLANT, M_REF,
-    MEAS_Y1, MEAS_Y1_DOT, MEAS_Y2, MEAS_Y2_DOT, N_CTX, N_LOOP, N_MEAS, N_MODEL, N_PLANT_STATE, O_Y1, O_Y1_DOT,
-    O_Y2, O_Y2_DOT, S_AMOUNT, S_OWN, S_U1, S_U2, XP_THETA,
+    CON_ORDER, C_PSI, C_PSI_DOT, C_RECORD, C_THETA, C_THETA_DOT, H_OWN, H_U1, H_U2, M_AP, M_CON, M_ENV, M_PLANT, M_REF,
+    MEAS_Y1, MEAS_Y1_DOT, MEAS_Y2, MEAS_Y2_DOT, N_CTX, N_LOOP, N_MEAS, N_MODEL, N_PLANT_STATE, O_MARGIN1, O_MARGIN2,
+    O_Y1, O_Y1_DOT, O_Y2, O_Y2_DOT, S_AMOUNT, S_OWN, S_U1, S_U2, XP_THETA,
 )
 from ..components.sensor import sense
-from .loop import N_RK4_VECTORS, _out_of_range, _plant_rk4, _rk4_views, _track_violation, observe, plant_rhs
+from ..model.time_shift import SYSTEM_ORDER
+from .loop import (
+    N_RK4_VECTORS, _out_of_range, _plant_rk4, _rk4_views, _track_violation, observe, observe_context, observed_row,
+    plant_rhs,
+)
 
 _LANES_LAW = FunctionType(LANES_LAW_SIGNATURE)
 _A1 = types.float64[::1]
@@ -60,12 +64,39 @@ N_IWS = 3
 #: margins, and the amount of a failing stage.
 WS_MARGIN1, WS_MARGIN2, WS_STAGE_AMOUNT = range(3)
 N_WS_ROWS = 3
+#: The continuous loop keeps ``ctx`` and those rows in one block, ``ctx`` first: the observation
+#: pass then writes one array at constant row offsets (``CM_MARGIN*``), which LLVM vectorises;
+#: with the margins a second array it needed more run-time overlap checks than it allows and
+#: left the pass scalar (measured: 77 ns a run and stage).
+CM_MARGIN1, CM_MARGIN2 = N_CTX + WS_MARGIN1, N_CTX + WS_MARGIN2
 
 
-def continuous_lanes_workspace_rows(n_state: int, row_width: int, n_sig: int) -> int:
-    """Rows of the ``ws`` buffer of :func:`integrate_continuous_lanes`: the row and a scratch row,
-    ``ctx``, ``sig``, the RK4 stages and the stage state, the margins and the stage amount."""
-    return 2 * row_width + N_CTX + S_OWN + n_sig + N_RK4_VECTORS * n_state + N_WS_ROWS
+#: The scratch arrays of :func:`integrate_continuous_lanes`, in the tuple ``bufs``
+#: (:func:`continuous_lanes_buffers`): the row, a scratch row for the intermediate stages, ``ctx``
+#: with the margins and the stage amount behind it (``CM_*``), ``sig``, the four RK4 stages, the
+#: stage state.
+B_ROW, B_SCRATCH, B_CM, B_SIG, B_K1, B_K2, B_K3, B_K4, B_YT = range(9)
+N_CONTINUOUS_BUFFERS = 9
+
+
+def continuous_lanes_buffers(n_state: int, row_width: int, n_sig: int, lanes: int) -> tuple:
+    """Zeroed scratch arrays of :func:`integrate_continuous_lanes` (``B_*``), each ``(rows, lanes)``.
+
+    Separate allocations, not views of one buffer: LLVM checks at run time that a vectorised
+    loop's arrays do not overlap, and it checks views of one allocation as one range, which
+    overlaps itself, so that every loop writing one view and reading another ran its scalar
+    fallback (measured: the intermediate stages' observation 92 -> 37 ns a run, the plant
+    65 -> 23 ns, the whole batch 766x -> 1131x real time, in a profile of the loop).
+    """
+    import numpy as np
+
+    rows = [0] * N_CONTINUOUS_BUFFERS
+    rows[B_ROW] = rows[B_SCRATCH] = row_width
+    rows[B_CM] = N_CTX + N_WS_ROWS
+    rows[B_SIG] = S_OWN + n_sig
+    for b in (B_K1, B_K2, B_K3, B_K4, B_YT):
+        rows[b] = n_state
+    return tuple(np.zeros((k, lanes)) for k in rows)
 
 
 @inlined_kernel
@@ -88,21 +119,45 @@ def _finite_columns(a, flag, n):
 
 
 @inlined_kernel
-def _rhs_lanes(t, y, law, model, p, ctx, sig, work, dy, row, margins, law_ev, n):
-    """:func:`heli2dof.sim.loop.continuous_rhs` for every run (the law and the plant are evaluated
-    for every run; the bookkeeping decides which of it counts)."""
-    plant, env, ap, ref, con = fixed_width(model[M_PLANT]).T, fixed_width(model[M_ENV]).T, fixed_width(model[M_AP]).T, fixed_width(model[M_REF]).T, fixed_width(model[M_CON]).T
-    yt, ct, rt, dyt = fixed_width(y).T, fixed_width(ctx).T, fixed_width(row).T, fixed_width(dy).T
+def _all_of_order(con, n, order):
+    """Whether every run's constraint has the order ``order`` (``con`` transposed, ``(N, fields)``)."""
     for r in range(n):
-        m1, m2 = observe(t, yt[r], ref[r], con[r], env[r], rt[r], ct[r])
-        margins[WS_MARGIN1, r] = m1
-        margins[WS_MARGIN2, r] = m2
-    law(ctx, p, y[N_PLANT_STATE:], dy[N_PLANT_STATE:], sig, work, law_ev, n)
+        if con[r][CON_ORDER] != order:
+            return False
+    return True
+
+
+@inlined_kernel
+def _rhs_lanes(t, y, law, model, p, cm, sig, work, dy, row, law_ev, n, full_row):
+    """:func:`heli2dof.sim.loop.continuous_rhs` for every run (the law and the plant are evaluated
+    for every run; the bookkeeping decides which of it counts). ``cm`` is ``ctx`` with the margins
+    behind it (``CM_MARGIN*``). The row's observed and law parts are written only when
+    ``full_row`` (the step's first stage): an intermediate stage's row is read for its margins
+    alone, and only when that stage stopped the run (:func:`_stage_events` puts them there)."""
+    plant, env, ap, ref, con = fixed_width(model[M_PLANT]).T, fixed_width(model[M_ENV]).T, fixed_width(model[M_AP]).T, fixed_width(model[M_REF]).T, fixed_width(model[M_CON]).T
+    yt, cmt, rt, dyt = fixed_width(y).T, fixed_width(cm).T, fixed_width(row).T, fixed_width(dy).T
+    if _all_of_order(con, n, SYSTEM_ORDER):
+        for r in range(n):
+            c = cmt[r]
+            m1, m2 = observe_context(t, yt[r], ref[r], con[r], env[r], c, SYSTEM_ORDER)
+            c[CM_MARGIN1] = m1
+            c[CM_MARGIN2] = m2
+    else:
+        for r in range(n):
+            c = cmt[r]
+            m1, m2 = observe_context(t, yt[r], ref[r], con[r], env[r], c, con[r][CON_ORDER])
+            c[CM_MARGIN1] = m1
+            c[CM_MARGIN2] = m2
+    law(cm[:N_CTX], p, y[N_PLANT_STATE:], dy[N_PLANT_STATE:], sig, work, law_ev, n)
     for r in range(n):
         plant_rhs(t, yt[r], sig[S_U1, r], sig[S_U2, r], plant[r], env[r], ap[r], dyt[r], rt[r])
-    for j in range(sig.shape[0] - S_OWN):
+    if full_row:
         for r in range(n):
-            row[N_LOOP + j, r] = sig[S_OWN + j, r]
+            c = cmt[r]
+            observed_row(yt[r], c, c[CM_MARGIN1], c[CM_MARGIN2], rt[r])
+        for j in range(sig.shape[0] - S_OWN):
+            for r in range(n):
+                row[N_LOOP + j, r] = sig[S_OWN + j, r]
 
 
 @inlined_kernel
@@ -126,36 +181,32 @@ def _stage_events(t_end, margins, law_ev, sig, scratch, acc, con, out, iws, n):
         elif law_ev[r] != EV_OK:
             iws[IW_STAGE, r] = law_ev[r]
             margins[WS_STAGE_AMOUNT, r] = sig[S_AMOUNT, r]
+            st[r][O_MARGIN1] = margins[WS_MARGIN1, r]  # the only part of this stage's row that is read
+            st[r][O_MARGIN2] = margins[WS_MARGIN2, r]
             _track_violation(t_end, st[r], at[r], ct[r])
 
 
-@njit(_I(_LANES_LAW, _A2, _I, _I, _I, types.float64, _I, _A3, _I, _A2, _MODEL, _A2, _A2, _I, _A2, _I2, _A2, _I),
-      **OPTIONS)
+@njit(_I(_LANES_LAW, _A2, _I, _I, _I, types.float64, _I, _A3, _I, _A2, _MODEL, _A2, _A2, _I,
+         types.UniTuple(_A2, N_CONTINUOUS_BUFFERS), _I2, _A2, _I), **OPTIONS)
 def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_every, rec, row0, acc, model, p, work,
-                               n_sig, ws, iws, out, n):
+                               n_sig, bufs, iws, out, n):
     """Advance the ``n`` runs of ``y`` (``(n_state, N)``) by RK4 from step ``i_start`` to ``i_stop``:
     :func:`heli2dof.sim.loop.integrate_continuous` for each run (see there for ``rec``, ``row0``,
     ``record_every``), run ``r`` recorded into ``rec[:, :, r]``. A run that stops gets
-    ``out[:, r] = (event, step, amount)`` and is left alone from then on; ``ws`` is scratch of
-    :func:`continuous_lanes_workspace_rows` rows, ``iws`` of ``N_IWS`` rows. Returns how many
-    runs are still going.
+    ``out[:, r] = (event, step, amount)`` and is left alone from then on; ``bufs`` is the scratch
+    of :func:`continuous_lanes_buffers`, ``iws`` of ``N_IWS`` rows. Returns how many runs are
+    still going.
     """
     con = model[M_CON]
-    y, ws, iws, out, acc = fixed_width(y), fixed_width(ws), fixed_width(iws), fixed_width(out), fixed_width(acc)
+    y, iws, out, acc = fixed_width(y), fixed_width(iws), fixed_width(out), fixed_width(acc)
     nst = y.shape[0]
     nr = rec.shape[1]
-    b = 0
-    row = ws[b:b + nr]
-    b += nr
-    scratch = ws[b:b + nr]
-    b += nr
-    ctx = ws[b:b + N_CTX]
-    b += N_CTX
-    sig = ws[b:b + S_OWN + n_sig]
-    b += S_OWN + n_sig
-    k1, k2, k3, k4, yt = _rk4_views(ws, b, nst)
-    b += N_RK4_VECTORS * nst
-    margins = ws[b:b + N_WS_ROWS]
+    row, scratch = fixed_width(bufs[B_ROW]), fixed_width(bufs[B_SCRATCH])
+    cm, sig = fixed_width(bufs[B_CM]), fixed_width(bufs[B_SIG])
+    k1, k2, k3, k4 = fixed_width(bufs[B_K1]), fixed_width(bufs[B_K2]), fixed_width(bufs[B_K3]), fixed_width(bufs[B_K4])
+    yt = fixed_width(bufs[B_YT])
+    ctx = cm[:N_CTX]
+    margins = cm[N_CTX:]
     law_ev = iws[IW_LAW]
     y_t, rowt, acct, cont, envt, ytt = fixed_width(y).T, fixed_width(row).T, fixed_width(acc).T, fixed_width(con).T, fixed_width(model[M_ENV]).T, fixed_width(yt).T
     running = 0
@@ -176,7 +227,7 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
                 if ev != EV_OK:
                     _stop(out, r, float(ev), float(i), y_t[r][XP_THETA + (ev - EV_RANGE_PITCH)])
                     running -= 1
-        _rhs_lanes(t, y, law, model, p, ctx, sig, work, k1, row, margins, law_ev, n)
+        _rhs_lanes(t, y, law, model, p, cm, sig, work, k1, row, law_ev, n, True)
         _finite_columns(row, iws[IW_FINITE], n)
         for r in range(n):
             if out[OUT_EVENT, r] >= 0.0:
@@ -203,13 +254,13 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
             ctx[C_RECORD, r] = 0.0
             iws[IW_STAGE, r] = EV_OK
         _stage(y, k1, 0.5 * dt, yt, n)
-        _rhs_lanes(t + 0.5 * dt, yt, law, model, p, ctx, sig, work, k2, scratch, margins, law_ev, n)
+        _rhs_lanes(t + 0.5 * dt, yt, law, model, p, cm, sig, work, k2, scratch, law_ev, n, False)
         _stage_events(t + dt, margins, law_ev, sig, scratch, acc, con, out, iws, n)
         _stage(y, k2, 0.5 * dt, yt, n)
-        _rhs_lanes(t + 0.5 * dt, yt, law, model, p, ctx, sig, work, k3, scratch, margins, law_ev, n)
+        _rhs_lanes(t + 0.5 * dt, yt, law, model, p, cm, sig, work, k3, scratch, law_ev, n, False)
         _stage_events(t + dt, margins, law_ev, sig, scratch, acc, con, out, iws, n)
         _stage(y, k3, dt, yt, n)
-        _rhs_lanes(t + dt, yt, law, model, p, ctx, sig, work, k4, scratch, margins, law_ev, n)
+        _rhs_lanes(t + dt, yt, law, model, p, cm, sig, work, k4, scratch, law_ev, n, False)
         _stage_events(t + dt, margins, law_ev, sig, scratch, acc, con, out, iws, n)
         for j in range(nst):
             for r in range(n):

@@ -84,41 +84,20 @@ _MODEL = types.UniTuple(_A, N_MODEL)
 
 
 @inlined_kernel
-def observe(t, xp, ref, con, env, row, ctx):
-    """Reference, constraint and true state at ``t`` into ``row`` (loop part) and ``ctx``
-    (with the true state as the measurement); returns the constraint margins ``(m1, m2)``."""
+def observe_context(t, xp, ref, con, env, ctx, order):
+    """Reference, constraint and true state at ``t`` into ``ctx`` (with the true state as the
+    measurement); returns the constraint margins ``(m1, m2)``. ``order`` is the constraint's
+    ``con[CON_ORDER]`` (the m of (16)), an argument so that the lane loops can pass the usual 2
+    as a constant (a vectorised loop computes every branch of the time shift's powers for every
+    run: ``pow`` for a general order, which dominated its cost). :func:`observe` without the row:
+    the lane loops write the row in a pass of their own (:func:`observed_row`), so that this pass
+    writes one array and LLVM can vectorise it across runs."""
     th, ps, thd, psd = xp[XP_THETA], xp[XP_PSI], xp[XP_THETA_DOT], xp[XP_PSI_DOT]
     xd1, xd2, xdd1, xdd2, xddd1, xddd2 = reference(t, ref)  # Section IV
-    om, om_dot = time_shift(t, con[CON_TX], con[CON_TY], con[CON_MU1], con[CON_MU2], con[CON_ORDER])  # (16)
+    om, om_dot = time_shift(t, con[CON_TX], con[CON_TY], con[CON_MU1], con[CON_MU2], order)  # (16)
     qf1, qf1_dot, qf2, qf2_dot, qg1, qg1_dot, qg2, qg2_dot = constraint_bounds(t, con)
-    z1 = th - xd1
-    z2 = ps - xd2
-    m1 = barrier_margin(z1, om, qf1, qg1)
-    m2 = barrier_margin(z2, om, qf2, qg2)
-    row[O_THETA] = th
-    row[O_PSI] = ps
-    row[O_THETA_DOT] = thd
-    row[O_PSI_DOT] = psd
-    row[O_THETA_D] = xd1
-    row[O_PSI_D] = xd2
-    row[O_THETA_D_DOT] = xdd1
-    row[O_PSI_D_DOT] = xdd2
-    row[O_THETA_D_DDOT] = xddd1
-    row[O_PSI_D_DDOT] = xddd2
-    row[O_E11] = z1
-    row[O_E12] = z2
-    row[O_OMEGA] = om
-    row[O_OMEGA_DOT] = om_dot
-    row[O_QF1] = qf1
-    row[O_QF2] = qf2
-    row[O_QG1] = qg1
-    row[O_QG2] = qg2
-    row[O_MARGIN1] = m1
-    row[O_MARGIN2] = m2
-    row[O_Y1] = th
-    row[O_Y2] = ps
-    row[O_Y1_DOT] = thd
-    row[O_Y2_DOT] = psd
+    m1 = barrier_margin(th - xd1, om, qf1, qg1)
+    m2 = barrier_margin(ps - xd2, om, qf2, qg2)
     ctx[C_T] = t
     ctx[C_THETA] = th
     ctx[C_PSI] = ps
@@ -144,6 +123,48 @@ def observe(t, xp, ref, con, env, row, ctx):
     ctx[C_UMIN2] = env[ENV_UMIN2]
     ctx[C_UMAX1] = env[ENV_UMAX1]
     ctx[C_UMAX2] = env[ENV_UMAX2]
+    return m1, m2
+
+
+@inlined_kernel
+def observed_row(xp, ctx, m1, m2, row):
+    """The loop part of ``row`` (the state, reference, errors, time shift, bounds, margins) from the
+    state ``xp``, the ``ctx`` that :func:`observe_context` wrote at the same instant and its
+    margins: the values :func:`observe` writes, bit for bit (the errors ``z = y - x_d`` are the
+    same subtraction)."""
+    th, ps = xp[XP_THETA], xp[XP_PSI]
+    row[O_THETA] = th
+    row[O_PSI] = ps
+    row[O_THETA_DOT] = xp[XP_THETA_DOT]
+    row[O_PSI_DOT] = xp[XP_PSI_DOT]
+    row[O_THETA_D] = ctx[C_XD1]
+    row[O_PSI_D] = ctx[C_XD2]
+    row[O_THETA_D_DOT] = ctx[C_XD_DOT1]
+    row[O_PSI_D_DOT] = ctx[C_XD_DOT2]
+    row[O_THETA_D_DDOT] = ctx[C_XD_DDOT1]
+    row[O_PSI_D_DDOT] = ctx[C_XD_DDOT2]
+    row[O_E11] = th - ctx[C_XD1]
+    row[O_E12] = ps - ctx[C_XD2]
+    row[O_OMEGA] = ctx[C_OMEGA]
+    row[O_OMEGA_DOT] = ctx[C_OMEGA_DOT]
+    row[O_QF1] = ctx[C_QF1]
+    row[O_QF2] = ctx[C_QF2]
+    row[O_QG1] = ctx[C_QG1]
+    row[O_QG2] = ctx[C_QG2]
+    row[O_MARGIN1] = m1
+    row[O_MARGIN2] = m2
+    row[O_Y1] = th
+    row[O_Y2] = ps
+    row[O_Y1_DOT] = xp[XP_THETA_DOT]
+    row[O_Y2_DOT] = xp[XP_PSI_DOT]
+
+
+@inlined_kernel
+def observe(t, xp, ref, con, env, row, ctx):
+    """Reference, constraint and true state at ``t`` into ``row`` (loop part) and ``ctx``
+    (with the true state as the measurement); returns the constraint margins ``(m1, m2)``."""
+    m1, m2 = observe_context(t, xp, ref, con, env, ctx, con[CON_ORDER])
+    observed_row(xp, ctx, m1, m2, row)
     return m1, m2
 
 

@@ -108,15 +108,16 @@ def test_streamed_batched_runs_give_the_same_metrics_as_alone():
         assert acc.result(res) | {"wall_time": 0} == alone_acc.result(alone) | {"wall_time": 0}
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=16, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(n=st.integers(1, 6), ranges=st.lists(st.floats(0.36, 0.9), min_size=6, max_size=6),
-       tight=st.lists(st.booleans(), min_size=6, max_size=6))
-def test_runs_that_stop_at_different_times_leave_the_others_unchanged(n, ranges, tight):
+       tight=st.lists(st.booleans(), min_size=6, max_size=6), sampled=st.booleans())
+def test_runs_that_stop_at_different_times_leave_the_others_unchanged(n, ranges, tight, sampled):
     """Some runs leave a narrowed pitch range (out_of_range) or a tightened constraint
-    (barrier_singular) at different times; every run, stopped or not, is as alone."""
+    (barrier_singular) at different times, in either loop mode; every run, stopped or not, is as
+    alone (the tube and window violations of the stopping step included)."""
     runs = []
     for k in range(n):
-        over = {"plant.pitch_range": [-1.5, ranges[k]]}
+        over = {"plant.pitch_range": [-1.5, ranges[k]]} | (SAMPLED if sampled else {})
         if tight[k]:
             over |= {"constraint.T_x": 0.6, "constraint.T_y": 1.4, "constraint.Qf_a": [0.03, 0.03],
                      "constraint.Qf_b": [0.01, 0.01], "constraint.Qg_a": [0.03, 0.03], "constraint.Qg_b": [0.01, 0.01]}

@@ -123,7 +123,16 @@ def law_front(ctx, p, xc, sig, work):
     """The law up to the network: plant terms (6)-(7) at the measured state, the barrier (18) and
     virtual control (38) (or the ATVBLF's, or none), e2 (23), the DSC filter rate (40), and the
     network input X. Results in ``work`` (``BW_*``) and ``sig`` (``G_XI*``, ``G_ALPHA*``,
-    ``G_E2*``). Branch-free across runs of one structure (``P_BARRIER`` is the same in a batch)."""
+    ``G_E2*``)."""
+    law_front_with(ctx, p, xc, sig, work, p[P_BARRIER])
+
+
+@inlined_kernel
+def law_front_with(ctx, p, xc, sig, work, bar):
+    """:func:`law_front` with the barrier's code ``bar`` (``BARRIER_CODES``, ``p[P_BARRIER]``) as an
+    argument: the batched law passes it as a constant, the same for every run of a batch, so that
+    a loop over runs computes one barrier's arithmetic (vectorised, a loop computes every branch
+    for every run and selects: all three barriers; measured, 69 ns a run a call)."""
     th = ctx[C_THETA]
     ps = ctx[C_PSI]
     thd = ctx[C_THETA_DOT]
@@ -140,7 +149,6 @@ def law_front(ctx, p, xc, sig, work):
     qg2 = ctx[C_QG2]
     z1 = th - xd1
     z2 = ps - xd2
-    bar = p[P_BARRIER]
     b1, b2, n11, n12, n21, n22 = plant_terms(p[P_PLANT:P_CENTRES], th, ps, thd, psd)
     k1_1 = p[P_K1_1]
     k1_2 = p[P_K1_2]

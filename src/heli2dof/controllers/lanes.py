@@ -31,11 +31,12 @@ from .._jit import OPTIONS, fixed_width, inlined_kernel
 from ..layout import (
     BW_DIRECT, BW_DMIN, BW_G1, BW_G2, BW_H, BW_HQ, BW_RQ, BW_SUM, BW_WH1, BW_WH2, BW_X, C_RECORD, G_E21, G_E22, G_WNORM,
     LANE_STRUCTURE, N_AXES, NET_DIM, P_BASIS, P_CENTRES, P_DV, P_GAIN_W, P_MD1, P_MD2, P_NODES, P_RATIO, P_SIGMA_W,
-    P_USE_NETWORK, P_V0, P_VARIANCE, W_PITCH, W_YAW, XC_W,
+    P_BARRIER, P_USE_NETWORK, P_V0, P_VARIANCE, W_PITCH, W_YAW, XC_W,
 )
+from ..codes import BARRIER_CODES
 from ..vmath import exp  # the exp of controllers.approximators: the same bits as a run alone
 from .approximators import weight_norm
-from .backstepping import domain_event, law_back, law_front
+from .backstepping import domain_event, law_back, law_front_with
 from .linear import lqr_law, pid_law, smc_law
 
 _A2 = types.float64[:, ::1]
@@ -45,6 +46,11 @@ LANES_LAW_SIGNATURE = types.void(_A2, _A2, _A2, _A2, _A2, _A2, types.int64[::1],
 #: The diagonal basis falls back to the direct form beyond these exponents (as
 #: :func:`heli2dof.controllers.approximators.rbf_basis_diagonal`).
 _EXPONENT_LIMIT = 600.0
+
+#: The barriers' codes as floats (``p[P_BARRIER]``), the compile-time constants of the batched law.
+BARRIER_TIME_SHIFT = float(BARRIER_CODES["time_shift"])
+BARRIER_ATVBLF = float(BARRIER_CODES["atvblf"])
+BARRIER_NONE = float(BARRIER_CODES["none"])
 
 
 @inlined_kernel
@@ -195,8 +201,16 @@ def backstepping_lanes(ctx, p, xc, dxc, sig, work, ev, n):
     ct, pt, xt, dxt, st, wt = fixed_width(ctx).T, fixed_width(p).T, fixed_width(xc).T, fixed_width(dxc).T, fixed_width(sig).T, fixed_width(work).T
     for r in range(n):
         ev[r] = domain_event(ct[r], pt[r], st[r])
-    for r in range(n):
-        law_front(ct[r], pt[r], xt[r], st[r], wt[r])
+    bar = p[P_BARRIER, LANE_STRUCTURE]
+    if bar == BARRIER_TIME_SHIFT:  # each barrier with its code a constant (law_front_with)
+        for r in range(n):
+            law_front_with(ct[r], pt[r], xt[r], st[r], wt[r], BARRIER_TIME_SHIFT)
+    elif bar == BARRIER_ATVBLF:
+        for r in range(n):
+            law_front_with(ct[r], pt[r], xt[r], st[r], wt[r], BARRIER_ATVBLF)
+    else:
+        for r in range(n):
+            law_front_with(ct[r], pt[r], xt[r], st[r], wt[r], BARRIER_NONE)
     network_lanes(fixed_width(p), fixed_width(xc), fixed_width(dxc), fixed_width(sig), fixed_width(work), n)
     for r in range(n):
         law_back(ct[r], pt[r], xt[r], dxt[r], st[r], wt[r])

@@ -229,8 +229,8 @@ def _sampled(items: list, sinks: list) -> list:
 
     from ..components import sensor as _sensor
     from ..controllers.lanes import LANE_LAWS
-    from ..layout import N_CTX, N_HOLD_FIXED, N_LOOP, N_PLANT_STATE, S_OWN
-    from .ensemble_loop import N_IWS, N_OUT, OUT_EVENT, integrate_sampled_lanes, sampled_lanes_workspace_rows
+    from ..layout import N_HOLD_FIXED, N_LOOP, N_PLANT_STATE, S_OWN
+    from .ensemble_loop import N_IWS, N_OUT, OUT_EVENT, integrate_sampled_lanes, sampled_lanes_buffers
     from .loop import new_accumulator
 
     loops = [item[1] for item in items]
@@ -253,9 +253,8 @@ def _sampled(items: list, sinks: list) -> list:
     rec = np.zeros((n_total // every + 1 if keep else chunk * sub // every + 2, nr, LANES))
     acc = _stack([new_accumulator() for _ in loops])
     hold = np.zeros((N_HOLD_FIXED + n_sig, LANES))
-    ctx = np.zeros((N_CTX, LANES))
     sig = np.zeros((S_OWN + n_sig, LANES))
-    ws = np.zeros((sampled_lanes_workspace_rows(nr, n_sig, xc.shape[0]), LANES))
+    bufs = sampled_lanes_buffers(nr, xc.shape[0], LANES)
     iws = np.zeros((N_IWS, LANES), dtype=np.int64)
     out = np.zeros((N_OUT, LANES))
     out[OUT_EVENT] = -1.0
@@ -267,7 +266,7 @@ def _sampled(items: list, sinks: list) -> list:
         first = 0 if keep else -(-(period * sub) // every)
         was_running = out[OUT_EVENT] < 0.0
         running = integrate_sampled_lanes(law, xp, xc, period, stop, n_periods, sub, dt, every, rec, first, acc, model,
-                                          p, work, sp, ss, noise, hold, ctx, sig, ws, iws, out, n)
+                                          p, work, sp, ss, noise, hold, sig, bufs, iws, out, n)
         if not keep:
             _stream(sinks, rec, first, period * sub, stop * sub, n_total, every, dt, out, was_running)
         if running == 0 or stop == n_periods:

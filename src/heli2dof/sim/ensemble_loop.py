@@ -10,8 +10,13 @@ What is computed is the one-run loop's arithmetic, in the same order, for every 
 
 * the heavy parts (the reference and constraint, the plant, the law, the RK4 sums) run for all
   runs of the batch in loops over ``r`` that call the one-run loop's own functions
-  (:func:`~heli2dof.sim.loop.observe`, :func:`~heli2dof.sim.loop.plant_rhs`, ...) on row ``r``
-  of the transposed arrays, which LLVM vectorises across runs;
+  (:func:`~heli2dof.sim.loop.observe_context`, :func:`~heli2dof.sim.loop.observed_row`,
+  :func:`~heli2dof.sim.loop.plant_rhs`, ...) on row ``r`` of the transposed arrays, which LLVM
+  vectorises across runs. Two things decide whether it can: each loop writes few arrays (the
+  observation writes ``ctx`` with the margins behind it, one array), and the scratch arrays are
+  separate allocations (:func:`continuous_lanes_buffers`), since LLVM's run-time overlap check
+  treats the views of one allocation as one range and would send every loop to its scalar
+  fallback;
 * the bookkeeping (which run stopped, when, why; the constraint's accumulator; what is recorded)
   runs per run, in the order of :func:`~heli2dof.sim.loop.integrate_continuous` /
   :func:`~heli2dof.sim.loop.integrate_sampled`, so that each run stops at the same step, with the
@@ -40,10 +45,7 @@ from ..layout import (
 )
 from ..components.sensor import sense
 from ..model.time_shift import SYSTEM_ORDER
-from .loop import (
-    N_RK4_VECTORS, _out_of_range, _plant_rk4, _rk4_views, _track_violation, observe, observe_context, observed_row,
-    plant_rhs,
-)
+from .loop import _out_of_range, _plant_rk4, _track_violation, observe_context, observed_row, plant_rhs
 
 _LANES_LAW = FunctionType(LANES_LAW_SIGNATURE)
 _A1 = types.float64[::1]
@@ -289,26 +291,56 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
 # ---------------------------------------------------------------- the sampled loop
 
 
-#: Rows of the sampled loop's plant block: ``dxp``, the four RK4 stages and the stage state.
-_RK_ROWS = (1 + N_RK4_VECTORS) * N_PLANT_STATE
+#: The scratch arrays of :func:`integrate_sampled_lanes`, in the tuple ``bufs``
+#: (:func:`sampled_lanes_buffers`; separate allocations, as :func:`continuous_lanes_buffers`
+#: says why): ``ctx`` at the sampling instant and a scratch ``ctx`` for the plant's substeps, each
+#: with the margins behind it (``CM_*``), the row, the measurement, ``dxc``, the plant's ``dxp``,
+#: its four RK4 stages and the stage state.
+SB_CM, SB_SCRATCH_CM, SB_ROW, SB_MEAS, SB_DXC, SB_DXP, SB_K1, SB_K2, SB_K3, SB_K4, SB_XT = range(11)
+N_SAMPLED_BUFFERS = 11
 
 
-def sampled_lanes_workspace_rows(row_width: int, n_sig: int, n_controller_state: int) -> int:
-    """Rows of the ``ws`` buffer of :func:`integrate_sampled_lanes`, in this order: the row, a
-    scratch ``ctx``, the measurement, ``dxc``, the plant's ``dxp``, RK4 stages and stage state, the
-    margins (``ctx`` and ``sig`` are arguments, as in the one-run kernel)."""
-    return row_width + N_CTX + N_MEAS + n_controller_state + _RK_ROWS + N_WS_ROWS
+def sampled_lanes_buffers(row_width: int, n_controller_state: int, lanes: int) -> tuple:
+    """Zeroed scratch arrays of :func:`integrate_sampled_lanes` (``SB_*``), each ``(rows, lanes)``."""
+    import numpy as np
+
+    rows = [N_PLANT_STATE] * N_SAMPLED_BUFFERS
+    rows[SB_CM] = rows[SB_SCRATCH_CM] = N_CTX + N_WS_ROWS
+    rows[SB_ROW] = row_width
+    rows[SB_MEAS] = N_MEAS
+    rows[SB_DXC] = n_controller_state
+    return tuple(np.zeros((k, lanes)) for k in rows)
 
 
 @inlined_kernel
-def _observe_lanes(t, xp, model, row, ctx, margins, n):
-    """:func:`heli2dof.sim.loop.observe` for every run; the margins into ``margins``."""
+def _observe_lanes(t, xp, model, cm, n):
+    """:func:`heli2dof.sim.loop.observe_context` for every run into ``cm`` (``ctx`` with the margins
+    behind it, ``CM_*``): one array written, so that LLVM vectorises the pass across runs; the
+    usual order m = 2 passed as a constant when every run has it (a vectorised loop computes
+    every branch, ``pow`` for a general order)."""
     ref, con, env = fixed_width(model[M_REF]).T, fixed_width(model[M_CON]).T, fixed_width(model[M_ENV]).T
-    xpt, rt, ct = fixed_width(xp).T, fixed_width(row).T, fixed_width(ctx).T
+    xpt, cmt = fixed_width(xp).T, fixed_width(cm).T
+    if _all_of_order(con, n, SYSTEM_ORDER):
+        for r in range(n):
+            c = cmt[r]
+            m1, m2 = observe_context(t, xpt[r], ref[r], con[r], env[r], c, SYSTEM_ORDER)
+            c[CM_MARGIN1] = m1
+            c[CM_MARGIN2] = m2
+    else:
+        for r in range(n):
+            c = cmt[r]
+            m1, m2 = observe_context(t, xpt[r], ref[r], con[r], env[r], c, con[r][CON_ORDER])
+            c[CM_MARGIN1] = m1
+            c[CM_MARGIN2] = m2
+
+
+@inlined_kernel
+def _observed_rows(xp, cm, row, n):
+    """:func:`heli2dof.sim.loop.observed_row` for every run, from the ``cm`` of :func:`_observe_lanes`."""
+    xpt, cmt, rt = fixed_width(xp).T, fixed_width(cm).T, fixed_width(row).T
     for r in range(n):
-        m1, m2 = observe(t, xpt[r], ref[r], con[r], env[r], rt[r], ct[r])
-        margins[WS_MARGIN1, r] = m1
-        margins[WS_MARGIN2, r] = m2
+        c = cmt[r]
+        observed_row(xpt[r], c, c[CM_MARGIN1], c[CM_MARGIN2], rt[r])
 
 
 @inlined_kernel
@@ -327,12 +359,11 @@ def _out_of_range_lanes(step, xp, env, out, n):
 
 
 @inlined_kernel
-def _diverged_margins(step, margins, out, n):
-    """Each running run with a non-finite margin stops at ``step`` (diverged)."""
+def _diverged_margins(step, cm, out, n):
+    """Each running run with a non-finite margin in ``cm`` stops at ``step`` (diverged)."""
     stopped = 0
     for r in range(n):
-        if out[OUT_EVENT, r] < 0.0 and not (math.isfinite(margins[WS_MARGIN1, r])
-                                            and math.isfinite(margins[WS_MARGIN2, r])):
+        if out[OUT_EVENT, r] < 0.0 and not (math.isfinite(cm[CM_MARGIN1, r]) and math.isfinite(cm[CM_MARGIN2, r])):
             _stop(out, r, float(EV_DIVERGED), float(step), 0.0)
             stopped += 1
     return stopped
@@ -378,34 +409,34 @@ def _record_lanes(t, xp, i, record_every, rec, row0, row, hold, n_sig, model, dx
 
 
 @inlined_kernel
-def _observe_and_record(t, i, xp, n_sig, record_every, rec, row0, acc, hold, model, row, ctx, dxp, margins, out,
-                        iws, n):
+def _observe_and_record(t, i, xp, n_sig, record_every, rec, row0, acc, hold, model, row, cm, dxp, out, iws, n):
     """One plant step's observation as in :func:`heli2dof.sim.loop._hold_period` /
     :func:`~heli2dof.sim.loop._record_final`: range, observe, margins, record, finite row.
     Returns how many runs stopped."""
     stopped = _out_of_range_lanes(i, xp, model[M_ENV], out, n)
-    _observe_lanes(t, xp, model, row, ctx, margins, n)
-    stopped += _diverged_margins(i, margins, out, n)
+    _observe_lanes(t, xp, model, cm, n)
+    stopped += _diverged_margins(i, cm, out, n)
+    _observed_rows(xp, cm, row, n)
     _record_lanes(t, xp, i, record_every, rec, row0, row, hold, n_sig, model, dxp, acc, out, n)
     return stopped + _diverged_columns(i, row, out, iws, n)
 
 
 @inlined_kernel
-def _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, row, scratch_ctx, rk,
-                       margins, out, iws, n):
+def _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, bufs, out, iws, n):
     """:func:`heli2dof.sim.loop._hold_period` for every running run: the plant over control period
-    ``k`` with the held commands (``rk``: the rows of ``dxp``, the RK4 stages and the stage state).
-    Returns how many runs stopped."""
+    ``k`` with the held commands (``bufs``: :func:`sampled_lanes_buffers`). Returns how many runs
+    stopped."""
     plant, env, ap = fixed_width(model[M_PLANT]).T, fixed_width(model[M_ENV]).T, fixed_width(model[M_AP]).T
-    dxp = rk[:N_PLANT_STATE]
-    k1, k2, k3, k4, xt = _rk4_views(rk, N_PLANT_STATE, N_PLANT_STATE)
+    row, scratch_cm, dxp = fixed_width(bufs[SB_ROW]), fixed_width(bufs[SB_SCRATCH_CM]), fixed_width(bufs[SB_DXP])
+    k1, k2, k3, k4 = fixed_width(bufs[SB_K1]), fixed_width(bufs[SB_K2]), fixed_width(bufs[SB_K3]), fixed_width(bufs[SB_K4])
+    xt = fixed_width(bufs[SB_XT])
     xpt, rt, k1t, k2t, k3t, k4t, xtt = fixed_width(xp).T, fixed_width(row).T, fixed_width(k1).T, fixed_width(k2).T, fixed_width(k3).T, fixed_width(k4).T, fixed_width(xt).T
     stopped = 0
     for s in range(substeps):
         i = k * substeps + s
         ts = i * dt
-        stopped += _observe_and_record(ts, i, xp, n_sig, record_every, rec, row0, acc, hold, model, row, scratch_ctx,
-                                       dxp, margins, out, iws, n)
+        stopped += _observe_and_record(ts, i, xp, n_sig, record_every, rec, row0, acc, hold, model, row, scratch_cm,
+                                       dxp, out, iws, n)
         for r in range(n):
             _plant_rk4(ts, dt, xpt[r], hold[H_U1, r], hold[H_U2, r], plant[r], env[r], ap[r], k1t[r], k2t[r], k3t[r],
                        k4t[r], xtt[r], rt[r])
@@ -417,13 +448,13 @@ def _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc,
 
 
 @inlined_kernel
-def _sample_lanes(k, substeps, dt, xp, model, sp, ss, noise, ctx, row, meas, margins, out, n):
+def _sample_lanes(k, substeps, dt, xp, model, sp, ss, noise, ctx, meas, out, n):
     """:func:`heli2dof.sim.loop._sample` for every running run: the measurement at ``t_k`` into
-    ``ctx``. Returns how many stopped."""
+    ``ctx`` (with the margins behind it, ``CM_*``). Returns how many stopped."""
     step = k * substeps
     stopped = _out_of_range_lanes(step, xp, model[M_ENV], out, n)
-    _observe_lanes(step * dt, xp, model, row, ctx, margins, n)
-    stopped += _diverged_margins(step, margins, out, n)
+    _observe_lanes(step * dt, xp, model, ctx, n)
+    stopped += _diverged_margins(step, ctx, out, n)
     xpt, spt, sst, nt, mt = fixed_width(xp).T, fixed_width(sp).T, fixed_width(ss).T, fixed_width(noise).T, fixed_width(meas).T
     for r in range(n):
         sense(xpt[r], spt[r], sst[r], nt[r], mt[r])
@@ -439,9 +470,10 @@ def _sample_lanes(k, substeps, dt, xp, model, sp, ss, noise, ctx, row, meas, mar
 @inlined_kernel
 def _control_lanes(step, dt, h, law, xc, dxc, p, work, ctx, sig, hold, row, acc, con, n_sig, out, iws, n):
     """The law at ``t_k`` for every run and its events (as :func:`heli2dof.sim.loop.integrate_sampled`),
-    then ``xc += h dxc`` and the held command. Returns how many stopped."""
+    then ``xc += h dxc`` and the held command; ``ctx`` has the margins at ``t_k`` behind it
+    (``CM_*``). Returns how many stopped."""
     law_ev = iws[IW_LAW]
-    law(ctx, p, xc, dxc, sig, work, law_ev, n)
+    law(ctx[:N_CTX], p, xc, dxc, sig, work, law_ev, n)
     _finite_columns(sig, iws[IW_FINITE], n)
     rt, at, ct = fixed_width(row).T, fixed_width(acc).T, fixed_width(con).T
     stopped = 0
@@ -449,6 +481,8 @@ def _control_lanes(step, dt, h, law, xc, dxc, p, work, ctx, sig, hold, row, acc,
         if out[OUT_EVENT, r] >= 0.0:
             continue
         if law_ev[r] != EV_OK:
+            rt[r][O_MARGIN1] = ctx[CM_MARGIN1, r]  # the part of the row at t_k that is read
+            rt[r][O_MARGIN2] = ctx[CM_MARGIN2, r]
             _track_violation(step * dt, rt[r], at[r], ct[r])
             _stop(out, r, float(law_ev[r]), float(step), sig[S_AMOUNT, r])
             stopped += 1
@@ -474,31 +508,20 @@ def _control_lanes(step, dt, h, law, xc, dxc, p, work, ctx, sig, hold, row, acc,
 
 
 @njit(_I(_LANES_LAW, _A2, _A2, _I, _I, _I, _I, types.float64, _I, _A3, _I, _A2, _MODEL, _A2, _A2, _A2, _A2, _A3, _A2,
-         _A2, _A2, _A2, _I2, _A2, _I), **OPTIONS)
+         _A2, types.UniTuple(_A2, N_SAMPLED_BUFFERS), _I2, _A2, _I), **OPTIONS)
 def integrate_sampled_lanes(law, xp, xc, k_start, k_stop, n_periods, substeps, dt, record_every, rec, row0, acc, model,
-                            p, work, sp, ss, noise, hold, ctx, sig, ws, iws, out, n):
+                            p, work, sp, ss, noise, hold, sig, bufs, iws, out, n):
     """Advance the ``n`` runs of the sampled loop over control periods ``k_start`` to ``k_stop``:
     :func:`heli2dof.sim.loop.integrate_sampled` for each run, ``(fields, N)`` arrays (``noise``
-    ``(periods, 2, N)``), ``ws`` of :func:`sampled_lanes_workspace_rows` rows. A run that stops
+    ``(periods, 2, N)``), ``bufs`` the scratch of :func:`sampled_lanes_buffers`. A run that stops
     gets ``out[:, r] = (event, step, amount)``. Returns how many runs are still going."""
     con = model[M_CON]
-    xp, xc, ws, iws, out, acc = fixed_width(xp), fixed_width(xc), fixed_width(ws), fixed_width(iws), fixed_width(out), fixed_width(acc)
-    hold, ctx, sig = fixed_width(hold), fixed_width(ctx), fixed_width(sig)
-    nc = xc.shape[0]
-    nr = rec.shape[1]
+    xp, xc, iws, out, acc = fixed_width(xp), fixed_width(xc), fixed_width(iws), fixed_width(out), fixed_width(acc)
+    hold, sig = fixed_width(hold), fixed_width(sig)
+    ctx, row = fixed_width(bufs[SB_CM]), fixed_width(bufs[SB_ROW])
+    meas, dxc = fixed_width(bufs[SB_MEAS]), fixed_width(bufs[SB_DXC])
     n_sig = sig.shape[0] - S_OWN
     h = substeps * dt
-    row = ws[:nr]
-    b = nr
-    scratch_ctx = ws[b:b + N_CTX]
-    b += N_CTX
-    meas = ws[b:b + N_MEAS]
-    b += N_MEAS
-    dxc = ws[b:b + nc]
-    b += nc
-    rk = ws[b:b + _RK_ROWS]
-    b += _RK_ROWS
-    margins = ws[b:b + N_WS_ROWS]
     running = 0
     for r in range(n):
         if out[OUT_EVENT, r] < 0.0:
@@ -507,14 +530,13 @@ def integrate_sampled_lanes(law, xp, xc, k_start, k_stop, n_periods, substeps, d
         if running == 0:
             return 0
         step = k * substeps
-        running -= _sample_lanes(k, substeps, dt, xp, model, sp, ss, noise[k - k_start], ctx, row, meas, margins,
-                                 out, n)
+        running -= _sample_lanes(k, substeps, dt, xp, model, sp, ss, noise[k - k_start], ctx, meas, out, n)
         running -= _control_lanes(step, dt, h, law, xc, dxc, p, work, ctx, sig, hold, row, acc, con, n_sig, out,
                                   iws, n)
-        running -= _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, row,
-                                      scratch_ctx, rk, margins, out, iws, n)
+        running -= _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, bufs, out,
+                                      iws, n)
     if k_stop == n_periods and running > 0:
         i = n_periods * substeps
         running -= _observe_and_record(i * dt, i, xp, n_sig, record_every, rec, row0, acc, hold, model, row, ctx,
-                                       rk[:N_PLANT_STATE], margins, out, iws, n)
+                                       fixed_width(bufs[SB_DXP]), out, iws, n)
     return running

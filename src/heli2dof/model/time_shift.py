@@ -42,8 +42,9 @@ def _powers(r, n):
 # inlined at numba's level: at LLVM's threshold (3000, heli2dof._jit) this function stayed a call
 # inside the lane loops' observation, and a loop with a call is not vectorised. Written with selects
 # after the flat part's early return, so that a vectorised loop (where every branch is computed for
-# every lane) computes one tan and one exp, not one per branch: measured, the batched observation
-# went from 77-120 to ... ns a run (docs/science/speed.md); each branch's arithmetic is what it was.
+# every lane) computes one tan and one exp, not one per branch; with the order m = 2 a constant
+# (no pow) the batched observation pass measured 84-120 -> 30-37 ns a run, alone on 16 runs at
+# t = 2, 10, 40 s (docs/science/speed.md). Each branch's arithmetic is what it was (tested bit for bit).
 @inlined_kernel
 def time_shift(t, t_x, t_y, mu_1, mu_2, m):
     """Time-shift function omega(t) of (16) and its time derivative.

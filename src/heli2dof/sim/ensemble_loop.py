@@ -87,8 +87,8 @@ def continuous_lanes_buffers(n_state: int, row_width: int, n_sig: int, lanes: in
     Separate allocations, not views of one buffer: LLVM checks at run time that a vectorised
     loop's arrays do not overlap, and it checks views of one allocation as one range, which
     overlaps itself, so that every loop writing one view and reading another ran its scalar
-    fallback (measured: the intermediate stages' observation 92 -> 37 ns a run, the plant
-    65 -> 23 ns, the whole batch 766x -> 1131x real time, in a profile of the loop).
+    fallback (measured: the intermediate stages' observation 90 -> 37 ns a run, the plant
+    65 -> 23 ns, the whole batch 766x -> 1131x real time, in a cycle-count profile of the loop).
     """
     import numpy as np
 

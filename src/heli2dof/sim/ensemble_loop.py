@@ -130,33 +130,51 @@ def _all_of_order(con, n, order):
 
 
 @inlined_kernel
+def _observe_lanes(t, xp, model, cm, n):
+    """:func:`heli2dof.sim.loop.observe_context` for every run into ``cm`` (``ctx`` with the margins
+    behind it, ``CM_*``): one array written, so that LLVM vectorises the pass across runs; the
+    usual order m = 2 passed as a constant when every run has it (a vectorised loop computes
+    every branch, ``pow`` for a general order)."""
+    ref, con, env = fixed_width(model[M_REF]).T, fixed_width(model[M_CON]).T, fixed_width(model[M_ENV]).T
+    xpt, cmt = fixed_width(xp).T, fixed_width(cm).T
+    if _all_of_order(con, n, SYSTEM_ORDER):
+        for r in range(n):
+            c = cmt[r]
+            m1, m2 = observe_context(t, xpt[r], ref[r], con[r], env[r], c, SYSTEM_ORDER)
+            c[CM_MARGIN1] = m1
+            c[CM_MARGIN2] = m2
+    else:
+        for r in range(n):
+            c = cmt[r]
+            m1, m2 = observe_context(t, xpt[r], ref[r], con[r], env[r], c, con[r][CON_ORDER])
+            c[CM_MARGIN1] = m1
+            c[CM_MARGIN2] = m2
+
+
+@inlined_kernel
+def _observed_rows(xp, cm, row, n):
+    """:func:`heli2dof.sim.loop.observed_row` for every run, from the ``cm`` of :func:`_observe_lanes`."""
+    xpt, cmt, rt = fixed_width(xp).T, fixed_width(cm).T, fixed_width(row).T
+    for r in range(n):
+        c = cmt[r]
+        observed_row(xpt[r], c, c[CM_MARGIN1], c[CM_MARGIN2], rt[r])
+
+
+@inlined_kernel
 def _rhs_lanes(t, y, law, model, p, cm, sig, work, dy, row, law_ev, n, full_row):
     """:func:`heli2dof.sim.loop.continuous_rhs` for every run (the law and the plant are evaluated
     for every run; the bookkeeping decides which of it counts). ``cm`` is ``ctx`` with the margins
     behind it (``CM_MARGIN*``). The row's observed and law parts are written only when
     ``full_row`` (the step's first stage): an intermediate stage's row is read for its margins
     alone, and only when that stage stopped the run (:func:`_stage_events` puts them there)."""
-    plant, env, ap, ref, con = fixed_width(model[M_PLANT]).T, fixed_width(model[M_ENV]).T, fixed_width(model[M_AP]).T, fixed_width(model[M_REF]).T, fixed_width(model[M_CON]).T
-    yt, cmt, rt, dyt = fixed_width(y).T, fixed_width(cm).T, fixed_width(row).T, fixed_width(dy).T
-    if _all_of_order(con, n, SYSTEM_ORDER):
-        for r in range(n):
-            c = cmt[r]
-            m1, m2 = observe_context(t, yt[r], ref[r], con[r], env[r], c, SYSTEM_ORDER)
-            c[CM_MARGIN1] = m1
-            c[CM_MARGIN2] = m2
-    else:
-        for r in range(n):
-            c = cmt[r]
-            m1, m2 = observe_context(t, yt[r], ref[r], con[r], env[r], c, con[r][CON_ORDER])
-            c[CM_MARGIN1] = m1
-            c[CM_MARGIN2] = m2
+    plant, env, ap = fixed_width(model[M_PLANT]).T, fixed_width(model[M_ENV]).T, fixed_width(model[M_AP]).T
+    yt, rt, dyt = fixed_width(y).T, fixed_width(row).T, fixed_width(dy).T
+    _observe_lanes(t, y, model, cm, n)
     law(cm[:N_CTX], p, y[N_PLANT_STATE:], dy[N_PLANT_STATE:], sig, work, law_ev, n)
     for r in range(n):
         plant_rhs(t, yt[r], sig[S_U1, r], sig[S_U2, r], plant[r], env[r], ap[r], dyt[r], rt[r])
     if full_row:
-        for r in range(n):
-            c = cmt[r]
-            observed_row(yt[r], c, c[CM_MARGIN1], c[CM_MARGIN2], rt[r])
+        _observed_rows(y, cm, row, n)
         for j in range(sig.shape[0] - S_OWN):
             for r in range(n):
                 row[N_LOOP + j, r] = sig[S_OWN + j, r]
@@ -310,37 +328,6 @@ def sampled_lanes_buffers(row_width: int, n_controller_state: int, lanes: int) -
     rows[SB_MEAS] = N_MEAS
     rows[SB_DXC] = n_controller_state
     return tuple(np.zeros((k, lanes)) for k in rows)
-
-
-@inlined_kernel
-def _observe_lanes(t, xp, model, cm, n):
-    """:func:`heli2dof.sim.loop.observe_context` for every run into ``cm`` (``ctx`` with the margins
-    behind it, ``CM_*``): one array written, so that LLVM vectorises the pass across runs; the
-    usual order m = 2 passed as a constant when every run has it (a vectorised loop computes
-    every branch, ``pow`` for a general order)."""
-    ref, con, env = fixed_width(model[M_REF]).T, fixed_width(model[M_CON]).T, fixed_width(model[M_ENV]).T
-    xpt, cmt = fixed_width(xp).T, fixed_width(cm).T
-    if _all_of_order(con, n, SYSTEM_ORDER):
-        for r in range(n):
-            c = cmt[r]
-            m1, m2 = observe_context(t, xpt[r], ref[r], con[r], env[r], c, SYSTEM_ORDER)
-            c[CM_MARGIN1] = m1
-            c[CM_MARGIN2] = m2
-    else:
-        for r in range(n):
-            c = cmt[r]
-            m1, m2 = observe_context(t, xpt[r], ref[r], con[r], env[r], c, con[r][CON_ORDER])
-            c[CM_MARGIN1] = m1
-            c[CM_MARGIN2] = m2
-
-
-@inlined_kernel
-def _observed_rows(xp, cm, row, n):
-    """:func:`heli2dof.sim.loop.observed_row` for every run, from the ``cm`` of :func:`_observe_lanes`."""
-    xpt, cmt, rt = fixed_width(xp).T, fixed_width(cm).T, fixed_width(row).T
-    for r in range(n):
-        c = cmt[r]
-        observed_row(xpt[r], c, c[CM_MARGIN1], c[CM_MARGIN2], rt[r])
 
 
 @inlined_kernel

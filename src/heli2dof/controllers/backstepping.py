@@ -132,7 +132,8 @@ def law_front_with(ctx, p, xc, sig, work, bar):
     """:func:`law_front` with the barrier's code ``bar`` (``BARRIER_CODES``, ``p[P_BARRIER]``) as an
     argument: the batched law passes it as a constant, the same for every run of a batch, so that
     a loop over runs computes one barrier's arithmetic (vectorised, a loop computes every branch
-    for every run and selects: all three barriers; measured, 69 ns a run a call)."""
+    for every run and selects: all three barriers; measured alone on 16 runs, 43.8 -> 42 ns a
+    run a call)."""
     th = ctx[C_THETA]
     ps = ctx[C_PSI]
     thd = ctx[C_THETA_DOT]

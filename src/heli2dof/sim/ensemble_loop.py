@@ -66,10 +66,9 @@ N_IWS = 3
 #: margins, and the amount of a failing stage.
 WS_MARGIN1, WS_MARGIN2, WS_STAGE_AMOUNT = range(3)
 N_WS_ROWS = 3
-#: The continuous loop keeps ``ctx`` and those rows in one block, ``ctx`` first: the observation
-#: pass then writes one array at constant row offsets (``CM_MARGIN*``), which LLVM vectorises;
-#: with the margins a second array it needed more run-time overlap checks than it allows and
-#: left the pass scalar (measured: 77 ns a run and stage).
+#: Both lane loops keep ``ctx`` and those rows in one array, ``ctx`` first: the observation pass
+#: then writes one array at constant row offsets (``CM_MARGIN*``); each further array it writes
+#: adds run-time overlap checks, and LLVM leaves a loop scalar beyond eight of them.
 CM_MARGIN1, CM_MARGIN2 = N_CTX + WS_MARGIN1, N_CTX + WS_MARGIN2
 
 

@@ -52,7 +52,7 @@ from ..model.plant import saturation
 from ..scenario import load, override
 from ..scenario.config import Scenario
 from ..sim.compose import as_sampled
-from ..sim.loop import observe
+from ..sim.observation import observe
 from ..sim.stepper import Stepper
 
 #: The status of an episode the environment ended at a constraint violation before its duration

@@ -26,7 +26,7 @@ from ..layout import (
 )
 from ..model.thrust import THRUST_MODES
 from ..scenario.config import Scenario
-from .loop import observe
+from .observation import observe
 
 
 @dataclass(frozen=True)

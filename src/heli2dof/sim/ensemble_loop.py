@@ -10,7 +10,7 @@ What is computed is the one-run loop's arithmetic, in the same order, for every 
 
 * the heavy parts (the reference and constraint, the plant, the law, the RK4 sums) run for all
   runs of the batch in loops over ``r`` that call the one-run loop's own functions
-  (:func:`~heli2dof.sim.loop.observe_context`, :func:`~heli2dof.sim.loop.observed_row`,
+  (:func:`~heli2dof.sim.observation.observe_context`, :func:`~heli2dof.sim.observation.observed_row`,
   :func:`~heli2dof.sim.loop.plant_rhs`, ...) on row ``r`` of the transposed arrays, which LLVM
   vectorises across runs. Two things decide whether it can: each loop writes few arrays (the
   observation writes ``ctx`` with the margins behind it, one array), and the scratch arrays are
@@ -45,7 +45,8 @@ from ..layout import (
 )
 from ..components.sensor import sense
 from ..model.time_shift import SYSTEM_ORDER
-from .loop import _out_of_range, _plant_rk4, _track_violation, observe_context, observed_row, plant_rhs
+from .loop import _out_of_range, _plant_rk4, _track_violation, plant_rhs
+from .observation import observe_context, observed_row
 
 _LANES_LAW = FunctionType(LANES_LAW_SIGNATURE)
 _A1 = types.float64[::1]
@@ -130,7 +131,7 @@ def _all_of_order(con, n, order):
 
 @inlined_kernel
 def _observe_lanes(t, xp, model, cm, n):
-    """:func:`heli2dof.sim.loop.observe_context` for every run into ``cm`` (``ctx`` with the margins
+    """:func:`heli2dof.sim.observation.observe_context` for every run into ``cm`` (``ctx`` with the margins
     behind it, ``CM_*``): one array written, so that LLVM vectorises the pass across runs; the
     usual order m = 2 passed as a constant when every run has it (a vectorised loop computes
     every branch, ``pow`` for a general order)."""
@@ -152,7 +153,7 @@ def _observe_lanes(t, xp, model, cm, n):
 
 @inlined_kernel
 def _observed_rows(xp, cm, row, n):
-    """:func:`heli2dof.sim.loop.observed_row` for every run, from the ``cm`` of :func:`_observe_lanes`."""
+    """:func:`heli2dof.sim.observation.observed_row` for every run, from the ``cm`` of :func:`_observe_lanes`."""
     xpt, cmt, rt = fixed_width(xp).T, fixed_width(cm).T, fixed_width(row).T
     for r in range(n):
         c = cmt[r]

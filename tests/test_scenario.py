@@ -1,5 +1,6 @@
 """Scenario files: shipped cases as printed, round trip, overrides, and the bad-input table."""
 
+import dataclasses
 import math
 
 import pytest
@@ -132,3 +133,65 @@ def test_invalid_toml(tmp_path):
 
 def test_from_dict_defaults_are_case1():
     assert from_dict({}) == from_dict(to_dict(load("case1"))).__class__()
+
+
+# ---- override() rebuilds only the tables an override touches (the others are the scenario's own)
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from heli2dof import keydoc  # noqa: E402
+from heli2dof.scenario import files as _files  # noqa: E402
+
+_KEYS = [k for k, _ in keydoc.keys()]
+_TEXTS = ["0.1", "-0.1", "1", "0", "-1", "2.5", "0.999", "1e-3", "50", "[0.1, 0.2]", "[1, 2]", "inf", "nan", '"text"',
+          '"paper"', '"quanser_aero2"', '"applied"', '"sampled"', "true", "[]"]
+
+
+def _full_rebuild(sc, over: dict):
+    """What override() returned before it reused tables: the whole scenario rebuilt from its dictionary."""
+    data = to_dict(sc)
+    for key, value in over.items():
+        _files.set_path(data, key, value, "override")
+    return _files.from_dict(data, f"override of {sc.name}", overridden={k: f"{k}={v!r}" for k, v in over.items()},
+                            where="override")
+
+
+def _outcome(f):
+    try:
+        return "ok " + repr(f())  # repr: exact floats, -0.0 and nan told apart
+    except ScenarioError as exc:
+        return "error " + str(exc)
+
+
+@given(base=st.sampled_from(["case1", "case3", "case2_fair"]),
+       pairs=st.lists(st.tuples(st.sampled_from(_KEYS + ["plant.preset"] * 20 + ["plant"] * 5),
+                                st.sampled_from(_TEXTS)), min_size=0, max_size=4))
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def test_override_equals_a_whole_rebuild_for_any_keys_and_values(base, pairs):
+    import tomllib
+
+    sc = load(base)
+    over = {}
+    for key, text in pairs:
+        value = tomllib.loads(f"v = {text}")["v"]
+        over[key] = {"uncertainty": {"T_pp": value}} if key == "plant" else value
+    assert _outcome(lambda: override(sc, over)) == _outcome(lambda: _full_rebuild(sc, over))
+
+
+def test_override_with_a_new_preset_takes_that_presets_nominal_parameters():
+    from heli2dof.model.plant import PRESETS
+
+    sc = load("case1")
+    for name in PRESETS:
+        got = override(sc, {"plant.preset": name})
+        assert got.plant.preset == name and got == _full_rebuild(sc, {"plant.preset": name})
+        assert dataclasses.asdict(got.plant.nominal) == dataclasses.asdict(PRESETS[name])
+
+
+def test_override_shares_the_tables_it_does_not_touch():
+    sc = load("case3")
+    got = override(sc, {"plant.uncertainty.T_pp": 0.1})
+    assert got.plant.uncertainty.T_pp == 0.1
+    assert got.controller is sc.controller and got.plant.nominal is sc.plant.nominal
+    assert got.plant is not sc.plant and got == _full_rebuild(sc, {"plant.uncertainty.T_pp": 0.1})

@@ -163,7 +163,9 @@ def override(scenario: Scenario, overrides: Iterable[str] | dict | str) -> Scena
         data = apply_overrides(to_dict(scenario), overrides)
         keys = _override_keys(overrides)
         where = "--set"
-    return from_dict(data, f"override of {scenario.name}", overridden=keys, where=where)
+    touched = set(keys) | ({"plant.nominal"} if "plant.preset" in keys else set())  # set_path drops it
+    return from_dict(data, f"override of {scenario.name}", overridden=keys, where=where,
+                     reuse=(scenario, frozenset(touched)))
 
 
 def _plain(value):
@@ -243,22 +245,40 @@ def _check_known_path(key: str, where: str = "--set") -> None:
         cls = hints[part]
 
 
-def _coerce(value: Any, hint: Any, key: str) -> Any:
+def _coerce(value: Any, hint: Any, key: str, reuse=None) -> Any:
     """A value of the file as its field's type: a table builds its section, the rest is :func:`coerce`."""
     if dataclasses.is_dataclass(hint):
         if not isinstance(value, dict):
             raise ConfigError(key, f"expected a table, got {type(value).__name__} {value!r}")
-        return _build(hint, value, key)
+        return _build(hint, value, key, reuse)
     return coerce(value, hint, key)
 
 
-def _build(cls, data: dict, prefix: str):
+def _touches(touched: frozenset, key: str) -> bool:
+    """Does one of the dotted keys ``touched`` name the table ``key``, a key below it or a table above it?"""
+    return any(t == key or t.startswith(key + ".") or key.startswith(t + ".") for t in touched)
+
+
+def _build(cls, data: dict, prefix: str, reuse: tuple | None = None):
+    """``cls`` built from ``data`` (the section at ``prefix``), validated. ``reuse = (built, touched)``
+    (:func:`override`): ``built`` is this section as it was before the dotted keys ``touched`` were
+    set in ``data``; a table below it that none of them touches is ``built``'s own, already built
+    and validated from the same values, so it is taken as is (a section's validity depends on its
+    own values alone). A sweep overrides a few keys per run: rebuilding every table cost about
+    2-4 ms a run, against about 50 ms for a 50 s run of the batched loop."""
     hints = field_types(cls)
     unknown = [k for k in data if k not in hints]
     if unknown:
         where = f"{prefix}." if prefix else ""
         raise ConfigError(f"{where}{_show(unknown[0])}", f"unknown key; expected one of {', '.join(hints)}")
-    kwargs = {k: _coerce(v, hints[k], f"{prefix}.{k}" if prefix else k) for k, v in data.items()}
+    kwargs = {}
+    for k, v in data.items():
+        key = f"{prefix}.{k}" if prefix else k
+        old = getattr(reuse[0], k, None) if reuse is not None else None
+        if old is not None and dataclasses.is_dataclass(hints[k]) and dataclasses.is_dataclass(old):
+            kwargs[k] = old if not _touches(reuse[1], key) else _coerce(v, hints[k], key, (old, reuse[1]))
+        else:
+            kwargs[k] = _coerce(v, hints[k], key)
     try:
         return cls(**kwargs)
     except ConfigError as exc:
@@ -279,17 +299,20 @@ def _with_preset(data: dict) -> dict:
     return {**data, "plant": {**plant, "nominal": {**base, **nominal}}}
 
 
-def from_dict(data: dict, source: str = "<dict>", overridden: dict | None = None, where: str = "--set") -> Scenario:
+def from_dict(data: dict, source: str = "<dict>", overridden: dict | None = None, where: str = "--set",
+              reuse: tuple | None = None) -> Scenario:
     """Build and validate a :class:`Scenario` from nested dictionaries (missing keys take defaults).
 
     ``overridden`` maps the dotted keys that overrides set to their text: an error in one of
     them names the override (``--set controller.k1=-3: controller.k1: ...``) instead of
-    ``source``; a check between two keys blames the one that was overridden.
+    ``source``; a check between two keys blames the one that was overridden. ``reuse = (scenario,
+    touched)``: ``data`` is ``to_dict(scenario)`` with the dotted keys ``touched`` set, and the
+    tables none of them touches are taken from ``scenario`` unbuilt (:func:`override`).
     """
     if not isinstance(data, dict):
         raise ScenarioError(f"{source}: expected a table of keys, got {type(data).__name__}")
     try:
-        return _build(Scenario, _with_preset(data), "")
+        return _build(Scenario, _with_preset(data), "", reuse)
     except ConfigError as exc:
         key, message = exc.key, exc.message
         overridden = overridden or {}

@@ -164,3 +164,19 @@ def test_a_bad_lane_count_is_refused_by_name(bad):
 def test_on_rows_of_the_wrong_length_is_refused():
     with pytest.raises(RequestError, match="on_rows"):
         simulate_batch(_runs({}, 2), on_rows=[None])
+
+
+@given(st.integers(1, 16), st.lists(st.tuples(st.integers(0, 6), st.integers(0, 15),
+                                              st.sampled_from([np.nan, np.inf, -np.inf, 1e308, -5e-324, -0.0])),
+                                    max_size=6))
+@settings(max_examples=200, deadline=None)
+def test_the_finite_column_flags_are_numpys_isfinite_over_each_column(n, spots):
+    from heli2dof.sim.ensemble_loop import _finite_columns
+
+    a = np.random.default_rng(n).standard_normal((7, 16))
+    for j, r, v in spots:
+        a[j, r] = v
+    flag = np.full(16, 7, dtype=np.int64)
+    _finite_columns(a, flag, n)
+    assert flag[:n].tolist() == np.isfinite(a[:, :n]).all(axis=0).astype(int).tolist()
+    assert (flag[n:] == 7).all()  # columns past n are not touched

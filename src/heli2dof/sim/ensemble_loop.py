@@ -116,8 +116,22 @@ def _finite_columns(a, flag, n):
         flag[r] = 1
     for j in range(a.shape[0]):
         for r in range(n):
-            if not math.isfinite(a[j, r]):
-                flag[r] = 0
+            # a select and a store every time, not a conditional store: LLVM vectorises it (the
+            # branch kept it scalar). abs(x) < inf is isfinite: false for +-inf and NaN.
+            flag[r] = flag[r] if abs(a[j, r]) < math.inf else 0
+
+
+@inlined_kernel
+def _rk4_sum(y, k1, k2, k3, k4, dt, yt, flag, n):
+    """``yt = y + dt/6 (k1 + 2 k2 + 2 k3 + k4)`` for every run, and ``flag`` as
+    :func:`_finite_columns` of ``yt``, in one pass (the sum is the one-run loop's, term for term)."""
+    for r in range(n):
+        flag[r] = 1
+    for j in range(y.shape[0]):
+        for r in range(n):
+            v = y[j, r] + dt / 6.0 * (k1[j, r] + 2.0 * k2[j, r] + 2.0 * k3[j, r] + k4[j, r])
+            yt[j, r] = v
+            flag[r] = flag[r] if abs(v) < math.inf else 0
 
 
 @inlined_kernel
@@ -282,10 +296,7 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
         _stage(y, k3, dt, yt, n)
         _rhs_lanes(t + dt, yt, law, model, p, cm, sig, work, k4, scratch, law_ev, n, False)
         _stage_events(t + dt, margins, law_ev, sig, scratch, acc, con, out, iws, n)
-        for j in range(nst):
-            for r in range(n):
-                yt[j, r] = y[j, r] + dt / 6.0 * (k1[j, r] + 2.0 * k2[j, r] + 2.0 * k3[j, r] + k4[j, r])
-        _finite_columns(yt, iws[IW_FINITE], n)
+        _rk4_sum(y, k1, k2, k3, k4, dt, yt, iws[IW_FINITE], n)
         for r in range(n):
             if out[OUT_EVENT, r] >= 0.0:
                 iws[IW_FINITE, r] = 0  # a stopped run is not advanced

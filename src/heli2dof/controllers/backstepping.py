@@ -150,7 +150,7 @@ def law_front_with(ctx, p, xc, sig, work, bar):
     qg2 = ctx[C_QG2]
     z1 = th - xd1
     z2 = ps - xd2
-    b1, b2, n11, n12, n21, n22 = plant_terms(p[P_PLANT:P_CENTRES], th, ps, thd, psd)
+    b1, b2, n11, n12, n21, n22 = plant_terms(p, th, ps, thd, psd, P_PLANT)
     k1_1 = p[P_K1_1]
     k1_2 = p[P_K1_2]
     if bar == 0.0:

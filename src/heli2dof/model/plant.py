@@ -139,30 +139,34 @@ def perturbed(nominal: PlantParameters, uncertainty: dict[str, float]) -> PlantP
 
 
 @kernel
-def plant_terms_of(p, sin_theta, cos_theta, theta_dot, psi_dot):
+def plant_terms_of(p, sin_theta, cos_theta, theta_dot, psi_dot, at=0):
     """:func:`plant_terms` given ``sin(Theta)`` and ``cos(Theta)``: the dynamics written once,
-    for the compiled kernels (``heli2dof.vmath`` sines) and :func:`plant_terms_numpy` alike."""
+    for the compiled kernels (``heli2dof.vmath`` sines) and :func:`plant_terms_numpy` alike.
+    The parameters are ``p[at:]`` (the offset of a vector that holds them among others)."""
     s = sin_theta
     c = cos_theta
-    ml2 = p[MV] * p[LA] * p[LA]
-    jp = p[TPP] + ml2
-    jy = p[TYY] + ml2 * c * c
-    b1 = (-p[MV] * p[GV] * p[LA] * c - p[DPP] * theta_dot - ml2 * psi_dot * psi_dot * s * c) / jp
-    b2 = (-p[DYY] * psi_dot + 2.0 * ml2 * theta_dot * psi_dot * s * c) / jy
-    return b1, b2, p[LFF] / jp, p[LFD] / jp, p[LDF] / jy, p[LDD] / jy
+    ml2 = p[at + MV] * p[at + LA] * p[at + LA]
+    jp = p[at + TPP] + ml2
+    jy = p[at + TYY] + ml2 * c * c
+    b1 = (-p[at + MV] * p[at + GV] * p[at + LA] * c - p[at + DPP] * theta_dot - ml2 * psi_dot * psi_dot * s * c) / jp
+    b2 = (-p[at + DYY] * psi_dot + 2.0 * ml2 * theta_dot * psi_dot * s * c) / jy
+    return b1, b2, p[at + LFF] / jp, p[at + LFD] / jp, p[at + LDF] / jy, p[at + LDD] / jy
 
 
 @kernel
-def plant_terms(p, theta, psi, theta_dot, psi_dot):
+def plant_terms(p, theta, psi, theta_dot, psi_dot, at=0):
     """Drift ``B`` (6) and input matrix ``N`` (7) of the helicopter.
 
     Returns ``(B1, B2, N11, N12, N21, N22)``. Signs follow (1)-(2) as printed.
     ``psi`` does not enter: the dynamics are invariant to the yaw angle. The sine and cosine
     are :func:`heli2dof.vmath.sincos`, so that the one-run and the batched loops compute the same
     arithmetic; on numpy arrays, complex numbers or CasADi symbols use :func:`plant_terms_numpy`.
+    The parameters are ``p[at:]``: an offset rather than a slice ``p[at:]``, whose bounds numba
+    clamps at run time, so that LLVM cannot bound its addresses and leaves a loop over runs
+    that reads it scalar (the batched law's front: 52 ns a run a call, all scalar).
     """
     s, c = vmath.sincos(theta)
-    return plant_terms_of(p, s, c, theta_dot, psi_dot)
+    return plant_terms_of(p, s, c, theta_dot, psi_dot, at)
 
 
 def plant_terms_numpy(p, theta, psi, theta_dot, psi_dot):

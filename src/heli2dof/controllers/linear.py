@@ -51,26 +51,28 @@ P_PLANT = LP_PLANT
 
 
 @kernel
-def pid_control(p_nom, th, n11, n12, n21, n22, z1, z2, dz1, dz2, i1, i2, xd_ddot1, xd_ddot2, gains):
-    """PID voltages; ``gains`` in the ``PID_*`` slots (kp, ki, kd per axis).
+def pid_control(p_nom, th, n11, n12, n21, n22, z1, z2, dz1, dz2, i1, i2, xd_ddot1, xd_ddot2, gains, at=0):
+    """PID voltages; ``gains`` in the ``PID_*`` slots (kp, ki, kd per axis); the nominal plant in
+    ``p_nom[at:]`` (an offset, not a slice: see :func:`heli2dof.model.plant.plant_terms`).
 
     ``n11 ... n22`` is the nominal input matrix N at the measured state (the caller has it).
     """
     v1 = xd_ddot1 - gains[PID_KP1] * z1 - gains[PID_KI1] * i1 - gains[PID_KD1] * dz1
     v2 = xd_ddot2 - gains[PID_KP2] * z2 - gains[PID_KI2] * i2 - gains[PID_KD2] * dz2
-    ml2 = p_nom[MV] * p_nom[LA] * p_nom[LA]
-    g1 = -p_nom[MV] * p_nom[GV] * p_nom[LA] * vmath.cos(th) / (p_nom[TPP] + ml2)
+    ml2 = p_nom[at + MV] * p_nom[at + LA] * p_nom[at + LA]
+    g1 = -p_nom[at + MV] * p_nom[at + GV] * p_nom[at + LA] * vmath.cos(th) / (p_nom[at + TPP] + ml2)
     return solve2(n11, n12, n21, n22, v1 - g1, v2)
 
 
 @kernel
-def lqr_control(p_nom, xd1, xd2, xd_dot1, xd_dot2, xd_ddot1, xd_ddot2, z1, z2, dz1, dz2, i1, i2, gains):
-    """LQR voltages; ``gains`` holds K (2 x 6, row-major, the ``LQR_*`` slots).
+def lqr_control(p_nom, xd1, xd2, xd_dot1, xd_dot2, xd_ddot1, xd_ddot2, z1, z2, dz1, dz2, i1, i2, gains, at=0):
+    """LQR voltages; ``gains`` holds K (2 x 6, row-major, the ``LQR_*`` slots); the nominal plant
+    in ``p_nom[at:]``.
 
     Written out rather than looped over a tuple of the six errors: indexing a tuple by a
     loop variable is slow in numba.
     """
-    b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, xd1, xd2, xd_dot1, xd_dot2)
+    b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, xd1, xd2, xd_dot1, xd_dot2, at)
     uf1, uf2 = solve2(n11, n12, n21, n22, xd_ddot1 - b1, xd_ddot2 - b2)
     k = gains
     r = LQR_ROW1
@@ -83,16 +85,16 @@ def lqr_control(p_nom, xd1, xd2, xd_dot1, xd_dot2, xd_ddot1, xd_ddot2, z1, z2, d
 
 
 @kernel
-def smc_control(p_nom, th, psi, th_dot, psi_dot, z1, z2, dz1, dz2, xd_ddot1, xd_ddot2, gains):
+def smc_control(p_nom, th, psi, th_dot, psi_dot, z1, z2, dz1, dz2, xd_ddot1, xd_ddot2, gains, at=0):
     """Sliding-mode voltages and the sliding variables ``(u1, u2, s1, s2)``;
-    ``gains`` in the ``SMC_*`` slots (lam, k, eta, phi per axis)."""
+    ``gains`` in the ``SMC_*`` slots (lam, k, eta, phi per axis); the nominal plant in ``p_nom[at:]``."""
     s1 = dz1 + gains[SMC_LAM1] * z1
     s2 = dz2 + gains[SMC_LAM2] * z2
     v1 = (xd_ddot1 - gains[SMC_LAM1] * dz1 - gains[SMC_K1] * s1
           - gains[SMC_ETA1] * min(1.0, max(-1.0, s1 / gains[SMC_PHI1])))
     v2 = (xd_ddot2 - gains[SMC_LAM2] * dz2 - gains[SMC_K2] * s2
           - gains[SMC_ETA2] * min(1.0, max(-1.0, s2 / gains[SMC_PHI2])))
-    b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, th, psi, th_dot, psi_dot)
+    b1, b2, n11, n12, n21, n22 = plant_terms(p_nom, th, psi, th_dot, psi_dot, at)
     u1, u2 = solve2(n11, n12, n21, n22, v1 - b1, v2 - b2)
     return u1, u2, s1, s2
 
@@ -156,10 +158,9 @@ def pid_law(ctx, p, xc, dxc, sig, work):
     """The PID law of this module as a controller component; ``p = [gains (12), nominal plant]``."""
     th = ctx[C_THETA]
     z1, z2, dz1, dz2 = _errors(ctx)
-    p_nom = p[P_PLANT:]
-    _, _, n11, n12, n21, n22 = plant_terms(p_nom, th, ctx[C_PSI], ctx[C_THETA_DOT], ctx[C_PSI_DOT])
-    u1, u2 = pid_control(p_nom, th, n11, n12, n21, n22, z1, z2, dz1, dz2, xc[XI_1], xc[XI_2],
-                         ctx[C_XD_DDOT1], ctx[C_XD_DDOT2], p)
+    _, _, n11, n12, n21, n22 = plant_terms(p, th, ctx[C_PSI], ctx[C_THETA_DOT], ctx[C_PSI_DOT], P_PLANT)
+    u1, u2 = pid_control(p, th, n11, n12, n21, n22, z1, z2, dz1, dz2, xc[XI_1], xc[XI_2],
+                         ctx[C_XD_DDOT1], ctx[C_XD_DDOT2], p, P_PLANT)
     _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig)
     return EV_OK
 
@@ -168,8 +169,8 @@ def pid_law(ctx, p, xc, dxc, sig, work):
 def lqr_law(ctx, p, xc, dxc, sig, work):
     """The LQR law of this module as a controller component; ``p = [K (12), nominal plant]``."""
     z1, z2, dz1, dz2 = _errors(ctx)
-    u1, u2 = lqr_control(p[P_PLANT:], ctx[C_XD1], ctx[C_XD2], ctx[C_XD_DOT1], ctx[C_XD_DOT2], ctx[C_XD_DDOT1],
-                         ctx[C_XD_DDOT2], z1, z2, dz1, dz2, xc[XI_1], xc[XI_2], p)
+    u1, u2 = lqr_control(p, ctx[C_XD1], ctx[C_XD2], ctx[C_XD_DOT1], ctx[C_XD_DOT2], ctx[C_XD_DDOT1],
+                         ctx[C_XD_DDOT2], z1, z2, dz1, dz2, xc[XI_1], xc[XI_2], p, P_PLANT)
     _integrate_unless_saturated(ctx, u1, u2, z1, z2, xc, dxc, sig)
     return EV_OK
 
@@ -179,8 +180,8 @@ def smc_law(ctx, p, xc, dxc, sig, work):
     """The sliding-mode law of this module as a controller component; ``p = [gains (12), nominal plant]``."""
     th = ctx[C_THETA]
     z1, z2, dz1, dz2 = _errors(ctx)
-    u1, u2, s1, s2 = smc_control(p[P_PLANT:], th, ctx[C_PSI], ctx[C_THETA_DOT], ctx[C_PSI_DOT], z1, z2, dz1, dz2,
-                                 ctx[C_XD_DDOT1], ctx[C_XD_DDOT2], p)
+    u1, u2, s1, s2 = smc_control(p, th, ctx[C_PSI], ctx[C_THETA_DOT], ctx[C_PSI_DOT], z1, z2, dz1, dz2,
+                                 ctx[C_XD_DDOT1], ctx[C_XD_DDOT2], p, P_PLANT)
     sig[S_U1] = u1
     sig[S_U2] = u2
     sig[S_OWN + SMC_S1] = s1

@@ -35,7 +35,6 @@ from ..layout import (
 )
 from ..codes import BARRIER_CODES
 from ..vmath import exp  # the exp of controllers.approximators: the same bits as a run alone
-from .approximators import weight_norm
 from .backstepping import domain_event, law_back, law_front_with
 from .linear import lqr_law, pid_law, smc_law
 
@@ -143,6 +142,20 @@ def _output_and_update(p, xc, dxc, work, nodes, r0, r1):
 
 
 @inlined_kernel
+def _weight_norms(xc, sig, nodes, n):
+    """:func:`~heli2dof.controllers.approximators.weight_norm` of every run into ``sig[G_WNORM]``,
+    the squares summed in its order, the weight outer and the run inner (a loop over runs calling
+    it on a slice of the run's column stays scalar: 43 ns a run on a recorded step)."""
+    for r in range(n):
+        sig[G_WNORM, r] = 0.0
+    for i in range(N_AXES * nodes):
+        for r in range(n):
+            sig[G_WNORM, r] += xc[XC_W + i, r] * xc[XC_W + i, r]
+    for r in range(n):
+        sig[G_WNORM, r] = math.sqrt(sig[G_WNORM, r])
+
+
+@inlined_kernel
 def fls_lanes(p, work, nodes, n):
     """The Wang FLS basis for every run (:func:`~heli2dof.controllers.approximators.fls_basis`, the
     same operations in the same order)."""
@@ -215,9 +228,7 @@ def backstepping_lanes(ctx, p, xc, dxc, sig, work, ev, n):
     for r in range(n):
         law_back(ct[r], pt[r], xt[r], dxt[r], st[r], wt[r])
     if ctx[C_RECORD, LANE_STRUCTURE] != 0.0:
-        nodes = int(p[P_NODES, LANE_STRUCTURE])
-        for r in range(n):
-            st[r][G_WNORM] = weight_norm(xt[r][XC_W:XC_W + N_AXES * nodes])
+        _weight_norms(fixed_width(xc), fixed_width(sig), int(p[P_NODES, LANE_STRUCTURE]), n)
 
 
 _pid_one = inlined_kernel(pid_law.py_func)

@@ -311,9 +311,8 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
                 running -= 1
                 iws[IW_FINITE, r] = 0
         for j in range(nst):
-            for r in range(n):
-                if iws[IW_FINITE, r] != 0:
-                    y[j, r] = yt[j, r]
+            for r in range(n):  # a select, not a conditional store, so that it vectorises
+                y[j, r] = yt[j, r] if iws[IW_FINITE, r] != 0 else y[j, r]
     return running
 
 

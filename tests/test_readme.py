@@ -29,7 +29,30 @@ def _commands(block: str) -> list[list[str]]:
     return [shlex.split(ln)[1:] for ln in lines if ln.startswith("heli2dof ")]  # a shell redirection is not an argument
 
 
-def test_cli_quick_start_commands_run(tmp_path):
+def _cli(args: list[str], cwd: Path, capsys, monkeypatch) -> tuple[int, str, str]:
+    """``heli2dof ARGS`` in this process, from ``cwd``: ``(exit status, stdout, stderr)``, as
+    ``python -m heli2dof ARGS`` would give them (argparse's exit for --help and --version included).
+    In-process saves the interpreter start and kernel loading per command (about 2.5 s each here);
+    the real entry point is run by test_module_entry_point and test_rig_realism_example_runs.
+    The signal handlers are checked to be left as they were."""
+    import signal
+
+    from heli2dof.cli import main
+
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    capsys.readouterr()
+    with monkeypatch.context() as m:
+        m.chdir(cwd)
+        try:
+            rc = main(args)
+        except SystemExit as exc:  # what the interpreter would make of it
+            rc = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    out, err = capsys.readouterr()
+    assert {s: signal.getsignal(s) for s in handlers} == handlers, args
+    return rc, out, err
+
+
+def test_cli_quick_start_commands_run(tmp_path, capsys, monkeypatch):
     block = re.search(r"```sh\n(heli2dof list.*?)```", README, re.S).group(1)
     cmds = _commands(block)
     assert len(cmds) >= 5
@@ -43,18 +66,18 @@ def test_cli_quick_start_commands_run(tmp_path):
             args += ["--set", "duration=1"]
         if args[0] == "feasibility":
             args += ["--set", "duration=1", "--ocp-step", "0.05"]
-        r = subprocess.run([sys.executable, "-m", "heli2dof", *args], capture_output=True, text=True, cwd=tmp_path)
-        assert r.returncode == 0, (args, r.stderr)
+        rc, _, err = _cli(args, tmp_path, capsys, monkeypatch)
+        assert rc == 0, (args, err)
 
 
-def test_getting_started_commands_parse_and_run(tmp_path):
+def test_getting_started_commands_parse_and_run(tmp_path, capsys, monkeypatch):
     block = re.search(r"```sh\n(heli2dof list.*?)```", PAGES["getting-started.md"], re.S).group(1)
     cmds = _commands(block)
     assert len(cmds) >= 8
     for args in cmds:
         if args[0] in ("reproduce", "tune"):  # long runs: accepted by the parser only
-            r = subprocess.run([sys.executable, "-m", "heli2dof", *args, "--help"], capture_output=True, text=True)
-            assert r.returncode == 0, (args, r.stderr)
+            rc, out, err = _cli([*args, "--help"], ROOT, capsys, monkeypatch)
+            assert rc == 0, (args, err)
             continue
         if "my_scenario.toml" in args:  # the user's own file: here, case 1 saved under that name
             from heli2dof import load_scenario, save_scenario
@@ -70,8 +93,8 @@ def test_getting_started_commands_parse_and_run(tmp_path):
             args += ["--port", "0", "--set", "rig.twin_timeout=0.5"]
         if args[0] == "feasibility":
             args += ["--set", "duration=1", "--ocp-step", "0.05"]
-        r = subprocess.run([sys.executable, "-m", "heli2dof", *args], capture_output=True, text=True, cwd=tmp_path)
-        assert r.returncode == 0, (args, r.stderr)
+        rc, _, err = _cli(args, tmp_path, capsys, monkeypatch)
+        assert rc == 0, (args, err)
 
 
 def test_getting_started_python_example_runs(tmp_path, monkeypatch):

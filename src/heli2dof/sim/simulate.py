@@ -301,6 +301,41 @@ def _previewer(stepper):
 
 
 
+#: The law kernels as first-class function values with their address looked up once (:func:`_law_value`).
+_LAW_VALUES: dict = {}
+
+
+def _law_value(law):
+    """``law`` (a numba dispatcher of ``LAW_SIGNATURE``) as a value whose compiled address is looked
+    up once: passed as the dispatcher itself, numba resolves the compile result and the wrapper
+    address on every call (about 50 us of the 72 us of one :func:`evaluate` measured here, which
+    ``solve_ivp`` calls some 10^5 times per adaptive check). The same compiled function is called,
+    so the results are the same. Falls back to ``law`` itself where the lookup is not possible."""
+    v = _LAW_VALUES.get(law)
+    if v is None:
+        from numba.core.types.function_type import WrapperAddressProtocol
+        from numba.experimental.function_type import _get_wrapper_address
+
+        from ..controllers.base import LAW_SIGNATURE
+
+        class _Law(WrapperAddressProtocol):
+            def __init__(self, addr):
+                self._addr = addr
+
+            def __wrapper_address__(self):
+                return self._addr
+
+            def signature(self):
+                return LAW_SIGNATURE
+
+        try:
+            v = _Law(_get_wrapper_address(law, LAW_SIGNATURE))
+        except Exception:  # not a compiled law of that signature: numba's own conversion, per call
+            v = law
+        _LAW_VALUES[law] = v
+    return v
+
+
 def evaluate(scenario_or_loop, t: float, y: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
     """``(event, dy, row)`` of the continuous loop at ``(t, y)``; ``row`` over the loop's ``names``."""
     loop = scenario_or_loop if isinstance(scenario_or_loop, ComposedLoop) else compose(scenario_or_loop)
@@ -309,7 +344,7 @@ def evaluate(scenario_or_loop, t: float, y: np.ndarray) -> tuple[int, np.ndarray
     row = np.zeros(N_LOOP + loop.n_sig)
     sig = np.zeros(S_OWN + loop.n_sig)
     ctx = np.zeros(N_CTX)
-    ev = evaluate_continuous(loop.spec.law, float(t), y, loop.plant_true, loop.env, loop.ap, loop.ref, loop.con,
+    ev = evaluate_continuous(_law_value(loop.spec.law), float(t), y, loop.plant_true, loop.env, loop.ap, loop.ref, loop.con,
                              loop.p, loop.work, sig, dy, row, ctx)
     return int(ev), dy, row
 

@@ -82,10 +82,12 @@ def test_batched_sampled_runs_equal_the_one_run_loop_bit_for_bit(name, structure
 
 
 def test_runs_whose_basis_needs_the_direct_form_equal_the_one_run_loop_bit_for_bit():
-    """The batched network computes h_q by the diagonal recurrence for every run and then redoes, alone,
-    a run whose exponents leave the recurrence's range (``BW_DIRECT``): here runs 1 and 3, whose
-    network.variance of 0.01 puts exp(E_0) below exp(-600) from t = 0 while the nodes nearest X
-    keep h_q near exp(-15): the recurrence would give 0 for them), among runs that keep it."""
+    """The batched network computes h_q by the diagonal recurrence for every run and then redoes the
+    block of runs (four, :data:`heli2dof.controllers.lanes.NODE_BLOCK`) of a run whose exponents
+    leave the recurrence's range (``BW_DIRECT``): here runs 1 and 3, whose network.variance of 0.01
+    puts exp(E_0) below exp(-600) from t = 0 while the nodes nearest X keep h_q near exp(-15): the
+    recurrence would give 0 for them), in one block with runs 0 and 2, which keep it and are redone
+    with them, and run 4 in a block of its own."""
     runs = _runs({"controller.do_input": "applied"}, 5, base="case3", duration=0.5)
     runs = [override(sc, {"network.variance": 0.01}) if k in (1, 3) else sc for k, sc in enumerate(runs)]
     for k, (batched, sc) in enumerate(zip(simulate_batch(runs), runs)):

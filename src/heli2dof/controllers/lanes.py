@@ -13,10 +13,12 @@ How the arithmetic is shared with the one-run law: a loop over ``r`` calls the o
 own code on row ``r`` of the transposed arrays (``ctx.T[r]`` is run r's ``ctx``, a strided
 view), which numba inlines and LLVM vectorises across runs; a loop over a column slice
 ``ctx[:, r]`` is not vectorised (measured, /tmp/ens in the issue 23 work: 8.5 ns against 2.1
-ns per run for the barrier partials). Loops over the network's nodes are written here with the
-node outer and the run inner, as the same operations in the same order as
-:mod:`heli2dof.controllers.approximators`, so that a batched run computes the same numbers as a
-run alone (tested bit for bit in tests/test_ensemble.py). The runs of a batch share the law's
+ns per run for the barrier partials). Loops over the network's nodes are written here, as the
+same operations in the same order as :mod:`heli2dof.controllers.approximators`, so that a batched
+run computes the same numbers as a run alone (tested bit for bit in tests/test_ensemble.py): with
+the node outer and the run inner where each node's values go to memory anyway (the FLS basis,
+the weight norm), and with the runs in blocks of four in one register each (:mod:`heli2dof._simd`)
+where values run on from node to node (the diagonal recurrence, W^T H). The runs of a batch share the law's
 structure (:func:`heli2dof.sim.ensemble.batch_key`), so the branches on ``p[P_BASIS]``,
 ``p[P_BARRIER]``, ... go the same way in every column and are read from column 0.
 """
@@ -27,7 +29,8 @@ import math
 
 from numba import njit, types
 
-from .._jit import OPTIONS, fixed_width, inlined_kernel
+from .._jit import LANE_WIDTH, OPTIONS, fixed_width, inlined_kernel
+from .._simd import WIDTH, add4, load4, mul4, store4, sub4
 from ..layout import (
     BW_DIRECT, BW_DMIN, BW_G1, BW_G2, BW_H, BW_HQ, BW_RQ, BW_SUM, BW_WH1, BW_WH2, BW_X, C_RECORD, G_E21, G_E22, G_WNORM,
     LANE_STRUCTURE, N_AXES, NET_DIM, P_BASIS, P_CENTRES, P_DV, P_GAIN_W, P_MD1, P_MD2, P_NODES, P_RATIO, P_SIGMA_W,
@@ -89,56 +92,109 @@ def _direct_rbf(p, work, nodes, r):
         work[BW_H + q, r] = exp(-acc / variance)
 
 
+#: Runs whose network terms one pass keeps in one register (:mod:`heli2dof._simd`). The lane
+#: arrays' width is a multiple of it, so a block that starts below ``n`` ends inside the array;
+#: its columns at or beyond ``n`` are computed and never read.
+NODE_BLOCK = WIDTH
+assert LANE_WIDTH % NODE_BLOCK == 0
+
+
 @inlined_kernel
-def _node_terms(p, xc, dxc, work, q, r, h):
-    """Node ``q``'s terms for run ``r`` given its ``h = h_q``: its share of W^T H added into
-    ``BW_WH*`` (:func:`~heli2dof.controllers.approximators.network_output`) and its row of the
-    adaptive law (46) into ``dxc`` (:func:`~heli2dof.controllers.approximators.weight_update`,
-    with ``e2_i / M_Di`` from ``BW_G*``)."""
-    w1 = xc[XC_W + N_AXES * q + W_PITCH, r]
-    w2 = xc[XC_W + N_AXES * q + W_YAW, r]
-    work[BW_WH1, r] += w1 * h
-    work[BW_WH2, r] += w2 * h
-    gain = p[P_GAIN_W, r]
-    sigma = p[P_SIGMA_W, r]
-    dxc[XC_W + N_AXES * q + W_PITCH, r] = gain * (h * work[BW_G1, r] - sigma * w1)
-    dxc[XC_W + N_AXES * q + W_YAW, r] = gain * (h * work[BW_G2, r] - sigma * w2)
+def _weight_rate(gain, h, g, sigma, w):
+    """Entries of the adaptive law (46), ``gain (h_q e2_i / M_Di - sigma_W w_qi)``, with ``g =
+    e2_i / M_Di``: :func:`~heli2dof.controllers.approximators.weight_update`'s expression, for
+    four runs at once (:data:`~heli2dof._simd.double4`)."""
+    return mul4(gain, sub4(mul4(h, g), mul4(sigma, w)))
+
+
+@inlined_kernel
+def _block_node_terms(xc, dxc, q, b, h, wh1, wh2, g1, g2, gain, sigma):
+    """Node ``q``'s terms for the runs ``b .. b + 3`` given their ``h = h_q``: its row of the
+    adaptive law (46) into ``dxc``, and ``(wh1, wh2)`` with its share of W^T H added
+    (:func:`~heli2dof.controllers.approximators.network_output`)."""
+    r1 = XC_W + N_AXES * q + W_PITCH
+    r2 = XC_W + N_AXES * q + W_YAW
+    w1 = load4(xc, r1, b)
+    w2 = load4(xc, r2, b)
+    store4(dxc, r1, b, _weight_rate(gain, h, g1, sigma, w1))
+    store4(dxc, r2, b, _weight_rate(gain, h, g2, sigma, w2))
+    return add4(wh1, mul4(w1, h)), add4(wh2, mul4(w2, h))
+
+
+@inlined_kernel
+def _block_start(p, work, b):
+    """The diagonal recurrence's start for the runs ``b .. b + 3``: ``(h_0, r_0, ratio)``."""
+    return load4(work, BW_HQ, b), load4(work, BW_RQ, b), load4(p, P_RATIO, b)
+
+
+@inlined_kernel
+def _block_constants(p, work, b):
+    """``(e2_1/M_D1, e2_2/M_D2, Lambda_W, sigma_W)`` of the runs ``b .. b + 3``."""
+    return load4(work, BW_G1, b), load4(work, BW_G2, b), load4(p, P_GAIN_W, b), load4(p, P_SIGMA_W, b)
 
 
 @inlined_kernel
 def rbf_diagonal_network_lanes(p, xc, dxc, work, nodes, n):
     """H(X) of (12) with the paper's diagonal centres, W^T H and the adaptive law (46) for every run,
     in one pass over the nodes (:func:`~heli2dof.controllers.approximators.rbf_basis_diagonal`'s
-    recurrence, then :func:`~heli2dof.controllers.approximators.network_output` and
+    recurrence ``h_{q+1} = h_q r_q``, ``r_{q+1} = r_q ratio``, then
+    :func:`~heli2dof.controllers.approximators.network_output` and
     :func:`~heli2dof.controllers.approximators.weight_update`, each term in the same order as alone).
 
-    h_q is used where it is made and not stored: every row this loop touches in ``work`` is a
-    constant, so that LLVM can prove the runs' columns independent and vectorise it (with the row
-    ``BW_H + q`` stored, it could not: measured, the network took 82 ns a run). A run whose basis
-    needs the direct form (``BW_DIRECT``, rare) is computed again alone afterwards."""
+    The runs go in blocks of :data:`NODE_BLOCK`, and a block's h_q, r_q and sums of W^T H stay in
+    registers across the nodes: kept in ``work`` between nodes, they made the pass bound by its
+    stores (36 ns a run against 15, measured). A block with a run whose basis needs the direct
+    form (``BW_DIRECT``, rare) is computed again from H(X) in rows afterwards
+    (:func:`_redo_block_with_direct_runs`)."""
     _diagonal_start(p, work, nodes, n)
-    for q in range(nodes):
-        for r in range(n):
-            hq = work[BW_HQ, r]
-            rq = work[BW_RQ, r]
-            work[BW_HQ, r] = hq * rq
-            work[BW_RQ, r] = rq * p[P_RATIO, r]
-            _node_terms(p, xc, dxc, work, q, r, hq)
-    for r in range(n):
-        if work[BW_DIRECT, r] != 0.0:  # rare: a run far outside the centres
-            _direct_rbf(p, work, nodes, r)
-            work[BW_WH1, r] = 0.0
-            work[BW_WH2, r] = 0.0
-            _output_and_update(p, xc, dxc, work, nodes, r, r + 1)
+    for b in range(0, n, NODE_BLOCK):
+        g1, g2, gain, sigma = _block_constants(p, work, b)
+        h, rq, ratio = _block_start(p, work, b)
+        wh1 = load4(work, BW_WH1, b)
+        wh2 = load4(work, BW_WH2, b)
+        for q in range(nodes):
+            wh1, wh2 = _block_node_terms(xc, dxc, q, b, h, wh1, wh2, g1, g2, gain, sigma)
+            h = mul4(h, rq)
+            rq = mul4(rq, ratio)
+        store4(work, BW_WH1, b, wh1)
+        store4(work, BW_WH2, b, wh2)
+    for b in range(0, n, NODE_BLOCK):
+        direct = False
+        for r in range(b, min(b + NODE_BLOCK, n)):
+            direct |= work[BW_DIRECT, r] != 0.0
+        if direct:  # rare: a run far outside the centres
+            _redo_block_with_direct_runs(p, xc, dxc, work, nodes, b, n)
 
 
 @inlined_kernel
-def _output_and_update(p, xc, dxc, work, nodes, r0, r1):
-    """W^T H into ``BW_WH*`` (added to what is there) and the adaptive law (46) into ``dxc`` for the
-    runs ``r0 <= r < r1``, from H(X) in ``work[BW_H:]``."""
+def _redo_block_with_direct_runs(p, xc, dxc, work, nodes, b, n):
+    """The runs ``b .. b + 3`` again from H(X) in ``work[BW_H:]``: the diagonal recurrence's
+    values (the same products as in the pass) and, for a run that needs it, the direct form."""
+    h, rq, ratio = _block_start(p, work, b)
     for q in range(nodes):
-        for r in range(r0, r1):
-            _node_terms(p, xc, dxc, work, q, r, work[BW_H + q, r])
+        store4(work, BW_H + q, b, h)
+        h = mul4(h, rq)
+        rq = mul4(rq, ratio)
+    for r in range(b, min(b + NODE_BLOCK, n)):
+        if work[BW_DIRECT, r] != 0.0:
+            _direct_rbf(p, work, nodes, r)
+    for r in range(b, b + NODE_BLOCK):
+        work[BW_WH1, r] = 0.0
+        work[BW_WH2, r] = 0.0
+    _output_and_update_block(p, xc, dxc, work, nodes, b)
+
+
+@inlined_kernel
+def _output_and_update_block(p, xc, dxc, work, nodes, b):
+    """W^T H added into ``BW_WH*`` and the adaptive law (46) into ``dxc`` for the runs ``b .. b +
+    3``, from H(X) in ``work[BW_H:]``."""
+    g1, g2, gain, sigma = _block_constants(p, work, b)
+    wh1 = load4(work, BW_WH1, b)
+    wh2 = load4(work, BW_WH2, b)
+    for q in range(nodes):
+        wh1, wh2 = _block_node_terms(xc, dxc, q, b, load4(work, BW_H + q, b), wh1, wh2, g1, g2, gain, sigma)
+    store4(work, BW_WH1, b, wh1)
+    store4(work, BW_WH2, b, wh2)
 
 
 @inlined_kernel
@@ -203,7 +259,8 @@ def network_lanes(p, xc, dxc, sig, work, n):
         rbf_diagonal_network_lanes(p, xc, dxc, work, nodes, n)
     else:
         fls_lanes(p, work, nodes, n)
-        _output_and_update(p, xc, dxc, work, nodes, 0, n)
+        for b in range(0, n, NODE_BLOCK):
+            _output_and_update_block(p, xc, dxc, work, nodes, b)
 
 
 @njit(LANES_LAW_SIGNATURE, **OPTIONS)

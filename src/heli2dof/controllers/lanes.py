@@ -16,11 +16,11 @@ view), which numba inlines and LLVM vectorises across runs; a loop over a column
 ns per run for the barrier partials). Loops over the network's nodes are written here, as the
 same operations in the same order as :mod:`heli2dof.controllers.approximators`, so that a batched
 run computes the same numbers as a run alone (tested bit for bit in tests/test_ensemble.py): with
-the node outer and the run inner where each node's values go to memory anyway (the FLS basis,
-the weight norm), and with the runs in blocks of four in one register each (:mod:`heli2dof._simd`)
-where values run on from node to node (the diagonal recurrence, W^T H). The runs of a batch share the law's
-structure (:func:`heli2dof.sim.ensemble.batch_key`), so the branches on ``p[P_BASIS]``,
-``p[P_BARRIER]``, ... go the same way in every column and are read from column 0.
+the node outer and the run inner where each node's values go to memory anyway (the FLS basis),
+and with the runs in blocks of four in one register each (:mod:`heli2dof._simd`) where values run
+on from node to node (the diagonal recurrence, W^T H, the weight norm). The runs of a batch
+share the law's structure (:func:`heli2dof.sim.ensemble.batch_key`), so the branches on
+``p[P_BASIS]``, ``p[P_BARRIER]``, ... go the same way in every column and are read from column 0.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ import math
 from numba import njit, types
 
 from .._jit import LANE_WIDTH, OPTIONS, fixed_width, inlined_kernel
-from .._simd import WIDTH, add4, load4, mul4, store4, sub4
+from .._simd import WIDTH, add4, load4, mul4, sqrt4, store4, sub4
 from ..layout import (
     BW_DIRECT, BW_DMIN, BW_G1, BW_G2, BW_H, BW_HQ, BW_RQ, BW_SUM, BW_WH1, BW_WH2, BW_X, C_RECORD, G_E21, G_E22, G_WNORM,
     LANE_STRUCTURE, N_AXES, NET_DIM, P_BASIS, P_CENTRES, P_DV, P_GAIN_W, P_MD1, P_MD2, P_NODES, P_RATIO, P_SIGMA_W,
@@ -200,15 +200,16 @@ def _output_and_update_block(p, xc, dxc, work, nodes, b):
 @inlined_kernel
 def _weight_norms(xc, sig, nodes, n):
     """:func:`~heli2dof.controllers.approximators.weight_norm` of every run into ``sig[G_WNORM]``,
-    the squares summed in its order, the weight outer and the run inner (a loop over runs calling
-    it on a slice of the run's column stays scalar: 43 ns a run on a recorded step)."""
-    for r in range(n):
-        sig[G_WNORM, r] = 0.0
-    for i in range(N_AXES * nodes):
-        for r in range(n):
-            sig[G_WNORM, r] += xc[XC_W + i, r] * xc[XC_W + i, r]
-    for r in range(n):
-        sig[G_WNORM, r] = math.sqrt(sig[G_WNORM, r])
+    the squares summed in its order, four runs to a register (a loop over runs calling it on a
+    slice of the run's column stays scalar: 43 ns a run on a recorded step)."""
+    for b in range(0, n, NODE_BLOCK):
+        for r in range(b, b + NODE_BLOCK):
+            sig[G_WNORM, r] = 0.0
+        acc = load4(sig, G_WNORM, b)
+        for i in range(N_AXES * nodes):
+            w = load4(xc, XC_W + i, b)
+            acc = add4(acc, mul4(w, w))
+        store4(sig, G_WNORM, b, sqrt4(acc))
 
 
 @inlined_kernel

@@ -26,3 +26,36 @@ def test_numba_uses_the_keyed_folder_under_numba_cache_dir(tmp_path):
             "print(pathlib.Path(c.CACHE_DIR).relative_to(pathlib.Path(%r)))" % str(tmp_path))
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == f"src-{_jit.source_key()}"
+
+
+_CALLER = '''
+import numpy as np
+from numba import njit
+from heli2dof.controllers.lanes import backstepping_lanes
+from heli2dof.sim.ensemble import LANES
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def call_law(law, ctx, p, xc, dxc, sig, work, ev, n):
+    law(ctx, p, xc, dxc, sig, work, ev, n)
+
+def run():
+    a = lambda: np.zeros((1024, LANES))  # more rows than any layout has; no run (n = 0)
+    call_law(backstepping_lanes, a(), a(), a(), a(), a(), a(), np.zeros(LANES, np.int64), 0)
+    print("ok")
+'''
+
+
+def test_a_kernel_taking_a_cached_lane_law_loads_from_the_cache(tmp_path):
+    """A cached kernel whose argument is the batched law (as the lane loops and the per-pass
+    benchmarks pass it) is served from numba's cache in a second process: the cache's index
+    pickles the law's dispatcher with the types of its inlined callees, and heli2dof._simd's
+    vector type must come back as the type numba has a data model for (defined in a function, it
+    came back as a new class: KeyError in numba's data model manager, measured)."""
+    import os
+
+    (tmp_path / "caller_of_law.py").write_text(_CALLER)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), *sys.path])}
+    code = "import caller_of_law; caller_of_law.run()"
+    for attempt in ("compiles and caches", "loads from the cache"):
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=tmp_path)
+        assert out.returncode == 0 and out.stdout.strip() == "ok", (attempt, out.stderr[-3000:])

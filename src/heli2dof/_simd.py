@@ -23,32 +23,41 @@ numpy arrays of four.
 from __future__ import annotations
 
 import numpy as np
+from llvmlite import ir
+from numba import types
 from numba.core import config
+from numba.extending import models, register_model
 
 #: Lanes of a :data:`double4`.
 WIDTH = 4
+_VECTOR = ir.VectorType(ir.DoubleType(), WIDTH)
+
+
+class Double4(types.Type):
+    """Numba's type of four float64 in one ``<4 x double>`` value.
+
+    A module-level class: numba's cache pickles the types of a cached kernel's callees, and a
+    class pickled by reference comes back as this class, with its data model (a class defined in
+    a function would be pickled by value and come back as a class numba has no model for).
+    """
+
+    def __init__(self):
+        super().__init__(name="double4")
+
+
+@register_model(Double4)
+class _Double4Model(models.PrimitiveModel):
+    def __init__(self, dmm, fe_type):
+        super().__init__(dmm, fe_type, _VECTOR)
 
 
 def _compiled():
-    from llvmlite import ir
-    from numba import types
     from numba.core import cgutils
-    from numba.extending import intrinsic, models, register_model
+    from numba.extending import intrinsic
     from numba.np.arrayobj import make_array
 
-    class Double4(types.Type):
-        """Numba's type of four float64 in one ``<4 x double>`` value."""
-
-        def __init__(self):
-            super().__init__(name="double4")
-
     double4 = Double4()
-    vector = ir.VectorType(ir.DoubleType(), WIDTH)
-
-    @register_model(Double4)
-    class _Double4Model(models.PrimitiveModel):
-        def __init__(self, dmm, fe_type):
-            super().__init__(dmm, fe_type, vector)
+    vector = _VECTOR
 
     def is_row_array(a):
         return isinstance(a, types.Array) and a.ndim == 2 and a.layout == "C" and a.dtype == types.float64

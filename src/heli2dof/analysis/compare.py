@@ -50,16 +50,18 @@ def run_all(sc: Scenario, names: list[str], log=print) -> list[dict]:
 
     rows = []
     for name in names:
-        loop = loop_text(as_sampled(sc) if is_user_controller(name) else configure(sc, name))
+        user = is_user_controller(name)
+        cfg = None if user else configure(sc, name)  # once: for the loop's text and the run
+        loop = loop_text(as_sampled(sc) if user else cfg)
         try:
-            if is_user_controller(name):
+            if user:
                 from ..controllers.user import load_controller
                 from ..sim.simulate import simulate_python
 
                 factory, label = load_controller(name)
                 r = simulate_python(sc, factory, name=label)
             else:
-                r = simulate(configure(sc, name))
+                r = simulate(cfg)
         except InfeasibleInitialCondition as exc:
             rows.append({"controller": name, "status": "infeasible_initial_condition", "message": str(exc),
                          "result": None, "metrics": None, "loop": loop})

@@ -89,10 +89,11 @@ def test_load4_refuses_arrays_that_are_not_two_dimensional_c_float64(bad):
 
 
 @pytest.mark.skipif(not JIT, reason="typing errors are the compiled path's")
-def test_arithmetic_refuses_a_plain_float():
+@pytest.mark.parametrize("op,name", [(add4, "add4"), (sub4, "sub4"), (mul4, "mul4")], ids=["add4", "sub4", "mul4"])
+def test_arithmetic_refuses_a_plain_float_naming_the_operation(op, name):
     @njit
-    def scaled(a):
-        return mul4(load4(a, 0, 0), 2.0)
+    def mixed(a):
+        return op(load4(a, 0, 0), 1.0)
 
-    with pytest.raises(TypingError):
-        scaled(np.zeros((1, 4)))
+    with pytest.raises(TypingError, match=name):
+        mixed(np.zeros((1, 4)))

@@ -92,8 +92,7 @@ def _compiled():
 
         return types.void(a, row, col, v), codegen
 
-    def binary(op):
-        @intrinsic
+    def binary(op, name):
         def elementwise(typingctx, u, v):
             if not (u == double4 and v == double4):
                 return None
@@ -103,7 +102,10 @@ def _compiled():
 
             return double4(u, v), codegen
 
-        return elementwise
+        # its own name in numba's messages and dumps (one factory, three operations)
+        elementwise.__name__ = elementwise.__qualname__ = name
+        elementwise.__doc__ = f"Element-wise ``{op}`` of two :data:`double4` (IEEE, no fast-math flags)."
+        return intrinsic(elementwise)
 
     @intrinsic
     def sqrt4(typingctx, u):
@@ -117,7 +119,7 @@ def _compiled():
 
         return double4(u), codegen
 
-    return double4, load4, store4, binary("fmul"), binary("fadd"), binary("fsub"), sqrt4
+    return double4, load4, store4, binary("fmul", "mul4"), binary("fadd", "add4"), binary("fsub", "sub4"), sqrt4
 
 
 def _interpreted():

@@ -134,6 +134,25 @@ def _block_constants(p, work, b):
 
 
 @inlined_kernel
+def _next_node(h, rq, ratio):
+    """The diagonal recurrence's step for four runs: ``(h_{q+1}, r_{q+1}) = (h_q r_q, r_q ratio)``."""
+    return mul4(h, rq), mul4(rq, ratio)
+
+
+@inlined_kernel
+def _block_sums(work, b):
+    """The running sums ``(W_1^T H, W_2^T H)`` of the runs ``b .. b + 3`` (``BW_WH*``)."""
+    return load4(work, BW_WH1, b), load4(work, BW_WH2, b)
+
+
+@inlined_kernel
+def _put_block_sums(work, b, wh1, wh2):
+    """Store the sums of :func:`_block_sums` back."""
+    store4(work, BW_WH1, b, wh1)
+    store4(work, BW_WH2, b, wh2)
+
+
+@inlined_kernel
 def rbf_diagonal_network_lanes(p, xc, dxc, work, nodes, n):
     """H(X) of (12) with the paper's diagonal centres, W^T H and the adaptive law (46) for every run,
     in one pass over the nodes (:func:`~heli2dof.controllers.approximators.rbf_basis_diagonal`'s
@@ -150,14 +169,11 @@ def rbf_diagonal_network_lanes(p, xc, dxc, work, nodes, n):
     for b in range(0, n, NODE_BLOCK):
         g1, g2, gain, sigma = _block_constants(p, work, b)
         h, rq, ratio = _block_start(p, work, b)
-        wh1 = load4(work, BW_WH1, b)
-        wh2 = load4(work, BW_WH2, b)
+        wh1, wh2 = _block_sums(work, b)
         for q in range(nodes):
             wh1, wh2 = _block_node_terms(xc, dxc, q, b, h, wh1, wh2, g1, g2, gain, sigma)
-            h = mul4(h, rq)
-            rq = mul4(rq, ratio)
-        store4(work, BW_WH1, b, wh1)
-        store4(work, BW_WH2, b, wh2)
+            h, rq = _next_node(h, rq, ratio)
+        _put_block_sums(work, b, wh1, wh2)
     for b in range(0, n, NODE_BLOCK):
         direct = False
         for r in range(b, min(b + NODE_BLOCK, n)):
@@ -173,8 +189,7 @@ def _redo_block_with_direct_runs(p, xc, dxc, work, nodes, b, n):
     h, rq, ratio = _block_start(p, work, b)
     for q in range(nodes):
         store4(work, BW_H + q, b, h)
-        h = mul4(h, rq)
-        rq = mul4(rq, ratio)
+        h, rq = _next_node(h, rq, ratio)
     for r in range(b, min(b + NODE_BLOCK, n)):
         if work[BW_DIRECT, r] != 0.0:
             _direct_rbf(p, work, nodes, r)
@@ -189,12 +204,10 @@ def _output_and_update_block(p, xc, dxc, work, nodes, b):
     """W^T H added into ``BW_WH*`` and the adaptive law (46) into ``dxc`` for the runs ``b .. b +
     3``, from H(X) in ``work[BW_H:]``."""
     g1, g2, gain, sigma = _block_constants(p, work, b)
-    wh1 = load4(work, BW_WH1, b)
-    wh2 = load4(work, BW_WH2, b)
+    wh1, wh2 = _block_sums(work, b)
     for q in range(nodes):
         wh1, wh2 = _block_node_terms(xc, dxc, q, b, load4(work, BW_H + q, b), wh1, wh2, g1, g2, gain, sigma)
-    store4(work, BW_WH1, b, wh1)
-    store4(work, BW_WH2, b, wh2)
+    _put_block_sums(work, b, wh1, wh2)
 
 
 @inlined_kernel

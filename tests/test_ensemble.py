@@ -99,6 +99,57 @@ def test_runs_whose_basis_needs_the_direct_form_equal_the_one_run_loop_bit_for_b
         assert (e0 < -600.0) == (k in (1, 3)), (k, e0)
 
 
+#: Per-run reference and constraint changes: a batch with them computes each run's time terms
+#: itself (the observation's shared path does not apply).
+OWN_TIME_TERMS = [{}, {"reference.amplitude": 0.45}, {"constraint.T_x": 0.4, "constraint.T_y": 0.8},
+                  {"constraint.mu_1": 0.5, "reference.offset": 0.25}, {"constraint.order": 3.0}]
+
+
+@pytest.mark.parametrize("mode", [{}, SAMPLED], ids=["continuous", "sampled"])
+def test_runs_with_their_own_reference_and_constraint_equal_the_one_run_loop_bit_for_bit(mode):
+    """The lane loops compute the reference, time shift and bounds once for a batch whose runs all
+    share them (as in a sweep over the plant), else for each run; both equal the run alone."""
+    from heli2dof.sim.ensemble import _stacked_model
+    from heli2dof.sim.compose import compose
+    from heli2dof.sim.ensemble_loop import _shared_time_terms
+
+    shared = _runs(mode, 4, duration=1.2)
+    own = [override(sc, over) for sc, over in zip(_runs(mode, 5, duration=1.2, seed=1), OWN_TIME_TERMS)]
+    assert _shared_time_terms(_stacked_model([compose(sc) for sc in shared])[0], 4)
+    for k in range(1, 5):  # a run with its own terms in a batch of otherwise equal ones
+        assert not _shared_time_terms(_stacked_model([compose(sc) for sc in own[:1] * k + own[k:k + 1]])[0], k + 1)
+    for runs in (shared, own):
+        for batched, sc in zip(simulate_batch(runs), runs):
+            _assert_same(batched, simulate(sc))
+
+
+def test_time_terms_are_shared_only_between_equal_columns():
+    from heli2dof.sim.ensemble_loop import _same_columns
+
+    a = np.tile(np.arange(5.0)[:, None], (1, 16))
+    assert _same_columns(a, 16) and _same_columns(a, 1)
+    b = a.copy()
+    b[3, 7] = np.nextafter(3.0, 4.0)
+    assert not _same_columns(b, 16) and _same_columns(b, 7)  # only the first n columns count
+    b[3, 7], b[2, 0] = 3.0, np.nan
+    assert not _same_columns(b, 16) and not _same_columns(b, 2)  # NaN equals nothing, itself included
+
+
+@pytest.mark.parametrize("mode", [{}, SAMPLED], ids=["continuous", "sampled"])
+def test_runs_that_diverge_at_different_steps_leave_the_others_unchanged(mode):
+    """Non-finite values at the start (W0), after one step (the network's gain) and a few steps in
+    (k1; in the sampled loop at the same period as the gain) stop those runs as diverged at the
+    step they do alone; the others run on as alone."""
+    blow_ups = [{}, {"controller.k1": [1e300, 1e300]}, {}, {"network.gain": 1e300}, {"network.W0": 1e300}, {}]
+    runs = [override(sc, over) for sc, over in zip(_runs(mode, len(blow_ups), duration=0.6), blow_ups)]
+    results = simulate_batch(runs, lanes=4)
+    assert [res.status for res in results] == ["completed", "diverged", "completed", "diverged", "diverged",
+                                               "completed"]
+    assert len({res.event_time for res in results if res.status == "diverged"}) >= 2  # 3 continuous, 2 sampled
+    for sc, res in zip(runs, results):
+        _assert_same(res, simulate(sc))
+
+
 def test_streamed_batched_runs_give_the_same_metrics_as_alone():
     runs = _runs({}, 3, duration=2.0)
     accs = [MetricsAccumulator(sc) for sc in runs]
@@ -182,3 +233,4 @@ def test_the_finite_column_flags_are_numpys_isfinite_over_each_column(n, spots):
     _finite_columns(a, flag, n)
     assert flag[:n].tolist() == np.isfinite(a[:, :n]).all(axis=0).astype(int).tolist()
     assert (flag[n:] == 7).all()  # columns past n are not touched
+

@@ -65,6 +65,8 @@ static inline double pymin(double a, double b) { return b < a ? b : a; }
 typedef struct {
     int n_state, n_p, nodes;
     int uniform_shift; /* every lane has the same T_x, T_y and order 2 (m = 2) */
+    int uniform_time;  /* every lane has the same reference and constraint vectors (heli2dof's
+                        * batched loop then computes the time terms once: so does the anchor) */
     double *plant, *env, *ref, *con, *p;
     const double *centres; /* [node][dim], the same in every run (ensemble.py checks): the direct basis only */
 } Group;
@@ -165,13 +167,50 @@ static void time_shift(const Group *g, double t, Eval *o) {
     }
 }
 
+/* The reference (Section IV), omega (16) and the bounds' sine and cosine for lanes 0 .. n - 1. */
+static void time_terms_lanes(const Group *g, double t, Eval *o, int n) {
+    const double *ref = g->ref, *con = g->con;
+#pragma omp simd
+    for (int l = 0; l < n; ++l) o->bs[l] = sin(AT(con, CON_FREQ) * t);
+#pragma omp simd
+    for (int l = 0; l < n; ++l) o->bc[l] = cos(AT(con, CON_FREQ) * t) * AT(con, CON_FREQ);
+#pragma omp simd
+    for (int l = 0; l < n; ++l) {
+        double k = AT(ref, REF_STEEPNESS), a = AT(ref, REF_AMPLITUDE), b = AT(ref, REF_OFFSET);
+        double t1 = tanh(k * (t - AT(ref, REF_TX))), t2 = tanh(k * (t - AT(ref, REF_TY)));
+        double q1 = 1.0 - t1 * t1, q2 = 1.0 - t2 * t2;
+        double s = a * (t1 + t2), ds = a * k * (q1 + q2);
+        double sn = sin(t), cs = cos(t);
+        o->xd1[l] = s * sn + b * cs;
+        o->xd2[l] = s * cs + b * sn;
+        o->xdd1[l] = ds * sn + s * cs - b * sn;
+        o->xdd2[l] = ds * cs - s * sn + b * cs;
+    }
+}
+
+/* What the observation takes from time alone, for every lane: computed for lane 0 and copied
+ * when every lane shares the reference and constraint vectors, else lane by lane. */
+static void time_terms(const Group *g, double t, Eval *o) {
+    if (!g->uniform_time) {
+        time_shift(g, t, o);
+        time_terms_lanes(g, t, o, L);
+        return;
+    }
+    shift_lane(g->con, 0, t, &o->om[0], &o->om_dot[0]);
+    time_terms_lanes(g, t, o, 1);
+    for (int l = 1; l < L; ++l) {
+        o->om[l] = o->om[0]; o->om_dot[l] = o->om_dot[0]; o->bs[l] = o->bs[0]; o->bc[l] = o->bc[0];
+        o->xd1[l] = o->xd1[0]; o->xd2[l] = o->xd2[0]; o->xdd1[l] = o->xdd1[0]; o->xdd2[l] = o->xdd2[0];
+    }
+}
+
 /* First half of the loop's right-hand side for every lane: observe (reference, time shift,
  * bounds, margins), the barrier's domain, the nominal B and N, the barrier (18) and its partials
  * (33), the virtual control (38), e2 (23), the DSC filter (40) and H(X) of (12). */
 static void rhs_head(const Group *g, double t, const double *y, Eval *o) {
-    const double *p = g->p, *ref = g->ref, *con = g->con;
+    const double *p = g->p, *con = g->con;
     const int nodes = g->nodes;
-    time_shift(g, t, o);
+    time_terms(g, t, o);
     /* sin and cos of one argument in one loop become sincos, which gcc does not vectorise: one
      * loop each (the true plant below reuses sin and cos of the pitch: the same values) */
 #pragma omp simd
@@ -179,20 +218,9 @@ static void rhs_head(const Group *g, double t, const double *y, Eval *o) {
 #pragma omp simd
     for (int l = 0; l < L; ++l) o->cth[l] = cos(AT(y, XP_THETA));
 #pragma omp simd
-    for (int l = 0; l < L; ++l) o->bs[l] = sin(AT(con, CON_FREQ) * t);
-#pragma omp simd
-    for (int l = 0; l < L; ++l) o->bc[l] = cos(AT(con, CON_FREQ) * t) * AT(con, CON_FREQ);
-#pragma omp simd
     for (int l = 0; l < L; ++l) {
         double th = AT(y, XP_THETA), ps = AT(y, XP_PSI), thd = AT(y, XP_THETA_DOT), psd = AT(y, XP_PSI_DOT);
-        /* reference (Section IV) */
-        double k = AT(ref, REF_STEEPNESS), a = AT(ref, REF_AMPLITUDE), b = AT(ref, REF_OFFSET);
-        double t1 = tanh(k * (t - AT(ref, REF_TX))), t2 = tanh(k * (t - AT(ref, REF_TY)));
-        double q1 = 1.0 - t1 * t1, q2 = 1.0 - t2 * t2;
-        double s = a * (t1 + t2), ds = a * k * (q1 + q2);
-        double sn = sin(t), cs = cos(t);
-        double xd1 = s * sn + b * cs, xd2 = s * cs + b * sn;
-        double xdd1 = ds * sn + s * cs - b * sn, xdd2 = ds * cs - s * sn + b * cs;
+        double xd1 = o->xd1[l], xd2 = o->xd2[l], xdd1 = o->xdd1[l], xdd2 = o->xdd2[l];
         double om = o->om[l], om_dot = o->om_dot[l];
         /* bounds Q = a + b sin(f t) and their rates (time_shift.constraint_bounds) */
         double bs = o->bs[l], bc = o->bc[l];
@@ -207,10 +235,6 @@ static void rhs_head(const Group *g, double t, const double *y, Eval *o) {
         o->z2[l] = z2;
         o->m1[l] = m1;
         o->m2[l] = m2;
-        o->xd1[l] = xd1;
-        o->xd2[l] = xd2;
-        o->xdd1[l] = xdd1;
-        o->xdd2[l] = xdd2;
         /* a non-finite state is a divergence; the law cannot act outside its barrier's domain */
         double ev = EV_OK, amount = 0.0;
         if (!(finite_bits(m1) && finite_bits(m2))) ev = EV_DIVERGED;
@@ -514,7 +538,7 @@ int main(int argc, char **argv) {
         fprintf(stderr, "%s: not a parameter file of this work unit (%ld values)\n", argv[1], count);
         return 2;
     }
-    Group g = {n_state, n_p, nodes, 0, malloc(sizeof(double) * N_PLANT_PARAMS * L),
+    Group g = {n_state, n_p, nodes, 0, 0, malloc(sizeof(double) * N_PLANT_PARAMS * L),
                malloc(sizeof(double) * N_ENV_PARAMS * L), malloc(sizeof(double) * N_REF_PARAMS * L),
                malloc(sizeof(double) * N_CON_PARAMS * L), malloc(sizeof(double) * P_CENTRES * L), NULL};
     double *y = malloc(sizeof(double) * n_state * L), *ws = malloc(sizeof(double) * 3 * n_state * L);
@@ -544,6 +568,11 @@ int main(int argc, char **argv) {
             }
         }
         g.uniform_shift = 1;
+        g.uniform_time = 1;
+        for (int l = 0; l < L; ++l) {
+            for (int k = 0; k < N_REF_PARAMS; ++k) g.uniform_time &= g.ref[k * L + l] == g.ref[k * L];
+            for (int k = 0; k < N_CON_PARAMS; ++k) g.uniform_time &= g.con[k * L + l] == g.con[k * L];
+        }
         for (int l = 0; l < L; ++l)
             g.uniform_shift &= g.con[CON_TX * L + l] == g.con[CON_TX * L] && g.con[CON_TY * L + l] == g.con[CON_TY * L]
                                && g.con[CON_ORDER * L + l] == 2.0;

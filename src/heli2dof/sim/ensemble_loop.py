@@ -46,7 +46,7 @@ from ..layout import (
 from ..components.sensor import sense
 from ..model.time_shift import SYSTEM_ORDER
 from .loop import _out_of_range, _plant_rk4, _track_violation, plant_rhs
-from .observation import observe_context, observed_row
+from .observation import context_from_terms, observe_context, observed_row, time_terms
 
 _LANES_LAW = FunctionType(LANES_LAW_SIGNATURE)
 _A1 = types.float64[::1]
@@ -144,14 +144,42 @@ def _all_of_order(con, n, order):
 
 
 @inlined_kernel
-def _observe_lanes(t, xp, model, cm, n):
+def _same_columns(a, n):
+    """Whether the first ``n`` columns of ``a`` are equal, entry by entry (a NaN makes them unequal)."""
+    for j in range(a.shape[0]):
+        for r in range(1, n):
+            if a[j, r] != a[j, 0]:
+                return False
+    return True
+
+
+@inlined_kernel
+def _shared_time_terms(model, n):
+    """Whether every run has the same reference and constraint vectors (a sweep over the plant,
+    the initial state or the disturbance): the observation's time terms are then computed once."""
+    return _same_columns(model[M_REF], n) and _same_columns(model[M_CON], n)
+
+
+@inlined_kernel
+def _observe_lanes(t, xp, model, cm, n, shared):
     """:func:`heli2dof.sim.observation.observe_context` for every run into ``cm`` (``ctx`` with the margins
-    behind it, ``CM_*``): one array written, so that LLVM vectorises the pass across runs; the
-    usual order m = 2 passed as a constant when every run has it (a vectorised loop computes
-    every branch, ``pow`` for a general order)."""
+    behind it, ``CM_*``): one array written, so that LLVM vectorises the pass across runs. When
+    ``shared`` (:func:`_shared_time_terms`) the reference, time shift and bounds are computed once,
+    for run 0, and each run's ``ctx`` is written from them: the values each run computes alone, to
+    the bit (the same function of the same numbers; 32 -> 7.5 ns a run a call on 16 runs of the
+    benchmark's work unit). Otherwise each run computes its own, with the usual order m = 2 passed
+    as a constant when every run has it (a vectorised loop computes every branch, ``pow`` for a
+    general order)."""
     ref, con, env = fixed_width(model[M_REF]).T, fixed_width(model[M_CON]).T, fixed_width(model[M_ENV]).T
     xpt, cmt = fixed_width(xp).T, fixed_width(cm).T
-    if _all_of_order(con, n, SYSTEM_ORDER):
+    if shared:
+        terms = time_terms(t, ref[0], con[0], con[0][CON_ORDER])
+        for r in range(n):
+            c = cmt[r]
+            m1, m2 = context_from_terms(t, xpt[r], env[r], terms, c)
+            c[CM_MARGIN1] = m1
+            c[CM_MARGIN2] = m2
+    elif _all_of_order(con, n, SYSTEM_ORDER):
         for r in range(n):
             c = cmt[r]
             m1, m2 = observe_context(t, xpt[r], ref[r], con[r], env[r], c, SYSTEM_ORDER)
@@ -175,15 +203,16 @@ def _observed_rows(xp, cm, row, n):
 
 
 @inlined_kernel
-def _rhs_lanes(t, y, law, model, p, cm, sig, work, dy, row, law_ev, n, full_row):
+def _rhs_lanes(t, y, law, model, p, cm, sig, work, dy, row, law_ev, n, full_row, shared):
     """:func:`heli2dof.sim.loop.continuous_rhs` for every run (the law and the plant are evaluated
     for every run; the bookkeeping decides which of it counts). ``cm`` is ``ctx`` with the margins
     behind it (``CM_MARGIN*``). The row's observed and law parts are written only when
     ``full_row`` (the step's first stage): an intermediate stage's row is read for its margins
-    alone, and only when that stage stopped the run (:func:`_stage_events` puts them there)."""
+    alone, and only when that stage stopped the run (:func:`_stage_events` puts them there).
+    ``shared`` is :func:`_shared_time_terms`."""
     plant, env, ap = fixed_width(model[M_PLANT]).T, fixed_width(model[M_ENV]).T, fixed_width(model[M_AP]).T
     yt, rt, dyt = fixed_width(y).T, fixed_width(row).T, fixed_width(dy).T
-    _observe_lanes(t, y, model, cm, n)
+    _observe_lanes(t, y, model, cm, n, shared)
     law(cm[:N_CTX], p, y[N_PLANT_STATE:], dy[N_PLANT_STATE:], sig, work, law_ev, n)
     for r in range(n):
         plant_rhs(t, yt[r], sig[S_U1, r], sig[S_U2, r], plant[r], env[r], ap[r], dyt[r], rt[r])
@@ -243,6 +272,7 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
     margins = cm[N_CTX:]
     law_ev = iws[IW_LAW]
     y_t, rowt, acct, cont, envt, ytt = fixed_width(y).T, fixed_width(row).T, fixed_width(acc).T, fixed_width(con).T, fixed_width(model[M_ENV]).T, fixed_width(yt).T
+    shared = _shared_time_terms(model, n)
     running = 0
     for r in range(n):
         if out[OUT_EVENT, r] < 0.0:
@@ -261,7 +291,7 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
                 if ev != EV_OK:
                     _stop(out, r, float(ev), float(i), y_t[r][XP_THETA + (ev - EV_RANGE_PITCH)])
                     running -= 1
-        _rhs_lanes(t, y, law, model, p, cm, sig, work, k1, row, law_ev, n, True)
+        _rhs_lanes(t, y, law, model, p, cm, sig, work, k1, row, law_ev, n, True, shared)
         _finite_columns(row, iws[IW_FINITE], n)
         for r in range(n):
             if out[OUT_EVENT, r] >= 0.0:
@@ -288,13 +318,13 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
             ctx[C_RECORD, r] = 0.0
             iws[IW_STAGE, r] = EV_OK
         _stage(y, k1, 0.5 * dt, yt, n)
-        _rhs_lanes(t + 0.5 * dt, yt, law, model, p, cm, sig, work, k2, scratch, law_ev, n, False)
+        _rhs_lanes(t + 0.5 * dt, yt, law, model, p, cm, sig, work, k2, scratch, law_ev, n, False, shared)
         _stage_events(t + dt, margins, law_ev, sig, scratch, acc, con, out, iws, n)
         _stage(y, k2, 0.5 * dt, yt, n)
-        _rhs_lanes(t + 0.5 * dt, yt, law, model, p, cm, sig, work, k3, scratch, law_ev, n, False)
+        _rhs_lanes(t + 0.5 * dt, yt, law, model, p, cm, sig, work, k3, scratch, law_ev, n, False, shared)
         _stage_events(t + dt, margins, law_ev, sig, scratch, acc, con, out, iws, n)
         _stage(y, k3, dt, yt, n)
-        _rhs_lanes(t + dt, yt, law, model, p, cm, sig, work, k4, scratch, law_ev, n, False)
+        _rhs_lanes(t + dt, yt, law, model, p, cm, sig, work, k4, scratch, law_ev, n, False, shared)
         _stage_events(t + dt, margins, law_ev, sig, scratch, acc, con, out, iws, n)
         _rk4_sum(y, k1, k2, k3, k4, dt, yt, iws[IW_FINITE], n)
         for r in range(n):
@@ -406,12 +436,12 @@ def _record_lanes(t, xp, i, record_every, rec, row0, row, hold, n_sig, model, dx
 
 
 @inlined_kernel
-def _observe_and_record(t, i, xp, n_sig, record_every, rec, row0, acc, hold, model, row, cm, dxp, out, iws, n):
+def _observe_and_record(t, i, xp, n_sig, record_every, rec, row0, acc, hold, model, row, cm, dxp, out, iws, n, shared):
     """One plant step's observation as in :func:`heli2dof.sim.loop._hold_period` /
     :func:`~heli2dof.sim.loop._record_final`: range, observe, margins, record, finite row.
     Returns how many runs stopped."""
     stopped = _out_of_range_lanes(i, xp, model[M_ENV], out, n)
-    _observe_lanes(t, xp, model, cm, n)
+    _observe_lanes(t, xp, model, cm, n, shared)
     stopped += _diverged_margins(i, cm, out, n)
     _observed_rows(xp, cm, row, n)
     _record_lanes(t, xp, i, record_every, rec, row0, row, hold, n_sig, model, dxp, acc, out, n)
@@ -419,7 +449,8 @@ def _observe_and_record(t, i, xp, n_sig, record_every, rec, row0, acc, hold, mod
 
 
 @inlined_kernel
-def _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, bufs, out, iws, n):
+def _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, bufs, out, iws, n,
+                       shared):
     """:func:`heli2dof.sim.loop._hold_period` for every running run: the plant over control period
     ``k`` with the held commands (``bufs``: :func:`sampled_lanes_buffers`). Returns how many runs
     stopped."""
@@ -433,7 +464,7 @@ def _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc,
         i = k * substeps + s
         ts = i * dt
         stopped += _observe_and_record(ts, i, xp, n_sig, record_every, rec, row0, acc, hold, model, row, scratch_cm,
-                                       dxp, out, iws, n)
+                                       dxp, out, iws, n, shared)
         for r in range(n):
             _plant_rk4(ts, dt, xpt[r], hold[H_U1, r], hold[H_U2, r], plant[r], env[r], ap[r], k1t[r], k2t[r], k3t[r],
                        k4t[r], xtt[r], rt[r])
@@ -445,12 +476,12 @@ def _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc,
 
 
 @inlined_kernel
-def _sample_lanes(k, substeps, dt, xp, model, sp, ss, noise, ctx, meas, out, n):
+def _sample_lanes(k, substeps, dt, xp, model, sp, ss, noise, ctx, meas, out, n, shared):
     """:func:`heli2dof.sim.loop._sample` for every running run: the measurement at ``t_k`` into
     ``ctx`` (with the margins behind it, ``CM_*``). Returns how many stopped."""
     step = k * substeps
     stopped = _out_of_range_lanes(step, xp, model[M_ENV], out, n)
-    _observe_lanes(step * dt, xp, model, ctx, n)
+    _observe_lanes(step * dt, xp, model, ctx, n, shared)
     stopped += _diverged_margins(step, ctx, out, n)
     xpt, spt, sst, nt, mt = fixed_width(xp).T, fixed_width(sp).T, fixed_width(ss).T, fixed_width(noise).T, fixed_width(meas).T
     for r in range(n):
@@ -519,6 +550,7 @@ def integrate_sampled_lanes(law, xp, xc, k_start, k_stop, n_periods, substeps, d
     meas, dxc = fixed_width(bufs[SB_MEAS]), fixed_width(bufs[SB_DXC])
     n_sig = sig.shape[0] - S_OWN
     h = substeps * dt
+    shared = _shared_time_terms(model, n)
     running = 0
     for r in range(n):
         if out[OUT_EVENT, r] < 0.0:
@@ -527,13 +559,13 @@ def integrate_sampled_lanes(law, xp, xc, k_start, k_stop, n_periods, substeps, d
         if running == 0:
             return 0
         step = k * substeps
-        running -= _sample_lanes(k, substeps, dt, xp, model, sp, ss, noise[k - k_start], ctx, meas, out, n)
+        running -= _sample_lanes(k, substeps, dt, xp, model, sp, ss, noise[k - k_start], ctx, meas, out, n, shared)
         running -= _control_lanes(step, dt, h, law, xc, dxc, p, work, ctx, sig, hold, row, acc, con, n_sig, out,
                                   iws, n)
         running -= _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, bufs, out,
-                                      iws, n)
+                                      iws, n, shared)
     if k_stop == n_periods and running > 0:
         i = n_periods * substeps
         running -= _observe_and_record(i * dt, i, xp, n_sig, record_every, rec, row0, acc, hold, model, row, ctx,
-                                       fixed_width(bufs[SB_DXP]), out, iws, n)
+                                       fixed_width(bufs[SB_DXP]), out, iws, n, shared)
     return running

@@ -2,7 +2,8 @@
 instant, into the controller's ``ctx`` (:func:`observe_context`) and the recorded row
 (:func:`observed_row`); :func:`observe` does both, as the one-run loop, the rig runtime, the
 gymnasium environment and :class:`~heli2dof.sim.compose.ComposedLoop` use it. The lane loops
-(:mod:`heli2dof.sim.ensemble_loop`) run the two parts as separate passes over the runs."""
+(:mod:`heli2dof.sim.ensemble_loop`) run the two parts as separate passes over the runs, and compute
+the part that depends on time alone (:func:`time_terms`) once when every run of a batch shares it."""
 
 from __future__ import annotations
 
@@ -21,18 +22,23 @@ from ..model.time_shift import constraint_bounds, time_shift
 
 
 @inlined_kernel
-def observe_context(t, xp, ref, con, env, ctx, order):
-    """Reference, constraint and true state at ``t`` into ``ctx`` (with the true state as the
-    measurement); returns the constraint margins ``(m1, m2)``. ``order`` is the constraint's
-    ``con[CON_ORDER]`` (the m of (16)), an argument so that the lane loops can pass the usual 2
-    as a constant (a vectorised loop computes every branch of the time shift's powers for every
-    run: ``pow`` for a general order, which dominated its cost). :func:`observe` without the row:
-    the lane loops write the row in a pass of their own (:func:`observed_row`), so that this pass
-    writes one array and LLVM can vectorise it across runs."""
+def time_terms(t, ref, con, order):
+    """What the observation at ``t`` takes from time and the run's reference and constraint
+    vectors alone, not from the state: the reference ``(x_d1, x_d2, x_d1', x_d2', x_d1'', x_d2'')``
+    (Section IV), the time shift ``(omega, omega')`` (16) and the bounds ``(Q_f1, Q_f1', Q_f2,
+    Q_f2', Q_g1, Q_g1', Q_g2, Q_g2')``, as one 16-tuple. ``order`` is as in :func:`observe_context`.
+    The lane loops compute it once for a batch whose runs share ``ref`` and ``con``."""
+    return (reference(t, ref)  # Section IV
+            + time_shift(t, con[CON_TX], con[CON_TY], con[CON_MU1], con[CON_MU2], order)  # (16)
+            + constraint_bounds(t, con))
+
+
+@inlined_kernel
+def context_from_terms(t, xp, env, terms, ctx):
+    """``ctx`` at ``t`` from the true state ``xp`` (the measurement), the input limits of ``env``
+    and the :func:`time_terms` at ``t``; returns the constraint margins ``(m1, m2)``."""
+    xd1, xd2, xdd1, xdd2, xddd1, xddd2, om, om_dot, qf1, qf1_dot, qf2, qf2_dot, qg1, qg1_dot, qg2, qg2_dot = terms
     th, ps, thd, psd = xp[XP_THETA], xp[XP_PSI], xp[XP_THETA_DOT], xp[XP_PSI_DOT]
-    xd1, xd2, xdd1, xdd2, xddd1, xddd2 = reference(t, ref)  # Section IV
-    om, om_dot = time_shift(t, con[CON_TX], con[CON_TY], con[CON_MU1], con[CON_MU2], order)  # (16)
-    qf1, qf1_dot, qf2, qf2_dot, qg1, qg1_dot, qg2, qg2_dot = constraint_bounds(t, con)
     m1 = barrier_margin(th - xd1, om, qf1, qg1)
     m2 = barrier_margin(ps - xd2, om, qf2, qg2)
     ctx[C_T] = t
@@ -61,6 +67,18 @@ def observe_context(t, xp, ref, con, env, ctx, order):
     ctx[C_UMAX1] = env[ENV_UMAX1]
     ctx[C_UMAX2] = env[ENV_UMAX2]
     return m1, m2
+
+
+@inlined_kernel
+def observe_context(t, xp, ref, con, env, ctx, order):
+    """Reference, constraint and true state at ``t`` into ``ctx`` (with the true state as the
+    measurement); returns the constraint margins ``(m1, m2)``. ``order`` is the constraint's
+    ``con[CON_ORDER]`` (the m of (16)), an argument so that the lane loops can pass the usual 2
+    as a constant (a vectorised loop computes every branch of the time shift's powers for every
+    run: ``pow`` for a general order, which dominated its cost). :func:`observe` without the row:
+    the lane loops write the row in a pass of their own (:func:`observed_row`), so that this pass
+    writes one array and LLVM can vectorise it across runs."""
+    return context_from_terms(t, xp, env, time_terms(t, ref, con, order), ctx)
 
 
 @inlined_kernel

@@ -143,6 +143,11 @@ def _all_of_order(con, n, order):
     return True
 
 
+#: The run whose time terms a batch computes when its runs share them (:func:`_shared_time_terms`;
+#: any run would do: their reference and constraint vectors are equal).
+SHARED_RUN = 0
+
+
 @inlined_kernel
 def _same_columns(a, n):
     """Whether the first ``n`` columns of ``a`` are equal, entry by entry (a NaN makes them unequal)."""
@@ -165,15 +170,15 @@ def _observe_lanes(t, xp, model, cm, n, shared):
     """:func:`heli2dof.sim.observation.observe_context` for every run into ``cm`` (``ctx`` with the margins
     behind it, ``CM_*``): one array written, so that LLVM vectorises the pass across runs. When
     ``shared`` (:func:`_shared_time_terms`) the reference, time shift and bounds are computed once,
-    for run 0, and each run's ``ctx`` is written from them: the values each run computes alone, to
-    the bit (the same function of the same numbers; 32 -> 7.5 ns a run a call on 16 runs of the
-    benchmark's work unit). Otherwise each run computes its own, with the usual order m = 2 passed
+    for run :data:`SHARED_RUN`, and each run's ``ctx`` is written from them: the values each run
+    computes alone, to the bit (the same function of the same numbers; 32 -> 7.5 ns a run a call on
+    16 runs of the benchmark's work unit). Otherwise each run computes its own, with the usual order m = 2 passed
     as a constant when every run has it (a vectorised loop computes every branch, ``pow`` for a
     general order)."""
     ref, con, env = fixed_width(model[M_REF]).T, fixed_width(model[M_CON]).T, fixed_width(model[M_ENV]).T
     xpt, cmt = fixed_width(xp).T, fixed_width(cm).T
     if shared:
-        terms = time_terms(t, ref[0], con[0], con[0][CON_ORDER])
+        terms = time_terms(t, ref[SHARED_RUN], con[SHARED_RUN], con[SHARED_RUN][CON_ORDER])
         for r in range(n):
             c = cmt[r]
             m1, m2 = context_from_terms(t, xpt[r], env[r], terms, c)

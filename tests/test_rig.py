@@ -307,14 +307,20 @@ def test_twin_in_two_processes_at_500_hz_keeps_time_and_tracks_the_simulation(tm
 
 def test_sigterm_stops_the_rig_with_zero_volts_files_kept_and_exit_143(tmp_path):
     out = tmp_path / "rig"
+    # the rig writes the twin's scenario file (heli2dof-twin-*.toml) into its own temporary folder:
+    # its appearance says this test's twin is starting, not another test's (pytest-xdist runs two at a
+    # time) nor a file an earlier run left in /tmp
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    env = {**_env(), "TMPDIR": str(tmp)}
     proc = subprocess.Popen([sys.executable, "-m", "heli2dof", "rig", "case1_fair", "--io", "twin", "--out", str(out),
                              "--set", "duration=60", "--set", "loop.mode=sampled", "--set", "rig.watchdog=100000",
                              # the 15 V default clip makes case1_fair trip the angle limit at about 1.6 s
                              "--set", "rig.voltage_limit=24"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env())
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     try:
         end = time.monotonic() + 120
-        while time.monotonic() < end and not any(p.name.startswith("heli2dof-twin-") for p in Path("/tmp").iterdir()):
+        while time.monotonic() < end and not any(p.name.startswith("heli2dof-twin-") for p in tmp.iterdir()):
             time.sleep(0.05)
         time.sleep(3)  # the twin process has started and the loop runs
         proc.send_signal(signal.SIGTERM)

@@ -166,6 +166,14 @@ def _shared_time_terms(model, n):
 
 
 @inlined_kernel
+def _put_margins(c, margins):
+    """The pair of margins the observation returned, into a run's column ``c`` of ``cm`` (``CM_*``)."""
+    m1, m2 = margins
+    c[CM_MARGIN1] = m1
+    c[CM_MARGIN2] = m2
+
+
+@inlined_kernel
 def _observe_lanes(t, xp, model, cm, n, shared):
     """:func:`heli2dof.sim.observation.observe_context` for every run into ``cm`` (``ctx`` with the margins
     behind it, ``CM_*``): one array written, so that LLVM vectorises the pass across runs. When
@@ -180,22 +188,13 @@ def _observe_lanes(t, xp, model, cm, n, shared):
     if shared:
         terms = time_terms(t, ref[SHARED_RUN], con[SHARED_RUN], con[SHARED_RUN][CON_ORDER])
         for r in range(n):
-            c = cmt[r]
-            m1, m2 = context_from_terms(t, xpt[r], env[r], terms, c)
-            c[CM_MARGIN1] = m1
-            c[CM_MARGIN2] = m2
+            _put_margins(cmt[r], context_from_terms(t, xpt[r], env[r], terms, cmt[r]))
     elif _all_of_order(con, n, SYSTEM_ORDER):
         for r in range(n):
-            c = cmt[r]
-            m1, m2 = observe_context(t, xpt[r], ref[r], con[r], env[r], c, SYSTEM_ORDER)
-            c[CM_MARGIN1] = m1
-            c[CM_MARGIN2] = m2
+            _put_margins(cmt[r], observe_context(t, xpt[r], ref[r], con[r], env[r], cmt[r], SYSTEM_ORDER))
     else:
         for r in range(n):
-            c = cmt[r]
-            m1, m2 = observe_context(t, xpt[r], ref[r], con[r], env[r], c, con[r][CON_ORDER])
-            c[CM_MARGIN1] = m1
-            c[CM_MARGIN2] = m2
+            _put_margins(cmt[r], observe_context(t, xpt[r], ref[r], con[r], env[r], cmt[r], con[r][CON_ORDER]))
 
 
 @inlined_kernel

@@ -17,10 +17,15 @@ samples (random +-20 % plant errors), built by heli2dof's own sweep spec code. P
   on all cores (:func:`heli2dof.analysis.sweep.execute`, as benchmarks/sweep.py);
 * the load average, the CPU model and the C compiler's version.
 
+Every timed line is the best of ``--repeat`` rounds (default 3), the spread of the rounds beside
+it: the rounds interleave the C builds and heli2dof's runs, so that a burst of load on a shared
+machine (which moves one timing by up to 1.6x between runs seconds apart here) reaches all of
+them alike, and the best of each is the one least disturbed.
+
 The C takes every number from heli2dof: the slot names from a header written from
 :mod:`heli2dof.layout`, each run's vectors from a file written from ``compose(scenario)``.
 
-Run: ``python benchmarks/ensemble.py [--runs 64] [--lanes 16] [--skip-c] [--skip-sweep]``.
+Run: ``python benchmarks/ensemble.py [--runs 64] [--lanes 16] [--repeat 3] [--skip-c] [--skip-sweep]``.
 """
 
 from __future__ import annotations
@@ -359,21 +364,37 @@ def cpu_flags() -> set[str]:
     return set()
 
 
-def measure_c(scenarios: list, ref: Reference, cc: str) -> None:
-    """Build, run and check every variant of the C anchor on ``scenarios``; print its figures."""
-    simulated = len(scenarios) * scenarios[0].duration
-    with tempfile.TemporaryDirectory() as tmp:
-        work = Path(tmp)
-        params = work / "runs.bin"
-        n_state = write_parameters(scenarios, params)
-        for v in [EXACT, *variants(cpu_flags())]:
-            got = run_c(build(cc, v, work), params, n_state, scenarios)
-            label = {"scalar": "c_scalar_realtime_factor", "avx2_lanes": "c_avx2_lanes_realtime_factor_per_core",
-                     "avx512_lanes": "c_avx512_lanes_realtime_factor_per_core"}.get(v.name, f"c_{v.name}_realtime_factor")
-            print(f"  C {v.name} ({v.lanes} runs per group, {' '.join(v.flags)}): {got.wall:.3f} s wall, "
-                  f"{got.cpu:.3f} s CPU ({simulated / got.cpu:.0f}x real time per CPU second); against heli2dof: "
-                  f"{_describe(agreement(got, ref))}")
-            print(f"{label}: {simulated / got.wall:.0f}")
+class Best:
+    """The fastest of the rounds of one timed line (by wall time), and every round's wall time."""
+
+    def __init__(self):
+        self.best = None
+        self.walls: list[float] = []
+
+    def add(self, outcome):
+        self.walls.append(outcome.wall)
+        if self.best is None or outcome.wall < self.best.wall:
+            self.best = outcome
+
+    def spread(self) -> str:
+        n = len(self.walls)
+        return (f"best of {n}: {min(self.walls):.3f} s wall (rounds {min(self.walls):.3f}-{max(self.walls):.3f})"
+                if n > 1 else f"{self.walls[0]:.3f} s wall")
+
+
+def c_label(v: Variant) -> str:
+    """The printed figure's name of a build of the anchor."""
+    return {"scalar": "c_scalar_realtime_factor", "avx2_lanes": "c_avx2_lanes_realtime_factor_per_core",
+            "avx512_lanes": "c_avx512_lanes_realtime_factor_per_core"}.get(v.name, f"c_{v.name}_realtime_factor")
+
+
+def print_c(v: Variant, got: Best, ref: Reference, simulated: float) -> None:
+    """A build's figures: its best round, the spread of the rounds, its agreement with heli2dof."""
+    b = got.best
+    print(f"  C {v.name} ({v.lanes} runs per group, {' '.join(v.flags)}): {got.spread()}, "
+          f"{b.cpu:.3f} s CPU ({simulated / b.cpu:.0f}x real time per CPU second); against heli2dof: "
+          f"{_describe(agreement(b, ref))}")
+    print(f"{c_label(v)}: {simulated / b.wall:.0f}")
 
 
 def main(argv=None) -> int:
@@ -383,12 +404,14 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-c", action="store_true", help="no C anchor")
     ap.add_argument("--skip-sweep", action="store_true", help="no 1000-run sweep")
     ap.add_argument("--sweep-runs", type=int, default=1000, help="runs of the sweep (default 1000)")
+    ap.add_argument("--repeat", type=int, default=3, help="rounds of every timed line, the best printed (default 3)")
     a = ap.parse_args(argv)
     from heli2dof.sim.ensemble import LANES
 
-    if a.runs < 1 or a.sweep_runs < 1 or (a.lanes is not None and not 1 <= a.lanes <= LANES):
-        print(f"ensemble.py: --runs and --sweep-runs must be >= 1 and --lanes from 1 to {LANES} (the compiled "
-              f"lane width), got --runs {a.runs}, --sweep-runs {a.sweep_runs}, --lanes {a.lanes}", file=sys.stderr)
+    if a.runs < 1 or a.sweep_runs < 1 or a.repeat < 1 or (a.lanes is not None and not 1 <= a.lanes <= LANES):
+        print(f"ensemble.py: --runs, --sweep-runs and --repeat must be >= 1 and --lanes from 1 to {LANES} (the "
+              f"compiled lane width), got --runs {a.runs}, --sweep-runs {a.sweep_runs}, --repeat {a.repeat}, "
+              f"--lanes {a.lanes}", file=sys.stderr)
         return 2
     try:
         measure(a)
@@ -410,21 +433,37 @@ def measure(a: argparse.Namespace) -> None:
     scenarios = work_unit_scenarios(a.runs)
     simulated = len(scenarios) * scenarios[0].duration
     warm_up(scenarios)
-    one = run_one_by_one(scenarios)
-    batch = run_batch(scenarios, lanes)
-    print(f"  heli2dof: {a.runs} runs x {scenarios[0].duration:g} s; statuses {sorted(set(one.statuses))}; "
-          f"simulate_batch (lanes {lanes}) against simulate: {_describe(agreement(batch, one))}")
-    if cc:
-        measure_c(scenarios, one, cc)
+    one, batch = Best(), Best()
+    with tempfile.TemporaryDirectory() as tmp:
+        builds = []
+        if cc:
+            work = Path(tmp)
+            params = work / "runs.bin"
+            n_state = write_parameters(scenarios, params)
+            builds = [(v, build(cc, v, work), Best()) for v in [EXACT, *variants(cpu_flags())]]
+        for k in range(a.repeat):  # rounds interleaved: a burst of load reaches every line alike
+            print(f"  round {k + 1} of {a.repeat}: load average {os.getloadavg()[0]:.2f}", flush=True)
+            one.add(run_one_by_one(scenarios))
+            batch.add(run_batch(scenarios, lanes))
+            for _, exe, got in builds:
+                got.add(run_c(exe, params, n_state, scenarios))
+    print(f"  heli2dof: {a.runs} runs x {scenarios[0].duration:g} s; statuses {sorted(set(one.best.statuses))}; "
+          f"simulate_batch (lanes {lanes}) against simulate: {_describe(agreement(batch.best, one.best))}")
+    for v, _, got in builds:
+        print_c(v, got, one.best, simulated)
     for name, r in (("simulate_batch", batch), ("simulate one by one", one)):
-        print(f"  {name}: {r.wall:.3f} s wall, {r.cpu:.3f} s CPU ({simulated / r.cpu:.0f}x real time per CPU second)")
-    print(f"ensemble_realtime_factor_per_core: {simulated / batch.wall:.0f}")
-    print(f"one_run_realtime_factor: {simulated / one.wall:.0f}")
+        print(f"  {name}: {r.spread()}, {r.best.cpu:.3f} s CPU ({simulated / r.best.cpu:.0f}x real time per CPU second)")
+    print(f"ensemble_realtime_factor_per_core: {simulated / batch.best.wall:.0f}")
+    print(f"one_run_realtime_factor: {simulated / one.best.wall:.0f}")
     if not a.skip_sweep:
-        wall, workers = sweep_wall(a.sweep_runs)
-        print(f"  sweep: {a.sweep_runs} runs on {workers} workers (local backend)")
-        print(f"sweep_{a.sweep_runs}_wall_s: {wall:.2f}")
-        print(f"sweep_{a.sweep_runs}_realtime_factor: {a.sweep_runs * scenarios[0].duration / wall:.0f}")
+        walls = []
+        for _ in range(a.repeat):
+            wall, workers = sweep_wall(a.sweep_runs)
+            walls.append(wall)
+        rounds = f", best of {a.repeat} (rounds {min(walls):.2f}-{max(walls):.2f} s)" if a.repeat > 1 else ""
+        print(f"  sweep: {a.sweep_runs} runs on {workers} workers (local backend){rounds}")
+        print(f"sweep_{a.sweep_runs}_wall_s: {min(walls):.2f}")
+        print(f"sweep_{a.sweep_runs}_realtime_factor: {a.sweep_runs * scenarios[0].duration / min(walls):.0f}")
     print(f"load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 if __name__ == "__main__":

@@ -75,8 +75,33 @@ def test_the_anchor_refuses_a_scenario_it_does_not_model(ensemble, runs, tmp_pat
         ensemble.write_parameters([scs[0], sampled], tmp_path / "runs.bin")
 
 
-@pytest.mark.parametrize("argv", [["--lanes", "17"], ["--lanes", "0"], ["--runs", "0"], ["--sweep-runs", "-1"]])
+@pytest.mark.parametrize("argv", [["--lanes", "17"], ["--lanes", "0"], ["--runs", "0"], ["--sweep-runs", "-1"],
+                                  ["--repeat", "0"]])
 def test_the_benchmark_refuses_what_it_cannot_measure_with_exit_2(ensemble, capsys, argv):
     assert ensemble.main(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("ensemble.py: ") and "Traceback" not in err and err.count("\n") == 1
+
+
+def test_a_timed_line_keeps_its_fastest_round_and_says_the_spread(ensemble):
+    from types import SimpleNamespace
+
+    b = ensemble.Best()
+    for wall in (2.5, 2.0, 3.1):
+        b.add(SimpleNamespace(wall=wall))
+    assert b.best.wall == 2.0 and b.walls == [2.5, 2.0, 3.1]
+    assert b.spread() == "best of 3: 2.000 s wall (rounds 2.000-3.100)"
+    one = ensemble.Best()
+    one.add(SimpleNamespace(wall=1.25))
+    assert one.spread() == "1.250 s wall"
+
+
+def test_the_benchmark_prints_its_figures_from_the_best_of_its_rounds(ensemble, capsys):
+    assert ensemble.main(["--runs", "2", "--repeat", "2", "--skip-c", "--skip-sweep"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("  round ") == 2
+    assert "simulate_batch: best of 2: " in out and "simulate one by one: best of 2: " in out
+    figures = dict(line.split(": ") for line in out.splitlines() if line.endswith(tuple("0123456789"))
+                   and not line.startswith(" ") and ": " in line)
+    assert float(figures["ensemble_realtime_factor_per_core"]) > 0
+    assert float(figures["one_run_realtime_factor"]) > 0

@@ -101,6 +101,8 @@ class SweepSummary:
     statuses: dict
 
     def line(self, spec: Spec) -> str:
+        """One line for the terminal: runs planned, new and already stored, wall time, the count of
+        each status, complete or how many of the total are stored, and the folder written."""
         st = ", ".join(f"{k} {v}" for k, v in sorted(self.statuses.items()))
         state = "complete" if self.complete else f"incomplete ({self.already + self.ran}/{self.total})"
         return (f"sweep {Path(spec.path).name}: {self.total} runs, {self.ran} new, {self.already} already "

@@ -18,6 +18,8 @@ from .sweep_run import _batch_task, _local_batch_task, _worker_init
 
 
 def default_workers() -> int:
+    """The number of CPUs this process may run on (its affinity mask; ``os.cpu_count()`` where
+    that is not available, at least 1): the local backend's default ``--workers``."""
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux

@@ -97,9 +97,12 @@ class Plan:
 
     @property
     def estimate_s(self) -> float | None:
+        """Estimated wall seconds of the session: ``n_todo * seconds_per_run / workers`` (None: nothing to run)."""
         return None if self.seconds_per_run is None else self.n_todo * self.seconds_per_run / self.workers
 
     def line(self, name: str) -> str:
+        """One line for the log: runs planned, already stored and to run now for sweep ``name``, with
+        the estimated duration on the workers when there is something to run."""
         est = ("" if self.estimate_s is None else
                f"; estimated {duration_text(self.estimate_s)} on {self.workers} worker{'s' * (self.workers != 1)} "
                f"({self.seconds_per_run:.3g} s a run, from a {PROBE_DURATION:g} s probe of each controller)")

@@ -40,6 +40,7 @@ class Dist:
 
     @property
     def random(self) -> bool:
+        """Whether the key is drawn (a kind in :data:`RANDOM`) rather than a grid axis."""
         return self.kind in RANDOM
 
     def draw(self, seed: int, sample: int, factor: float = 1.0):
@@ -97,10 +98,12 @@ class Spec:
 
     @property
     def n_points(self) -> int:
+        """G, the number of grid points: the product of the lengths of :attr:`grid_axes` (1 without any)."""
         return math.prod(len(v) for _, v in self.grid_axes)  # exact (Python int) however large
 
     @property
     def n_runs(self) -> int:
+        """The number of runs planned: grid points x samples x controllers."""
         return self.n_points * self.samples * len(self.controllers)
 
     def split(self, run: int) -> tuple[int, int, int]:
@@ -149,6 +152,8 @@ class Spec:
 
     @property
     def sha256(self) -> str:
+        """Hex SHA-256 of :meth:`to_json` (keys sorted): the hash in the manifest by which a folder is
+        known to be of this spec."""
         return hashlib.sha256(json.dumps(self.to_json(), sort_keys=True, allow_nan=True).encode()).hexdigest()
 
     def run_command(self, controller: str, overrides: dict) -> str:

@@ -121,6 +121,7 @@ def schema(spec):
 
 
 def write_parquet(rows: list[dict], sch, path: Path) -> None:
+    """``rows`` as a Parquet file of schema ``sch`` into ``path``, atomically (:func:`heli2dof.storage.atomic_path`)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -129,6 +130,7 @@ def write_parquet(rows: list[dict], sch, path: Path) -> None:
 
 
 def chunk_files(out: Path) -> list[Path]:
+    """The chunk files ``out/runs/part-*.parquet`` in name order (none without that folder)."""
     d = out / "runs"
     return sorted(d.glob("part-*.parquet")) if d.is_dir() else []
 

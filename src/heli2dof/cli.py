@@ -27,6 +27,7 @@ def _print(msg: str = "") -> None:
 
 
 def cmd_list(args) -> int:
+    """``heli2dof list``: print the name and description of every shipped scenario; returns 0."""
     from .scenario.files import shipped
 
     items = shipped()
@@ -57,6 +58,12 @@ def _folder(args, sc, sub: str = "", controller: str | None = None) -> tuple[Pat
 
 
 def cmd_run(args) -> int:
+    """``heli2dof run``: simulate one scenario (with ``--set`` overrides) and write its result files.
+
+    A ``--controller`` without ``:`` is a named controller (:func:`_run_named`); a ``PATH.py:NAME`` or
+    ``package.module:NAME`` is a Python controller, run in the sampled loop (``loop.mode`` switched
+    to ``sampled`` before the other overrides). Returns 3 under ``--strict`` for a run that did not
+    complete, else 0."""
     from .scenario import files as scenario
     from .sim.results import rerun_command
     from .sim.simulate import COMPLETED
@@ -118,6 +125,11 @@ def _run_named(args, sets: list) -> int:
 
 
 def cmd_rig(args) -> int:
+    """``heli2dof rig``: run the scenario's controller (or a Python ``--controller``) in real time
+    against the ``--io`` interface (twin, quanser or virtual), write the run files with the timing
+    (default folder ``results/<name>/rig/``) and print the summary, deadline misses and p99 jitter.
+
+    An interrupted run is written, then its interrupt raised again; returns 0 otherwise."""
     from . import storage
     from .sim.limits import check_resources
     from .rig import io as rig_io
@@ -148,6 +160,10 @@ def cmd_rig(args) -> int:
 
 
 def cmd_twin(args) -> int:
+    """``heli2dof twin``: serve the scenario's digital twin on UDP ``--port`` of 127.0.0.1 (0: any
+    free port) until it stops; returns the exit status of :func:`heli2dof.rig.twin.main`.
+
+    A port outside 0-65535 is an :class:`~heli2dof.errors.InputError`."""
     from .rig import twin
     from .scenario import files as scenario
 
@@ -160,6 +176,8 @@ def cmd_twin(args) -> int:
 
 
 def cmd_show(args) -> int:
+    """``heli2dof show``: write the scenario (after ``--set``) to stdout as TOML with every key's
+    value, type and meaning (:func:`heli2dof.keydoc.show`); returns 0."""
     from .scenario import files as scenario
     from .keydoc import show
 
@@ -170,6 +188,9 @@ def cmd_show(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
+    """``heli2dof reproduce``: run the paper's experiments and the reproduction study into ``--out``
+    (:func:`heli2dof.reports.reproduce.reproduce`), and the documents into ``--docs`` unless
+    ``--no-docs``; returns 0."""
     from .reports.reproduce import reproduce
 
     reproduce(Path(args.out), overrides=args.set or [], log=_print,
@@ -225,6 +246,10 @@ def _print_feasibility(name: str, j: dict) -> None:
 
 
 def cmd_feasibility(args) -> int:
+    """``heli2dof feasibility``: the controller-free feasibility check of the scenario
+    (:func:`heli2dof.analysis.feasibility.check`), written as feasibility.json and its figure
+    (default folder ``results/<scenario>/feasibility/``) and printed, for the nominal plant too with
+    ``--nominal``; returns 0."""
     import matplotlib.pyplot as plt
 
     from . import storage
@@ -251,6 +276,9 @@ def cmd_feasibility(args) -> int:
 
 
 def cmd_theory(args) -> int:
+    """``heli2dof theory``: the conditions (57) of Theorem 1 and, unless ``--no-run``, the sets
+    (58)-(62) against a simulated run (:func:`heli2dof.analysis.theory.analyse`), written to
+    theory.json (default folder ``results/<name>/theory/``) and printed; returns 0."""
     from .analysis.theory import analyse, table
     from .scenario import files as scenario
     from .sim.results import write_json
@@ -279,6 +307,9 @@ def cmd_theory(args) -> int:
 
 
 def cmd_compare(args) -> int:
+    """``heli2dof compare``: run the comma-separated ``--controllers`` on the scenario and write the
+    table and overlay figures (:func:`heli2dof.analysis.compare.compare`; default folder
+    ``results/<scenario>/compare/``); returns 0."""
     from .scenario import files as scenario
     from .analysis.compare import compare, parse_names
 
@@ -290,6 +321,9 @@ def cmd_compare(args) -> int:
 
 
 def cmd_tune(args) -> int:
+    """``heli2dof tune``: rerun the PID, LQR and SMC tuning (:func:`heli2dof.analysis.tuning.tune`),
+    write the tuned gains with their costs and evaluations as JSON to ``--out`` and print them;
+    returns 0."""
     from .analysis.tuning import tune
     from .sim.results import write_json
     from .storage import check_output_file
@@ -315,6 +349,12 @@ def cmd_tune(args) -> int:
 
 
 def cmd_train_rl(args) -> int:
+    """``heli2dof train-rl``: train the safe RL baseline on the scenario
+    (:func:`heli2dof.analysis.train_rl.train`) and write its weights to ``--output`` (default
+    ``results/rl_<name>.npz``); returns 0.
+
+    A missing ``rl`` extra, ``--steps`` < 1 or ``--seed`` < 0 is refused before any work
+    (:class:`~heli2dof.errors.ScenarioError`)."""
     from .analysis.train_rl import extra_missing, main_command, train
     from .errors import ScenarioError
     from .scenario import files as scenario
@@ -333,6 +373,11 @@ def cmd_train_rl(args) -> int:
 
 
 def cmd_sweep(args) -> int:
+    """``heli2dof sweep``: run the sweep spec into ``--out`` (default ``results/sweeps/<spec>/``),
+    resuming what is stored (:func:`heli2dof.analysis.sweep.execute`), and print its summary line.
+
+    Returns 0; 130 after Ctrl-C and 1 if a worker process died, each with a message on stderr that
+    the finished runs are stored and the same command resumes."""
     from concurrent.futures import BrokenExecutor
 
     from .analysis.sweep import execute, parse_spec
@@ -357,6 +402,8 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_sweep_report(args) -> int:
+    """``heli2dof sweep-report``: write summary.md and its figures for the sweep folder ``dir`` into
+    ``--out`` (default: that folder; :func:`heli2dof.reports.sweep_report.report`); returns 0."""
     from .reports.sweep_report import report
 
     path = report(Path(args.dir), Path(args.out) if args.out else None)
@@ -365,6 +412,8 @@ def cmd_sweep_report(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``heli2dof`` argument parser: ``--version`` and one subcommand per command, each with
+    its ``cmd_*`` function as ``func``."""
     p = argparse.ArgumentParser(
         prog="heli2dof",
         description="DO-based RBF-network control of a 2-DOF helicopter with input saturation and "

@@ -320,10 +320,14 @@ def parameters(sc) -> np.ndarray:
 
 
 def n_states(sc) -> int:
+    """Length of the controller state ``xc`` of :func:`backstepping_law` for a scenario: the observer
+    and DSC filter slots, then W_hat (``nodes x 2``) from ``XC_W``."""
     return XC_W + N_AXES * sc.network.nodes
 
 
 def work_size(sc) -> int:
+    """Length of the scratch ``work`` of :func:`backstepping_law` for a scenario: the ``BW_*`` slots,
+    then H(X) (one per node) from ``BW_H``."""
     return BW_H + sc.network.nodes
 
 

@@ -190,6 +190,8 @@ def smc_law(ctx, p, xc, dxc, sig, work):
 
 
 def smc_parameters(sc) -> np.ndarray:
+    """The vector ``p`` of :func:`smc_law` for a scenario: ``lam``, ``k``, ``eta``, ``phi`` of ``[smc]`` in
+    the ``LP_GAINS`` gain slots (the rest zero), then the nominal plant vector."""
     gains = np.zeros(LP_GAINS)
     g = sc.smc
     gains[[SMC_LAM1, SMC_LAM2, SMC_K1, SMC_K2, SMC_ETA1, SMC_ETA2, SMC_PHI1, SMC_PHI2]] = [*g.lam, *g.k, *g.eta, *g.phi]
@@ -197,12 +199,16 @@ def smc_parameters(sc) -> np.ndarray:
 
 
 def pid_parameters(sc) -> np.ndarray:
+    """The vector ``p`` of :func:`pid_law` for a scenario: ``kp``, ``ki``, ``kd`` of ``[pid]`` in the
+    ``LP_GAINS`` gain slots (the rest zero), then the nominal plant vector."""
     gains = np.zeros(LP_GAINS)
     gains[[PID_KP1, PID_KP2, PID_KI1, PID_KI2, PID_KD1, PID_KD2]] = [*sc.pid.kp, *sc.pid.ki, *sc.pid.kd]
     return np.concatenate([gains, sc.plant.nominal.vector()])
 
 
 def lqr_parameters(sc) -> np.ndarray:
+    """The vector ``p`` of :func:`lqr_law` for a scenario: K (2 x 6, row-major) of :func:`lqr_gain` on
+    the nominal plant with the ``[lqr]`` weights at ``theta0``, then the nominal plant vector."""
     q = sc.lqr
     p_nom = sc.plant.nominal.vector()
     return np.concatenate([lqr_gain(p_nom, q.q_angle, q.q_rate, q.q_integral, q.r, q.theta0).ravel(), p_nom])

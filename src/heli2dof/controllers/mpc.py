@@ -145,6 +145,9 @@ class PreviewMPC:
 
     # ------------------------------------------------------------------ controller interface
     def reset(self, obs) -> None:
+        """Start at t = 0: the observer state ``rho = -M_D y_dot`` (so ``D_hat(0) = 0``), the
+        estimate, the held command, the sample counter and the slack zeroed, then the solver's own
+        reset (its warm start)."""
         self.rho = -self.md * obs.y_dot  # D_hat(0) = 0 (NOTES 1.4)
         self.dhat = np.zeros(2)
         self.u = np.zeros(2)
@@ -156,10 +159,15 @@ class PreviewMPC:
         """The solver's own state at t = 0 (its warm start)."""
 
     def signals(self) -> dict[str, float]:
+        """``Dhat1``, ``Dhat2`` (the disturbance estimate), ``mpc_slack`` (the constraint slack of the
+        last solve that set it) and ``mpc_fallbacks`` (the failed solves so far)."""
         return {"Dhat1": float(self.dhat[0]), "Dhat2": float(self.dhat[1]), "mpc_slack": self.slack,
                 "mpc_fallbacks": float(self.fallbacks)}
 
     def step(self, obs):
+        """One control period: ``D_hat`` from the observer (25); every ``every``-th period a new solve
+        (``_solve``), else the command held; then one Euler step of the observer (26) on the applied
+        input. Returns the held command ``(u1, u2)``, V."""
         self.dhat = self.rho + self.md * obs.y_dot  # (25)
         if self.k % self.every == 0:
             self._solve(obs)

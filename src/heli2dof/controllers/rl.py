@@ -198,9 +198,13 @@ class RLController:
         self.u = (0.0, 0.0)
 
     def reset(self, obs) -> None:
+        """Restart the decision counter: the first :meth:`step` after it queries the policy."""
         self.k = 0
 
     def step(self, obs):
+        """Every ``repeat``-th control period (one ``action_period``) the policy's action on
+        :func:`observation_vector` of ``obs``, scaled to ``[u_min, u_max]`` (:func:`scale_action`);
+        the last one held in between. Returns ``(u1, u2)``, V."""
         if self.k % self.repeat == 0:
             a = self.policy(observation_vector(obs.y, obs.y_dot, obs.xd, obs.xd_dot))
             u = scale_action(a, obs.u_min, obs.u_max)

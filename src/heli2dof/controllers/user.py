@@ -235,6 +235,8 @@ class BuiltinController:
         return ctx
 
     def reset(self, obs: Observation) -> None:
+        """The law's initial state ``xc`` (its spec's ``initial_state``) at the context of ``obs``, and
+        its rates zeroed; raises what ``initial_state`` raises (a barrier law outside its domain)."""
         self.reset_ctx(self._ctx(obs))
 
     def reset_ctx(self, ctx: np.ndarray) -> None:
@@ -243,6 +245,9 @@ class BuiltinController:
         self.dxc = np.zeros_like(self.xc)
 
     def step(self, obs: Observation):
+        """One control period of the compiled law at the context of ``obs`` (:meth:`step_ctx`): its
+        state advanced by forward Euler over the period; returns the commanded ``(u1, u2)``, V, and
+        raises ControllerError when the law leaves its barrier's domain."""
         return self.step_ctx(self._ctx(obs))
 
     def step_ctx(self, ctx: np.ndarray):
@@ -256,4 +261,5 @@ class BuiltinController:
         return float(self.sig[S_U1]), float(self.sig[S_U2])
 
     def signals(self) -> dict[str, float]:
+        """The law's own signals of the last step (its spec's ``signals``: name -> value)."""
         return {n: float(v) for n, v in zip(self.spec.signals, self.sig[S_OWN:])}

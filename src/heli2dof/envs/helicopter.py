@@ -150,6 +150,9 @@ class Heli2DOFEnv(gym.Env):
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start a new episode at t = 0: a fresh sampled loop of the scenario, with its ``seed`` (sensor
+        noise) set to ``seed`` when given, which also seeds gymnasium's ``np_random`` (``options`` is not
+        used). Returns ``(observation, info)``."""
         super().reset(seed=seed)
         sc = self.scenario if seed is None else override(self.scenario, {"seed": int(seed)})
         self._stepper = Stepper(sc)
@@ -159,6 +162,13 @@ class Heli2DOFEnv(gym.Env):
         return self._obs(), self._info()
 
     def step(self, action):
+        """One control period with ``action`` scaled to ``[u_min, u_max]`` and held.
+
+        Returns ``(observation, reward, terminated, truncated, info)`` as in the module docstring:
+        ``terminated`` when the run stops or, with ``terminate_on_violation``, the true error leaves the
+        constraint; ``truncated`` at the scenario's duration; a non-finite reward is ``-1e9``. Raises
+        ``ValueError`` for an action that is not two finite numbers, ``RuntimeError`` before
+        :meth:`reset` or after the episode ended."""
         if self._stepper is None:
             raise RuntimeError("call reset() before step()")
         if self._ended:

@@ -45,6 +45,8 @@ def share(mask: np.ndarray) -> dict:
 
 
 def fmt_share(s: dict) -> str:
+    """A :func:`share` as ``"p % [lo, hi]"`` (whole percent, the Wilson interval in brackets); ``n/a``
+    without runs."""
     if not s["n"]:
         return "n/a"
     return f"{100 * s['p']:.0f} % [{100 * s['lo']:.0f}, {100 * s['hi']:.0f}]"
@@ -131,6 +133,7 @@ def _bins(values: np.ndarray, kind: str) -> list[tuple[str, np.ndarray]]:
 
 
 def fmt_value(v) -> str:
+    """A key's value as a table label: a float to 4 significant digits, anything else as ``str``."""
     if isinstance(v, float):
         return f"{v:.4g}"
     return str(v)
@@ -295,6 +298,8 @@ def report(sweep_dir: str | Path, out: str | Path | None = None, figures_for: It
 
 
 def overall_table(s: dict) -> list[str]:
+    """The Markdown lines of the overall table of :func:`summarise`'s ``s``: per controller the runs,
+    the completed share, the shares of C1, C2, C3 and of all of them holding, and the statuses."""
     lines = ["| controller | runs | completed | C1 holds (meets the constraint) | C2 holds | C3 holds | "
              "C1-C3 (that apply) all hold | statuses |",
              "|---|---|---|---|---|---|---|---|"]
@@ -307,6 +312,8 @@ def overall_table(s: dict) -> list[str]:
 
 
 def key_table(entry: dict) -> list[str]:
+    """The Markdown lines of the table against one varied key (an entry of ``s["by_key"]``): per bin
+    and controller the runs and the shares of C1, C2, C3 and of all of them holding."""
     lines = [f"| {entry['column']} | controller | runs | C1 holds | C2 holds | C3 holds | C1-C3 all |",
              "|---|---|---|---|---|---|---|"]
     for r in entry["rows"]:
@@ -322,6 +329,12 @@ def _worst_text(v: float) -> str:
 
 
 def render(s: dict, figs: dict) -> str:
+    """The text of summary.md for :func:`summarise`'s ``s``: the sweep, its fixed and varied keys,
+    the overall table, a table (and figure) against each varied key, the error CDFs, the worst run
+    per controller with its command, and the claim rules.
+
+    ``figs`` gives the figures' paths as the Markdown links them: ``"cdf"`` the CDF figure and
+    ``"keys"`` one per entry of ``s["by_key"]`` (None: no figure for that key)."""
     spec, man = s["spec"], s["manifest"]
     from ..analysis.study import RULES
 

@@ -64,6 +64,10 @@ class TwinIO:
         self.twin_log = ""
 
     def open(self) -> None:
+        """Write the scenario to a temporary TOML file, start ``python -m heli2dof twin`` on it (any free
+        port), wait up to ``start_timeout`` for its "listening on" line and open a UDP socket to that
+        port (replies awaited ``reply_timeout``). RigError if the process does not start. No WRITE yet:
+        the motors stay disabled."""
         from ..scenario.files import save
 
         fd, path = tempfile.mkstemp(prefix="heli2dof-twin-", suffix=".toml")
@@ -116,6 +120,8 @@ class TwinIO:
                 raise RigError(f"twin: no reply to request {seq} within {self.reply_timeout:g} s")
 
     def start(self, rate: float) -> None:
+        """Send HELLO and wait for its STATE: the twin's clock starts and its encoders are zeroed
+        (``rate`` is not used: the runner paces the twin)."""
         # The twin's clock starts and its encoders are zeroed; the motors are enabled by the first
         # WRITE (every WRITE of a run carries enable = 1), so the actuator lag starts at the first
         # command, as in the simulator.
@@ -123,15 +129,22 @@ class TwinIO:
         self._state(0)
 
     def read(self, k: int, t: float):
+        """Send READ ``k`` and wait for its STATE (RigError after ``reply_timeout``); returns ``(y, y_dot)``:
+        the initial angles plus the pitch and yaw counts (channels 2, 3) in rad, and the rates in rad/s.
+        The twin's plant time is kept in ``twin_time``."""
         self.sock.sendto(P.pack_time(P.READ, k, t), self.addr)
         _, _, self.twin_time, counts, rates = self._state(k)
         y = self.x10 + np.array(counts[2:4]) * self.rpc
         return y, np.array(rates) * self.rpc
 
     def write(self, k: int, t: float, v1: float, v2: float) -> None:
+        """Send WRITE ``k`` with the voltages ``v1``, ``v2`` (V, as given: the supervisor clipped them)
+        and enable = 1; no reply is awaited."""
         self.sock.sendto(P.pack_write(k, t, v1, v2, True), self.addr)
 
     def safe_stop(self) -> list[str]:
+        """Send a WRITE of 0 V with enable = 0 (motors disabled); returns the problems instead of
+        raising (a message if it could not be sent; none before :meth:`open`)."""
         if self.sock is None or self.addr is None:
             return []
         try:
@@ -141,6 +154,9 @@ class TwinIO:
             return [f"twin: zero volts not sent: {exc}"]
 
     def close(self) -> None:
+        """Send STOP, wait up to 5 s for the twin process to exit (its stderr kept in ``twin_log``;
+        killed if it does not), close the socket and remove the temporary scenario file; a STOP that
+        cannot be sent is ignored."""
         with contextlib.suppress(OSError):
             if self.sock is not None and self.addr is not None:
                 self.sock.sendto(P.pack_time(P.STOP, 0, 0.0), self.addr)
@@ -226,10 +242,15 @@ class QuanserIO:
             raise RigError(f"quanser: {what}: {exc.get_error_message()}") from None
 
     def open(self) -> None:
+        """``HIL().open("quanser_aero2_usb", board)``; RigError with the HIL message if it fails. The
+        motors stay disabled."""
         self.card = self.hw.HIL()
         self._hil(f"open({AERO2_CARD!r}, {self.board!r})", self.card.open, AERO2_CARD, self.board)
 
     def start(self, rate: float) -> None:
+        """Zero the encoders (channels 0-3), write 0 V, enable the motors (``write_digital`` 1 on 0, 1),
+        then create and start the task-based reader at ``rate`` Hz on ``HARDWARE_CLOCK_0`` (buffer
+        overflow: overwrite on the hardware, wait on the virtual AERO 2). RigError on any HIL error."""
         c = self.card
         self._hil("set_encoder_counts", c.set_encoder_counts, self._enc, len(self._enc),
                   np.zeros(len(self._enc), dtype=np.int32))
@@ -247,16 +268,24 @@ class QuanserIO:
                   self.hw.HIL.INFINITE)
 
     def read(self, k: int, t: float):
+        """One ``task_read`` of one sample (it waits for the board's sample); returns ``(y, y_dot)``: the
+        initial angles plus the pitch and yaw encoder counts (channels 2, 3; 2880 and 4096 counts a
+        revolution) in rad, and the rates of channels 14002, 14003 in rad/s. ``k``, ``t`` are not used."""
         self._hil("task_read", self.card.task_read, self.task, 1, self._abuf, self._ebuf, None, self._obuf)
         y = self.x10 + self._ebuf[2:4].astype(float) * self.rpc
         return y, self._obuf * self.rpc
 
     def write(self, k: int, t: float, v1: float, v2: float) -> None:
+        """``write_analog`` of ``v1``, ``v2`` (V) on the motor channels 0, 1, as given (not clipped here: the
+        supervisor clipped them to ``rig.voltage_limit``); RigError on a HIL error."""
         self._volts[0] = v1
         self._volts[1] = v2
         self._hil("write_analog", self.card.write_analog, self._aout, len(self._aout), self._volts)
 
     def safe_stop(self) -> list[str]:
+        """Write 0 V on channels 0, 1, then disable the motors (``write_digital`` 0), each attempted
+        whatever the other did; returns the HIL errors as messages instead of raising (none before
+        :meth:`open`)."""
         errors = []
         if self.card is None:
             return errors
@@ -271,6 +300,8 @@ class QuanserIO:
         return errors
 
     def close(self) -> None:
+        """``task_stop`` and ``task_delete`` of the reader (if created), then ``close`` the card, each
+        attempted whatever the others did; HIL errors are kept in ``close_errors``, never raised."""
         if self.card is None:
             return
         steps = []

@@ -49,6 +49,8 @@ def counts_per_rev(sensor_counts: int) -> int:
 
 
 def radians_per_count(sensor_counts: int) -> float:
+    """Radians a count on the wire for an axis with ``sensor.counts_per_rev = sensor_counts``:
+    ``2 pi /`` :func:`counts_per_rev`."""
     return 2.0 * math.pi / counts_per_rev(sensor_counts)
 
 
@@ -58,10 +60,12 @@ def pack_time(kind: int, seq: int, t: float) -> bytes:
 
 
 def pack_state(seq: int, t: float, counts, rates) -> bytes:
+    """STATE answering request ``seq``: the twin's plant time ``t``, ``counts`` (4) and ``rates`` (2, counts/s)."""
     return _STATE.pack(MAGIC, VERSION, STATE, seq & 0xFFFFFFFF, t, *counts, *rates)
 
 
 def pack_write(seq: int, t: float, v1: float, v2: float, enable: bool) -> bytes:
+    """WRITE of the voltages ``v1``, ``v2`` at time ``t``, with ``enable`` as 1 or 0."""
     return _WRITE.pack(MAGIC, VERSION, WRITE, seq & 0xFFFFFFFF, t, v1, v2, 1 if enable else 0)
 
 

@@ -24,6 +24,8 @@ class Supervisor:
         self.misses_in_a_row = 0
 
     def measurement(self, t: float, y, y_dot) -> None:
+        """SafetyTrip if an angle of ``y`` is beyond ``rig.angle_limit`` or a rate of ``y_dot`` beyond
+        ``rig.rate_limit`` (absolute, per axis; a non-finite value trips too)."""
         r = self.rig
         for i in range(2):
             if not (abs(y[i]) <= r.angle_limit[i]):
@@ -41,6 +43,8 @@ class Supervisor:
         return min(max(u1, -lim[0]), lim[0]), min(max(u2, -lim[1]), lim[1])
 
     def period(self, t: float, missed: bool) -> None:
+        """Count the deadlines missed in a row (``missed``: this period's; a met one resets the count);
+        SafetyTrip when the count reaches ``rig.watchdog``."""
         self.misses_in_a_row = self.misses_in_a_row + 1 if missed else 0
         if self.misses_in_a_row >= self.rig.watchdog:
             raise SafetyTrip(f"watchdog: {self.misses_in_a_row} deadlines missed in a row at t = {t:.4g} s "

@@ -47,6 +47,7 @@ class ComposedLoop:
 
     @property
     def n_sig(self) -> int:
+        """The number of the controller's own signals (its spec's ``signals``), recorded after the loop's."""
         return len(self.spec.signals)
 
     @property

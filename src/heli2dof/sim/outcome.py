@@ -180,6 +180,8 @@ class SimulationResult:
 
     @property
     def columns(self) -> tuple[str, ...]:
+        """Every signal name, in :meth:`to_dict` order: ``t``, the recorded :attr:`names`, then the bounds
+        ``EF1``, ``EF2`` (``Qf`` plus the state margin) and ``EG1``, ``EG2`` (``-Qg`` minus it)."""
         return ("t", *self.names, "EF1", "EF2", "EG1", "EG2")
 
     def to_dict(self) -> dict[str, np.ndarray]:

@@ -116,6 +116,7 @@ class Stepper:
 
     @property
     def t(self) -> float:
+        """Time of the current sampling instant, s: ``k`` control periods of ``substeps`` steps of ``dt``."""
         return self.k * self.sub * self.scenario.dt
 
     def start_actuator(self, u1: float, u2: float) -> None:

@@ -159,6 +159,22 @@ def test_qp_failures_fall_back_to_the_shifted_plan_and_are_counted(monkeypatch):
     assert u == (shifted[0], shifted[1]) and np.all(np.isfinite(u))
 
 
+@pytest.mark.parametrize("s_pitch,s_yaw", [(0.3, 0.1), (0.1, 0.3), (0.0, 0.0)])
+def test_the_reported_slack_is_the_larger_of_the_two_axes_slacks(monkeypatch, s_pitch, s_yaw):
+    sc = _rti(**{"duration": 1.0})
+    c = RTIController(sc)
+    obs = _obs(sc, 0.3 - 0.2, -1.0)
+    c.reset(obs)
+
+    def solved(self):  # no input step (the iteration stops at once) and the slacks s = (s_1, s_2) last
+        z = np.zeros(self.f.size)
+        z[-2:] = (s_pitch, s_yaw)
+        return z, True
+    monkeypatch.setattr(CondensedQP, "solve", solved)
+    c.step(obs)
+    assert c.signals()["mpc_slack"] == max(s_pitch, s_yaw)
+
+
 def test_method_selects_the_solver_and_is_validated():
     assert isinstance(mpc_controller(_rti(**{"duration": 0.1})), RTIController)
     ipopt = as_sampled(override(load_scenario("case1_fair"), {"controller.law": "mpc", "duration": 0.1}))

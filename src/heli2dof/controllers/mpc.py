@@ -159,8 +159,9 @@ class PreviewMPC:
         """The solver's own state at t = 0 (its warm start)."""
 
     def signals(self) -> dict[str, float]:
-        """``Dhat1``, ``Dhat2`` (the disturbance estimate), ``mpc_slack`` (the constraint slack of the
-        last solve that set it) and ``mpc_fallbacks`` (the failed solves so far)."""
+        """``Dhat1``, ``Dhat2`` (the disturbance estimate), ``mpc_slack`` (the largest softening of
+        either axis's constraint in the last solve that set it: IPOPT's ``s_max``, the real-time
+        iteration's larger per-axis slack) and ``mpc_fallbacks`` (the failed solves so far)."""
         return {"Dhat1": float(self.dhat[0]), "Dhat2": float(self.dhat[1]), "mpc_slack": self.slack,
                 "mpc_fallbacks": float(self.fallbacks)}
 

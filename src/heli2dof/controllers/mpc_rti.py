@@ -229,7 +229,9 @@ class RTIController(PreviewMPC):
                 break
             dU = z[:2 * self.n]
             U_bar = U_bar + dU
-            self.slack = float(z[-1])
+            # the largest of the axes' slacks s = (s_1, s_2) behind dU: what the IPOPT MPC reports as
+            # s_max, the worst softening of either axis (z[-1] alone was the yaw axis's)
+            self.slack = float(np.max(z[2 * self.n:]))
             if np.max(np.abs(dU)) < FIRST_SOLVE_STEP_TOL:
                 break
         self.U = U_bar

@@ -44,11 +44,14 @@ bench: $(STAMP)
 	$(PY) benchmarks/python_controller.py
 	$(PY) benchmarks/sweep.py
 	$(PY) benchmarks/ensemble.py
+	$(PY) benchmarks/lane_loop.py
 
 # Issue 23's figures: heli2dof's batch of 64 runs beside the C anchor (built with CC, default cc,
-# when there is one), simulate one by one, and 1000 runs through the sweep engine on all cores.
+# when there is one), simulate one by one, and 1000 runs through the sweep engine on all cores;
+# then the continuous lane loop alone in CPU time (the figure that compares two trees).
 bench-ensemble: $(STAMP)
 	$(PY) benchmarks/ensemble.py
+	$(PY) benchmarks/lane_loop.py
 
 clean:
 	rm -rf results .cache .pytest_cache .hypothesis build site src/*.egg-info

@@ -11,6 +11,7 @@ import importlib.util
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -105,3 +106,39 @@ def test_the_benchmark_prints_its_figures_from_the_best_of_its_rounds(ensemble, 
                    and not line.startswith(" ") and ": " in line)
     assert float(figures["ensemble_realtime_factor_per_core"]) > 0
     assert float(figures["one_run_realtime_factor"]) > 0
+
+
+def _lane_loop():
+    """benchmarks/lane_loop.py as a module (it imports benchmarks/ensemble.py by path)."""
+    name = "lane_loop_benchmark"
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / "lane_loop.py")
+        sys.modules[name] = mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+    return sys.modules[name]
+
+
+def test_the_lane_loop_benchmark_times_the_kernel_call_simulate_batch_makes(capsys):
+    lane_loop = _lane_loop()
+    call = lane_loop.captured_call(3, 40)
+    assert (call["i_start"], call["i_stop"], call["row0"], call["n"]) == (0, 40, 0, 3)
+    assert call["rec"].shape[0] == 40 // call["record_every"] + 2
+    # the timed call advances the captured state: 3 runs still running after 40 steps of 2 s runs
+    from heli2dof.sim.ensemble_loop import integrate_continuous_lanes
+
+    fresh = lane_loop._copy(tuple(call.values()))
+    assert integrate_continuous_lanes(*fresh) == 3
+    assert not np.array_equal(fresh[1], call["y"])  # y is advanced in place, the capture is not
+    assert lane_loop.main(["--runs", "3", "--steps", "40", "--repeat", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "best of 2: " in out
+    figures = dict(line.split(": ") for line in out.splitlines() if line.startswith("lane_loop_"))
+    assert float(figures["lane_loop_ns_per_run_step"]) > 0
+    assert float(figures["lane_loop_realtime_factor_per_cpu_second"]) > 0
+
+
+@pytest.mark.parametrize("argv", [["--runs", "0"], ["--runs", "17"], ["--steps", "0"], ["--repeat", "0"]])
+def test_the_lane_loop_benchmark_refuses_what_it_cannot_measure_with_exit_2(capsys, argv):
+    assert _lane_loop().main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("lane_loop.py: ") and "Traceback" not in err and err.count("\n") == 1

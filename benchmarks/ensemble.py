@@ -325,6 +325,13 @@ def _describe(a: dict) -> str:
 
 # ------------------------------------------------------------------ the sweep
 
+@dataclass
+class SweepRound:
+    """One round of the sweep line (what :class:`Best` keeps of it: its wall time)."""
+
+    wall: float
+
+
 def sweep_wall(runs: int) -> tuple[float, int]:
     """``runs`` x 50 s through the sweep engine on all cores (as benchmarks/sweep.py): wall, workers."""
     from heli2dof.analysis.sweep import default_workers, execute, parse_spec
@@ -456,14 +463,13 @@ def measure(a: argparse.Namespace) -> None:
     print(f"ensemble_realtime_factor_per_core: {simulated / batch.best.wall:.0f}")
     print(f"one_run_realtime_factor: {simulated / one.best.wall:.0f}")
     if not a.skip_sweep:
-        walls = []
+        sweep = Best()
         for _ in range(a.repeat):
             wall, workers = sweep_wall(a.sweep_runs)
-            walls.append(wall)
-        rounds = f", best of {a.repeat} (rounds {min(walls):.2f}-{max(walls):.2f} s)" if a.repeat > 1 else ""
-        print(f"  sweep: {a.sweep_runs} runs on {workers} workers (local backend){rounds}")
-        print(f"sweep_{a.sweep_runs}_wall_s: {min(walls):.2f}")
-        print(f"sweep_{a.sweep_runs}_realtime_factor: {a.sweep_runs * scenarios[0].duration / min(walls):.0f}")
+            sweep.add(SweepRound(wall))
+        print(f"  sweep: {a.sweep_runs} runs on {workers} workers (local backend): {sweep.spread()}")
+        print(f"sweep_{a.sweep_runs}_wall_s: {sweep.best.wall:.2f}")
+        print(f"sweep_{a.sweep_runs}_realtime_factor: {a.sweep_runs * scenarios[0].duration / sweep.best.wall:.0f}")
     print(f"load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 if __name__ == "__main__":

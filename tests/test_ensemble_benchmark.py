@@ -98,14 +98,16 @@ def test_a_timed_line_keeps_its_fastest_round_and_says_the_spread(ensemble):
 
 
 def test_the_benchmark_prints_its_figures_from_the_best_of_its_rounds(ensemble, capsys):
-    assert ensemble.main(["--runs", "2", "--repeat", "2", "--skip-c", "--skip-sweep"]) == 0
+    assert ensemble.main(["--runs", "2", "--repeat", "2", "--skip-c", "--sweep-runs", "4"]) == 0
     out = capsys.readouterr().out
     assert out.count("  round ") == 2
     assert "simulate_batch: best of 2: " in out and "simulate one by one: best of 2: " in out
+    assert "sweep: 4 runs on " in out and "(local backend): best of 2: " in out
     figures = dict(line.split(": ") for line in out.splitlines() if line.endswith(tuple("0123456789"))
                    and not line.startswith(" ") and ": " in line)
     assert float(figures["ensemble_realtime_factor_per_core"]) > 0
     assert float(figures["one_run_realtime_factor"]) > 0
+    assert float(figures["sweep_4_wall_s"]) > 0
 
 
 def _lane_loop():

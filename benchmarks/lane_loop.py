@@ -79,7 +79,7 @@ def time_rounds(call: dict, repeat: int) -> list[float]:
     """CPU seconds of the thread of each of ``repeat`` calls of the kernel on fresh copies of ``call``."""
     from heli2dof.sim.ensemble_loop import integrate_continuous_lanes
 
-    integrate_continuous_lanes(*_copy(tuple(call.values())))  # loaded from the cache, not timed
+    integrate_continuous_lanes(*_copy(tuple(call.values())))  # a first round, not timed: the caches warm
     out = []
     for _ in range(repeat):
         fresh = _copy(tuple(call.values()))

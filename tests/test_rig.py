@@ -232,6 +232,32 @@ def test_any_other_exception_still_leaves_the_motors_safe():
     _safe(io)
 
 
+class _BrokenSocket:
+    """A socket whose every send raises ``exc``."""
+
+    def __init__(self, exc):
+        self.exc = exc
+
+    def sendto(self, data, addr):
+        raise self.exc
+
+
+@pytest.mark.parametrize("call", ["start", "read", "write"])
+def test_twin_socket_errors_in_the_loop_are_rig_errors(call):
+    io = TwinIO(heli2dof.load_scenario("case1_fair", FAST))
+    io.sock, io.addr = _BrokenSocket(OSError(101, "Network is unreachable")), ("127.0.0.1", 9)
+    args = {"start": (500.0,), "read": (4, 0.008), "write": (4, 0.008, 1.0, 1.0)}[call]
+    with pytest.raises(RigError, match=r"twin: .*OSError: \[Errno 101\] Network is unreachable"):
+        getattr(io, call)(*args)
+
+
+@pytest.mark.parametrize("exc", [OSError("no route"), ValueError("closed socket")])
+def test_twin_safe_stop_returns_any_failure_instead_of_raising(exc):
+    io = TwinIO(heli2dof.load_scenario("case1_fair", FAST))
+    io.sock, io.addr = _BrokenSocket(exc), ("127.0.0.1", 9)
+    assert io.safe_stop() == [f"twin: zero volts not sent: {type(exc).__name__}: {exc}"]
+
+
 # -- the protocol and the twin process
 
 
@@ -410,6 +436,37 @@ def test_quanser_every_exit_writes_zero_volts_disables_stops_and_closes(hw, fail
     assert rr.result.status == "safety_stop" and reason in rr.reason
     assert _names(hw)[:7] == START and _names(hw)[-5:] == EXIT
     assert hw.CALLS[-5][1][2] == [0.0, 0.0] and hw.CALLS[-4][1][2] == [0, 0]
+
+
+def test_quanser_an_sdk_exception_that_is_not_a_hilerror_is_a_safety_stop_with_zero_volts(hw):
+    # a driver that raises something else (a RuntimeError here) must not skip the exit or end the tool
+    hw.SCRIPT["fail"] = {"task_read": (3, RuntimeError("usb gone"))}
+    rr, sc = _quanser(hw)
+    assert rr.result.status == "safety_stop" and "quanser: task_read: RuntimeError: usb gone" in rr.reason
+    assert _names(hw)[-5:] == EXIT
+    assert hw.CALLS[-5][1][2] == [0.0, 0.0] and hw.CALLS[-4][1][2] == [0, 0]
+    assert rr.result.signals.shape[0] == 3  # the periods before it are kept
+
+
+@pytest.mark.parametrize("exc", ["hil", RuntimeError("analog out dead")])
+def test_quanser_safe_stop_still_disables_the_motors_when_the_zero_volt_write_fails(hw, exc):
+    # write_analog works for the start's 0 V and two periods, then fails for good: the loop's
+    # write stops the run, safe_stop's 0 V write fails too, and the disable must still go out
+    exc = hw.HILError(message="analog out dead") if exc == "hil" else exc
+    hw.SCRIPT["fail"] = {"write_analog": (3, exc)}
+    rr, sc = _quanser(hw)
+    assert _names(hw)[-6:] == ["write_analog", "write_analog", "write_digital", "task_stop", "task_delete", "close"]
+    assert hw.CALLS[-4] == ("write_digital", ([0, 1], 2, [0, 0]))
+    assert rr.result.status == "safety_stop"
+    assert "quanser: write_analog 0 V:" in rr.reason and "analog out dead" in rr.reason
+    assert rr.io_errors == [e for e in rr.io_errors if e.startswith("quanser: ")] and len(rr.io_errors) == 1
+
+
+def test_quanser_close_attempts_every_step_whatever_the_others_raise(hw):
+    hw.SCRIPT["fail"] = {"task_stop": (None, RuntimeError("stuck")), "task_delete": (None, hw.HILError(message="gone"))}
+    rr, sc = _quanser(hw)
+    assert _names(hw)[-3:] == ["task_stop", "task_delete", "close"]
+    assert rr.io_errors == ["quanser: task_stop: RuntimeError: stuck", "quanser: task_delete: gone"]
 
 
 def test_quanser_hilerror_on_open_is_reported_and_nothing_is_enabled(hw):

@@ -245,6 +245,10 @@ def _supervisor_section(trip) -> list[str]:
           "`test_any_other_exception_still_leaves_the_motors_safe`, "
           "`test_sigterm_stops_the_rig_with_zero_volts_files_kept_and_exit_143` |",
           "| Quanser: 0 V, disable, task_stop, task_delete, close on every exit | - | "
-          "`test_quanser_every_exit_writes_zero_volts_disables_stops_and_closes` |", "",
+          "`test_quanser_every_exit_writes_zero_volts_disables_stops_and_closes` |",
+          "| an exception of any type from the SDK or the socket: a rig error; the disable still goes out "
+          "if the 0 V write fails | - | `test_quanser_an_sdk_exception_that_is_not_a_hilerror_is_a_safety_stop_with_zero_volts`, "
+          "`test_quanser_safe_stop_still_disables_the_motors_when_the_zero_volt_write_fails`, "
+          "`test_twin_socket_errors_in_the_loop_are_rig_errors` |", "",
           f"Live, in this run: the proposed law on the twin with `--set rig.angle_limit=[0.25, 6.3]` ended "
           f"`{trip.result.status}`: {trip.reason}."]

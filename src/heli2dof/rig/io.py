@@ -113,11 +113,21 @@ class TwinIO:
                 data = self.sock.recv(P.MAX_PACKET + 1)
             except socket.timeout:
                 raise RigError(f"twin: no reply to request {seq} within {self.reply_timeout:g} s") from None
+            except OSError as exc:
+                raise RigError(f"twin: reply to request {seq}: {type(exc).__name__}: {exc}") from None
             msg = P.unpack(data)
             if msg[0] == P.STATE and msg[1] == (seq & 0xFFFFFFFF):
                 return msg
             if time.perf_counter() > end:
                 raise RigError(f"twin: no reply to request {seq} within {self.reply_timeout:g} s")
+
+    def _send(self, what: str, packet: bytes) -> None:
+        """``sendto`` the twin; an OSError (the socket or the network failed) is a RigError, so that
+        the runner stops safely and keeps the periods before it."""
+        try:
+            self.sock.sendto(packet, self.addr)
+        except OSError as exc:
+            raise RigError(f"twin: {what}: {type(exc).__name__}: {exc}") from None
 
     def start(self, rate: float) -> None:
         """Send HELLO and wait for its STATE: the twin's clock starts and its encoders are zeroed
@@ -125,14 +135,14 @@ class TwinIO:
         # The twin's clock starts and its encoders are zeroed; the motors are enabled by the first
         # WRITE (every WRITE of a run carries enable = 1), so the actuator lag starts at the first
         # command, as in the simulator.
-        self.sock.sendto(P.pack_time(P.HELLO, 0, 0.0), self.addr)
+        self._send("HELLO", P.pack_time(P.HELLO, 0, 0.0))
         self._state(0)
 
     def read(self, k: int, t: float):
         """Send READ ``k`` and wait for its STATE (RigError after ``reply_timeout``); returns ``(y, y_dot)``:
         the initial angles plus the pitch and yaw counts (channels 2, 3) in rad, and the rates in rad/s.
         The twin's plant time is kept in ``twin_time``."""
-        self.sock.sendto(P.pack_time(P.READ, k, t), self.addr)
+        self._send(f"READ {k}", P.pack_time(P.READ, k, t))
         _, _, self.twin_time, counts, rates = self._state(k)
         y = self.x10 + np.array(counts[2:4]) * self.rpc
         return y, np.array(rates) * self.rpc
@@ -140,7 +150,7 @@ class TwinIO:
     def write(self, k: int, t: float, v1: float, v2: float) -> None:
         """Send WRITE ``k`` with the voltages ``v1``, ``v2`` (V, as given: the supervisor clipped them)
         and enable = 1; no reply is awaited."""
-        self.sock.sendto(P.pack_write(k, t, v1, v2, True), self.addr)
+        self._send(f"WRITE {k}", P.pack_write(k, t, v1, v2, True))
 
     def safe_stop(self) -> list[str]:
         """Send a WRITE of 0 V with enable = 0 (motors disabled); returns the problems instead of
@@ -150,8 +160,8 @@ class TwinIO:
         try:
             self.sock.sendto(P.pack_write(0, 0.0, 0.0, 0.0, False), self.addr)
             return []
-        except OSError as exc:
-            return [f"twin: zero volts not sent: {exc}"]
+        except Exception as exc:  # any exception: safe_stop never raises
+            return [f"twin: zero volts not sent: {type(exc).__name__}: {exc}"]
 
     def close(self) -> None:
         """Send STOP, wait up to 5 s for the twin process to exit (its stderr kept in ``twin_log``;
@@ -235,14 +245,20 @@ class QuanserIO:
         self._obuf = np.zeros(len(AERO2_RATES))
         self._volts = np.zeros(2)
 
+    def _message(self, what: str, exc: Exception) -> str:
+        """``quanser: what: ...``: an HILError's own message; anything else the SDK or its driver
+        raised with its type in front (a RuntimeError from a failing USB stack is a rig error too)."""
+        text = exc.get_error_message() if isinstance(exc, self.hw.HILError) else f"{type(exc).__name__}: {exc}"
+        return f"quanser: {what}: {text}"
+
     def _hil(self, what: str, fn, *args):
         try:
             return fn(*args)
-        except self.hw.HILError as exc:
-            raise RigError(f"quanser: {what}: {exc.get_error_message()}") from None
+        except Exception as exc:
+            raise RigError(self._message(what, exc)) from None
 
     def open(self) -> None:
-        """``HIL().open("quanser_aero2_usb", board)``; RigError with the HIL message if it fails. The
+        """``HIL().open("quanser_aero2_usb", board)``; RigError with the SDK's message if it fails. The
         motors stay disabled."""
         self.card = self.hw.HIL()
         self._hil(f"open({AERO2_CARD!r}, {self.board!r})", self.card.open, AERO2_CARD, self.board)
@@ -277,15 +293,15 @@ class QuanserIO:
 
     def write(self, k: int, t: float, v1: float, v2: float) -> None:
         """``write_analog`` of ``v1``, ``v2`` (V) on the motor channels 0, 1, as given (not clipped here: the
-        supervisor clipped them to ``rig.voltage_limit``); RigError on a HIL error."""
+        supervisor clipped them to ``rig.voltage_limit``); RigError on an error of the SDK."""
         self._volts[0] = v1
         self._volts[1] = v2
         self._hil("write_analog", self.card.write_analog, self._aout, len(self._aout), self._volts)
 
     def safe_stop(self) -> list[str]:
         """Write 0 V on channels 0, 1, then disable the motors (``write_digital`` 0), each attempted
-        whatever the other did; returns the HIL errors as messages instead of raising (none before
-        :meth:`open`)."""
+        whatever the other did; returns the errors (an HILError or any other exception) as messages
+        instead of raising (none before :meth:`open`)."""
         errors = []
         if self.card is None:
             return errors
@@ -294,14 +310,15 @@ class QuanserIO:
                                 (self._dout, len(self._dout), np.zeros(2, dtype=np.int8)))):
             try:
                 fn(*args)
-            except self.hw.HILError as exc:
-                errors.append(f"quanser: {what}: {exc.get_error_message()}")
+            except Exception as exc:  # any exception: the disable must go out even if the 0 V write raised
+                errors.append(self._message(what, exc))
         self.enabled = False
         return errors
 
     def close(self) -> None:
         """``task_stop`` and ``task_delete`` of the reader (if created), then ``close`` the card, each
-        attempted whatever the others did; HIL errors are kept in ``close_errors``, never raised."""
+        attempted whatever the others did; their errors (of any type) are kept in ``close_errors``,
+        never raised."""
         if self.card is None:
             return
         steps = []
@@ -311,8 +328,8 @@ class QuanserIO:
         for what, fn, args in steps:
             try:
                 fn(*args)
-            except self.hw.HILError as exc:
-                self.close_errors = getattr(self, "close_errors", []) + [f"quanser: {what}: {exc.get_error_message()}"]
+            except Exception as exc:
+                self.close_errors = getattr(self, "close_errors", []) + [self._message(what, exc)]
         self.task = self.card = None
 
 

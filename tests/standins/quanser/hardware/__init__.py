@@ -3,7 +3,8 @@ signatures of Quanser's Python HIL API (as its AERO 2 wrapper calls them), recor
 
 ``CALLS`` collects ``(name, args)``; ``SCRIPT`` lets a test shape the rig: ``encoders(k)`` the four
 encoder counts of sample ``k`` (default zeros), ``fail`` a dict ``{call name: (k or None, exception)}``
-raising at the ``k``-th ``task_read`` (or at once for another call).
+raising at the ``k``-th ``task_read``; for another call at every call when ``k`` is None, else from
+its ``k``-th call on (counted from 0).
 """
 
 import time
@@ -50,9 +51,10 @@ class HIL:
         self._open = False
 
     def _record(self, name, *args):
+        nth = sum(1 for c in CALLS if c[0] == name)
         CALLS.append((name, args))
         fail = SCRIPT.get("fail", {}).get(name)
-        if fail is not None and fail[0] is None:
+        if fail is not None and (fail[0] is None or nth >= fail[0]):
             raise fail[1]
 
     def open(self, card_type, card_identifier):

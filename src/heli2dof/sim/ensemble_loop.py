@@ -45,7 +45,7 @@ from ..layout import (
 )
 from ..components.sensor import sense
 from ..model.time_shift import SYSTEM_ORDER
-from .loop import _out_of_range, _plant_rk4, _track_violation, plant_rhs
+from .loop import _out_of_range, _track_violation, plant_rhs
 from .observation import context_from_terms, observe_context, observed_row, time_terms
 
 _LANES_LAW = FunctionType(LANES_LAW_SIGNATURE)
@@ -282,6 +282,7 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
         if out[OUT_EVENT, r] < 0.0:
             running += 1
     last = i_stop + 1 if i_stop == n_total else i_stop
+    ks = (k1, k2, k3, k4)
     for i in range(i_start, last):
         if running == 0:
             break
@@ -295,41 +296,49 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
                 if ev != EV_OK:
                     _stop(out, r, float(ev), float(i), y_t[r][XP_THETA + (ev - EV_RANGE_PITCH)])
                     running -= 1
-        _rhs_lanes(t, y, law, model, p, cm, sig, work, k1, row, law_ev, n, True, shared)
-        _finite_columns(row, iws[IW_FINITE], n)
-        for r in range(n):
-            if out[OUT_EVENT, r] >= 0.0:
+        finished = False
+        # The four stages go through one call of the right-hand side (one inlined copy of the
+        # observation, the plant and the bookkeeping, not four): the compile time of this kernel
+        # is mostly LLVM's work on those copies.
+        for s in range(4):
+            if s == 0:
+                ts, ys, rs = t, y, row
+            else:
+                a = dt if s == 3 else 0.5 * dt
+                _stage(y, ks[s - 1], a, yt, n)
+                ts, ys, rs = t + a, yt, scratch
+            _rhs_lanes(ts, ys, law, model, p, cm, sig, work, ks[s], rs, law_ev, n, s == 0, shared)
+            if s > 0:
+                _stage_events(t + dt, margins, law_ev, sig, scratch, acc, con, out, iws, n)
                 continue
-            if not (math.isfinite(margins[WS_MARGIN1, r]) and math.isfinite(margins[WS_MARGIN2, r])):
-                _stop(out, r, float(EV_DIVERGED), float(i), 0.0)
-                running -= 1
-                continue
-            _track_violation(t, rowt[r], acct[r], cont[r])
-            if law_ev[r] != EV_OK:
-                _stop(out, r, float(law_ev[r]), float(i), sig[S_AMOUNT, r])
-                running -= 1
-            elif iws[IW_FINITE, r] == 0:
-                _stop(out, r, float(EV_DIVERGED), float(i), 0.0)
-                running -= 1
-        if recording:
-            dst = fixed_width(rec[i // record_every - row0])
-            for j in range(nr):
-                for r in range(n):
-                    dst[j, r] = row[j, r]
-        if i == n_total or running == 0:
+            _finite_columns(row, iws[IW_FINITE], n)
+            for r in range(n):
+                if out[OUT_EVENT, r] >= 0.0:
+                    continue
+                if not (math.isfinite(margins[WS_MARGIN1, r]) and math.isfinite(margins[WS_MARGIN2, r])):
+                    _stop(out, r, float(EV_DIVERGED), float(i), 0.0)
+                    running -= 1
+                    continue
+                _track_violation(t, rowt[r], acct[r], cont[r])
+                if law_ev[r] != EV_OK:
+                    _stop(out, r, float(law_ev[r]), float(i), sig[S_AMOUNT, r])
+                    running -= 1
+                elif iws[IW_FINITE, r] == 0:
+                    _stop(out, r, float(EV_DIVERGED), float(i), 0.0)
+                    running -= 1
+            if recording:
+                dst = fixed_width(rec[i // record_every - row0])
+                for j in range(nr):
+                    for r in range(n):
+                        dst[j, r] = row[j, r]
+            if i == n_total or running == 0:
+                finished = True
+                break
+            for r in range(n):
+                ctx[C_RECORD, r] = 0.0
+                iws[IW_STAGE, r] = EV_OK
+        if finished:
             break
-        for r in range(n):
-            ctx[C_RECORD, r] = 0.0
-            iws[IW_STAGE, r] = EV_OK
-        _stage(y, k1, 0.5 * dt, yt, n)
-        _rhs_lanes(t + 0.5 * dt, yt, law, model, p, cm, sig, work, k2, scratch, law_ev, n, False, shared)
-        _stage_events(t + dt, margins, law_ev, sig, scratch, acc, con, out, iws, n)
-        _stage(y, k2, 0.5 * dt, yt, n)
-        _rhs_lanes(t + 0.5 * dt, yt, law, model, p, cm, sig, work, k3, scratch, law_ev, n, False, shared)
-        _stage_events(t + dt, margins, law_ev, sig, scratch, acc, con, out, iws, n)
-        _stage(y, k3, dt, yt, n)
-        _rhs_lanes(t + dt, yt, law, model, p, cm, sig, work, k4, scratch, law_ev, n, False, shared)
-        _stage_events(t + dt, margins, law_ev, sig, scratch, acc, con, out, iws, n)
         _rk4_sum(y, k1, k2, k3, k4, dt, yt, iws[IW_FINITE], n)
         for r in range(n):
             if out[OUT_EVENT, r] >= 0.0:
@@ -453,25 +462,52 @@ def _observe_and_record(t, i, xp, n_sig, record_every, rec, row0, acc, hold, mod
 
 
 @inlined_kernel
+def _plant_rk4_lanes(ts, h, xp, hold, plant, env, ap, ks, xt, row, n):
+    """:func:`heli2dof.sim.loop._plant_rk4` for every run (the held command in ``hold``, the stages
+    ``ks``; ``plant``, ``env``, ``ap`` transposed), the same arithmetic in the same order. The
+    stages are a loop around one pass of the plant over the runs, not four inlined copies of it:
+    LLVM's work on those copies was most of the sampled lane kernel's compile time."""
+    xpt, xtt, rt = fixed_width(xp).T, fixed_width(xt).T, fixed_width(row).T
+    for s in range(4):
+        if s == 0:
+            ts_s, src = ts, xpt
+        else:
+            a = h if s == 3 else 0.5 * h
+            kp = fixed_width(ks[s - 1])
+            for j in range(N_PLANT_STATE):
+                for r in range(n):
+                    xt[j, r] = xp[j, r] + a * kp[j, r]
+            ts_s, src = ts + a, xtt
+        kt = fixed_width(ks[s]).T
+        for r in range(n):
+            plant_rhs(ts_s, src[r], hold[H_U1, r], hold[H_U2, r], plant[r], env[r], ap[r], kt[r], rt[r])
+    k1, k2, k3, k4 = fixed_width(ks[0]), fixed_width(ks[1]), fixed_width(ks[2]), fixed_width(ks[3])
+    for j in range(N_PLANT_STATE):
+        for r in range(n):
+            xt[j, r] = xp[j, r] + h / 6.0 * (k1[j, r] + 2.0 * k2[j, r] + 2.0 * k3[j, r] + k4[j, r])
+
+
+@inlined_kernel
 def _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, bufs, out, iws, n,
-                       shared):
+                       shared, end):
     """:func:`heli2dof.sim.loop._hold_period` for every running run: the plant over control period
-    ``k`` with the held commands (``bufs``: :func:`sampled_lanes_buffers`). Returns how many runs
-    stopped."""
+    ``k`` with the held commands (``bufs``: :func:`sampled_lanes_buffers`). With ``end`` (``k`` is
+    the number of periods) only the state at the end of the run is observed and recorded
+    (:func:`heli2dof.sim.loop._record_final`), by the same call as each substep's observation.
+    Returns how many runs stopped."""
     plant, env, ap = fixed_width(model[M_PLANT]).T, fixed_width(model[M_ENV]).T, fixed_width(model[M_AP]).T
     row, scratch_cm, dxp = fixed_width(bufs[SB_ROW]), fixed_width(bufs[SB_SCRATCH_CM]), fixed_width(bufs[SB_DXP])
     k1, k2, k3, k4 = fixed_width(bufs[SB_K1]), fixed_width(bufs[SB_K2]), fixed_width(bufs[SB_K3]), fixed_width(bufs[SB_K4])
     xt = fixed_width(bufs[SB_XT])
-    xpt, rt, k1t, k2t, k3t, k4t, xtt = fixed_width(xp).T, fixed_width(row).T, fixed_width(k1).T, fixed_width(k2).T, fixed_width(k3).T, fixed_width(k4).T, fixed_width(xt).T
     stopped = 0
-    for s in range(substeps):
+    for s in range(1 if end else substeps):
         i = k * substeps + s
         ts = i * dt
         stopped += _observe_and_record(ts, i, xp, n_sig, record_every, rec, row0, acc, hold, model, row, scratch_cm,
                                        dxp, out, iws, n, shared)
-        for r in range(n):
-            _plant_rk4(ts, dt, xpt[r], hold[H_U1, r], hold[H_U2, r], plant[r], env[r], ap[r], k1t[r], k2t[r], k3t[r],
-                       k4t[r], xtt[r], rt[r])
+        if end:
+            break
+        _plant_rk4_lanes(ts, dt, xp, hold, plant, env, ap, (k1, k2, k3, k4), xt, row, n)
         stopped += _diverged_columns(i + 1, xt, out, iws, n)
         for j in range(N_PLANT_STATE):  # a stopped run's state is not read again
             for r in range(n):
@@ -559,17 +595,20 @@ def integrate_sampled_lanes(law, xp, xc, k_start, k_stop, n_periods, substeps, d
     for r in range(n):
         if out[OUT_EVENT, r] < 0.0:
             running += 1
-    for k in range(k_start, k_stop):
+    # The state at the end of the run is observed in one more pass (k = n_periods) through the
+    # same call as every substep's: one inlined copy of the observation and the record, not two
+    # (LLVM's work on such copies is most of this kernel's compile time).
+    last = k_stop + 1 if k_stop == n_periods else k_stop
+    for k in range(k_start, last):
         if running == 0:
             return 0
-        step = k * substeps
-        running -= _sample_lanes(k, substeps, dt, xp, model, sp, ss, noise[k - k_start], ctx, meas, out, n, shared)
-        running -= _control_lanes(step, dt, h, law, xc, dxc, p, work, ctx, sig, hold, row, acc, con, n_sig, out,
-                                  iws, n)
+        end = k == n_periods
+        if not end:
+            step = k * substeps
+            running -= _sample_lanes(k, substeps, dt, xp, model, sp, ss, noise[k - k_start], ctx, meas, out, n,
+                                     shared)
+            running -= _control_lanes(step, dt, h, law, xc, dxc, p, work, ctx, sig, hold, row, acc, con, n_sig, out,
+                                      iws, n)
         running -= _hold_period_lanes(k, substeps, dt, xp, n_sig, record_every, rec, row0, acc, hold, model, bufs, out,
-                                      iws, n, shared)
-    if k_stop == n_periods and running > 0:
-        i = n_periods * substeps
-        running -= _observe_and_record(i * dt, i, xp, n_sig, record_every, rec, row0, acc, hold, model, row, ctx,
-                                       fixed_width(bufs[SB_DXP]), out, iws, n, shared)
+                                      iws, n, shared, end)
     return running

@@ -229,6 +229,7 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
     sig = ws[b:b + S_OWN + n_sig]
     b += S_OWN + n_sig
     k1, k2, k3, k4, yt = _rk4_views(ws, b, n)
+    ks = (k1, k2, k3, k4)
     last = i_stop + 1 if i_stop == n_total else i_stop
     for i in range(i_start, last):
         t = i * dt
@@ -237,31 +238,37 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
         ev = _out_of_range(y, env)
         if ev != EV_OK:
             return float(ev), float(i), y[XP_THETA + (ev - EV_RANGE_PITCH)]
-        ev = continuous_rhs(t, y, law, plant_true, env, ap, ref, con, p, ctx, sig, work, k1, row)
-        if ev == EV_DIVERGED:
-            return float(ev), float(i), 0.0
-        _track_violation(t, row, acc, con)
-        if ev != EV_OK:
-            return float(ev), float(i), sig[S_AMOUNT]
-        if not _all_finite(row):
-            return float(EV_DIVERGED), float(i), 0.0
-        if recording:
-            _copy(row, rec[i // record_every - row0])
+        # The four stages go through one call of the right-hand side (one inlined copy of the
+        # observation, the law's call and the plant, not four): LLVM's work on those copies was
+        # most of this kernel's compile time.
+        for s in range(4):
+            if s == 0:
+                ts, ys, rs = t, y, row
+            else:
+                a = dt if s == 3 else 0.5 * dt
+                kp = ks[s - 1]
+                for j in range(n):
+                    yt[j] = y[j] + a * kp[j]
+                ts, ys, rs = t + a, yt, scratch
+            ev = continuous_rhs(ts, ys, law, plant_true, env, ap, ref, con, p, ctx, sig, work, ks[s], rs)
+            if s > 0:
+                if ev != EV_OK:
+                    break
+                continue
+            if ev == EV_DIVERGED:
+                return float(ev), float(i), 0.0
+            _track_violation(t, row, acc, con)
+            if ev != EV_OK:
+                return float(ev), float(i), sig[S_AMOUNT]
+            if not _all_finite(row):
+                return float(EV_DIVERGED), float(i), 0.0
+            if recording:
+                _copy(row, rec[i // record_every - row0])
+            if i == n_total:
+                break
+            ctx[C_RECORD] = 0.0
         if i == n_total:
             break
-        ctx[C_RECORD] = 0.0
-        for j in range(n):
-            yt[j] = y[j] + 0.5 * dt * k1[j]
-        ev = continuous_rhs(t + 0.5 * dt, yt, law, plant_true, env, ap, ref, con, p, ctx, sig, work, k2, scratch)
-        if ev == EV_OK:
-            for j in range(n):
-                yt[j] = y[j] + 0.5 * dt * k2[j]
-            ev = continuous_rhs(t + 0.5 * dt, yt, law, plant_true, env, ap, ref, con, p, ctx, sig, work, k3,
-                                scratch)
-        if ev == EV_OK:
-            for j in range(n):
-                yt[j] = y[j] + dt * k3[j]
-            ev = continuous_rhs(t + dt, yt, law, plant_true, env, ap, ref, con, p, ctx, sig, work, k4, scratch)
         if ev == EV_DIVERGED:
             return float(ev), float(i + 1), 0.0
         if ev != EV_OK:
@@ -297,16 +304,19 @@ def _record(t, xp, i, record_every, rec, row0, row, hold, n_sig, plant_true, env
 @inlined_kernel
 def _plant_rk4(ts, h, xp, u1, u2, plant_true, env, ap, k1, k2, k3, k4, xt, row):
     """One RK4 step of the plant alone from ``(ts, xp)`` over ``h`` with ``(u1, u2)`` held, into ``xt``."""
-    plant_rhs(ts, xp, u1, u2, plant_true, env, ap, k1, row)
-    for j in range(N_PLANT_STATE):
-        xt[j] = xp[j] + 0.5 * h * k1[j]
-    plant_rhs(ts + 0.5 * h, xt, u1, u2, plant_true, env, ap, k2, row)
-    for j in range(N_PLANT_STATE):
-        xt[j] = xp[j] + 0.5 * h * k2[j]
-    plant_rhs(ts + 0.5 * h, xt, u1, u2, plant_true, env, ap, k3, row)
-    for j in range(N_PLANT_STATE):
-        xt[j] = xp[j] + h * k3[j]
-    plant_rhs(ts + h, xt, u1, u2, plant_true, env, ap, k4, row)
+    # The stages are a loop around one call of the plant, not four inlined copies of it (LLVM's
+    # work on those copies was most of the sampled loops' compile time); the same arithmetic.
+    ks = (k1, k2, k3, k4)
+    for s in range(4):
+        if s == 0:
+            t_s, src = ts, xp
+        else:
+            a = h if s == 3 else 0.5 * h
+            kp = ks[s - 1]
+            for j in range(N_PLANT_STATE):
+                xt[j] = xp[j] + a * kp[j]
+            t_s, src = ts + a, xt
+        plant_rhs(t_s, src, u1, u2, plant_true, env, ap, ks[s], row)
     for j in range(N_PLANT_STATE):
         xt[j] = xp[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 

@@ -45,6 +45,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/sweep.py
 	$(PY) benchmarks/ensemble.py
 	$(PY) benchmarks/lane_loop.py
+	$(PY) benchmarks/compile_time.py
 
 # Issue 23's figures: heli2dof's batch of 64 runs beside the C anchor (built with CC, default cc,
 # when there is one), simulate one by one, and 1000 runs through the sweep engine on all cores;

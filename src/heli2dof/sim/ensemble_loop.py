@@ -26,6 +26,10 @@ A run that stops is masked: its state is no longer advanced and nothing more of 
 or accumulated, while the others go on. Its columns are still computed (the arithmetic of a
 stopped run may give inf or NaN; nothing reads it). ``out[:, r]`` holds ``(event, step,
 amount)`` once run r has stopped, ``event = -1`` while it runs (``OUT_*``).
+
+Long: module - both lane loops with the passes and the masking they share (the observation, the
+stage and finite checks, ``OUT_*``/``IW_*``/``CM_*``); the sampled loop in a module of its own
+would also spare a continuous batch its compile (112 of 266 CPU seconds cold).
 """
 
 from __future__ import annotations
@@ -473,10 +477,7 @@ def _plant_rk4_lanes(ts, h, xp, hold, plant, env, ap, ks, xt, row, n):
             ts_s, src = ts, xpt
         else:
             a = h if s == 3 else 0.5 * h
-            kp = fixed_width(ks[s - 1])
-            for j in range(N_PLANT_STATE):
-                for r in range(n):
-                    xt[j, r] = xp[j, r] + a * kp[j, r]
+            _stage(xp, fixed_width(ks[s - 1]), a, xt, n)
             ts_s, src = ts + a, xtt
         kt = fixed_width(ks[s]).T
         for r in range(n):

@@ -55,10 +55,10 @@ def test_interrupted_before_anything_was_written_leaves_no_folder(tmp_path):
     try:
         _wait_locked(out, a)
         a.send_signal(signal.SIGINT)
-        _, stderr = a.communicate(timeout=60)
+        stdout, stderr = a.communicate(timeout=60)
     finally:
         a.kill()
-    assert a.returncode == 130
+    assert a.returncode == 130, (stdout, stderr)  # both streams: a failure here once gave only `1 == 130`
     assert stderr.strip() == "heli2dof: interrupted; nothing was written"
     assert not out.exists()
 
@@ -70,10 +70,10 @@ def test_sigterm_is_handled_like_ctrl_c(tmp_path):
     try:
         _wait_locked(out, a)
         a.send_signal(signal.SIGTERM)
-        _, stderr = a.communicate(timeout=60)
+        stdout, stderr = a.communicate(timeout=60)
     finally:
         a.kill()
-    assert a.returncode == 143
+    assert a.returncode == 143, (stdout, stderr)
     assert stderr.strip() == f"heli2dof: terminated; {out} unchanged (previous files kept)"
     _complete(out)
 

@@ -59,3 +59,67 @@ def test_a_kernel_taking_a_cached_lane_law_loads_from_the_cache(tmp_path):
     for attempt in ("compiles and caches", "loads from the cache"):
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=tmp_path)
         assert out.returncode == 0 and out.stdout.strip() == "ok", (attempt, out.stderr[-3000:])
+
+
+class _Terminal:
+    """A stderr stand-in that says it is a terminal and keeps what was written."""
+
+    def __init__(self, tty: bool = True):
+        self.tty, self.text = tty, ""
+
+    def isatty(self) -> bool:
+        return self.tty
+
+    def write(self, s: str) -> None:
+        self.text += s
+
+    def flush(self) -> None:
+        pass
+
+
+def test_first_use_notice_names_the_cache_folder_on_a_terminal_when_it_is_empty(tmp_path):
+    term = _Terminal()
+    assert _jit.first_use_notice(str(tmp_path / "src-new"), term)
+    assert term.text == (f"heli2dof: compiling the simulation kernels for these sources, once (a few minutes); "
+                         f"cached in {tmp_path / 'src-new'}\n")
+    (tmp_path / "src-empty").mkdir()
+    assert _jit.first_use_notice(str(tmp_path / "src-empty"), _Terminal())
+
+
+def test_first_use_notice_is_silent_with_a_filled_cache_or_off_a_terminal(tmp_path):
+    filled = tmp_path / "src-filled"
+    (filled / "sim_0123").mkdir(parents=True)  # numba keeps its index files in subfolders
+    term = _Terminal()
+    assert not _jit.first_use_notice(str(filled), term) and term.text == ""
+    pipe = _Terminal(tty=False)
+    assert not _jit.first_use_notice(str(tmp_path / "src-new"), pipe) and pipe.text == ""
+
+
+def test_first_use_notice_is_printed_once_at_import_on_a_terminal(tmp_path):
+    # a real terminal (a pseudo-terminal as stderr) and an empty cache: the import says so, once
+    import os
+    import pty
+
+    main, child = pty.openpty()
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    try:
+        proc = subprocess.run([sys.executable, "-c", "import heli2dof._jit"], env=env, stderr=child, timeout=120)
+        os.close(child)
+        child = None
+        text = b""
+        while True:
+            try:
+                chunk = os.read(main, 4096)
+            except OSError:  # EIO once the child's side is closed and drained
+                break
+            if not chunk:
+                break
+            text += chunk
+    finally:
+        if child is not None:
+            os.close(child)
+        os.close(main)
+    assert proc.returncode == 0
+    lines = text.decode().splitlines()
+    assert lines == [f"heli2dof: compiling the simulation kernels for these sources, once (a few minutes); "
+                     f"cached in {tmp_path / ('src-' + _jit.source_key())}"]

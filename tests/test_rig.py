@@ -463,10 +463,13 @@ def test_quanser_safe_stop_still_disables_the_motors_when_the_zero_volt_write_fa
 
 
 def test_quanser_close_attempts_every_step_whatever_the_others_raise(hw):
-    hw.SCRIPT["fail"] = {"task_stop": (None, RuntimeError("stuck")), "task_delete": (None, hw.HILError(message="gone"))}
+    # a message-less exception is named by its type alone, not "TimeoutError: "
+    hw.SCRIPT["fail"] = {"task_stop": (None, RuntimeError("stuck")), "task_delete": (None, hw.HILError(message="gone")),
+                         "close": (None, TimeoutError())}
     rr, sc = _quanser(hw)
     assert _names(hw)[-3:] == ["task_stop", "task_delete", "close"]
-    assert rr.io_errors == ["quanser: task_stop: RuntimeError: stuck", "quanser: task_delete: gone"]
+    assert rr.io_errors == ["quanser: task_stop: RuntimeError: stuck", "quanser: task_delete: gone",
+                            "quanser: close: TimeoutError"]
 
 
 def test_quanser_hilerror_on_open_is_reported_and_nothing_is_enabled(hw):

@@ -19,6 +19,7 @@ value. Any change to any source file now selects a fresh folder.
 
 import hashlib
 import os
+import sys
 from pathlib import Path
 
 import llvmlite.binding as _llvm
@@ -48,8 +49,29 @@ def _keyed_cache_dir() -> str:
     return os.path.join(base, f"src-{source_key()}")
 
 
+def first_use_notice(folder: str, stream=None) -> bool:
+    """Say on ``stream`` (default stderr) that the kernels are about to be compiled, when the cache
+    ``folder`` holds none yet; only on a terminal and in the main process (not a sweep's workers),
+    so that pipes, logs and tests stay as they were. Returns whether it said so.
+
+    Without it a first ``heli2dof run`` waits minutes in silence (docs/science/speed.md measures
+    the compile: ``benchmarks/compile_time.py``)."""
+    import multiprocessing
+
+    stream = sys.stderr if stream is None else stream
+    if not getattr(stream, "isatty", lambda: False)() or multiprocessing.parent_process() is not None:
+        return False
+    if os.path.isdir(folder) and os.listdir(folder):  # numba's index files sit in subfolders of it
+        return False
+    stream.write(f"heli2dof: compiling the simulation kernels for these sources, once (a few minutes); "
+                 f"cached in {folder}\n")
+    stream.flush()
+    return True
+
+
 # before any kernel is decorated: numba reads the folder when a cached function is created
 _numba_config.CACHE_DIR = _keyed_cache_dir()
+first_use_notice(_numba_config.CACHE_DIR)
 
 #: Options of every compiled kernel (the loop and the laws add their explicit signatures).
 OPTIONS = {"cache": True, "error_model": "numpy", "_nrt": False}

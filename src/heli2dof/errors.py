@@ -19,6 +19,12 @@ from __future__ import annotations
 from pathlib import Path
 
 
+def exception_text(exc: BaseException) -> str:
+    """``Type: message`` of an exception (``Type`` alone when its message is empty): how a failure
+    heli2dof did not raise itself (a socket's, an SDK's, a user's) is named in a message."""
+    return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+
+
 class Heli2dofError(Exception):
     """The root of every error heli2dof raises on purpose."""
 

@@ -78,6 +78,8 @@ def format_user_error(exc: BaseException) -> tuple[str, str]:
     """``(one line: type, message and last frame, the full traceback text)`` of a user's exception."""
     import traceback
 
+    from .errors import exception_text
+
     where = last_frame(exc)
-    text = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+    text = exception_text(exc)
     return text + (f" ({where})" if where else ""), "".join(traceback.format_exception(exc))

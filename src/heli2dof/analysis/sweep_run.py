@@ -63,11 +63,11 @@ def _row_start(spec: Spec, run: int) -> tuple[dict, dict]:
 
 def _failed(row: dict, exc: Exception, wall: float) -> dict:
     """``row`` of a run that raised ``exc`` before it could be simulated or judged."""
-    from ..errors import InfeasibleInitialCondition
+    from ..errors import InfeasibleInitialCondition, exception_text
 
     row["status"] = ("invalid_parameters" if isinstance(exc, ScenarioError) else
                      "infeasible_initial_condition" if isinstance(exc, InfeasibleInitialCondition) else "error")
-    row["message"] = str(exc) if row["status"] != "error" else f"{type(exc).__name__}: {exc}"
+    row["message"] = str(exc) if row["status"] != "error" else exception_text(exc)
     row["wall_time"] = wall
     return row
 

@@ -30,7 +30,7 @@ import time
 
 import numpy as np
 
-from ..errors import InputError, RigError  # noqa: F401 - RigError re-exported
+from ..errors import InputError, RigError, exception_text  # noqa: F401 - RigError re-exported
 from ..scenario.config import Scenario
 from . import protocol as P
 
@@ -114,7 +114,7 @@ class TwinIO:
             except socket.timeout:
                 raise RigError(f"twin: no reply to request {seq} within {self.reply_timeout:g} s") from None
             except OSError as exc:
-                raise RigError(f"twin: reply to request {seq}: {type(exc).__name__}: {exc}") from None
+                raise RigError(f"twin: reply to request {seq}: {exception_text(exc)}") from None
             msg = P.unpack(data)
             if msg[0] == P.STATE and msg[1] == (seq & 0xFFFFFFFF):
                 return msg
@@ -127,7 +127,7 @@ class TwinIO:
         try:
             self.sock.sendto(packet, self.addr)
         except OSError as exc:
-            raise RigError(f"twin: {what}: {type(exc).__name__}: {exc}") from None
+            raise RigError(f"twin: {what}: {exception_text(exc)}") from None
 
     def start(self, rate: float) -> None:
         """Send HELLO and wait for its STATE: the twin's clock starts and its encoders are zeroed
@@ -161,7 +161,7 @@ class TwinIO:
             self.sock.sendto(P.pack_write(0, 0.0, 0.0, 0.0, False), self.addr)
             return []
         except Exception as exc:  # any exception: safe_stop never raises
-            return [f"twin: zero volts not sent: {type(exc).__name__}: {exc}"]
+            return [f"twin: zero volts not sent: {exception_text(exc)}"]
 
     def close(self) -> None:
         """Send STOP, wait up to 5 s for the twin process to exit (its stderr kept in ``twin_log``;
@@ -248,7 +248,7 @@ class QuanserIO:
     def _message(self, what: str, exc: Exception) -> str:
         """``quanser: what: ...``: an HILError's own message; anything else the SDK or its driver
         raised with its type in front (a RuntimeError from a failing USB stack is a rig error too)."""
-        text = exc.get_error_message() if isinstance(exc, self.hw.HILError) else f"{type(exc).__name__}: {exc}"
+        text = exc.get_error_message() if isinstance(exc, self.hw.HILError) else exception_text(exc)
         return f"quanser: {what}: {text}"
 
     def _hil(self, what: str, fn, *args):

@@ -49,7 +49,7 @@ from ..layout import (
 )
 from ..components.sensor import sense
 from ..model.time_shift import SYSTEM_ORDER
-from .loop import _out_of_range, _track_violation, plant_rhs
+from .loop import _out_of_range, _track_violation, plant_rhs, rk4_stage_offset
 from .observation import context_from_terms, observe_context, observed_row, time_terms
 
 _LANES_LAW = FunctionType(LANES_LAW_SIGNATURE)
@@ -308,7 +308,7 @@ def integrate_continuous_lanes(law, y, i_start, i_stop, n_total, dt, record_ever
             if s == 0:
                 ts, ys, rs = t, y, row
             else:
-                a = dt if s == 3 else 0.5 * dt
+                a = rk4_stage_offset(s, dt)
                 _stage(y, ks[s - 1], a, yt, n)
                 ts, ys, rs = t + a, yt, scratch
             _rhs_lanes(ts, ys, law, model, p, cm, sig, work, ks[s], rs, law_ev, n, s == 0, shared)
@@ -476,7 +476,7 @@ def _plant_rk4_lanes(ts, h, xp, hold, plant, env, ap, ks, xt, row, n):
         if s == 0:
             ts_s, src = ts, xpt
         else:
-            a = h if s == 3 else 0.5 * h
+            a = rk4_stage_offset(s, h)
             _stage(xp, fixed_width(ks[s - 1]), a, xt, n)
             ts_s, src = ts + a, xtt
         kt = fixed_width(ks[s]).T

@@ -157,6 +157,27 @@ def _rk4_views(ws, b, n):
 
 
 @inlined_kernel
+def rk4_stage_offset(s, h):
+    """Time of RK4 stage ``s`` (1, 2 or 3) after the start of a step of ``h``: ``h / 2``, ``h / 2``, ``h``
+    (stage 0 is the start itself)."""
+    return h if s == 3 else 0.5 * h
+
+
+@inlined_kernel
+def _stage_state(y, k, a, yt, n):
+    """``yt = y + a k`` over the first ``n`` entries: an RK4 stage state."""
+    for j in range(n):
+        yt[j] = y[j] + a * k[j]
+
+
+@inlined_kernel
+def _rk4_sum(y, k1, k2, k3, k4, h, out, n):
+    """``out = y + h / 6 (k1 + 2 k2 + 2 k3 + k4)`` over the first ``n`` entries: the RK4 step."""
+    for j in range(n):
+        out[j] = y[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
+@inlined_kernel
 def _track_violation(t, row, acc, con):
     if -row[O_MARGIN1] > acc[ACC_TUBE1]:
         acc[ACC_TUBE1] = -row[O_MARGIN1]
@@ -245,10 +266,8 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
             if s == 0:
                 ts, ys, rs = t, y, row
             else:
-                a = dt if s == 3 else 0.5 * dt
-                kp = ks[s - 1]
-                for j in range(n):
-                    yt[j] = y[j] + a * kp[j]
+                a = rk4_stage_offset(s, dt)
+                _stage_state(y, ks[s - 1], a, yt, n)
                 ts, ys, rs = t + a, yt, scratch
             ev = continuous_rhs(ts, ys, law, plant_true, env, ap, ref, con, p, ctx, sig, work, ks[s], rs)
             if s > 0:
@@ -275,8 +294,7 @@ def integrate_continuous(law, y, i_start, i_stop, n_total, dt, record_every, rec
             # An intermediate stage left the domain: the step crosses the barrier.
             _track_violation(t + dt, scratch, acc, con)
             return float(ev), float(i + 1), sig[S_AMOUNT]
-        for j in range(n):
-            yt[j] = y[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        _rk4_sum(y, k1, k2, k3, k4, dt, yt, n)
         if not _all_finite(yt):
             return float(EV_DIVERGED), float(i + 1), 0.0
         _copy(yt, y)
@@ -311,14 +329,11 @@ def _plant_rk4(ts, h, xp, u1, u2, plant_true, env, ap, k1, k2, k3, k4, xt, row):
         if s == 0:
             t_s, src = ts, xp
         else:
-            a = h if s == 3 else 0.5 * h
-            kp = ks[s - 1]
-            for j in range(N_PLANT_STATE):
-                xt[j] = xp[j] + a * kp[j]
+            a = rk4_stage_offset(s, h)
+            _stage_state(xp, ks[s - 1], a, xt, N_PLANT_STATE)
             t_s, src = ts + a, xt
         plant_rhs(t_s, src, u1, u2, plant_true, env, ap, ks[s], row)
-    for j in range(N_PLANT_STATE):
-        xt[j] = xp[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    _rk4_sum(xp, k1, k2, k3, k4, h, xt, N_PLANT_STATE)
 
 
 def workspace_size(row_width: int, n_controller_state: int = 0) -> int:

@@ -18,13 +18,18 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# Test processes (pytest-xdist): the tests are independent and mostly one core each, so two
+# processes halve the wall time on a 2-core machine (tests/conftest.py compiles the kernels once
+# before they start). `make test PYTEST_WORKERS=0` runs them in this one process.
+PYTEST_WORKERS ?= 2
+
 # The representative subset: everything except the full-length end-to-end runs.
 test: $(STAMP)
-	$(PY) -m pytest -m "not slow" -q
+	$(PY) -m pytest -m "not slow" -q -n $(PYTEST_WORKERS)
 
 # The whole suite, including the full-length runs.
 test-all: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(PYTEST_WORKERS)
 
 reproduce: $(STAMP)
 	$(VENV)/bin/heli2dof reproduce --out results

@@ -63,6 +63,120 @@ def test_interrupted_before_anything_was_written_leaves_no_folder(tmp_path):
     assert not out.exists()
 
 
+def _lose_the_interrupt_then_fail(sig):
+    """A stand-in for heli2dof's run_scenario: the signal arrives while a C library's callback into
+    Python runs (llvmlite's object cache is one), which swallows the handler's KeyboardInterrupt;
+    what that callback left half-built fails next with an ordinary exception."""
+
+    def run_scenario(*args, **kwargs):
+        _lose_an_interrupt(sig)
+        raise RuntimeError("left half-built by the lost interrupt")
+
+    return run_scenario
+
+
+@pytest.mark.parametrize("sig, status, word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")])
+def test_a_signal_whose_keyboardinterrupt_was_lost_still_ends_the_command_as_interrupted(
+        tmp_path, monkeypatch, capsys, sig, status, word):
+    from heli2dof.sim import results
+
+    monkeypatch.setattr(results, "run_scenario", _lose_the_interrupt_then_fail(sig))
+    assert main(["run", "case1", *SHORT, "--out", str(tmp_path / "o")]) == status
+    assert capsys.readouterr().err.strip() == f"heli2dof: {word}; nothing was written"
+
+
+def _lose_an_interrupt(sig=signal.SIGINT):
+    """Deliver ``sig`` to this process and swallow its exception, as a C callback into Python does."""
+    try:
+        os.kill(os.getpid(), sig)
+        time.sleep(5)
+    except KeyboardInterrupt:
+        pass
+
+
+def test_a_ctrl_c_swallowed_by_a_ctypes_callback_is_raised_again_and_not_printed(monkeypatch):
+    # the mechanism itself: Python code called back from C (libc's qsort here; llvmlite's object
+    # cache when numba loads a kernel) gets the signal; ctypes swallows the handler's exception and
+    # hands it to sys.unraisablehook (which prints "Exception ignored ..." and a traceback)
+    import ctypes
+
+    from heli2dof.interrupts import handling_signals, raise_if_delivered
+
+    reported = []
+
+    def record(unraisable):
+        reported.append(type(unraisable.exc_value).__name__)
+
+    monkeypatch.setattr(sys, "unraisablehook", record)
+    compare = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int))
+    calls = []
+
+    def cmp(a, b):
+        calls.append(1)
+        if len(calls) == 1:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(5)  # the handler raises here, inside the callback
+        if len(calls) == 2:
+            raise ValueError("not ours")  # any other exception still reaches the previous hook
+        return a[0] - b[0]
+
+    values = (ctypes.c_int * 5)(5, 3, 1, 4, 2)
+    with handling_signals():
+        ctypes.CDLL(None).qsort(values, 5, ctypes.sizeof(ctypes.c_int), compare(cmp))  # returns: swallowed
+        with pytest.raises(KeyboardInterrupt):
+            raise_if_delivered()
+    assert reported == ["ValueError"]
+    assert sys.unraisablehook is record  # restored
+    raise_if_delivered()  # outside the handlers: nothing is raised again
+
+
+class _Python:
+    def step(self, obs):
+        return 0.0, 0.0
+
+
+@pytest.mark.parametrize("mode", ["continuous", "sampled", "python"])
+def test_a_lost_ctrl_c_stops_the_simulation_at_its_next_checkpoint(mode):
+    from heli2dof.interrupts import handling_signals
+    from heli2dof.sim.simulate import simulate, simulate_python
+
+    sets = ["duration=0.05"] + ([] if mode == "continuous" else ['loop.mode="sampled"'])
+    sc = heli2dof.load_scenario("case1", sets)
+    go = (lambda: simulate_python(sc, _Python())) if mode == "python" else (lambda: simulate(sc))
+    with handling_signals():
+        _lose_an_interrupt()
+        with pytest.raises(KeyboardInterrupt):
+            go()  # not a completed run, nor a controller_error of the Python controller
+    assert go().status == "completed"  # outside the handlers, a past signal stops nothing
+
+
+def test_a_ctrl_c_lost_after_the_lock_was_taken_still_leaves_no_folder(tmp_path, monkeypatch, capsys):
+    # the CI failure's window: the signal arrives once the folder is locked, while kernels load
+    from heli2dof import progress
+
+    class LosingBar(progress.ProgressBar):
+        def __init__(self, *args, **kwargs):
+            _lose_an_interrupt()
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(progress, "ProgressBar", LosingBar)
+    out = tmp_path / "fresh"
+    assert main(["run", "case1", *SHORT, "--out", str(out)]) == 130
+    assert capsys.readouterr().err.strip() == "heli2dof: interrupted; nothing was written"
+    assert not out.exists()
+
+
+def test_an_internal_error_without_a_signal_is_not_taken_for_an_interrupt(tmp_path, monkeypatch):
+    from heli2dof.sim import results
+
+    def run_scenario(*args, **kwargs):
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(results, "run_scenario", run_scenario)
+    with pytest.raises(RuntimeError, match="a bug"):
+        main(["run", "case1", *SHORT, "--out", str(tmp_path / "o")])
+
+
 def test_sigterm_is_handled_like_ctrl_c(tmp_path):
     out = tmp_path / "t"
     assert main(["run", "case1", *SHORT, "--out", str(out)]) == 0

@@ -58,8 +58,10 @@ def first_use_notice(folder: str, stream=None) -> bool:
     the compile: ``benchmarks/compile_time.py``)."""
     import multiprocessing
 
+    from .progress import on_terminal
+
     stream = sys.stderr if stream is None else stream
-    if not getattr(stream, "isatty", lambda: False)() or multiprocessing.parent_process() is not None:
+    if not on_terminal(stream) or multiprocessing.parent_process() is not None:
         return False
     if os.path.isdir(folder) and os.listdir(folder):  # numba's index files sit in subfolders of it
         return False

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -559,7 +560,7 @@ def _add_study_commands(sub, setter: dict) -> None:
 def main(argv=None) -> int:
     """Run one command; returns the exit status (0 done, 2 bad input, 130 interrupted, 1 system error)."""
     from . import storage
-    from .interrupts import Terminated, handling_signals
+    from .interrupts import Terminated, delivered, handling_signals
 
     storage.reset_outcomes()
     try:
@@ -570,21 +571,29 @@ def main(argv=None) -> int:
         print(f"heli2dof: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:
-        print(f"heli2dof: {'terminated' if isinstance(exc, Terminated) else 'interrupted'}; "
-              f"{storage.interrupt_summary()}", file=sys.stderr)
-        return 143 if isinstance(exc, Terminated) else 130
+        return _interrupted(storage, isinstance(exc, Terminated))
     except BrokenPipeError:  # `heli2dof show case1 | head`: the reader left; say nothing more
         with contextlib.suppress(OSError):
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, sys.stdout.fileno())
         return 141
-    except MemoryError:
-        print("heli2dof: error: out of memory (see README, Limits)", file=sys.stderr)
+    except Exception as exc:
+        if delivered() is not None:  # its KeyboardInterrupt was lost (a C callback swallows it): this followed
+            return _interrupted(storage, delivered() == signal.SIGTERM)
+        if isinstance(exc, MemoryError):
+            print("heli2dof: error: out of memory (see README, Limits)", file=sys.stderr)
+        elif isinstance(exc, OSError):
+            where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+            print(f"heli2dof: error:{where} {exc.strerror or exc}", file=sys.stderr)
+        else:
+            raise
         return 1
-    except OSError as exc:
-        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
-        print(f"heli2dof: error:{where} {exc.strerror or exc}", file=sys.stderr)
-        return 1
+
+
+def _interrupted(storage, terminated: bool) -> int:
+    """The one line after Ctrl-C or SIGTERM (what was kept), and the exit status 130 or 143."""
+    print(f"heli2dof: {'terminated' if terminated else 'interrupted'}; {storage.interrupt_summary()}", file=sys.stderr)
+    return 143 if terminated else 130
 
 
 if __name__ == "__main__":  # pragma: no cover

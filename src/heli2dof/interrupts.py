@@ -11,7 +11,9 @@ user's code and is treated as that code's failure.
 from __future__ import annotations
 
 import contextlib
+import functools
 import signal
+import sys
 import threading
 
 #: The number of the signal delivered to this process since :func:`handling_signals` started, or None.
@@ -43,18 +45,41 @@ def handling_signals():
         return
     _delivered = None
     previous = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    hook = sys.unraisablehook
+    sys.unraisablehook = functools.partial(_unraisable, hook)
     _depth += 1
     try:
         yield
     finally:
         _depth -= 1
+        sys.unraisablehook = hook
         for s, h in previous.items():
             signal.signal(s, h)
+
+
+def _unraisable(hook, unraisable) -> None:
+    """``sys.unraisablehook`` while the handlers are installed: the handler's own exception, swallowed
+    in a C callback (ctypes prints it as "Exception ignored ..." with a traceback), is dropped
+    silently, since :func:`raise_if_delivered` raises it again; anything else goes to ``hook``."""
+    if isinstance(unraisable.exc_value, KeyboardInterrupt) and _delivered is not None:
+        return
+    hook(unraisable)
 
 
 def delivered() -> int | None:
     """The signal delivered since the handlers were installed, or None."""
     return _delivered
+
+
+def raise_if_delivered() -> None:
+    """Raise the delivered signal's exception again (``KeyboardInterrupt``, :class:`Terminated`) while
+    the handlers are installed; nothing otherwise.
+
+    For the loops' checkpoints between compiled calls: a signal that arrives while a C library calls
+    back into Python (llvmlite's object cache does, through ctypes, when numba loads a kernel) has its
+    exception swallowed there, and the run would go on to its end as if it had not been sent."""
+    if _depth and _delivered is not None:
+        raise Terminated() if _delivered == signal.SIGTERM else KeyboardInterrupt()
 
 
 def from_user(exc: BaseException) -> bool:

@@ -7,13 +7,18 @@ import sys
 import time
 
 
+def on_terminal(stream) -> bool:
+    """Is ``stream`` a terminal? Bars and notes are drawn only there (pipes, logs and tests stay clean)."""
+    return bool(getattr(stream, "isatty", lambda: False)())
+
+
 class _Bar:
     """What both bars share: the stream (drawn on only if it is a terminal), the label, the closing newline."""
 
     def __init__(self, label: str, stream=None, width: int = 30):
         self.label = label
         self.stream = stream if stream is not None else sys.stderr
-        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.enabled = on_terminal(self.stream)
         self.width = width
         self.start = time.perf_counter()
         self.drawn = False

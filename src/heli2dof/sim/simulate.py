@@ -32,6 +32,7 @@ from ..components import sensor as _sensor
 from ..controllers.base import EV_CONTROLLER_ERROR, EV_OK
 from ..controllers.registry import LAWS
 from ..errors import InfeasibleInitialCondition
+from ..interrupts import raise_if_delivered
 from ..codes import AXES  # noqa: F401 - re-exported: sim.results and readers import it from here
 from ..layout import CTX_MEAS, CTX_Y, CTX_Y_DOT, N_CTX, N_HOLD_FIXED, N_LOOP, N_MEAS, S_OWN
 from ..scenario.config import Scenario
@@ -121,6 +122,7 @@ def _run_continuous(loop: ComposedLoop, acc, xp, ctx0, row0, chunk_seconds, prog
     ws = np.zeros(continuous_workspace_size(y.shape[0], rec.shape[1], loop.n_sig))
     i = 0
     while True:
+        raise_if_delivered()  # a Ctrl-C whose KeyboardInterrupt was lost still stops the run here
         stop = min(i + chunk, n_total)
         first = 0 if keep else -(-i // every)
         event, step, amount = integrate_continuous(loop.spec.law, y, i, stop, n_total, dt, every, rec, first, acc,
@@ -155,6 +157,7 @@ def _run_sampled(loop: ComposedLoop, acc, xp, ctx0, row0, chunk_seconds, progres
     ws = np.zeros(workspace_size(rec.shape[1], xc.shape[0]))
     period = 0
     while True:
+        raise_if_delivered()
         stop = min(period + chunk, n_periods)
         first = 0 if keep else -(-(period * sub) // every)
         event, step, amount = integrate_sampled(loop.spec.law, xp, xc, period, stop, n_periods, sub, dt, every, rec,
@@ -218,10 +221,13 @@ def _run_python(sc: Scenario, obj, label: str, progress, chunk_seconds: float, o
             stepper = Stepper(sc, n_sig=len(names), on_rows=on_rows)  # the same measurement at t = 0
         stepper.start_actuator(u1, u2)
         every = max(1, int(round(chunk_seconds * sc.loop.rate)))
+        raise_if_delivered()
         while True:
             stepper.advance(u1, u2, list(extra.values()))
-            if stepper.k % every == 0 and progress is not None:
-                progress(stepper.t, sc.duration)
+            if stepper.k % every == 0:
+                raise_if_delivered()
+                if progress is not None:
+                    progress(stepper.t, sc.duration)
             if stepper.done:
                 break
             obs = Observation(stepper.ctx, preview)
